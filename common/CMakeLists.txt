@@ -1,0 +1,23 @@
+# mmm_core: libc-only building blocks shared by every module (no heap use).
+add_library(mmm_core STATIC
+  mmm_status.c mmm_arena.c mmm_log.c mmm_img.c mmm_rng.c mmm_camview.c mmm_crc32.c)
+target_include_directories(mmm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mmm_core PUBLIC mmm_msg m)
+mmm_warnings(mmm_core)
+
+# The two C++ shims: plain C headers, backend linked PRIVATE.
+add_library(mmm_shim_cv STATIC shim/mmm_cv.cpp)
+target_include_directories(mmm_shim_cv PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
+target_link_libraries(mmm_shim_cv PUBLIC mmm_core PRIVATE ${OpenCV_LIBS})
+target_include_directories(mmm_shim_cv PRIVATE ${OpenCV_INCLUDE_DIRS})
+mmm_warnings(mmm_shim_cv)
+
+add_library(mmm_shim_eig STATIC shim/mmm_eig.cpp)
+target_include_directories(mmm_shim_eig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
+target_link_libraries(mmm_shim_eig PUBLIC mmm_core PRIVATE Eigen3::Eigen)
+mmm_warnings(mmm_shim_eig)
+
+install(FILES mmm_status.h mmm_arena.h mmm_log.h mmm_img.h mmm_rng.h mmm_camview.h mmm_crc32.h
+              shim/mmm_cv.h shim/mmm_eig.h
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)
+install(TARGETS mmm_core ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,0 +1,21 @@
+# Generates C for every lcmtypes/*.lcm at build time (never committed) into the build tree.
+file(GLOB MMM_LCM_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.lcm)
+set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
+set(gen_c "")
+set(gen_h "")
+foreach(f ${MMM_LCM_FILES})
+  get_filename_component(n ${f} NAME_WE)
+  list(APPEND gen_c ${gen_dir}/mmm_msg_${n}.c)
+  list(APPEND gen_h ${gen_dir}/mmm_msg_${n}.h)
+endforeach()
+add_custom_command(
+  OUTPUT ${gen_c} ${gen_h}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_dir}
+  COMMAND ${LCM_GEN} --c --c-no-pubsub --c-cpath ${gen_dir} --c-hpath ${gen_dir} ${MMM_LCM_FILES}
+  DEPENDS ${MMM_LCM_FILES}
+  COMMENT "lcm-gen: mmm_msg types"
+  VERBATIM)
+add_library(mmm_msg STATIC ${gen_c})
+target_include_directories(mmm_msg PUBLIC ${gen_dir})
+target_link_libraries(mmm_msg PUBLIC mmm::lcm)
+target_compile_options(mmm_msg PRIVATE -w)

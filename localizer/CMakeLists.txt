@@ -1,0 +1,1 @@
+# localizer: targets are added by the modules in this folder.

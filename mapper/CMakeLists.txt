@@ -1,0 +1,1 @@
+# mapper: targets are added by the modules in this folder.

@@ -1,0 +1,1 @@
+# offline: targets are added by the modules in this folder.

@@ -1,0 +1,72 @@
+#include "mmm_test.h"
+
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#ifndef MMM_SOURCE_DIR
+#error "MMM_SOURCE_DIR must be defined by the build"
+#endif
+#ifndef MMM_BIN_DIR
+#error "MMM_BIN_DIR must be defined by the build"
+#endif
+
+const char *mmm_test_data_dir(void)
+{
+    static char buf[4096];
+    const char *env = getenv("MMM_DATA_DIR");
+    if (env && *env)
+        snprintf(buf, sizeof buf, "%s", env);
+    else
+        snprintf(buf, sizeof buf, "%s/../shared/data", MMM_SOURCE_DIR);
+    struct stat st;
+    if (stat(buf, &st) != 0 || !S_ISDIR(st.st_mode))
+        return NULL;
+    return buf;
+}
+
+const char *mmm_test_bin_dir(void)
+{
+    return MMM_BIN_DIR;
+}
+
+const char *mmm_test_tmp_dir(void)
+{
+    static char buf[4096];
+    if (!buf[0]) {
+        snprintf(buf, sizeof buf, "%s/../test-tmp/%ld", MMM_BIN_DIR, (long)getpid());
+        char cmd[4200];
+        snprintf(cmd, sizeof cmd, "mkdir -p '%s'", buf);
+        if (system(cmd) != 0)
+            fail_msg("cannot create %s", buf);
+    }
+    return buf;
+}
+
+int mmm_test_sh(const char *fmt, ...)
+{
+    char cmd[16384];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(cmd, sizeof cmd, fmt, ap);
+    va_end(ap);
+    int rc = system(cmd);
+    if (rc == -1)
+        return -1;
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
+}
+
+int mmm_test_netns_ok(const char **why)
+{
+    if (mmm_test_sh("command -v unshare >/dev/null 2>&1 && command -v ip >/dev/null 2>&1") != 0) {
+        *why = "unshare or ip (util-linux, iproute2) is not installed";
+        return 0;
+    }
+    if (mmm_test_sh("unshare -n sh -c 'ip link set lo up && ip route add 224.0.0.0/4 dev lo' "
+                    ">/dev/null 2>&1") != 0) {
+        *why = "unshare -n is not permitted here (needs root or user namespaces)";
+        return 0;
+    }
+    return 1;
+}

@@ -1,0 +1,40 @@
+/* mmm_test.h - helpers shared by the cmocka tests. */
+#ifndef MMM_TEST_H
+#define MMM_TEST_H
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <math.h>
+
+#include <cmocka.h>
+
+/** |a - b| <= tol, with both values printed on failure. */
+#define MMM_ASSERT_NEAR(a, b, tol)                                                           \
+    do {                                                                                     \
+        double mmm_a_ = (double)(a), mmm_b_ = (double)(b);                                   \
+        if (!(fabs(mmm_a_ - mmm_b_) <= (double)(tol)))                                       \
+            fail_msg("%s = %.9g, %s = %.9g, differ by more than %g", #a, mmm_a_, #b, mmm_b_, \
+                     (double)(tol));                                                         \
+    } while (0)
+
+/** Data folder: $MMM_DATA_DIR, else the project's ../shared/data. Returns NULL if absent. */
+const char *mmm_test_data_dir(void);
+
+/** Build tree's bin/ folder (where the mmm-* programs are). */
+const char *mmm_test_bin_dir(void);
+
+/** Scratch folder unique to this test process (created on first call, under the build tree). */
+const char *mmm_test_tmp_dir(void);
+
+/** Run a shell command, return its exit status (or -1). Output goes to the test's log. */
+int mmm_test_sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+/** 1 when `unshare -n` with loopback multicast works here (private network namespace), else 0
+ *  and *why names the reason. */
+int mmm_test_netns_ok(const char **why);
+
+#endif
