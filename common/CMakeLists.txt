@@ -5,6 +5,12 @@ target_include_directories(mmm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmm_core PUBLIC mmm_msg m)
 mmm_warnings(mmm_core)
 
+# mmm_mapfile: the segment map codec (allocates at load time; not part of mmm_core).
+add_library(mmm_mapfile STATIC mmm_map.c)
+target_include_directories(mmm_mapfile PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mmm_mapfile PUBLIC mmm_core mmm_msg)
+mmm_warnings(mmm_mapfile)
+
 # The two C++ shims: plain C headers, backend linked PRIVATE.
 add_library(mmm_shim_cv STATIC shim/mmm_cv.cpp)
 target_include_directories(mmm_shim_cv PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
@@ -17,7 +23,7 @@ target_include_directories(mmm_shim_eig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
 target_link_libraries(mmm_shim_eig PUBLIC mmm_core PRIVATE Eigen3::Eigen)
 mmm_warnings(mmm_shim_eig)
 
-install(FILES mmm_status.h mmm_arena.h mmm_log.h mmm_img.h mmm_rng.h mmm_camview.h mmm_crc32.h
+install(FILES mmm_status.h mmm_arena.h mmm_log.h mmm_img.h mmm_rng.h mmm_camview.h mmm_crc32.h mmm_map.h
               shim/mmm_cv.h shim/mmm_eig.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)
 install(TARGETS mmm_core ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

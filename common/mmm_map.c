@@ -1,0 +1,304 @@
+#include "mmm_map.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "mmm_crc32.h"
+
+static const uint8_t k_magic[8] = {'M', 'M', 'M', 'M', 'A', 'P', 0, 1};
+
+static void seterr(char *err, size_t errlen, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void seterr(char *err, size_t errlen, const char *fmt, ...)
+{
+    if (!err || !errlen)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+}
+
+uint32_t mmm_map_class_bits(uint32_t nclasses)
+{
+    uint32_t b = 1;
+    while (b < 32 && ((uint64_t)1 << b) < nclasses)
+        b++;
+    return b;
+}
+
+size_t mmm_map_packed_bytes(uint32_t count, uint32_t bits)
+{
+    return ((size_t)count * bits + 7) / 8;
+}
+
+void mmm_map_pack(const uint32_t *codes, uint32_t count, uint32_t bits, uint8_t *out)
+{
+    memset(out, 0, mmm_map_packed_bytes(count, bits));
+    for (uint32_t k = 0; k < count; k++) {
+        uint64_t bit = (uint64_t)k * bits;
+        for (uint32_t j = 0; j < bits; j++, bit++)
+            if ((codes[k] >> j) & 1u)
+                out[bit >> 3] |= (uint8_t)(1u << (bit & 7));
+    }
+}
+
+uint32_t mmm_map_unpack(const uint8_t *packed, uint32_t k, uint32_t bits)
+{
+    uint32_t v = 0;
+    uint64_t bit = (uint64_t)k * bits;
+    for (uint32_t j = 0; j < bits; j++, bit++)
+        v |= (uint32_t)((packed[bit >> 3] >> (bit & 7)) & 1u) << j;
+    return v;
+}
+
+mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
+{
+    if (!m)
+        return MMM_E_INVAL;
+    if (m->nimages < 0 || m->nclasses < 0 || m->nentries < 0 || m->ninv < 0 || m->ndesc < 0 ||
+        m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0) {
+        seterr(err, errlen, "negative count");
+        return MMM_E_DECODE;
+    }
+    if (m->nclasses > 0 && (uint32_t)m->class_bits != mmm_map_class_bits((uint32_t)m->nclasses)) {
+        seterr(err, errlen, "class_bits %d does not match %d classes", m->class_bits, m->nclasses);
+        return MMM_E_DECODE;
+    }
+    if ((size_t)m->packed_bytes !=
+        mmm_map_packed_bytes((uint32_t)m->nentries, (uint32_t)(m->class_bits > 0 ? m->class_bits : 1))) {
+        seterr(err, errlen, "packed_bytes %d does not hold %d entries", m->packed_bytes, m->nentries);
+        return MMM_E_DECODE;
+    }
+    int64_t sum = 0;
+    for (int32_t i = 0; i < m->nimages; i++) {
+        if (m->image_nentries[i] < 0) {
+            seterr(err, errlen, "image %d: negative entry count", i);
+            return MMM_E_DECODE;
+        }
+        sum += m->image_nentries[i];
+    }
+    if (sum != m->nentries) {
+        seterr(err, errlen, "images hold %lld entries, nentries is %d", (long long)sum, m->nentries);
+        return MMM_E_DECODE;
+    }
+    for (int32_t k = 0; k < m->nentries; k++) {
+        uint32_t c = mmm_map_unpack(m->packed_classes, (uint32_t)k, (uint32_t)m->class_bits);
+        if (c >= (uint32_t)m->nclasses) {
+            seterr(err, errlen, "entry %d: class code %u >= %d classes", k, c, m->nclasses);
+            return MMM_E_DECODE;
+        }
+    }
+    sum = 0;
+    for (int32_t c = 0; c < m->nclasses; c++) {
+        if (m->class_nimages[c] < 0 || m->class_ndesc[c] < 0) {
+            seterr(err, errlen, "class %d: negative count", c);
+            return MMM_E_DECODE;
+        }
+        sum += m->class_nimages[c];
+    }
+    if (sum != m->ninv) {
+        seterr(err, errlen, "inverted file lists %lld images, ninv is %d", (long long)sum, m->ninv);
+        return MMM_E_DECODE;
+    }
+    for (int32_t k = 0; k < m->ninv; k++)
+        if (m->inv_images[k] < 0 || m->inv_images[k] >= m->nimages) {
+            seterr(err, errlen, "inverted file entry %d: image %d out of range", k, m->inv_images[k]);
+            return MMM_E_DECODE;
+        }
+    sum = 0;
+    for (int32_t c = 0; c < m->nclasses; c++)
+        sum += m->class_ndesc[c];
+    if (sum != m->ndesc) {
+        seterr(err, errlen, "classes hold %lld descriptors, ndesc is %d", (long long)sum, m->ndesc);
+        return MMM_E_DECODE;
+    }
+    for (int32_t k = 0; k < m->nproto; k++)
+        if (m->proto_class[k] < 0 || m->proto_class[k] >= m->nclasses) {
+            seterr(err, errlen, "prototype %d: class %d out of range", k, m->proto_class[k]);
+            return MMM_E_DECODE;
+        }
+    return MMM_OK;
+}
+
+static void put_be(uint8_t *p, uint64_t v, int n)
+{
+    for (int i = n - 1; i >= 0; i--, v >>= 8)
+        p[i] = (uint8_t)v;
+}
+
+static uint64_t get_be(const uint8_t *p, int n)
+{
+    uint64_t v = 0;
+    for (int i = 0; i < n; i++)
+        v = (v << 8) | p[i];
+    return v;
+}
+
+size_t mmm_map_file_bytes(const mmm_msg_map_t *m)
+{
+    return MMM_MAP_HEADER_BYTES + (size_t)mmm_msg_map_t_encoded_size(m);
+}
+
+mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *m, char *err, size_t errlen)
+{
+    if (!path || !m)
+        return MMM_E_INVAL;
+    char why[256];
+    if (mmm_map_check(m, why, sizeof why) != MMM_OK) {
+        seterr(err, errlen, "%s: refusing to write an inconsistent map: %s", path, why);
+        return MMM_E_DECODE;
+    }
+    int n = mmm_msg_map_t_encoded_size(m);
+    uint8_t *buf = malloc((size_t)n + MMM_MAP_HEADER_BYTES);
+    if (!buf)
+        return MMM_E_NOMEM;
+    if (mmm_msg_map_t_encode(buf + MMM_MAP_HEADER_BYTES, 0, n, m) != n) {
+        free(buf);
+        seterr(err, errlen, "%s: encode failed", path);
+        return MMM_E_DECODE;
+    }
+    memcpy(buf, k_magic, 8);
+    put_be(buf + 8, (uint64_t)n, 8);
+    put_be(buf + 16, mmm_crc32(0, buf + MMM_MAP_HEADER_BYTES, (size_t)n), 4);
+    put_be(buf + 20, 0, 4);
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    FILE *f = fopen(tmp, "wb");
+    if (!f) {
+        free(buf);
+        seterr(err, errlen, "%s: cannot create: %s", tmp, strerror(errno));
+        return MMM_E_IO;
+    }
+    size_t total = (size_t)n + MMM_MAP_HEADER_BYTES;
+    int ok = fwrite(buf, 1, total, f) == total;
+    ok = (fflush(f) == 0) && ok;
+    ok = (fsync(fileno(f)) == 0) && ok;
+    ok = (fclose(f) == 0) && ok;
+    free(buf);
+    if (!ok || rename(tmp, path) != 0) {
+        seterr(err, errlen, "%s: write failed: %s", path, strerror(errno));
+        remove(tmp);
+        return MMM_E_IO;
+    }
+    return MMM_OK;
+}
+
+void mmm_map_free(mmm_map_t *map)
+{
+    if (!map)
+        return;
+    mmm_msg_map_t_decode_cleanup(&map->m);
+    free(map->entry_begin);
+    free(map->entry_class);
+    free(map->inv_begin);
+    free(map->desc_begin);
+    free(map);
+}
+
+mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err, size_t errlen)
+{
+    if (!path || !out)
+        return MMM_E_INVAL;
+    *out = NULL;
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        seterr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+        return MMM_E_IO;
+    }
+    uint8_t hdr[MMM_MAP_HEADER_BYTES];
+    size_t got = fread(hdr, 1, sizeof hdr, f);
+    if (got < sizeof hdr) {
+        fclose(f);
+        seterr(err, errlen, "%s: truncated at offset %zu: the header needs %d bytes", path, got,
+               MMM_MAP_HEADER_BYTES);
+        return MMM_E_DECODE;
+    }
+    if (memcmp(hdr, k_magic, 8) != 0) {
+        fclose(f);
+        seterr(err, errlen, "%s: offset 0: not an mmm map file (bad magic)", path);
+        return MMM_E_DECODE;
+    }
+    uint64_t n = get_be(hdr + 8, 8);
+    uint32_t crc = (uint32_t)get_be(hdr + 16, 4);
+    if (n > ((uint64_t)1 << 31)) {
+        fclose(f);
+        seterr(err, errlen, "%s: offset 8: payload length %llu is implausible", path,
+               (unsigned long long)n);
+        return MMM_E_DECODE;
+    }
+    uint8_t *buf = malloc((size_t)n + 1);
+    if (!buf) {
+        fclose(f);
+        return MMM_E_NOMEM;
+    }
+    got = fread(buf, 1, (size_t)n + 1, f);
+    fclose(f);
+    if (got != n) {
+        free(buf);
+        if (got < n)
+            seterr(err, errlen, "%s: truncated at offset %zu: header promises %llu payload bytes",
+                   path, (size_t)MMM_MAP_HEADER_BYTES + got, (unsigned long long)n);
+        else
+            seterr(err, errlen, "%s: offset %llu: trailing bytes after the payload", path,
+                   (unsigned long long)(n + MMM_MAP_HEADER_BYTES));
+        return MMM_E_DECODE;
+    }
+    if (mmm_crc32(0, buf, (size_t)n) != crc) {
+        free(buf);
+        seterr(err, errlen, "%s: offset %d: checksum mismatch (corrupt file)", path,
+               MMM_MAP_HEADER_BYTES);
+        return MMM_E_DECODE;
+    }
+    mmm_map_t *map = calloc(1, sizeof *map);
+    if (!map) {
+        free(buf);
+        return MMM_E_NOMEM;
+    }
+    int dec = mmm_msg_map_t_decode(buf, 0, (int)n, &map->m);
+    free(buf);
+    if (dec != (int)n) {
+        free(map);
+        seterr(err, errlen, "%s: offset %d: payload is not an mmm_msg.map_t (foreign type or "
+               "corrupt encoding)", path, MMM_MAP_HEADER_BYTES);
+        return MMM_E_DECODE;
+    }
+    char why[256];
+    if (mmm_map_check(&map->m, why, sizeof why) != MMM_OK) {
+        mmm_map_free(map);
+        seterr(err, errlen, "%s: inconsistent map: %s", path, why);
+        return MMM_E_DECODE;
+    }
+    if (map->m.format_version != MMM_MAP_FORMAT_VERSION) {
+        int v = map->m.format_version;
+        mmm_map_free(map);
+        seterr(err, errlen, "%s: map format version %d, this build reads %d", path, v,
+               MMM_MAP_FORMAT_VERSION);
+        return MMM_E_DECODE;
+    }
+    const mmm_msg_map_t *m = &map->m;
+    map->entry_begin = malloc(sizeof(uint32_t) * ((size_t)m->nimages + 1));
+    map->entry_class = malloc(sizeof(uint32_t) * ((size_t)m->nentries + 1));
+    map->inv_begin = malloc(sizeof(uint32_t) * ((size_t)m->nclasses + 1));
+    map->desc_begin = malloc(sizeof(uint32_t) * ((size_t)m->nclasses + 1));
+    if (!map->entry_begin || !map->entry_class || !map->inv_begin || !map->desc_begin) {
+        mmm_map_free(map);
+        return MMM_E_NOMEM;
+    }
+    map->entry_begin[0] = 0;
+    for (int32_t i = 0; i < m->nimages; i++)
+        map->entry_begin[i + 1] = map->entry_begin[i] + (uint32_t)m->image_nentries[i];
+    for (int32_t k = 0; k < m->nentries; k++)
+        map->entry_class[k] = mmm_map_unpack(m->packed_classes, (uint32_t)k, (uint32_t)m->class_bits);
+    map->inv_begin[0] = map->desc_begin[0] = 0;
+    for (int32_t c = 0; c < m->nclasses; c++) {
+        map->inv_begin[c + 1] = map->inv_begin[c] + (uint32_t)m->class_nimages[c];
+        map->desc_begin[c + 1] = map->desc_begin[c] + (uint32_t)m->class_ndesc[c];
+    }
+    *out = map;
+    return MMM_OK;
+}

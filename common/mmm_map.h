@@ -1,0 +1,88 @@
+/* mmm_map.h - the segment map file: write (offline) and read (localizer, eval).
+ *
+ * File layout: 24-byte header then one LCM-encoded mmm_msg_map_t (which begins with its LCM
+ * fingerprint, so a foreign type is refused):
+ *   bytes 0..7   magic "MMMMAP\0\1"
+ *   bytes 8..15  payload length, uint64 big-endian
+ *   bytes 16..19 CRC-32 of the payload, uint32 big-endian
+ *   bytes 20..23 zero
+ * The writer writes PATH.tmp.<pid> and renames it, so a reader never sees half a file.
+ * The reader refuses a wrong magic, a truncated or overlong file, a bad checksum, a foreign
+ * fingerprint and any inconsistent count or index, with a message naming the file and offset.
+ *
+ * Call sequence: mmm_map_read -> (mmm_map_entry_* / inverted file accessors) -> mmm_map_free.
+ * Library: mmm_mapfile (not mmm_core: it allocates at load time, which happens once at start).
+ * Thread-safety: a loaded map is read-only and may be shared between threads.
+ * Allocates: mmm_map_read (the decoded map and its indexes); mmm_map_write (the encode buffer). */
+#ifndef MMM_MAP_H
+#define MMM_MAP_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_msg_map_t.h"
+#include "mmm_status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MMM_MAP_FORMAT_VERSION 1
+#define MMM_MAP_HEADER_BYTES 24
+#define MMM_MAP_DESC_BYTES 32
+
+/** A loaded map with derived offset tables. */
+typedef struct mmm_map {
+    mmm_msg_map_t m;          /**< decoded message; owned */
+    uint32_t *entry_begin;    /**< nimages+1 offsets into entries (image i: [begin[i], begin[i+1])) */
+    uint32_t *entry_class;    /**< nentries class codes, unpacked */
+    uint32_t *inv_begin;      /**< nclasses+1 offsets into m.inv_images */
+    uint32_t *desc_begin;     /**< nclasses+1 offsets into m.desc */
+} mmm_map_t;
+
+/** Bits per class code: ceil(log2 C), at least 1. */
+uint32_t mmm_map_class_bits(uint32_t nclasses);
+
+/** Bytes that `count` codes of `bits` bits take when packed. */
+size_t mmm_map_packed_bytes(uint32_t count, uint32_t bits);
+
+/** Pack codes[0..count) (each < 2^bits) LSB first into out (zeroed by the call).
+ *  Allocates: never. */
+void mmm_map_pack(const uint32_t *codes, uint32_t count, uint32_t bits, uint8_t *out);
+
+/** Unpack code k. Allocates: never. */
+uint32_t mmm_map_unpack(const uint8_t *packed, uint32_t k, uint32_t bits);
+
+/** Check a map message for internal consistency (counts, indices, codes).
+ *  @param[out] err  message, NUL-terminated (may be NULL)
+ *  @return MMM_OK or MMM_E_DECODE. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen);
+
+/** Write a map atomically (temp file + rename) after checking it.
+ *  @param[in] path  output file; borrowed
+ *  @param[in] m     map; borrowed; format_version is written as given
+ *  @param[out] err  message naming the file on failure (may be NULL)
+ *  @return MMM_OK, MMM_E_DECODE (inconsistent map), MMM_E_IO, MMM_E_NOMEM.
+ *  Allocates: the encode buffer (freed before return). */
+MMM_NODISCARD mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *m, char *err,
+                                         size_t errlen);
+
+/** Read and fully validate a map file.
+ *  @param[in]  path  file; borrowed
+ *  @param[out] out   loaded map; release with mmm_map_free
+ *  @param[out] err   message naming the file and the offending offset (may be NULL)
+ *  @return MMM_OK, MMM_E_IO (cannot open/read), MMM_E_DECODE (bad magic, truncated, checksum,
+ *          foreign type, inconsistent), MMM_E_NOMEM. Allocates: the map. */
+MMM_NODISCARD mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err,
+                                        size_t errlen);
+
+/** Release a map from mmm_map_read (NULL is fine). */
+void mmm_map_free(mmm_map_t *map);
+
+/** Bytes the map takes on disk (header + payload). */
+size_t mmm_map_file_bytes(const mmm_msg_map_t *m);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

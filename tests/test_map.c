@@ -1,0 +1,211 @@
+/* test_map: the segment map file codec (common/mmm_map.h). */
+#include "mmm_test.h"
+
+#include <string.h>
+
+#include "mmm_map.h"
+
+/* A tiny hand-made map: 3 images, 3 classes.
+ * image 0: classes {0, 2}; image 1: {}; image 2: {1, 2}. */
+typedef struct fixture {
+    mmm_msg_map_t m;
+    int64_t utime[3];
+    double s[3], x[3], y[3];
+    int32_t nent[3];
+    uint32_t codes[4];
+    uint8_t packed[4];
+    int16_t boxes[4][4];
+    int32_t cls_nimg[3], cls_ntraj[3], inv[4], cls_ndesc[3];
+    uint8_t desc[3][32];
+    int32_t proto_class[1];
+    float proto_row[4];
+    float *proto[1];
+} fixture_t;
+
+static void make(fixture_t *f)
+{
+    memset(f, 0, sizeof *f);
+    for (int i = 0; i < 3; i++) {
+        f->utime[i] = 1000 + i;
+        f->s[i] = 2.0 * i;
+        f->x[i] = i;
+    }
+    f->nent[0] = 2;
+    f->nent[2] = 2;
+    f->codes[0] = 0; f->codes[1] = 2; f->codes[2] = 1; f->codes[3] = 2;
+    mmm_map_pack(f->codes, 4, 2, f->packed);
+    for (int k = 0; k < 4; k++) {
+        f->boxes[k][0] = (int16_t)(10 * k);
+        f->boxes[k][2] = 120;
+        f->boxes[k][3] = 110;
+    }
+    f->cls_nimg[0] = 1; f->cls_nimg[1] = 1; f->cls_nimg[2] = 2;
+    f->inv[0] = 0; f->inv[1] = 2; f->inv[2] = 0; f->inv[3] = 2;
+    f->cls_ndesc[0] = 1; f->cls_ndesc[2] = 2;
+    memset(f->desc, 0xab, sizeof f->desc);
+    f->proto_class[0] = 2;
+    f->proto_row[1] = 0.5f;
+    f->proto[0] = f->proto_row;
+    mmm_msg_map_t *m = &f->m;
+    m->utime_created = 5;
+    m->format_version = MMM_MAP_FORMAT_VERSION;
+    m->image_width_px = 640;
+    m->image_height_px = 480;
+    m->route_length_m = 4;
+    m->spacing_m = 2;
+    m->nimages = 3;
+    m->image_utime = f->utime;
+    m->image_s_m = f->s;
+    m->image_x_m = f->x;
+    m->image_y_m = f->y;
+    m->image_nentries = f->nent;
+    m->nclasses = 3;
+    m->class_bits = 2;
+    m->nentries = 4;
+    m->packed_bytes = 1;
+    m->packed_classes = f->packed;
+    static int16_t *rows[4];
+    for (int k = 0; k < 4; k++)
+        rows[k] = f->boxes[k];
+    m->entry_box_px = rows;
+    m->class_nimages = f->cls_nimg;
+    m->class_ntrajectories = f->cls_ntraj;
+    m->ninv = 4;
+    m->inv_images = f->inv;
+    m->class_ndesc = f->cls_ndesc;
+    m->ndesc = 3;
+    static uint8_t *drows[3];
+    for (int k = 0; k < 3; k++)
+        drows[k] = f->desc[k];
+    m->desc = drows;
+    m->proto_dim = 4;
+    m->nproto = 1;
+    m->proto_class = f->proto_class;
+    m->proto = f->proto;
+}
+
+static void path_in_tmp(char *out, size_t n, const char *name)
+{
+    snprintf(out, n, "%s/%s", mmm_test_tmp_dir(), name);
+}
+
+static void test_map_class_bits_and_packing(void **state)
+{
+    (void)state;
+    assert_int_equal(mmm_map_class_bits(1), 1);
+    assert_int_equal(mmm_map_class_bits(2), 1);
+    assert_int_equal(mmm_map_class_bits(3), 2);
+    assert_int_equal(mmm_map_class_bits(94), 7);
+    assert_int_equal(mmm_map_class_bits(128), 7);
+    assert_int_equal(mmm_map_class_bits(129), 8);
+    uint32_t codes[50], back;
+    uint8_t packed[64];
+    for (int k = 0; k < 50; k++)
+        codes[k] = (uint32_t)(k * 37 % 94);
+    mmm_map_pack(codes, 50, 7, packed);
+    assert_int_equal(mmm_map_packed_bytes(50, 7), 44);
+    for (int k = 0; k < 50; k++) {
+        back = mmm_map_unpack(packed, (uint32_t)k, 7);
+        assert_int_equal(back, codes[k]);
+    }
+}
+
+static void test_map_write_read_round_trip(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "a.mmmmap");
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.nimages, 3);
+    assert_int_equal(map->entry_begin[2], 2);
+    assert_int_equal(map->entry_begin[3], 4);
+    assert_int_equal(map->entry_class[1], 2);
+    assert_int_equal(map->entry_class[2], 1);
+    assert_int_equal(map->inv_begin[2], 2);
+    assert_int_equal(map->m.inv_images[map->inv_begin[2] + 1], 2);
+    assert_int_equal(map->desc_begin[3], 3);
+    assert_int_equal(map->m.entry_box_px[3][0], 30);
+    MMM_ASSERT_NEAR(map->m.proto[0][1], 0.5, 0);
+    mmm_map_free(map);
+}
+
+static void test_map_rejects_corrupt_truncated_foreign(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    char path[4200], bad[4200], err[512];
+    path_in_tmp(path, sizeof path, "b.mmmmap");
+    path_in_tmp(bad, sizeof bad, "bad.mmmmap");
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    FILE *fp = fopen(path, "rb");
+    assert_non_null(fp);
+    uint8_t buf[8192];
+    size_t n = fread(buf, 1, sizeof buf, fp);
+    fclose(fp);
+    mmm_map_t *map = (mmm_map_t *)1;
+    /* every truncation is refused */
+    for (size_t cut = 0; cut < n; cut += (cut < 40 ? 1 : 17)) {
+        fp = fopen(bad, "wb");
+        assert_int_equal(fwrite(buf, 1, cut, fp), cut);
+        fclose(fp);
+        assert_int_equal(mmm_map_read(bad, &map, err, sizeof err), MMM_E_DECODE);
+        assert_null(map);
+        assert_non_null(strstr(err, "bad.mmmmap"));
+    }
+    /* a flipped payload byte fails the checksum */
+    buf[40] ^= 0x10;
+    fp = fopen(bad, "wb");
+    assert_int_equal(fwrite(buf, 1, n, fp), n);
+    fclose(fp);
+    assert_int_equal(mmm_map_read(bad, &map, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "checksum"));
+    buf[40] ^= 0x10;
+    /* garbage */
+    memset(buf, 0x77, 100);
+    fp = fopen(bad, "wb");
+    assert_int_equal(fwrite(buf, 1, 100, fp), 100);
+    fclose(fp);
+    assert_int_equal(mmm_map_read(bad, &map, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "magic"));
+    assert_int_equal(mmm_map_read("/nonexistent/x.map", &map, err, sizeof err), MMM_E_IO);
+}
+
+static void test_map_check_refuses_inconsistent(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    char err[256], path[4200];
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_OK);
+    f.inv[3] = 3; /* image index out of range */
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    path_in_tmp(path, sizeof path, "c.mmmmap");
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_E_DECODE);
+    assert_int_equal(mmm_test_sh("test ! -e '%s'", path), 0); /* nothing written */
+    make(&f);
+    f.codes[1] = 3; /* code >= C */
+    mmm_map_pack(f.codes, 4, 2, f.packed);
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    make(&f);
+    f.nent[1] = 1; /* counts disagree */
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    make(&f);
+    f.m.class_bits = 3;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_map_class_bits_and_packing),
+        cmocka_unit_test(test_map_write_read_round_trip),
+        cmocka_unit_test(test_map_rejects_corrupt_truncated_foreign),
+        cmocka_unit_test(test_map_check_refuses_inconsistent),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
