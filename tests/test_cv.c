@@ -89,6 +89,46 @@ static void test_cv_convert_resize_rotate(void **state)
     assert_int_equal(mmm_cv_rotate90(&g, 1, &wrong), MMM_E_INVAL);
 }
 
+static void test_cv_orb_finds_descriptors_in_texture_and_roi(void **state)
+{
+    (void)state;
+    enum { W = 160, H = 120, CAP = 300 };
+    static uint8_t px[W * H];
+    uint32_t seed = 12345;
+    for (int y = 0; y < H; y += 4) /* random 4x4 blocks: plenty of corners */
+        for (int x = 0; x < W; x += 4) {
+            seed = seed * 1103515245u + 12345u;
+            uint8_t v = (uint8_t)(seed >> 24);
+            for (int dy = 0; dy < 4; dy++)
+                for (int dx = 0; dx < 4; dx++)
+                    px[(y + dy) * W + x + dx] = v;
+        }
+    mmm_cv_orb_t *orb = NULL;
+    assert_int_equal(mmm_cv_orb_create(0, 20, &orb), MMM_E_INVAL);
+    assert_int_equal(mmm_cv_orb_create(200, 20, &orb), MMM_OK);
+    static uint8_t desc[CAP * 32];
+    static float xy[CAP * 2];
+    uint32_t n = 0;
+    mmm_img_u8_t v = {W, H, W, 1, px};
+    assert_int_equal(mmm_cv_orb_compute(orb, &v, NULL, desc, xy, CAP, &n), MMM_OK);
+    assert_true(n > 50);
+    uint32_t n2 = 0;
+    static uint8_t desc2[CAP * 32];
+    assert_int_equal(mmm_cv_orb_compute(orb, &v, NULL, desc2, NULL, CAP, &n2), MMM_OK);
+    assert_int_equal(n2, n); /* deterministic */
+    assert_memory_equal(desc, desc2, (size_t)n * 32);
+    int32_t roi[4] = {40, 30, 60, 50};
+    assert_int_equal(mmm_cv_orb_compute(orb, &v, roi, desc, xy, CAP, &n), MMM_OK);
+    assert_true(n > 0);
+    for (uint32_t k = 0; k < n; k++) {
+        assert_true(xy[2 * k] >= 40 && xy[2 * k] < 100);
+        assert_true(xy[2 * k + 1] >= 30 && xy[2 * k + 1] < 80);
+    }
+    assert_int_equal(mmm_cv_orb_compute(orb, &v, NULL, desc, xy, 5, &n), MMM_OK);
+    assert_int_equal(n, 5); /* capped */
+    mmm_cv_orb_destroy(orb);
+}
+
 static void test_eig_sym_eigenvalues(void **state)
 {
     (void)state;
@@ -110,6 +150,7 @@ int main(void)
         cmocka_unit_test(test_cv_png_round_trip_into_caller_buffer),
         cmocka_unit_test(test_cv_jpeg_probe_and_corrupt_data),
         cmocka_unit_test(test_cv_convert_resize_rotate),
+        cmocka_unit_test(test_cv_orb_finds_descriptors_in_texture_and_roi),
         cmocka_unit_test(test_eig_sym_eigenvalues),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -2,9 +2,11 @@
 #include "mmm_cv.h"
 
 #include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <vector>
@@ -236,5 +238,90 @@ mmm_status_t mmm_cv_rotate90(const mmm_img_u8_t *src, int k, mmm_img_u8_mut_t *d
 }
 
 /* ---- end core ------------------------------------------------------------------------ */
+
+/* ---- orb ----------------------------------------------------------------------------- */
+
+struct mmm_cv_orb {
+    cv::Ptr<cv::ORB> orb;
+    std::vector<cv::KeyPoint> kps;
+    cv::Mat desc;
+    cv::Mat gray;
+    cv::Mat mask;
+};
+
+mmm_status_t mmm_cv_orb_create(uint32_t max_features, int fast_threshold, mmm_cv_orb_t **out)
+{
+    try {
+        if (!out || max_features == 0 || fast_threshold <= 0)
+            return MMM_E_INVAL;
+        mmm_cv_orb_t *o = new mmm_cv_orb_t();
+        o->orb = cv::ORB::create((int)max_features, 1.2f, 8, 31, 0, 2, cv::ORB::HARRIS_SCORE, 31,
+                                 fast_threshold);
+        o->kps.reserve(max_features * 2);
+        *out = o;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_orb_destroy(mmm_cv_orb_t *orb)
+{
+    try {
+        delete orb;
+    } catch (...) {
+    }
+}
+
+mmm_status_t mmm_cv_orb_compute(mmm_cv_orb_t *o, const mmm_img_u8_t *img, const int32_t *roi,
+                                uint8_t *desc, float *xy_px, uint32_t cap, uint32_t *out_n)
+{
+    try {
+        if (!o || !view_ok(img) || !desc || !out_n || (img->channels != 1 && img->channels != 3))
+            return MMM_E_INVAL;
+        *out_n = 0;
+        cv::Mat src = wrap(img);
+        if (img->channels == 3) {
+            cv::cvtColor(src, o->gray, cv::COLOR_BGR2GRAY);
+            src = o->gray;
+        }
+        cv::Mat mask;
+        if (roi) {
+            cv::Rect r(roi[0], roi[1], roi[2], roi[3]);
+            r &= cv::Rect(0, 0, src.cols, src.rows);
+            if (r.width <= 0 || r.height <= 0)
+                return MMM_OK;
+            o->mask.create(src.rows, src.cols, CV_8UC1);
+            o->mask.setTo(0);
+            o->mask(r).setTo(255);
+            mask = o->mask;
+        }
+        o->kps.clear();
+        o->orb->detectAndCompute(src, mask, o->kps, o->desc);
+        uint32_t n = (uint32_t)std::min<size_t>(o->kps.size(), (size_t)o->desc.rows);
+        std::vector<int> order(n);
+        for (uint32_t i = 0; i < n; i++)
+            order[i] = (int)i;
+        if (n > cap) // keep the strongest, deterministic tie-break by index
+            std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+                return o->kps[(size_t)a].response > o->kps[(size_t)b].response;
+            });
+        uint32_t m = std::min(n, cap);
+        for (uint32_t k = 0; k < m; k++) {
+            int i = order[k];
+            std::memcpy(desc + (size_t)k * 32, o->desc.ptr<uint8_t>(i), 32);
+            if (xy_px) {
+                xy_px[2 * k] = o->kps[(size_t)i].pt.x;
+                xy_px[2 * k + 1] = o->kps[(size_t)i].pt.y;
+            }
+        }
+        *out_n = m;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end orb ------------------------------------------------------------------------- */
 
 } // extern "C"

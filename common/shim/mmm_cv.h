@@ -81,6 +81,38 @@ MMM_NODISCARD mmm_status_t mmm_cv_rotate90(const mmm_img_u8_t *src, int k, mmm_i
 
 /* ---- end core ------------------------------------------------------------------------ */
 
+/* ---- orb: ORB features (shared by offline/ and localizer/) ------------------------------ */
+
+/** Opaque ORB extractor (cv::ORB) built once and reused. */
+typedef struct mmm_cv_orb mmm_cv_orb_t;
+
+/** Create an ORB extractor.
+ *  @param[in] max_features  cap on keypoints per call (cv::ORB nfeatures)
+ *  @param[in] fast_threshold FAST threshold (OpenCV default 20)
+ *  @param[out] out          new extractor; destroy with mmm_cv_orb_destroy
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: the extractor (at init only). */
+MMM_NODISCARD mmm_status_t mmm_cv_orb_create(uint32_t max_features, int fast_threshold,
+                                             mmm_cv_orb_t **out);
+
+/** Destroy an extractor (NULL is fine). */
+void mmm_cv_orb_destroy(mmm_cv_orb_t *orb);
+
+/** Detect ORB keypoints and compute 32-byte descriptors in a gray (or BGR) image, optionally
+ *  only inside the rectangle roi_xywh (px; NULL = whole image).
+ *  @param[in]  img        view; borrowed
+ *  @param[in]  roi_xywh   x, y, w, h in px or NULL; clipped to the image
+ *  @param[out] desc       cap * 32 bytes, caller-owned; row k = descriptor k
+ *  @param[out] xy_px      cap * 2 floats (keypoint x, y) or NULL
+ *  @param[in]  cap        capacity of desc/xy in keypoints (extra keypoints are dropped,
+ *                         strongest kept)
+ *  @param[out] out_n      number written
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: OpenCV scratch inside the call. */
+MMM_NODISCARD mmm_status_t mmm_cv_orb_compute(mmm_cv_orb_t *orb, const mmm_img_u8_t *img,
+                                              const int32_t *roi_xywh, uint8_t *desc, float *xy_px,
+                                              uint32_t cap, uint32_t *out_n);
+
+/* ---- end orb -------------------------------------------------------------------------- */
+
 #ifdef __cplusplus
 }
 #endif
