@@ -210,73 +210,100 @@ mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err, size_t e
         seterr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
         return MMM_E_IO;
     }
-    uint8_t hdr[MMM_MAP_HEADER_BYTES];
-    size_t got = fread(hdr, 1, sizeof hdr, f);
-    if (got < sizeof hdr) {
-        fclose(f);
-        seterr(err, errlen, "%s: truncated at offset %zu: the header needs %d bytes", path, got,
+    size_t cap = 1 << 16, len = 0;
+    uint8_t *buf = malloc(cap);
+    while (buf) {
+        size_t got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (len < cap)
+            break;
+        if (cap >= ((size_t)1 << 31) + MMM_MAP_HEADER_BYTES + 1)
+            break; /* larger than any valid map: parse refuses it */
+        uint8_t *nb = realloc(buf, cap * 2);
+        if (!nb) {
+            free(buf);
+            buf = NULL;
+            break;
+        }
+        buf = nb;
+        cap *= 2;
+    }
+    int rerr = ferror(f);
+    fclose(f);
+    if (!buf)
+        return MMM_E_NOMEM;
+    if (rerr) {
+        free(buf);
+        seterr(err, errlen, "%s: read error", path);
+        return MMM_E_IO;
+    }
+    char why[400];
+    mmm_status_t st = mmm_map_parse(buf, len, out, why, sizeof why);
+    free(buf);
+    if (st != MMM_OK)
+        seterr(err, errlen, "%s: %s", path, why);
+    return st;
+}
+
+mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, char *err,
+                           size_t errlen)
+{
+    if (!file || !out)
+        return MMM_E_INVAL;
+    *out = NULL;
+    if (len < MMM_MAP_HEADER_BYTES) {
+        seterr(err, errlen, "truncated at offset %zu: the header needs %d bytes", len,
                MMM_MAP_HEADER_BYTES);
         return MMM_E_DECODE;
     }
+    const uint8_t *hdr = file;
     if (memcmp(hdr, k_magic, 8) != 0) {
-        fclose(f);
-        seterr(err, errlen, "%s: offset 0: not an mmm map file (bad magic)", path);
+        seterr(err, errlen, "offset 0: not an mmm map file (bad magic)");
         return MMM_E_DECODE;
     }
     uint64_t n = get_be(hdr + 8, 8);
     uint32_t crc = (uint32_t)get_be(hdr + 16, 4);
     if (n > ((uint64_t)1 << 31)) {
-        fclose(f);
-        seterr(err, errlen, "%s: offset 8: payload length %llu is implausible", path,
-               (unsigned long long)n);
+        seterr(err, errlen, "offset 8: payload length %llu is implausible", (unsigned long long)n);
         return MMM_E_DECODE;
     }
-    uint8_t *buf = malloc((size_t)n + 1);
-    if (!buf) {
-        fclose(f);
-        return MMM_E_NOMEM;
-    }
-    got = fread(buf, 1, (size_t)n + 1, f);
-    fclose(f);
+    size_t got = len - MMM_MAP_HEADER_BYTES;
     if (got != n) {
-        free(buf);
         if (got < n)
-            seterr(err, errlen, "%s: truncated at offset %zu: header promises %llu payload bytes",
-                   path, (size_t)MMM_MAP_HEADER_BYTES + got, (unsigned long long)n);
+            seterr(err, errlen, "truncated at offset %zu: header promises %llu payload bytes", len,
+                   (unsigned long long)n);
         else
-            seterr(err, errlen, "%s: offset %llu: trailing bytes after the payload", path,
+            seterr(err, errlen, "offset %llu: trailing bytes after the payload",
                    (unsigned long long)(n + MMM_MAP_HEADER_BYTES));
         return MMM_E_DECODE;
     }
+    const uint8_t *buf = file + MMM_MAP_HEADER_BYTES;
     if (mmm_crc32(0, buf, (size_t)n) != crc) {
-        free(buf);
-        seterr(err, errlen, "%s: offset %d: checksum mismatch (corrupt file)", path,
-               MMM_MAP_HEADER_BYTES);
+        seterr(err, errlen, "offset %d: checksum mismatch (corrupt file)", MMM_MAP_HEADER_BYTES);
         return MMM_E_DECODE;
     }
     mmm_map_t *map = calloc(1, sizeof *map);
-    if (!map) {
-        free(buf);
+    if (!map)
         return MMM_E_NOMEM;
-    }
     int dec = mmm_msg_map_t_decode(buf, 0, (int)n, &map->m);
-    free(buf);
     if (dec != (int)n) {
+        if (dec >= 0)
+            mmm_msg_map_t_decode_cleanup(&map->m);
         free(map);
-        seterr(err, errlen, "%s: offset %d: payload is not an mmm_msg.map_t (foreign type or "
-               "corrupt encoding)", path, MMM_MAP_HEADER_BYTES);
+        seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t (foreign type or "
+               "corrupt encoding)", MMM_MAP_HEADER_BYTES);
         return MMM_E_DECODE;
     }
     char why[256];
     if (mmm_map_check(&map->m, why, sizeof why) != MMM_OK) {
         mmm_map_free(map);
-        seterr(err, errlen, "%s: inconsistent map: %s", path, why);
+        seterr(err, errlen, "inconsistent map: %s", why);
         return MMM_E_DECODE;
     }
     if (map->m.format_version != MMM_MAP_FORMAT_VERSION) {
         int v = map->m.format_version;
         mmm_map_free(map);
-        seterr(err, errlen, "%s: map format version %d, this build reads %d", path, v,
+        seterr(err, errlen, "map format version %d, this build reads %d", v,
                MMM_MAP_FORMAT_VERSION);
         return MMM_E_DECODE;
     }

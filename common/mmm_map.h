@@ -76,6 +76,12 @@ MMM_NODISCARD mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *
 MMM_NODISCARD mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err,
                                         size_t errlen);
 
+/** Parse and fully validate a map file held in memory (header + payload), as mmm_map_read.
+ *  @param[out] err  message naming the offending offset (may be NULL)
+ *  @return as mmm_map_read, without MMM_E_IO. Allocates: the map. */
+MMM_NODISCARD mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out,
+                                         char *err, size_t errlen);
+
 /** Release a map from mmm_map_read (NULL is fine). */
 void mmm_map_free(mmm_map_t *map);
 

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# mmm main job on the embedded default: sets up, builds, then runs the pipeline on a synthetic
+# route (map season and query season): mmm-synth -> mmm-mapper -> mmm-segment -> mmm-eval.
+#   tools/demo.sh [--frames N] [--query-season K] [--out DIR] [--no-setup]
+# Outputs go to out/demo/ (git-ignored); the Top-X table is printed on stdout.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+frames=600; qseason=3; out="$here/out/demo"; setup=1; detector=lcm
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --frames) frames=$2; shift ;;
+        --query-season) qseason=$2; shift ;;
+        --out) out=$2; shift ;;
+        --detector) detector=$2; shift ;;
+        --no-setup) setup=0 ;;
+        -h|--help) sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) echo "usage: tools/demo.sh [--frames N] [--query-season K] [--detector lcm|yolo] [--out DIR] [--no-setup]" >&2; exit 2 ;;
+    esac
+    shift
+done
+say() { printf 'mmm-demo: %s\n' "$*" >&2; }
+[ "$setup" = 1 ] && bash "$here/tools/setup.sh"
+cmake -S "$here" -B "$here/build" -G Ninja >/dev/null
+cmake --build "$here/build" -j "$(nproc 2>/dev/null || echo 2)"
+bin="$here/build/bin"
+mkdir -p "$out"
+need() { [ -x "$bin/$1" ] || { say "error: $bin/$1 was not built"; exit 1; }; }
+need mmm-synth; need mmm-mapper; need mmm-segment; need mmm-eval
+
+say "1/5 synthetic map run (season 0, $frames frames) and query run (season $qseason)"
+"$bin/mmm-synth" --frames "$frames" --season 0 --seed 1 -q -o "$out/map_run.lcmlog"
+"$bin/mmm-synth" --frames "$frames" --season "$qseason" --seed 1 -q -o "$out/query_run.lcmlog"
+say "2/5 mmm-mapper on the map run (detector: $detector)"
+if [ "$detector" = lcm ]; then dflags=(--detector lcm --boxes-channel BOXES_GT); else dflags=(--detector yolo --model "$here/models"); fi
+"$bin/mmm-mapper" --lcm-url "file://$out/map_run.lcmlog?speed=0" \
+    --out-url "file://$out/edges.lcmlog?mode=w" "${dflags[@]}" -q > "$out/mapper.json"
+say "3/5 mmm-segment: multicut -> minimal map segments"
+"$bin/mmm-segment" --edges "$out/edges.lcmlog" --camera "$out/map_run.lcmlog" \
+    -o "$out/map.mmmmap" --report "$out/report" -q > "$out/segment.json"
+say "4/5 mmm-vocab: full-map BOW baseline vocabulary"
+if [ -x "$bin/mmm-vocab" ]; then
+    "$bin/mmm-vocab" --map "$out/map.mmmmap" --map-log "$out/map_run.lcmlog" -o "$out/map.vocab" -q
+    vflags=(--vocab "$out/map.vocab")
+else vflags=(); fi
+say "5/5 mmm-eval: Top-X table (map season 0 -> query season $qseason)"
+"$bin/mmm-eval" --map "$out/map.mmmmap" --map-log "$out/map_run.lcmlog" \
+    --query-log "$out/query_run.lcmlog" "${vflags[@]}" --report "$out/eval"
+say "done: outputs in $out"
