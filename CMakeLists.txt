@@ -5,6 +5,7 @@ include(CTest)
 include(GNUInstallDirs)
 
 option(MMM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(MMM_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang)" OFF)
 option(MMM_WERROR "Treat warnings in our code as errors" ON)
 
 set(CMAKE_C_STANDARD 11)
@@ -21,6 +22,14 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 if(MMM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(MMM_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MMM_FUZZ needs clang: configure with CC=clang CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

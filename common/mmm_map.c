@@ -245,6 +245,63 @@ mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err, size_t e
     return st;
 }
 
+/* Walk the LCM encoding of map_t (layout of lcmtypes/map_t.lcm, big-endian, after the 8-byte
+ * fingerprint) and check every array count against the bytes that remain, so the generated
+ * decoder never allocates for counts the payload cannot hold. Returns the failing offset in
+ * *bad_off (payload-relative). */
+typedef struct scan {
+    const uint8_t *p;
+    size_t len, off;
+    int ok;
+} scan_t;
+
+static void sc_skip(scan_t *s, uint64_t bytes)
+{
+    if (!s->ok || bytes > s->len - s->off)
+        s->ok = 0;
+    else
+        s->off += (size_t)bytes;
+}
+
+static int64_t sc_count(scan_t *s)
+{
+    if (!s->ok || s->len - s->off < 4) {
+        s->ok = 0;
+        return 0;
+    }
+    int32_t v = (int32_t)get_be(s->p + s->off, 4);
+    s->off += 4;
+    if (v < 0)
+        s->ok = 0;
+    return v;
+}
+
+static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off)
+{
+    scan_t s = {p, len, 0, 1};
+    sc_skip(&s, 8 + 8 + 4 + 4 + 4 + 8 + 8); /* fingerprint .. spacing_m */
+    int64_t ni = sc_count(&s);
+    sc_skip(&s, (uint64_t)ni * (8 + 8 + 8 + 8 + 4));
+    int64_t nc = sc_count(&s);
+    sc_skip(&s, 4); /* class_bits */
+    int64_t ne = sc_count(&s);
+    int64_t pb = sc_count(&s);
+    sc_skip(&s, (uint64_t)pb);
+    sc_skip(&s, (uint64_t)ne * 8);
+    sc_skip(&s, (uint64_t)nc * 8);
+    int64_t ninv = sc_count(&s);
+    sc_skip(&s, (uint64_t)ninv * 4);
+    sc_skip(&s, (uint64_t)nc * 4);
+    int64_t nd = sc_count(&s);
+    sc_skip(&s, (uint64_t)nd * 32);
+    int64_t dim = sc_count(&s);
+    int64_t np = sc_count(&s);
+    sc_skip(&s, (uint64_t)np * 4);
+    sc_skip(&s, (uint64_t)np * (uint64_t)dim * 4);
+    *bad_off = s.off;
+    return s.ok && s.off == len;
+}
+
 mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, char *err,
                            size_t errlen)
 {
@@ -280,6 +337,12 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
     const uint8_t *buf = file + MMM_MAP_HEADER_BYTES;
     if (mmm_crc32(0, buf, (size_t)n) != crc) {
         seterr(err, errlen, "offset %d: checksum mismatch (corrupt file)", MMM_MAP_HEADER_BYTES);
+        return MMM_E_DECODE;
+    }
+    size_t bad_off = 0;
+    if (!map_prescan(buf, (size_t)n, &bad_off)) {
+        seterr(err, errlen, "offset %zu: payload is not a well-formed mmm_msg.map_t (a count "
+               "exceeds the bytes that follow, or trailing bytes)", MMM_MAP_HEADER_BYTES + bad_off);
         return MMM_E_DECODE;
     }
     mmm_map_t *map = calloc(1, sizeof *map);
