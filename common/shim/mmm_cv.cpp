@@ -5,6 +5,10 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp> // klt
+#include <opencv2/dnn.hpp>            // dnn
+#include <cmath>  // klt
+#include <cstdio> // dnn
 
 #include <algorithm>
 #include <cstdlib>
@@ -323,5 +327,832 @@ mmm_status_t mmm_cv_orb_compute(mmm_cv_orb_t *o, const mmm_img_u8_t *img, const 
 }
 
 /* ---- end orb ------------------------------------------------------------------------- */
+
+/* ---- import ------------------------------------------------------------------------- */
+
+mmm_status_t mmm_cv_imread_native(const char *path, mmm_img_u8_mut_t *out)
+{
+    try {
+        if (!path || !out)
+            return MMM_E_INVAL;
+        cv::Mat m = cv::imread(path, cv::IMREAD_ANYCOLOR);
+        if (m.empty())
+            return MMM_E_IO;
+        if (m.depth() != CV_8U) { // IMREAD_ANYCOLOR without ANYDEPTH gives 8 bit; be safe
+            cv::Mat m8;
+            double scale = m.depth() == CV_16U ? 1.0 / 256.0
+                         : (m.depth() == CV_32F || m.depth() == CV_64F) ? 255.0 : 1.0;
+            m.convertTo(m8, CV_8U, scale);
+            m = m8;
+        }
+        cv::Mat c;
+        uint32_t channels;
+        if (m.channels() == 1) {
+            c = m;
+            channels = 1;
+        } else if (m.channels() == 3) {
+            c = m;
+            channels = 3;
+        } else if (m.channels() == 4) {
+            cv::cvtColor(m, c, cv::COLOR_BGRA2BGR);
+            channels = 3;
+        } else {
+            return MMM_E_IO;
+        }
+        size_t stride = (size_t)c.cols * channels;
+        uint8_t *p = (uint8_t *)std::malloc(stride * (size_t)c.rows);
+        if (!p)
+            return MMM_E_NOMEM;
+        cv::Mat dst(c.rows, c.cols, cv_type(channels), p, stride);
+        c.copyTo(dst);
+        out->width = (uint32_t)c.cols;
+        out->height = (uint32_t)c.rows;
+        out->stride = (uint32_t)stride;
+        out->channels = channels;
+        out->data = p;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end import --------------------------------------------------------------------- */
+
+/* ---- synth --------------------------------------------------------------------------- */
+
+struct mmm_cv_synth {
+    uint32_t width, height;
+    cv::Mat tex_roi, mask_roi, blur_tmp;
+    std::vector<uint8_t> jpeg;
+    std::vector<int> jpeg_params;
+};
+
+static bool synth_view_ok(const mmm_img_u8_t *v)
+{
+    return v && v->data && v->width && v->height && (v->channels == 1 || v->channels == 3) &&
+           v->stride >= v->width * v->channels;
+}
+
+static bool synth_view_ok_mut(const mmm_img_u8_mut_t *v)
+{
+    return v && v->data && v->width && v->height && (v->channels == 1 || v->channels == 3) &&
+           v->stride >= v->width * v->channels;
+}
+
+mmm_status_t mmm_cv_synth_create(uint32_t width, uint32_t height, mmm_cv_synth_t **out)
+{
+    try {
+        if (!out || width == 0 || height == 0 || width > 8192 || height > 8192)
+            return MMM_E_INVAL;
+        *out = nullptr;
+        mmm_cv_synth_t *s = new mmm_cv_synth_t();
+        s->width = width;
+        s->height = height;
+        s->tex_roi.create((int)height, (int)width, CV_8UC3);
+        s->mask_roi.create((int)height, (int)width, CV_8UC1);
+        s->blur_tmp.create((int)height, (int)width, CV_8UC3);
+        s->jpeg.reserve((size_t)width * height * 3 / 2 + 4096);
+        *out = s;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        return MMM_E_NOMEM;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_synth_destroy(mmm_cv_synth_t *s)
+{
+    try {
+        delete s;
+    } catch (...) {
+    }
+}
+
+mmm_status_t mmm_cv_synth_warp(mmm_cv_synth_t *s, const mmm_img_u8_t *tex, const mmm_img_u8_t *mask,
+                               const double H[9], const int32_t roi[4], mmm_img_u8_mut_t *frame)
+{
+    try {
+        if (!s || !synth_view_ok(tex) || tex->channels != 3 || !H || !roi ||
+            !synth_view_ok_mut(frame) || frame->channels != 3)
+            return MMM_E_INVAL;
+        if (mask && (!synth_view_ok(mask) || mask->channels != 1 || mask->width != tex->width ||
+                     mask->height != tex->height))
+            return MMM_E_INVAL;
+        if (roi[2] <= 0 || roi[3] <= 0 || roi[0] < 0 || roi[1] < 0 ||
+            (int64_t)roi[0] + roi[2] > (int64_t)frame->width ||
+            (int64_t)roi[1] + roi[3] > (int64_t)frame->height)
+            return MMM_E_INVAL;
+        cv::Mat f((int)frame->height, (int)frame->width, CV_8UC3, frame->data, frame->stride);
+        cv::Mat dst = f(cv::Rect(roi[0], roi[1], roi[2], roi[3]));
+        cv::Mat t((int)tex->height, (int)tex->width, CV_8UC3, const_cast<uint8_t *>(tex->data),
+                  tex->stride);
+        // Shift the homography so that it lands in roi coordinates.
+        cv::Matx33d Hm(H[0], H[1], H[2], H[3], H[4], H[5], H[6], H[7], H[8]);
+        cv::Matx33d T(1, 0, -roi[0], 0, 1, -roi[1], 0, 0, 1);
+        cv::Matx33d Hr = T * Hm;
+        if (!mask) {
+            cv::warpPerspective(t, dst, cv::Mat(Hr), dst.size(), cv::INTER_LINEAR,
+                                cv::BORDER_TRANSPARENT);
+            return MMM_OK;
+        }
+        cv::Mat m((int)mask->height, (int)mask->width, CV_8UC1, const_cast<uint8_t *>(mask->data),
+                  mask->stride);
+        if (s->tex_roi.rows < roi[3] || s->tex_roi.cols < roi[2]) {
+            s->tex_roi.create(std::max(roi[3], s->tex_roi.rows), std::max(roi[2], s->tex_roi.cols), CV_8UC3);
+            s->mask_roi.create(s->tex_roi.rows, s->tex_roi.cols, CV_8UC1);
+        }
+        cv::Mat tr = s->tex_roi(cv::Rect(0, 0, roi[2], roi[3]));
+        cv::Mat mr = s->mask_roi(cv::Rect(0, 0, roi[2], roi[3]));
+        cv::warpPerspective(t, tr, cv::Mat(Hr), tr.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+        cv::warpPerspective(m, mr, cv::Mat(Hr), mr.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+                            cv::Scalar(0));
+        tr.copyTo(dst, mr);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_synth_fill_poly_u16(uint16_t *map, uint32_t width, uint32_t height,
+                                        uint32_t stride_px, const float *xy_px, uint32_t n,
+                                        uint16_t value)
+{
+    try {
+        if (!map || !xy_px || width == 0 || height == 0 || stride_px < width || n < 3 || n > 16)
+            return MMM_E_INVAL;
+        cv::Mat m((int)height, (int)width, CV_16UC1, map, (size_t)stride_px * 2);
+        cv::Point pts[16];
+        const int shift = 4; // sub-pixel vertices, 1/16 px
+        for (uint32_t i = 0; i < n; i++) {
+            float x = xy_px[2 * i], y = xy_px[2 * i + 1];
+            if (!(x > -1e6f && x < 1e6f && y > -1e6f && y < 1e6f))
+                return MMM_E_INVAL;
+            pts[i] = cv::Point((int)std::lround(x * 16.0f), (int)std::lround(y * 16.0f));
+        }
+        cv::fillConvexPoly(m, pts, (int)n, cv::Scalar(value), cv::LINE_8, shift);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_synth_blur(mmm_cv_synth_t *s, mmm_img_u8_mut_t *img, double sigma_px)
+{
+    try {
+        if (!s || !synth_view_ok_mut(img) || !(sigma_px > 0.0) || sigma_px > 50.0 ||
+            img->width > s->width || img->height > s->height)
+            return MMM_E_INVAL;
+        int type = img->channels == 1 ? CV_8UC1 : CV_8UC3;
+        cv::Mat m((int)img->height, (int)img->width, type, img->data, img->stride);
+        if (s->blur_tmp.type() != type)
+            s->blur_tmp.create((int)s->height, (int)s->width, type);
+        cv::Mat tmp = s->blur_tmp(cv::Rect(0, 0, (int)img->width, (int)img->height));
+        int k = 2 * (int)std::ceil(2.5 * sigma_px) + 1;
+        cv::GaussianBlur(m, tmp, cv::Size(k, k), sigma_px, sigma_px, cv::BORDER_REFLECT_101);
+        tmp.copyTo(m);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_synth_text(mmm_img_u8_mut_t *img, const char *text, int32_t x, int32_t y,
+                               double height_px, const uint8_t *colour, int32_t thickness)
+{
+    try {
+        if (!synth_view_ok_mut(img) || !text || !colour || !(height_px > 0.0) || thickness < 1)
+            return MMM_E_INVAL;
+        int type = img->channels == 1 ? CV_8UC1 : CV_8UC3;
+        cv::Mat m((int)img->height, (int)img->width, type, img->data, img->stride);
+        cv::Scalar c = img->channels == 1 ? cv::Scalar(colour[0])
+                                          : cv::Scalar(colour[0], colour[1], colour[2]);
+        // FONT_HERSHEY_SIMPLEX has a cap height of about 22 px at scale 1.
+        double scale = height_px / 22.0;
+        cv::putText(m, text, cv::Point(x, y), cv::FONT_HERSHEY_SIMPLEX, scale, c, thickness,
+                    cv::LINE_AA);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_synth_encode_jpeg(mmm_cv_synth_t *s, const mmm_img_u8_t *img, int quality,
+                                      uint8_t *buf, size_t cap, size_t *out_len)
+{
+    try {
+        if (!s || !synth_view_ok(img) || quality < 1 || quality > 100 || !buf || !out_len)
+            return MMM_E_INVAL;
+        int type = img->channels == 1 ? CV_8UC1 : CV_8UC3;
+        cv::Mat m((int)img->height, (int)img->width, type, const_cast<uint8_t *>(img->data),
+                  img->stride);
+        s->jpeg_params.assign({cv::IMWRITE_JPEG_QUALITY, quality});
+        s->jpeg.clear();
+        if (!cv::imencode(".jpg", m, s->jpeg, s->jpeg_params))
+            return MMM_E_BACKEND;
+        if (s->jpeg.size() > cap)
+            return MMM_E_FULL;
+        std::memcpy(buf, s->jpeg.data(), s->jpeg.size());
+        *out_len = s->jpeg.size();
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_count_corners(const mmm_img_u8_t *img, uint32_t max_corners, double quality,
+                                  double min_dist_px, uint32_t *out_n)
+{
+    try {
+        if (!synth_view_ok(img) || max_corners == 0 || !(quality > 0.0) || quality >= 1.0 ||
+            min_dist_px < 0.0 || !out_n)
+            return MMM_E_INVAL;
+        int type = img->channels == 1 ? CV_8UC1 : CV_8UC3;
+        cv::Mat m((int)img->height, (int)img->width, type, const_cast<uint8_t *>(img->data),
+                  img->stride);
+        cv::Mat g;
+        if (img->channels == 3)
+            cv::cvtColor(m, g, cv::COLOR_BGR2GRAY);
+        else
+            g = m;
+        std::vector<cv::Point2f> pts;
+        cv::goodFeaturesToTrack(g, pts, (int)max_corners, quality, min_dist_px);
+        *out_n = (uint32_t)pts.size();
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end synth ----------------------------------------------------------------------- */
+
+/* ---- klt ----------------------------------------------------------------------------- */
+
+enum { KLT_MAX_LEVELS = 9 };
+
+struct mmm_cv_klt {
+    mmm_cv_klt_params_t p;
+    cv::Mat back[2][KLT_MAX_LEVELS]; // bordered level storage at max size, per pyramid
+    std::vector<cv::Mat> pyr[2];     // level views (ROIs of back) for the current size
+    int cur;                         // index of the current pyramid
+    int have[2];                     // pyramid holds a frame
+    int w[2], h[2];                  // frame size in each pyramid
+    cv::Mat mask_back;               // detection mask storage at max size
+    std::vector<cv::Point2f> pin, pout, pback, corners;
+    std::vector<uchar> st, stb;
+    std::vector<float> err, errb;
+    cv::TermCriteria crit;
+};
+
+static int klt_nlevels(const mmm_cv_klt_params_t *p, int w, int h)
+{
+    // Same stopping rule as cv::buildOpticalFlowPyramid: a level exists while it is larger
+    // than the window.
+    int n = 1;
+    int lw = w, lh = h;
+    while (n <= (int)p->levels) {
+        int nw = (lw + 1) / 2, nh = (lh + 1) / 2;
+        if (nw <= (int)p->win_px || nh <= (int)p->win_px)
+            break;
+        lw = nw;
+        lh = nh;
+        n++;
+    }
+    return n;
+}
+
+static void klt_build(mmm_cv_klt_t *k, int slot, const cv::Mat &img)
+{
+    const int win = (int)k->p.win_px;
+    const int n = klt_nlevels(&k->p, img.cols, img.rows);
+    std::vector<cv::Mat> &pyr = k->pyr[slot];
+    pyr.resize((size_t)n); // capacity reserved at create
+    int lw = img.cols, lh = img.rows;
+    for (int l = 0; l < n; l++) {
+        cv::Mat temp = k->back[slot][l](cv::Rect(0, 0, lw + 2 * win, lh + 2 * win));
+        cv::Mat lvl = temp(cv::Rect(win, win, lw, lh));
+        if (l == 0) {
+            cv::copyMakeBorder(img, temp, win, win, win, win, cv::BORDER_REFLECT_101);
+        } else {
+            cv::pyrDown(pyr[(size_t)l - 1], lvl, cv::Size(lw, lh));
+            cv::copyMakeBorder(lvl, temp, win, win, win, win,
+                               cv::BORDER_REFLECT_101 | cv::BORDER_ISOLATED);
+        }
+        pyr[(size_t)l] = lvl;
+        lw = (lw + 1) / 2;
+        lh = (lh + 1) / 2;
+    }
+}
+
+mmm_status_t mmm_cv_klt_create(const mmm_cv_klt_params_t *p, mmm_cv_klt_t **out)
+{
+    mmm_cv_klt_t *k = nullptr;
+    try {
+        if (!p || !out || p->max_width_px == 0 || p->max_height_px == 0 ||
+            p->max_width_px > 16384 || p->max_height_px > 16384 || p->win_px < 5 ||
+            p->win_px % 2 == 0 || p->levels >= KLT_MAX_LEVELS || p->max_iters == 0 ||
+            !(p->eps > 0) || !(p->min_eig >= 0) || p->max_points == 0 || p->max_corners == 0 ||
+            !(p->quality > 0 && p->quality < 1) || !(p->min_distance_px >= 0) || p->block_px < 3)
+            return MMM_E_INVAL;
+        k = new mmm_cv_klt_t();
+        k->p = *p;
+        const int win = (int)p->win_px;
+        for (int s = 0; s < 2; s++) {
+            int lw = (int)p->max_width_px, lh = (int)p->max_height_px;
+            for (int l = 0; l <= (int)p->levels; l++) {
+                k->back[s][l].create(lh + 2 * win, lw + 2 * win, CV_8UC1);
+                k->back[s][l].setTo(0);
+                lw = (lw + 1) / 2;
+                lh = (lh + 1) / 2;
+            }
+            k->pyr[s].reserve(KLT_MAX_LEVELS);
+            k->have[s] = 0;
+            k->w[s] = k->h[s] = 0;
+        }
+        k->cur = 0;
+        k->mask_back.create((int)p->max_height_px, (int)p->max_width_px, CV_8UC1);
+        k->pin.reserve(p->max_points);
+        k->pout.reserve(p->max_points);
+        k->pback.reserve(p->max_points);
+        k->st.reserve(p->max_points);
+        k->stb.reserve(p->max_points);
+        k->err.reserve(p->max_points);
+        k->errb.reserve(p->max_points);
+        k->corners.reserve((size_t)p->max_corners + 1);
+        k->crit = cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                                   (int)p->max_iters, (double)p->eps);
+        *out = k;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        delete k;
+        return MMM_E_NOMEM;
+    } catch (...) {
+        delete k;
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_klt_destroy(mmm_cv_klt_t *k)
+{
+    try {
+        delete k;
+    } catch (...) {
+    }
+}
+
+void mmm_cv_klt_reset(mmm_cv_klt_t *k)
+{
+    if (!k)
+        return;
+    k->have[0] = k->have[1] = 0;
+}
+
+mmm_status_t mmm_cv_klt_push(mmm_cv_klt_t *k, const mmm_img_u8_t *gray)
+{
+    try {
+        if (!k || !view_ok(gray) || gray->channels != 1)
+            return MMM_E_INVAL;
+        if (gray->width > k->p.max_width_px || gray->height > k->p.max_height_px)
+            return MMM_E_FULL;
+        int next = 1 - k->cur;
+        klt_build(k, next, wrap(gray));
+        k->have[next] = 1;
+        k->w[next] = (int)gray->width;
+        k->h[next] = (int)gray->height;
+        k->cur = next;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+int mmm_cv_klt_can_track(const mmm_cv_klt_t *k)
+{
+    if (!k)
+        return 0;
+    int c = k->cur, p = 1 - k->cur;
+    return k->have[c] && k->have[p] && k->w[c] == k->w[p] && k->h[c] == k->h[p];
+}
+
+mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, const float *prev_xy, uint32_t n,
+                              float *next_xy, float *fb_px, uint8_t *ok)
+{
+    try {
+        if (!k || (n && (!prev_xy || !next_xy || !fb_px || !ok)) || n > k->p.max_points ||
+            !mmm_cv_klt_can_track(k))
+            return MMM_E_INVAL;
+        if (n == 0)
+            return MMM_OK;
+        const int c = k->cur, pv = 1 - k->cur;
+        const cv::Size win((int)k->p.win_px, (int)k->p.win_px);
+        const int maxlvl = (int)k->pyr[c].size() - 1;
+        k->pin.resize(n);
+        for (uint32_t i = 0; i < n; i++)
+            k->pin[i] = cv::Point2f(prev_xy[2 * i], prev_xy[2 * i + 1]);
+        cv::calcOpticalFlowPyrLK(k->pyr[pv], k->pyr[c], k->pin, k->pout, k->st, k->err, win,
+                                 maxlvl, k->crit, 0, (double)k->p.min_eig);
+        k->pback.resize(n);
+        cv::calcOpticalFlowPyrLK(k->pyr[c], k->pyr[pv], k->pout, k->pback, k->stb, k->errb, win,
+                                 maxlvl, k->crit, 0, (double)k->p.min_eig);
+        for (uint32_t i = 0; i < n; i++) {
+            next_xy[2 * i] = k->pout[i].x;
+            next_xy[2 * i + 1] = k->pout[i].y;
+            const bool good = k->st[i] && k->stb[i];
+            ok[i] = good ? 1 : 0;
+            if (good) {
+                float dx = k->pback[i].x - k->pin[i].x, dy = k->pback[i].y - k->pin[i].y;
+                fb_px[i] = std::sqrt(dx * dx + dy * dy);
+            } else {
+                fb_px[i] = INFINITY;
+            }
+        }
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_klt_detect(mmm_cv_klt_t *k, const float *avoid_xy, uint32_t navoid,
+                               uint32_t max_new, float *out_xy, uint32_t *out_n)
+{
+    try {
+        if (!k || !out_n || (navoid && !avoid_xy) || max_new > k->p.max_corners ||
+            !k->have[k->cur] || (max_new && !out_xy))
+            return MMM_E_INVAL;
+        *out_n = 0;
+        if (max_new == 0)
+            return MMM_OK;
+        const int c = k->cur;
+        const int w = k->w[c], h = k->h[c];
+        cv::Mat mask = k->mask_back(cv::Rect(0, 0, w, h));
+        mask.setTo(cv::Scalar(255));
+        const int rad = (int)std::lround(k->p.min_distance_px);
+        for (uint32_t i = 0; i < navoid; i++) {
+            cv::Point pt((int)std::lround(avoid_xy[2 * i]), (int)std::lround(avoid_xy[2 * i + 1]));
+            if (rad > 0)
+                cv::circle(mask, pt, rad, cv::Scalar(0), cv::FILLED);
+            else if (pt.x >= 0 && pt.y >= 0 && pt.x < w && pt.y < h)
+                mask.at<uchar>(pt) = 0;
+        }
+        cv::goodFeaturesToTrack(k->pyr[c][0], k->corners, (int)max_new, (double)k->p.quality,
+                                (double)k->p.min_distance_px, mask, (int)k->p.block_px, false,
+                                0.04);
+        uint32_t m = (uint32_t)std::min<size_t>(k->corners.size(), max_new);
+        for (uint32_t i = 0; i < m; i++) {
+            out_xy[2 * i] = k->corners[i].x;
+            out_xy[2 * i + 1] = k->corners[i].y;
+        }
+        *out_n = m;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_set_threads(int n)
+{
+    try {
+        cv::setNumThreads(n);
+    } catch (...) {
+    }
+}
+
+mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
+                                   const mmm_cv_klt_params_t *p, uint32_t max_tracks,
+                                   uint32_t refill_min_free, float fb_max_px, double *out_ms,
+                                   double *out_tracks_mean)
+{
+    try {
+        if (!frames || !p || !out_ms || !out_tracks_mean || n == 0 || max_tracks == 0)
+            return MMM_E_INVAL;
+        const cv::Size win((int)p->win_px, (int)p->win_px);
+        const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                                    (int)p->max_iters, (double)p->eps);
+        std::vector<cv::Mat> prev, next;
+        std::vector<cv::Point2f> pts, fwd, bwd, corners, keep;
+        std::vector<uchar> st, stb;
+        std::vector<float> err, errb;
+        cv::Mat mask;
+        double live_sum = 0;
+        const int64 t0 = cv::getTickCount();
+        for (uint32_t f = 0; f < n; f++) {
+            cv::Mat img = wrap(&frames[f]);
+            cv::buildOpticalFlowPyramid(img, next, win, (int)p->levels, false);
+            if (!prev.empty() && !pts.empty()) {
+                cv::calcOpticalFlowPyrLK(prev, next, pts, fwd, st, err, win, (int)p->levels, crit,
+                                         0, (double)p->min_eig);
+                cv::calcOpticalFlowPyrLK(next, prev, fwd, bwd, stb, errb, win, (int)p->levels,
+                                         crit, 0, (double)p->min_eig);
+                keep.clear();
+                for (size_t i = 0; i < pts.size(); i++) {
+                    const cv::Point2f &q = fwd[i];
+                    if (!st[i] || !stb[i] || q.x < 0 || q.y < 0 || q.x > img.cols - 1 ||
+                        q.y > img.rows - 1 || cv::norm(bwd[i] - pts[i]) > fb_max_px)
+                        continue;
+                    keep.push_back(q);
+                }
+                pts.swap(keep);
+            }
+            size_t nfree = max_tracks - pts.size();
+            if (nfree >= refill_min_free) {
+                mask.create(img.size(), CV_8UC1);
+                mask.setTo(cv::Scalar(255));
+                for (const cv::Point2f &q : pts)
+                    cv::circle(mask, cv::Point((int)std::lround(q.x), (int)std::lround(q.y)),
+                               (int)std::lround(p->min_distance_px), cv::Scalar(0), cv::FILLED);
+                int want = (int)std::min<size_t>(nfree, p->max_corners);
+                cv::goodFeaturesToTrack(img, corners, want, (double)p->quality,
+                                        (double)p->min_distance_px, mask, (int)p->block_px,
+                                        false, 0.04);
+                pts.insert(pts.end(), corners.begin(), corners.end());
+            }
+            live_sum += (double)pts.size();
+            std::swap(prev, next);
+        }
+        *out_ms = (double)(cv::getTickCount() - t0) * 1000.0 / cv::getTickFrequency();
+        *out_tracks_mean = live_sum / n;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end klt ------------------------------------------------------------------------- */
+
+/* ---- dnn ----------------------------------------------------------------------------- */
+
+struct mmm_cv_dnn {
+    cv::dnn::Net net;
+    std::vector<cv::String> out_names;
+    std::vector<cv::Mat> outs;
+    cv::Mat blob;
+    int input_px;
+    size_t max_dets;
+    std::vector<cv::Rect2d> cand;
+    std::vector<float> cand_score;
+    std::vector<int> cand_class;
+    std::vector<int> keep;
+};
+
+// Darknet weights: int32 major, minor, revision, then "seen" (int64 from version 0.2 on,
+// else int32), then the float parameters of every convolution and batch-norm layer. A
+// truncated or foreign weights file makes OpenCV read short without an error, so the size
+// is checked against the parameters the cfg asks for.
+static bool dnn_weights_size_ok(const char *path, const cv::dnn::Net &net)
+{
+    FILE *f = std::fopen(path, "rb");
+    if (!f)
+        return false;
+    int32_t ver[3] = {0, 0, 0};
+    bool ok = std::fread(ver, sizeof ver, 1, f) == 1;
+    long size = -1;
+    if (ok && std::fseek(f, 0, SEEK_END) == 0)
+        size = std::ftell(f);
+    std::fclose(f);
+    if (!ok || size < 0)
+        return false;
+    const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
+    size_t floats = 0;
+    for (const cv::String &name : net.getLayerNames()) {
+        cv::Ptr<cv::dnn::Layer> layer = net.getLayer(net.getLayerId(name));
+        if (layer->type != "Convolution" && layer->type != "BatchNorm")
+            continue;
+        for (const cv::Mat &b : layer->blobs)
+            floats += b.total();
+    }
+    return floats > 0 && (size_t)size == header + 4 * floats;
+}
+
+static bool dnn_readable(const char *path)
+{
+    FILE *f = std::fopen(path, "rb");
+    if (!f)
+        return false;
+    int c = std::fgetc(f);
+    std::fclose(f);
+    return c != EOF;
+}
+
+mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path, uint32_t input_px,
+                               uint32_t max_dets, mmm_cv_dnn_t **out)
+{
+    mmm_cv_dnn_t *d = nullptr;
+    try {
+        if (!cfg_path || !weights_path || !out || input_px < 32 || input_px > 4096 ||
+            input_px % 32 != 0 || max_dets == 0)
+            return MMM_E_INVAL;
+        if (!dnn_readable(cfg_path) || !dnn_readable(weights_path))
+            return MMM_E_IO;
+        d = new mmm_cv_dnn_t();
+        d->input_px = (int)input_px;
+        d->max_dets = max_dets;
+        try {
+            d->net = cv::dnn::readNetFromDarknet(cfg_path, weights_path);
+        } catch (const cv::Exception &) {
+            delete d;
+            return MMM_E_DECODE;
+        }
+        if (d->net.empty() || !dnn_weights_size_ok(weights_path, d->net)) {
+            delete d;
+            return MMM_E_DECODE;
+        }
+        d->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+        d->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+        d->out_names = d->net.getUnconnectedOutLayersNames();
+        d->cand.reserve(max_dets);
+        d->cand_score.reserve(max_dets);
+        d->cand_class.reserve(max_dets);
+        d->keep.reserve(max_dets);
+        // Warm-up on a blank frame: allocates the blobs once and proves the model runs.
+        cv::Mat blank((int)input_px, (int)input_px, CV_8UC3, cv::Scalar(0, 0, 0));
+        cv::dnn::blobFromImage(blank, d->blob, 1.0 / 255.0, cv::Size(d->input_px, d->input_px),
+                               cv::Scalar(), true, false, CV_32F);
+        try {
+            d->net.setInput(d->blob);
+            d->net.forward(d->outs, d->out_names);
+        } catch (const cv::Exception &) {
+            delete d;
+            return MMM_E_DECODE;
+        }
+        for (const cv::Mat &o : d->outs)
+            if (o.dims != 2 || o.cols < 5 || o.type() != CV_32F) {
+                delete d;
+                return MMM_E_DECODE;
+            }
+        *out = d;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        delete d;
+        return MMM_E_NOMEM;
+    } catch (...) {
+        delete d;
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_dnn_destroy(mmm_cv_dnn_t *d)
+{
+    try {
+        delete d;
+    } catch (...) {
+    }
+}
+
+mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float obj_thresh,
+                               float nms_iou, mmm_cv_det_t *out, uint32_t cap, uint32_t *out_n,
+                               uint32_t *out_over)
+{
+    try {
+        if (!d || !view_ok(bgr) || bgr->channels != 3 || !out_n || !out_over || (cap && !out) ||
+            !(obj_thresh >= 0) || !(nms_iou > 0 && nms_iou <= 1))
+            return MMM_E_INVAL;
+        *out_n = 0;
+        *out_over = 0;
+        cv::dnn::blobFromImage(wrap(bgr), d->blob, 1.0 / 255.0,
+                               cv::Size(d->input_px, d->input_px), cv::Scalar(), true, false,
+                               CV_32F);
+        d->net.setInput(d->blob);
+        d->net.forward(d->outs, d->out_names);
+        const double W = bgr->width, H = bgr->height;
+        d->cand.clear();
+        d->cand_score.clear();
+        d->cand_class.clear();
+        uint32_t over = 0;
+        for (const cv::Mat &o : d->outs) {
+            for (int r = 0; r < o.rows; r++) {
+                const float *row = o.ptr<float>(r);
+                const float obj = row[4];
+                if (!(obj >= obj_thresh))
+                    continue;
+                if (d->cand.size() >= d->max_dets) {
+                    over++;
+                    continue;
+                }
+                int best = -1;
+                float bestp = -1.0f;
+                for (int c = 5; c < o.cols; c++)
+                    if (row[c] > bestp) {
+                        bestp = row[c];
+                        best = c - 5;
+                    }
+                const double cw = row[2] * W, ch = row[3] * H;
+                d->cand.emplace_back(row[0] * W - cw / 2, row[1] * H - ch / 2, cw, ch);
+                d->cand_score.push_back(obj);
+                d->cand_class.push_back(best);
+            }
+        }
+        d->keep.clear();
+        if (!d->cand.empty())
+            cv::dnn::NMSBoxes(d->cand, d->cand_score, obj_thresh, nms_iou, d->keep);
+        uint32_t n = 0;
+        for (int idx : d->keep) {
+            if (n >= cap) {
+                over++;
+                continue;
+            }
+            const cv::Rect2d &b = d->cand[(size_t)idx];
+            out[n].x_px = (float)b.x;
+            out[n].y_px = (float)b.y;
+            out[n].w_px = (float)b.width;
+            out[n].h_px = (float)b.height;
+            out[n].score = d->cand_score[(size_t)idx];
+            out[n].class_id = d->cand_class[(size_t)idx];
+            n++;
+        }
+        *out_n = n;
+        *out_over = over;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end dnn ------------------------------------------------------------------------- */
+
+/* ---- draw ---------------------------------------------------------------------------- */
+
+static bool draw_ok(const mmm_img_u8_mut_t *v)
+{
+    return v && v->data && v->width > 0 && v->height > 0 && (v->channels == 1 || v->channels == 3) &&
+           v->stride >= v->width * v->channels;
+}
+
+static cv::Mat draw_wrap(mmm_img_u8_mut_t *v)
+{
+    return cv::Mat((int)v->height, (int)v->width, v->channels == 1 ? CV_8UC1 : CV_8UC3, v->data,
+                   v->stride);
+}
+
+static cv::Scalar draw_colour(const uint8_t *bgr)
+{
+    return cv::Scalar(bgr[0], bgr[1], bgr[2]);
+}
+
+mmm_status_t mmm_cv_draw_line(mmm_img_u8_mut_t *img, float x0, float y0, float x1, float y1,
+                              const uint8_t *bgr, int thickness)
+{
+    try {
+        if (!draw_ok(img) || !bgr || thickness < 1 || !std::isfinite(x0) || !std::isfinite(y0) ||
+            !std::isfinite(x1) || !std::isfinite(y1))
+            return MMM_E_INVAL;
+        cv::Mat m = draw_wrap(img);
+        const int sh = 4; // sub-pixel bits
+        cv::line(m, cv::Point((int)lround(x0 * 16), (int)lround(y0 * 16)),
+                 cv::Point((int)lround(x1 * 16), (int)lround(y1 * 16)), draw_colour(bgr), thickness,
+                 cv::LINE_AA, sh);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_draw_circle(mmm_img_u8_mut_t *img, float x, float y, float r,
+                                const uint8_t *bgr, int thickness)
+{
+    try {
+        if (!draw_ok(img) || !bgr || !(r >= 0) || !std::isfinite(x) || !std::isfinite(y))
+            return MMM_E_INVAL;
+        cv::Mat m = draw_wrap(img);
+        cv::circle(m, cv::Point((int)lround(x * 16), (int)lround(y * 16)), (int)lround(r * 16),
+                   draw_colour(bgr), thickness < 0 ? cv::FILLED : thickness, cv::LINE_AA, 4);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_draw_rect(mmm_img_u8_mut_t *img, float x, float y, float w, float h,
+                              const uint8_t *bgr, int thickness)
+{
+    try {
+        if (!draw_ok(img) || !bgr || !std::isfinite(x) || !std::isfinite(y) || !(w >= 0) ||
+            !(h >= 0))
+            return MMM_E_INVAL;
+        cv::Mat m = draw_wrap(img);
+        cv::rectangle(m, cv::Point((int)lround(x), (int)lround(y)),
+                      cv::Point((int)lround(x + w), (int)lround(y + h)), draw_colour(bgr),
+                      thickness < 0 ? cv::FILLED : thickness, cv::LINE_8);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_draw_text(mmm_img_u8_mut_t *img, float x, float y, const char *text,
+                              double scale, const uint8_t *bgr, int thickness)
+{
+    try {
+        if (!draw_ok(img) || !bgr || !text || !(scale > 0) || thickness < 1)
+            return MMM_E_INVAL;
+        cv::Mat m = draw_wrap(img);
+        cv::putText(m, text, cv::Point((int)lround(x), (int)lround(y)), cv::FONT_HERSHEY_SIMPLEX,
+                    scale, draw_colour(bgr), thickness, cv::LINE_AA);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end draw ------------------------------------------------------------------------ */
 
 } // extern "C"

@@ -113,6 +113,271 @@ MMM_NODISCARD mmm_status_t mmm_cv_orb_compute(mmm_cv_orb_t *orb, const mmm_img_u
 
 /* ---- end orb -------------------------------------------------------------------------- */
 
+/* ---- import ------------------------------------------------------------------------- */
+
+/** Read an image file keeping its colour layout, for the importers (tools only).
+ *  1-channel sources (PGM, gray TIFF/PNG ...) come back gray (channels = 1), everything else
+ *  as BGR (channels = 3; alpha dropped). Deeper samples (16 bit) are scaled to 8 bit.
+ *  @param[in]  path  file path; borrowed
+ *  @param[out] out   width/height/stride (tight: width * channels)/channels set; data is
+ *                    malloc'ed, release with free()
+ *  @return MMM_OK, MMM_E_IO (cannot read or decode), MMM_E_NOMEM, MMM_E_INVAL, MMM_E_BACKEND.
+ *  Allocates: the returned pixels (and OpenCV's decoder scratch). */
+MMM_NODISCARD mmm_status_t mmm_cv_imread_native(const char *path, mmm_img_u8_mut_t *out);
+
+/* ---- end import --------------------------------------------------------------------- */
+
+/* ---- klt: pyramidal Lucas-Kanade + Shi-Tomasi, buffers built once ------------------- */
+
+/** Opaque KLT backend state: two bordered image pyramids (previous and current frame), the
+ *  detection mask and the point scratch vectors, all sized at mmm_cv_klt_create. */
+typedef struct mmm_cv_klt mmm_cv_klt_t;
+
+/** Constants of the KLT backend (DESIGN 4.1). */
+typedef struct mmm_cv_klt_params {
+    uint32_t max_width_px;   /**< largest frame the pyramids hold, px */
+    uint32_t max_height_px;  /**< px */
+    uint32_t win_px;         /**< LK window side, px (odd, >= 5) */
+    uint32_t levels;         /**< pyramid levels above the base (OpenCV maxLevel), 0..8 */
+    uint32_t max_iters;      /**< LK iterations per level */
+    float eps;               /**< LK convergence, px */
+    float min_eig;           /**< LK minimum eigenvalue threshold (OpenCV minEigThreshold) */
+    uint32_t max_points;     /**< most points one mmm_cv_klt_track call takes */
+    uint32_t max_corners;    /**< most corners one mmm_cv_klt_detect call returns */
+    float quality;           /**< Shi-Tomasi qualityLevel, (0, 1) */
+    float min_distance_px;   /**< Shi-Tomasi minDistance and mask radius around live points, px */
+    uint32_t block_px;       /**< Shi-Tomasi block size, px (>= 3) */
+} mmm_cv_klt_params_t;
+
+/** Build the KLT backend with every buffer sized for the params.
+ *  @param[in]  p    params; copied
+ *  @param[out] out  new object; release with mmm_cv_klt_destroy
+ *  @return MMM_OK, MMM_E_INVAL (bad params), MMM_E_NOMEM, MMM_E_BACKEND.
+ *  Allocates: the object and its buffers (heap, inside the shim), once. */
+MMM_NODISCARD mmm_status_t mmm_cv_klt_create(const mmm_cv_klt_params_t *p, mmm_cv_klt_t **out);
+
+/** Release the object (NULL is a no-op). Allocates: never. */
+void mmm_cv_klt_destroy(mmm_cv_klt_t *k);
+
+/** Forget the previous frame (the next push starts a new sequence). Allocates: never. */
+void mmm_cv_klt_reset(mmm_cv_klt_t *k);
+
+/** Make `gray` the current frame: the old current pyramid becomes the previous one and the
+ *  new pyramid is built into the preallocated storage. A frame of another size than the
+ *  previous one forgets the previous frame.
+ *  @param[in] gray  1-channel view; borrowed; width/height <= the max of the params
+ *  @return MMM_OK, MMM_E_INVAL (NULL, not gray), MMM_E_FULL (larger than the capacity:
+ *          rejected, state unchanged), MMM_E_BACKEND.
+ *  Allocates: never in our code; OpenCV may use internal scratch. */
+MMM_NODISCARD mmm_status_t mmm_cv_klt_push(mmm_cv_klt_t *k, const mmm_img_u8_t *gray);
+
+/** 1 when a previous and a current frame of equal size are held (tracking is possible). */
+int mmm_cv_klt_can_track(const mmm_cv_klt_t *k);
+
+/** Track n points from the previous to the current frame (pyramidal LK), then back again.
+ *  @param[in]  prev_xy  2n floats (x, y) in the previous frame, px; borrowed
+ *  @param[in]  n        points, <= max_points
+ *  @param[out] next_xy  2n floats, the points in the current frame, px
+ *  @param[out] fb_px    n floats, forward-backward error, px (inf where LK failed)
+ *  @param[out] ok       n bytes, 1 where both LK passes succeeded
+ *  @return MMM_OK, MMM_E_INVAL (n > max_points, no frame pair, NULL), MMM_E_BACKEND.
+ *  Allocates: never in our code (point vectors reserved at create); OpenCV scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, const float *prev_xy, uint32_t n,
+                                            float *next_xy, float *fb_px, uint8_t *ok);
+
+/** Shi-Tomasi corners in the current frame, away from the given points (a disc of radius
+ *  min_distance_px around each is masked out), strongest first.
+ *  @param[in]  avoid_xy  2*navoid floats, px; borrowed (may be NULL when navoid == 0)
+ *  @param[in]  max_new   most corners wanted, <= max_corners
+ *  @param[out] out_xy    2*max_new floats, px
+ *  @param[out] out_n     corners written
+ *  @return MMM_OK, MMM_E_INVAL (no current frame, max_new > max_corners), MMM_E_BACKEND.
+ *  Allocates: never in our code; OpenCV scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_klt_detect(mmm_cv_klt_t *k, const float *avoid_xy,
+                                             uint32_t navoid, uint32_t max_new, float *out_xy,
+                                             uint32_t *out_n);
+
+/** Number of OpenCV worker threads (cv::setNumThreads; 0 = sequential, <0 = OpenCV default).
+ *  Process-wide OpenCV setting: tools call it once at start. Allocates: never. */
+void mmm_cv_set_threads(int n);
+
+/** Benchmark reference: the mapper's KLT work (pyramid, forward + backward LK, FB check,
+ *  border check, masked Shi-Tomasi refill up to max_tracks) done with bare OpenCV calls and
+ *  std::vector, no ids or slots, on n gray frames.
+ *  @param[in]  frames       n 1-channel views; borrowed
+ *  @param[in]  p            the same params as the mapper's tracker
+ *  @param[in]  max_tracks, refill_min_free, fb_max_px   as mmm_klt_config_t
+ *  @param[out] out_ms       total wall time, ms
+ *  @param[out] out_tracks_mean  live tracks per frame (mean)
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: freely (benchmarks only). */
+MMM_NODISCARD mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
+                                                 const mmm_cv_klt_params_t *p,
+                                                 uint32_t max_tracks, uint32_t refill_min_free,
+                                                 float fb_max_px, double *out_ms,
+                                                 double *out_tracks_mean);
+
+/* ---- end klt ------------------------------------------------------------------------- */
+
+/* ---- dnn: tiny YOLOv3 through OpenCV DNN, class-agnostic --------------------------- */
+
+/** Opaque network state: the net, its input blob and output tensors, NMS scratch. */
+typedef struct mmm_cv_dnn mmm_cv_dnn_t;
+
+/** One detection in the pixels of the input image (x, y = top-left corner). */
+typedef struct mmm_cv_det {
+    float x_px;   /**< left, px */
+    float y_px;   /**< top, px */
+    float w_px;   /**< px */
+    float h_px;   /**< px */
+    float score;  /**< objectness, [0, 1] */
+    int32_t class_id; /**< best class (argmax of the class columns), informative */
+} mmm_cv_det_t;
+
+/** Load a Darknet network (cfg + weights) once, and run it once on a blank image.
+ *  @param[in]  cfg_path, weights_path  files; borrowed
+ *  @param[in]  input_px   square network input side, px (multiple of 32)
+ *  @param[in]  max_dets   capacity of the candidate lists (before NMS)
+ *  @param[out] out        new object; release with mmm_cv_dnn_destroy
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_IO (a file cannot be read), MMM_E_DECODE (OpenCV
+ *          refused the model: corrupt cfg or weights), MMM_E_BACKEND.
+ *  Allocates: the network and its buffers (heap, inside the shim), once. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path,
+                                             uint32_t input_px, uint32_t max_dets,
+                                             mmm_cv_dnn_t **out);
+
+/** Release the network (NULL is a no-op). Allocates: never. */
+void mmm_cv_dnn_destroy(mmm_cv_dnn_t *d);
+
+/** Detect class-agnostic boxes: score = objectness (YOLO column 4) >= obj_thresh, then NMS
+ *  at nms_iou, strongest first, at most cap kept.
+ *  @param[in]  bgr        3-channel BGR view; borrowed
+ *  @param[out] out        cap entries
+ *  @param[out] out_n      boxes written
+ *  @param[out] out_over   boxes that survived NMS but did not fit in cap (or the candidate
+ *                         list), dropped
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND.
+ *  Allocates: never in our code; OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr,
+                                             float obj_thresh, float nms_iou, mmm_cv_det_t *out,
+                                             uint32_t cap, uint32_t *out_n, uint32_t *out_over);
+
+/* ---- end dnn ------------------------------------------------------------------------- */
+
+/* ---- synth: rendering helpers for the synthetic route world (tools/mmm_synth) -------- */
+
+/** Opaque renderer state (scratch images and encoder buffer reused every frame). */
+typedef struct mmm_cv_synth mmm_cv_synth_t;
+
+/** Create the renderer's scratch for frames of at most width x height px.
+ *  @param[in]  width, height  frame size, px (1..8192)
+ *  @param[out] out            new object; destroy with mmm_cv_synth_destroy
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_NOMEM, MMM_E_BACKEND.
+ *  Allocates: the object and its scratch (once). */
+MMM_NODISCARD mmm_status_t mmm_cv_synth_create(uint32_t width, uint32_t height,
+                                               mmm_cv_synth_t **out);
+
+/** Destroy the renderer (NULL is fine). */
+void mmm_cv_synth_destroy(mmm_cv_synth_t *s);
+
+/** Paint a planar texture into a frame through a homography (painter's order: the caller
+ *  draws far to near). Only frame pixels inside roi whose inverse image falls inside the
+ *  texture (and inside the mask, when given) are written; the rest stay as they are.
+ *  @param[in]     s      renderer; its scratch is reused
+ *  @param[in]     tex    BGR texture (3 channels); borrowed
+ *  @param[in]     mask   NULL, or 1-channel mask of tex's size (nonzero = opaque); borrowed
+ *  @param[in]     H      row-major 3x3 homography, texture px -> frame px (pixel centres)
+ *  @param[in]     roi    x, y, w, h in frame px; must lie inside the frame
+ *  @param[in,out] frame  BGR frame; written inside roi
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never after the first frames
+ *          (scratch grows to the largest roi once). */
+MMM_NODISCARD mmm_status_t mmm_cv_synth_warp(mmm_cv_synth_t *s, const mmm_img_u8_t *tex,
+                                             const mmm_img_u8_t *mask, const double H[9],
+                                             const int32_t roi[4], mmm_img_u8_mut_t *frame);
+
+/** Fill a convex polygon with a 16-bit value in an id map (used for visibility counts).
+ *  @param[in,out] map        width*height uint16 values, rows stride_px values apart
+ *  @param[in]     xy_px      n (x, y) vertices in px; borrowed
+ *  @param[in]     n          3..16 vertices
+ *  @param[in]     value      id written
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_cv_synth_fill_poly_u16(uint16_t *map, uint32_t width,
+                                                      uint32_t height, uint32_t stride_px,
+                                                      const float *xy_px, uint32_t n,
+                                                      uint16_t value);
+
+/** Gaussian blur in place (uses the renderer's scratch).
+ *  @param[in,out] img       1- or 3-channel view, at most the renderer's size
+ *  @param[in]     sigma_px  > 0
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never after the first call. */
+MMM_NODISCARD mmm_status_t mmm_cv_synth_blur(mmm_cv_synth_t *s, mmm_img_u8_mut_t *img,
+                                             double sigma_px);
+
+/** Draw text-like marks (Hershey simplex glyphs) into an image.
+ *  @param[in,out] img        1- or 3-channel view
+ *  @param[in]     text       NUL-terminated ASCII; borrowed
+ *  @param[in]     x, y       baseline start, px
+ *  @param[in]     height_px  cap height of the glyphs, px
+ *  @param[in]     colour     img->channels bytes (B, G, R order for 3 channels)
+ *  @param[in]     thickness  stroke width, px (>= 1)
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_cv_synth_text(mmm_img_u8_mut_t *img, const char *text, int32_t x,
+                                             int32_t y, double height_px, const uint8_t *colour,
+                                             int32_t thickness);
+
+/** Encode an image as JPEG into a caller buffer (the encoder's vector lives in s).
+ *  @param[in]  img      1- or 3-channel view (BGR); borrowed
+ *  @param[in]  quality  1..100
+ *  @param[out] buf      caller buffer of cap bytes
+ *  @param[out] out_len  bytes written
+ *  @return MMM_OK, MMM_E_FULL (does not fit: nothing written), MMM_E_INVAL, MMM_E_BACKEND.
+ *  Allocates: OpenCV's encoder scratch; the output vector is reused. */
+MMM_NODISCARD mmm_status_t mmm_cv_synth_encode_jpeg(mmm_cv_synth_t *s, const mmm_img_u8_t *img,
+                                                    int quality, uint8_t *buf, size_t cap,
+                                                    size_t *out_len);
+
+/** Count Shi-Tomasi corners (goodFeaturesToTrack) in an image (gray or BGR), for tests and
+ *  benchmarks of texture richness.
+ *  @param[in]  max_corners   cap (> 0)
+ *  @param[in]  quality       qualityLevel (e.g. 0.05)
+ *  @param[in]  min_dist_px   minDistance (e.g. 5)
+ *  @param[out] out_n         corners found
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: OpenCV scratch inside the call. */
+MMM_NODISCARD mmm_status_t mmm_cv_count_corners(const mmm_img_u8_t *img, uint32_t max_corners,
+                                                double quality, double min_dist_px,
+                                                uint32_t *out_n);
+
+/* ---- end synth ---------------------------------------------------------------------- */
+
+/* ---- draw: figures for offline reports (offline/mmm_report) ----------------------------- */
+
+/** Line from (x0, y0) to (x1, y1) px, anti-aliased, into a BGR (or gray: b used) image.
+ *  @param[in,out] img  caller pixels; borrowed
+ *  @param[in] bgr      colour (3 bytes); borrowed
+ *  @param[in] thickness px (>= 1)
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_cv_draw_line(mmm_img_u8_mut_t *img, float x0, float y0, float x1,
+                                            float y1, const uint8_t *bgr, int thickness);
+
+/** Circle at (x, y) px of radius r px; thickness < 0 fills.
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_cv_draw_circle(mmm_img_u8_mut_t *img, float x, float y, float r,
+                                              const uint8_t *bgr, int thickness);
+
+/** Axis-aligned rectangle, top-left (x, y), size (w, h) px; thickness < 0 fills.
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_cv_draw_rect(mmm_img_u8_mut_t *img, float x, float y, float w,
+                                            float h, const uint8_t *bgr, int thickness);
+
+/** Text (Hershey simplex) with its baseline-left corner at (x, y) px.
+ *  @param[in] text   NUL-terminated ASCII; borrowed
+ *  @param[in] scale  font scale (1.0 is about 22 px high)
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: never (OpenCV scratch only). */
+MMM_NODISCARD mmm_status_t mmm_cv_draw_text(mmm_img_u8_mut_t *img, float x, float y,
+                                            const char *text, double scale, const uint8_t *bgr,
+                                            int thickness);
+
+/* ---- end draw ------------------------------------------------------------------------- */
+
 #ifdef __cplusplus
 }
 #endif

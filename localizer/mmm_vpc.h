@@ -1,0 +1,136 @@
+/* mmm_vpc.h - one C interface for visual place classifiers (DESIGN §4.6).
+ *
+ * A classifier turns one live image into a non-negative score per MAP IMAGE (higher = more
+ * likely the robot sees that image's place). Classifiers that score classes (segment
+ * classes of the minimal map) spread each class's score over the map images that hold the
+ * class through the map's inverted file. The localizer turns image scores into the MCL's
+ * perception update.
+ *
+ * Built-in classifiers (mmm_vpc_find):
+ *   "mmm-bow"  ORB of the live image vs the classes' ORB descriptors stored in the map;
+ *              Hamming nearest neighbour with a ratio test against the best descriptor of any
+ *              OTHER class; one vote per surviving match to its class; class score =
+ *              votes / ndesc_c^class_norm_pow;
+ *              image score = sum of the scores of the classes it holds.
+ *   "index"    the bag of predicted classes alone (classes whose mmm-bow votes reach
+ *              index_min_votes, or the index_top_k best), looked up in the ceil(log2 C)-bit
+ *              inverted file; image score = sum over predicted classes it holds of
+ *              idf(c) = log(1 + nimages / class_nimages[c]).
+ *   "bow"      full-map baseline: the live image's ORB words in a vocabulary trained on all
+ *              map images (mmm_vocab.h, cfg.vocab); TF-IDF L1 score sum_w min(q_w, d_w)
+ *              through the inverted file, per map image.
+ * More classifiers (e.g. CNN descriptors, issue 8) plug in by providing an mmm_vpc_ops_t
+ * and passing it to mmm_vpc_init; they receive the gray image and may ignore the ORB.
+ *
+ * Call sequence: ops = mmm_vpc_find(name) -> mmm_vpc_mem_size -> mmm_vpc_init ->
+ *                mmm_vpc_score ... -> mmm_vpc_fini.
+ * Thread-safety: an object is single-threaded; the map (and vocabulary) it keeps are read-only
+ * and may be shared. Allocates: never (one caller block sized by _mem_size from the map and
+ * the config). */
+#ifndef MMM_VPC_H
+#define MMM_VPC_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_arena.h"
+#include "mmm_img.h"
+#include "mmm_map.h"
+#include "mmm_status.h"
+#include "mmm_vocab.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MMM_VPC_DESC_BYTES 32
+
+/** Classifier settings (one struct for every classifier; each reads its own fields). */
+typedef struct mmm_vpc_config {
+    uint32_t max_query_desc;  /**< ORB descriptors per live image the classifier accepts */
+    uint32_t max_hamming;     /**< mmm-bow/index: a match needs distance <= this (bits) */
+    float ratio;              /**< mmm-bow/index: best < ratio * best-of-other-class */
+    uint32_t index_top_k;     /**< index: predicted bag = top-k classes by votes (0 = use
+                                   index_min_votes) */
+    uint32_t index_min_votes; /**< index: a class is predicted with at least this many votes */
+    float class_norm_pow;     /**< mmm-bow/index: class score = votes / ndesc_c^pow (0 = raw
+                                   votes; 0.5 damps classes with many descriptors) */
+    const mmm_vocab_t *vocab; /**< bow: vocabulary + database for this map; kept */
+    const void *extra;        /**< plug-in data (other classifiers); kept */
+} mmm_vpc_config_t;
+
+/** One live image as the classifiers see it. */
+typedef struct mmm_vpc_query {
+    mmm_img_u8_t gray;        /**< live image, 1 channel; borrowed for the call */
+    const uint8_t *orb_desc;  /**< norb * 32 bytes of ORB descriptors of gray; borrowed */
+    uint32_t norb;            /**< descriptors (<= max_query_desc) */
+} mmm_vpc_query_t;
+
+/** A classifier implementation. */
+typedef struct mmm_vpc_ops {
+    const char *name;     /**< "mmm-bow", "index", "bow", ... */
+    int needs_orb;        /**< 1 when score() reads orb_desc */
+    /** Bytes of the block init needs (0 = this map/config cannot be served). */
+    size_t (*mem_size)(const mmm_map_t *map, const mmm_vpc_config_t *cfg);
+    /** Build the state from the arena (which holds mem_size bytes). */
+    mmm_status_t (*init)(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
+                         mmm_arena_t *a);
+    /** Score: write map->m.nimages scores >= 0. */
+    mmm_status_t (*score)(void *self, const mmm_vpc_query_t *q, float *image_scores);
+    /** Bytes of model data the classifier needs on the robot (map part / vocabulary). */
+    size_t (*model_bytes)(const void *self);
+} mmm_vpc_ops_t;
+
+/** A classifier instance. Fields are private. */
+typedef struct mmm_vpc {
+    const mmm_vpc_ops_t *ops;
+    void *self;
+    const mmm_map_t *map;
+    mmm_vpc_config_t cfg;
+    uint64_t scored; /**< score calls that succeeded */
+} mmm_vpc_t;
+
+/** Defaults: max_query_desc 1000, max_hamming 64, ratio 0.8, index_top_k 0,
+ *  index_min_votes 3, class_norm_pow 0.5, vocab NULL. */
+mmm_vpc_config_t mmm_vpc_config_default(void);
+
+/** A built-in classifier by name ("mmm-bow", "index", "bow"), or NULL. */
+const mmm_vpc_ops_t *mmm_vpc_find(const char *name);
+
+/** Comma-separated names of the built-in classifiers (static string). */
+const char *mmm_vpc_names(void);
+
+/** Bytes of the block for this classifier, map and config (0 when they cannot work
+ *  together, e.g. "bow" without a vocabulary for this map). Allocates: never. */
+size_t mmm_vpc_mem_size(const mmm_vpc_ops_t *ops, const mmm_map_t *map,
+                        const mmm_vpc_config_t *cfg);
+
+/** Build a classifier in a caller block.
+ *  @param[out] v     instance
+ *  @param[in]  ops   implementation; kept
+ *  @param[in]  map   loaded map; kept (must outlive v)
+ *  @param[in]  cfg   copied (its vocab/extra pointers are kept)
+ *  @param[in]  mem, len  block of >= mmm_vpc_mem_size bytes; kept
+ *  @return MMM_OK, MMM_E_INVAL (bad config, NULL, a vocabulary of another map),
+ *          MMM_E_NOMEM (block too small). Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_vpc_init(mmm_vpc_t *v, const mmm_vpc_ops_t *ops,
+                                        const mmm_map_t *map, const mmm_vpc_config_t *cfg,
+                                        void *mem, size_t len);
+
+/** Score one live image.
+ *  @param[in]  q             query; borrowed
+ *  @param[out] image_scores  map->m.nimages scores >= 0
+ *  @return MMM_OK, MMM_E_INVAL (NULL, norb > max_query_desc). Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_vpc_score(mmm_vpc_t *v, const mmm_vpc_query_t *q,
+                                         float *image_scores);
+
+/** Model bytes the classifier needs on the robot. */
+size_t mmm_vpc_model_bytes(const mmm_vpc_t *v);
+
+/** Release (the block belongs to the caller). */
+void mmm_vpc_fini(mmm_vpc_t *v);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,41 @@
+/* mmm_vpc_internal.h - classifier implementations' shared pieces (not installed). */
+#ifndef MMM_VPC_INTERNAL_H
+#define MMM_VPC_INTERNAL_H
+
+#include <string.h>
+
+#include "mmm_vpc.h"
+
+extern const mmm_vpc_ops_t mmm_vpc_ops_mmmbow;
+extern const mmm_vpc_ops_t mmm_vpc_ops_index;
+extern const mmm_vpc_ops_t mmm_vpc_ops_bow;
+
+/** Hamming distance of two 32-byte descriptors. */
+static inline uint32_t mmm_vpc_hamming(const uint8_t *a, const uint8_t *b)
+{
+    uint64_t x[4], y[4];
+    memcpy(x, a, 32);
+    memcpy(y, b, 32);
+    return (uint32_t)(__builtin_popcountll(x[0] ^ y[0]) + __builtin_popcountll(x[1] ^ y[1]) +
+                      __builtin_popcountll(x[2] ^ y[2]) + __builtin_popcountll(x[3] ^ y[3]));
+}
+
+/** The class-vote core shared by mmm-bow and index. */
+typedef struct mmm_vpc_votes {
+    const mmm_map_t *map;
+    mmm_vpc_config_t cfg;
+    uint32_t nclasses;
+    uint32_t ndesc;
+    uint8_t *desc;       /**< ndesc * 32, contiguous copy of the map's class descriptors */
+    uint32_t *desc_class;/**< ndesc */
+    float *votes;        /**< nclasses: raw votes */
+    float *norm;         /**< nclasses: 1 / ndesc_c^class_norm_pow */
+} mmm_vpc_votes_t;
+
+size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg);
+mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
+                                const mmm_vpc_config_t *cfg, mmm_arena_t *a);
+/** Fill vt->votes from the query's ORB descriptors. */
+void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q);
+
+#endif

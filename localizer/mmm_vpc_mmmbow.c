@@ -1,0 +1,123 @@
+/* mmm_vpc_mmmbow.c - the MMM-BOW classifier: ORB of the live image against the segment
+ * classes' ORB descriptors from the map (see mmm_vpc.h). */
+#include <assert.h>
+#include <math.h>
+#include <string.h>
+
+#include "mmm_vpc_internal.h"
+
+size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
+{
+    (void)cfg;
+    size_t nd = (size_t)map->m.ndesc, nc = (size_t)map->m.nclasses;
+    return mmm_arena_need(nd * MMM_VPC_DESC_BYTES + 1) + mmm_arena_need(nd * 4 + 4) +
+           2 * mmm_arena_need(nc * sizeof(float) + 4);
+}
+
+mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
+                                const mmm_vpc_config_t *cfg, mmm_arena_t *a)
+{
+    memset(vt, 0, sizeof *vt);
+    vt->map = map;
+    vt->cfg = *cfg;
+    vt->nclasses = (uint32_t)map->m.nclasses;
+    vt->ndesc = (uint32_t)map->m.ndesc;
+    vt->desc = mmm_arena_alloc(a, (size_t)vt->ndesc * MMM_VPC_DESC_BYTES + 1);
+    vt->desc_class = mmm_arena_alloc(a, (size_t)vt->ndesc * 4 + 4);
+    vt->votes = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
+    vt->norm = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
+    if (!vt->desc || !vt->desc_class || !vt->votes || !vt->norm)
+        return MMM_E_NOMEM;
+    for (uint32_t c = 0; c < vt->nclasses; c++) {
+        uint32_t n = map->desc_begin[c + 1] - map->desc_begin[c];
+        vt->norm[c] = n > 0 ? (float)pow((double)n, -(double)cfg->class_norm_pow) : 0.0f;
+    }
+    for (uint32_t c = 0; c < vt->nclasses; c++)
+        for (uint32_t d = map->desc_begin[c]; d < map->desc_begin[c + 1]; d++) {
+            memcpy(vt->desc + (size_t)d * MMM_VPC_DESC_BYTES, map->m.desc[d], MMM_VPC_DESC_BYTES);
+            vt->desc_class[d] = c;
+        }
+    return MMM_OK;
+}
+
+void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
+{
+    memset(vt->votes, 0, (size_t)vt->nclasses * sizeof(float));
+    const uint32_t none = 1000;
+    for (uint32_t i = 0; i < q->norb; i++) {
+        const uint8_t *qd = q->orb_desc + (size_t)i * MMM_VPC_DESC_BYTES;
+        uint32_t d1 = none, d2 = none, c1 = UINT32_MAX;
+        /* d1: best distance (class c1); d2: best distance of any class other than c1 */
+        for (uint32_t d = 0; d < vt->ndesc; d++) {
+            uint32_t h = mmm_vpc_hamming(qd, vt->desc + (size_t)d * MMM_VPC_DESC_BYTES);
+            if (h >= d2 && h >= d1)
+                continue;
+            uint32_t c = vt->desc_class[d];
+            if (h < d1) {
+                if (c != c1)
+                    d2 = d1;
+                d1 = h;
+                c1 = c;
+            } else if (c != c1 && h < d2) {
+                d2 = h;
+            }
+        }
+        if (c1 == UINT32_MAX || d1 > vt->cfg.max_hamming)
+            continue;
+        if (d2 != none && (float)d1 >= vt->cfg.ratio * (float)d2)
+            continue;
+        vt->votes[c1] += 1.0f;
+    }
+}
+
+typedef struct vpc_mmmbow {
+    mmm_vpc_votes_t vt;
+} vpc_mmmbow_t;
+
+static size_t mmmbow_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
+{
+    if (map->m.nclasses <= 0 || map->m.ndesc <= 0)
+        return 0;
+    return mmm_arena_need(sizeof(vpc_mmmbow_t)) + mmm_vpc_votes_mem_size(map, cfg);
+}
+
+static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
+                                mmm_arena_t *a)
+{
+    vpc_mmmbow_t *s = mmm_arena_alloc(a, sizeof *s);
+    if (!s)
+        return MMM_E_NOMEM;
+    mmm_status_t st = mmm_vpc_votes_init(&s->vt, map, cfg, a);
+    if (st != MMM_OK)
+        return st;
+    *self = s;
+    return MMM_OK;
+}
+
+static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *image_scores)
+{
+    vpc_mmmbow_t *s = self;
+    const mmm_map_t *map = s->vt.map;
+    mmm_vpc_votes_compute(&s->vt, q);
+    memset(image_scores, 0, (size_t)map->m.nimages * sizeof(float));
+    for (uint32_t c = 0; c < s->vt.nclasses; c++) {
+        float v = s->vt.votes[c] * s->vt.norm[c];
+        if (v <= 0)
+            continue;
+        for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++)
+            image_scores[map->m.inv_images[k]] += v;
+    }
+    return MMM_OK;
+}
+
+static size_t mmmbow_model_bytes(const void *self)
+{
+    const vpc_mmmbow_t *s = self;
+    const mmm_msg_map_t *m = &s->vt.map->m;
+    /* class descriptors + inverted file + per-class counts */
+    return (size_t)m->ndesc * MMM_VPC_DESC_BYTES + (size_t)m->ninv * 4 +
+           (size_t)m->nclasses * 8;
+}
+
+const mmm_vpc_ops_t mmm_vpc_ops_mmmbow = {"mmm-bow", 1, mmmbow_mem_size, mmmbow_init,
+                                          mmmbow_score, mmmbow_model_bytes};

@@ -1,0 +1,83 @@
+/* mmm_kl.h - Kernighan-Lin with joins (KLj) for the minimum-cost multicut.
+ *
+ * Improves a labelling (Keuper et al., ICCV 2015). One outer iteration:
+ *  1. for every pair of neighbouring clusters (A, B) of which at least one changed in the
+ *     previous (or the current) iteration: a two-set Kernighan-Lin pass - repeatedly move the
+ *     unmoved boundary vertex of largest gain to the other set (each vertex at most once), and
+ *     keep the best prefix of that move sequence - compared with joining A and B; the better
+ *     of the two is applied when it lowers the objective by more than epsilon;
+ *  2. for every changed cluster A: the same pass between A and a new empty cluster;
+ *  3. clusters are split into their connected components (objective unchanged) and renumbered.
+ * The iteration is kept only when it lowers the objective by more than epsilon; otherwise the
+ * labelling from before it is restored and the run ends. So the result is never worse than
+ * the input.
+ *
+ * Call sequence: mmm_kl_ws_create -> mmm_kl_run ... -> mmm_kl_ws_destroy.
+ * Thread-safety: a workspace is used by one thread at a time. Allocates: only
+ * mmm_kl_ws_create (heap). */
+#ifndef MMM_KL_H
+#define MMM_KL_H
+
+#include <stdatomic.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_mc.h"
+#include "mmm_status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** KLj limits. */
+typedef struct mmm_kl_settings {
+    uint32_t outer_max;  /**< outer iterations (0 = MMM_MC_KL_OUTER_DEFAULT) */
+    uint32_t inner_max;  /**< moves per two-set pass (0 = unlimited) */
+    uint32_t patience;   /**< a pass ends after this many moves without a new best
+                              (0 = full depth: until every vertex has moved once) */
+    double epsilon;      /**< minimum improvement that counts (>= 0) */
+    const atomic_int *stop; /**< optional; when *stop != 0 the run ends after the current
+                                 outer iteration (result still valid); borrowed */
+} mmm_kl_settings_t;
+
+/** Figures of one run. */
+typedef struct mmm_kl_stats {
+    double objective_before; /**< objective of the input labelling */
+    double objective_after;  /**< objective of the output labelling */
+    uint32_t outer_iterations; /**< outer iterations run (the last may have been undone) */
+    uint32_t moves_applied;  /**< accepted two-set passes (moves) */
+    uint32_t joins_applied;  /**< accepted joins */
+    uint64_t pairs_tried;    /**< two-set passes run (including those with a new cluster) */
+    uint64_t moves_tried;    /**< tentative vertex moves over all passes */
+} mmm_kl_stats_t;
+
+/** Opaque KL workspace: per-vertex gain, moved flag, border heap, move log, cluster lists,
+ *  explicit stack for relabelling components, neighbour-pair list. */
+typedef struct mmm_kl_ws mmm_kl_ws_t;
+
+/** Create a workspace for graphs of at most max_vertices vertices and max_half_edges
+ *  half-edges. @return the workspace (mmm_kl_ws_destroy), or NULL when out of memory.
+ *  Allocates: heap, about 70 bytes per vertex + 4 per half-edge. */
+mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges);
+
+/** Free a workspace. @param[in] ws owned; NULL is fine. Allocates: never. */
+void mmm_kl_ws_destroy(mmm_kl_ws_t *ws);
+
+/** Improve a labelling by KLj.
+ *  @param[in]     g       graph (mmm_mc.h CSR); borrowed
+ *  @param[in]     s       limits; borrowed
+ *  @param[in,out] ws      workspace sized for g
+ *  @param[in,out] labels  [g->n] in: any labels < g->n; out: labels 0..k-1 numbered by
+ *                         smallest vertex, each label class connected
+ *  @param[out]    out_k   number of clusters
+ *  @param[out]    stats   figures; may be NULL
+ *  @return MMM_OK, MMM_E_INVAL (NULL args, label >= n, negative epsilon), MMM_E_NOMEM (g bigger
+ *          than the workspace). Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
+                                      mmm_kl_ws_t *ws, uint32_t *labels, uint32_t *out_k,
+                                      mmm_kl_stats_t *stats);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,176 @@
+/* mmm_mc.h - minimum-cost multicut: problem, loader, objective, validity, and the solver.
+ *
+ * Problem: an undirected graph with a cost per edge. A multicut cuts some edges; the
+ * segments are the connected components of the uncut edges. The objective is the sum of the
+ * costs of the cut edges (lower is better): a positive cost attracts (paid when cut), a
+ * negative cost repels. DESIGN.md §4.4, STYLE.md §11.
+ *
+ * Solver (mmm_mc_solve): split into the connected components of the positive-cost edge graph
+ * (independent sub-problems; every edge between two of them is cut in an optimal solution),
+ * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h). Sub-problems
+ * run on `threads` workers; each writes its labels into its own fixed slots, so the result does
+ * not depend on thread timing. Every solve is validated (labels == connected components of the
+ * uncut edges) and is never worse than GAEC's.
+ *
+ * Call sequence: [mmm_mc_load_plain -> ] mmm_mc_solve -> [mmm_mc_objective, mmm_mc_check]
+ *                [-> mmm_mc_problem_destroy].
+ * Thread-safety: all functions are reentrant (no global state); mmm_mc_solve starts and joins
+ * its own worker threads; the progress and log hooks are called from the calling thread only.
+ * Allocates: mmm_mc_load_plain, mmm_mc_check and mmm_mc_solve use the heap
+ * (documented per function); nothing else does. */
+#ifndef MMM_MC_H
+#define MMM_MC_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_log.h"
+#include "mmm_status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Default number of KL outer iterations (passes over the component adjacency). */
+#define MMM_MC_KL_OUTER_DEFAULT 100u
+/** Default minimum improvement of the objective that counts as progress. */
+#define MMM_MC_EPSILON_DEFAULT 1e-9
+/** Default number of worker threads. */
+#define MMM_MC_THREADS_DEFAULT 2u
+/** Largest accepted thread count. */
+#define MMM_MC_THREADS_MAX 64u
+
+/** Solver settings. Fill with mmm_mc_settings_default, then override. */
+typedef struct mmm_mc_settings {
+    uint32_t threads;      /**< worker threads for independent sub-problems (0 = 2; <= 64) */
+    uint32_t kl_outer_max; /**< KL outer iterations per sub-problem (0 = default 100) */
+    uint32_t kl_inner_max; /**< KL moves tried per two-cluster pass (0 = unlimited) */
+    uint32_t kl_patience;  /**< KL: moves without a new best before a pass ends
+                                (0 = full depth, the default; see mmm_kl.h) */
+    int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
+    double epsilon;        /**< minimum improvement that counts (>= 0, finite) */
+    /** Optional; called from the calling thread with the fraction of edges solved (0..1).
+     *  A nonzero return stops early: unsolved sub-problems keep their GAEC (or, if not yet
+     *  reached, all-singleton) labelling, which is still valid. */
+    int (*progress)(void *user, double fraction_done);
+    void *progress_user; /**< passed to progress; borrowed */
+    mmm_log_fn log;      /**< optional; NULL = silent */
+    void *log_user;      /**< passed to log; borrowed */
+} mmm_mc_settings_t;
+
+/** Figures of one solve. */
+typedef struct mmm_mc_result {
+    double objective;      /**< sum of costs of cut edges of the returned labelling */
+    double objective_gaec; /**< same after GAEC only (before KL) */
+    uint32_t components;   /**< segments in the returned labelling */
+    uint32_t subproblems;  /**< connected components of the positive-edge graph */
+    uint32_t largest_subproblem; /**< vertices of the largest sub-problem */
+    double time_ms;        /**< wall time of the solve, ms */
+    double time_decompose_ms; /**< part of time_ms spent splitting into sub-problems, ms */
+    int stopped_early;     /**< 1 if the progress callback stopped the run */
+    uint64_t kl_pairs;     /**< KL two-set passes run, over all sub-problems */
+    uint64_t kl_moves;     /**< KL tentative vertex moves, over all sub-problems */
+    uint32_t kl_outer_most; /**< most KL outer iterations any sub-problem needed */
+} mmm_mc_result_t;
+
+/** A problem held as an edge list (heap, from mmm_mc_load_plain). */
+typedef struct mmm_mc_problem {
+    uint32_t n_vertices; /**< vertex ids are 0..n_vertices-1 */
+    uint32_t n_edges;    /**< number of edges */
+    uint32_t *edge_u;    /**< [n_edges] first endpoint */
+    uint32_t *edge_v;    /**< [n_edges] second endpoint */
+    double *cost;        /**< [n_edges] cost, paid when the edge is cut */
+} mmm_mc_problem_t;
+
+/** A weighted graph in CSR form (the solvers' input): vertex i's incident half-edges are
+ *  j = off[i] .. off[i+1]-1, with neighbour nbr[j] and cost w[j]; every undirected edge appears
+ *  twice (once per endpoint) with the same cost; no self-loops; parallel edges allowed (their
+ *  costs add). off[0] need not be 0: a sub-problem is a window of a larger CSR. */
+typedef struct mmm_mc_csr {
+    uint32_t n;          /**< vertices 0..n-1 */
+    const size_t *off;   /**< [n+1] half-edge offsets into nbr/w; borrowed */
+    const uint32_t *nbr; /**< neighbour vertex per half-edge (0..n-1); borrowed */
+    const double *w;     /**< cost per half-edge; borrowed */
+} mmm_mc_csr_t;
+
+/** Fill settings with the defaults: 2 threads, KL on, 100 outer iterations, epsilon 1e-9,
+ *  no hooks. @param[out] s settings. Allocates: never. */
+void mmm_mc_settings_default(mmm_mc_settings_t *s);
+
+/** Check settings. @param[in] s borrowed.
+ *  @return MMM_OK, MMM_E_INVAL (NULL, threads > 64, epsilon negative or not finite).
+ *  Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_mc_settings_check(const mmm_mc_settings_t *s);
+
+/** Solve a multicut problem given as an edge list.
+ *  Self-loops (u == v) are allowed and never cut; parallel edges are allowed (costs add).
+ *  @param[in]  n_vertices  vertex count (ids 0..n_vertices-1); may be 0
+ *  @param[in]  n_edges     edge count
+ *  @param[in]  edge_u      [n_edges] endpoints; borrowed
+ *  @param[in]  edge_v      [n_edges] endpoints; borrowed
+ *  @param[in]  cost        [n_edges] costs, finite; borrowed
+ *  @param[in]  s           settings (NULL = defaults); borrowed
+ *  @param[out] labels      [n_vertices] segment per vertex, 0..components-1, numbered in order
+ *                          of each segment's smallest vertex id (deterministic)
+ *  @param[out] res         figures of the solve; may be NULL
+ *  @return MMM_OK, MMM_E_INVAL (NULL array with n > 0, vertex id out of range, cost not finite,
+ *          n_edges >= 2^31, bad settings), MMM_E_NOMEM (heap exhausted), MMM_E_BACKEND (thread start failed, or
+ *          the internal validity check failed: a bug, logged).
+ *  Allocates: heap, about 60-90 bytes per edge, freed before return; starts threads-1 threads. */
+MMM_NODISCARD mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges,
+                                        const uint32_t *edge_u, const uint32_t *edge_v,
+                                        const double *cost, const mmm_mc_settings_t *s,
+                                        uint32_t *labels, mmm_mc_result_t *res);
+
+/** Objective of a labelling: the sum of the costs of edges whose endpoints differ.
+ *  @param[in]  n_vertices, n_edges, edge_u, edge_v, cost  the problem; borrowed
+ *  @param[in]  labels  [n_vertices] any labels; borrowed
+ *  @param[out] out_objective  the sum (Kahan-compensated)
+ *  @return MMM_OK, MMM_E_INVAL (NULL pointer with n > 0, vertex id out of range).
+ *  Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_mc_objective(uint32_t n_vertices, uint32_t n_edges,
+                                            const uint32_t *edge_u, const uint32_t *edge_v,
+                                            const double *cost, const uint32_t *labels,
+                                            double *out_objective);
+
+/** Check that a labelling is a valid multicut: every label class is connected through edges
+ *  whose endpoints carry that label (so no uncut edge joins two segments and no segment is
+ *  split; i.e. labels are exactly the connected components of the uncut edges).
+ *  @param[in]  n_vertices, n_edges, edge_u, edge_v  the graph; borrowed
+ *  @param[in]  labels  [n_vertices] labels, each < n_vertices; borrowed
+ *  @param[out] out_valid       1 valid, 0 not
+ *  @param[out] out_components  number of distinct labels; may be NULL
+ *  @return MMM_OK, MMM_E_INVAL (NULL pointer, id or label out of range), MMM_E_NOMEM.
+ *  Allocates: heap, 8 bytes per vertex, freed before return. */
+MMM_NODISCARD mmm_status_t mmm_mc_check(uint32_t n_vertices, uint32_t n_edges,
+                                        const uint32_t *edge_u, const uint32_t *edge_v,
+                                        const uint32_t *labels, int *out_valid,
+                                        uint32_t *out_components);
+
+/** Load a plain instance: line 1 "n m", then m lines "u v cost" (0-based ids, whitespace
+ *  separated; blank lines and lines starting with '#' are skipped). A path ending in ".gz" is
+ *  read through a `gzip -dc` pipe.
+ *  @param[in]  path  file name; borrowed
+ *  @param[in]  log, log_user  error sink (the message names the file and line); may be NULL
+ *  @param[out] out   new problem, owned by the caller (mmm_mc_problem_destroy); NULL on error
+ *  @return MMM_OK, MMM_E_INVAL (NULL args), MMM_E_IO (cannot open or read, gzip failed),
+ *          MMM_E_DECODE (bad header, bad line, id out of range, cost not finite, fewer or more
+ *          edge lines than m; the log message carries the line number), MMM_E_NOMEM.
+ *  Allocates: heap, 16 bytes per edge (kept in *out) plus a read buffer. */
+MMM_NODISCARD mmm_status_t mmm_mc_load_plain(const char *path, mmm_log_fn log, void *log_user,
+                                             mmm_mc_problem_t **out);
+
+/** Free a problem from mmm_mc_load_plain. @param[in] p owned; NULL is fine. */
+void mmm_mc_problem_destroy(mmm_mc_problem_t *p);
+
+/** Objective of a labelling of a CSR graph: the sum of the costs of cut edges (each undirected
+ *  edge counted once; Kahan-compensated, in vertex order, so deterministic).
+ *  @param[in] g       graph; borrowed
+ *  @param[in] labels  [g->n] labels; borrowed
+ *  @return the objective. Allocates: never. */
+double mmm_mc_csr_objective(const mmm_mc_csr_t *g, const uint32_t *labels);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,529 @@
+/* mmm_mc_solve.c - the multicut driver: decomposition into the connected components of the
+ * positive-edge graph, GAEC + KLj per component on worker threads, deterministic assembly,
+ * validation. See mmm_mc.h. */
+#include "mmm_mc.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "mmm_gaec.h"
+#include "mmm_kl.h"
+#include "mmm_mc_internal.h"
+
+#define MC_NIL UINT32_MAX
+
+static double mc_now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+typedef struct mc_job {
+    const size_t *off;     /* [npos+1] CSR over positions */
+    const uint32_t *nbr;   /* local neighbour ids */
+    const double *w;       /* half-edge costs */
+    const uint32_t *vbeg;  /* [nsub+1] first position of each sub-problem */
+    const uint32_t *order; /* sub-problems, largest first */
+    uint32_t nsub;
+    uint32_t *loclab;      /* [npos] local labels (fixed slots per sub-problem) */
+    uint32_t *kc;          /* [nsub] clusters per sub-problem */
+    double *obj_g;         /* [nsub] GAEC objective (internal edges) */
+    uint8_t *solved;       /* [nsub] */
+    const mmm_mc_settings_t *s;
+    atomic_uint next;
+    atomic_int stop;
+    atomic_int err;        /* first failing status, 0 = none */
+    atomic_ullong done_h;  /* half-edges of finished sub-problems */
+    atomic_uint done;      /* finished sub-problems */
+    atomic_ullong kl_pairs, kl_moves;
+    atomic_uint kl_outer_most;
+} mc_job_t;
+
+typedef struct mc_worker {
+    mc_job_t *job;
+    mmm_gaec_ws_t *gws;
+    mmm_kl_ws_t *kws;
+    uint32_t *save;  /* GAEC labels, to fall back on */
+    pthread_t th;
+    int started;
+} mc_worker_t;
+
+/* Solve one sub-problem into its slots; returns MMM_OK or the failing status. */
+static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t k)
+{
+    mc_job_t *job = wk->job;
+    const mmm_mc_settings_t *s = job->s;
+    const uint32_t b = job->vbeg[k];
+    mmm_mc_csr_t g = {job->vbeg[k + 1] - b, job->off + b, job->nbr, job->w};
+    uint32_t *lab = job->loclab + b;
+    uint32_t kc = 0;
+    mmm_status_t st = mmm_gaec_run(&g, wk->gws, lab, &kc);
+    if (st != MMM_OK)
+        return st;
+    double og = mmm_mc_csr_objective(&g, lab);
+    if (s->run_kl && kc < g.n) {
+        memcpy(wk->save, lab, (size_t)g.n * sizeof(uint32_t));
+        mmm_kl_settings_t ks = {s->kl_outer_max, s->kl_inner_max, s->kl_patience, s->epsilon,
+                                &job->stop};
+        uint32_t kk = 0;
+        mmm_kl_stats_t kst;
+        st = mmm_kl_run(&g, &ks, wk->kws, lab, &kk, &kst);
+        if (st != MMM_OK)
+            return st;
+        atomic_fetch_add(&job->kl_pairs, (unsigned long long)kst.pairs_tried);
+        atomic_fetch_add(&job->kl_moves, (unsigned long long)kst.moves_tried);
+        unsigned most = atomic_load(&job->kl_outer_most);
+        while (kst.outer_iterations > most &&
+               !atomic_compare_exchange_weak(&job->kl_outer_most, &most, kst.outer_iterations)) {
+        }
+        if (kst.objective_after > og) {
+            memcpy(lab, wk->save, (size_t)g.n * sizeof(uint32_t)); /* never worse than GAEC */
+        } else {
+            kc = kk;
+        }
+    }
+    job->kc[k] = kc;
+    job->obj_g[k] = og;
+    job->solved[k] = 1;
+    return MMM_OK;
+}
+
+static void mc_work(mc_worker_t *wk)
+{
+    mc_job_t *job = wk->job;
+    for (;;) {
+        if (atomic_load(&job->stop))
+            break;
+        unsigned i = atomic_fetch_add(&job->next, 1u);
+        if (i >= job->nsub)
+            break;
+        uint32_t k = job->order[i];
+        mmm_status_t st = mc_solve_one(wk, k);
+        if (st != MMM_OK) {
+            int zero = 0;
+            atomic_compare_exchange_strong(&job->err, &zero, (int)st);
+            atomic_store(&job->stop, 1);
+            break;
+        }
+        atomic_fetch_add(&job->done_h,
+                         (unsigned long long)(job->off[job->vbeg[k + 1]] - job->off[job->vbeg[k]]));
+        atomic_fetch_add(&job->done, 1u);
+    }
+}
+
+static void *mc_thread(void *arg)
+{
+    mc_work((mc_worker_t *)arg);
+    return NULL;
+}
+
+static uint32_t mc_find_min(uint32_t *p, uint32_t x)
+{
+    while (p[x] != x) {
+        p[x] = p[p[x]];
+        x = p[x];
+    }
+    return x;
+}
+
+typedef struct mc_sortkey {
+    size_t h;
+    uint32_t k;
+} mc_sortkey_t;
+
+static int mc_cmp_size_desc(const void *a, const void *b)
+{
+    const mc_sortkey_t *x = a, *y = b;
+    if (x->h != y->h)
+        return x->h > y->h ? -1 : 1;
+    return x->k < y->k ? -1 : (x->k > y->k);
+}
+
+mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t *edge_u,
+                          const uint32_t *edge_v, const double *cost,
+                          const mmm_mc_settings_t *settings, uint32_t *labels,
+                          mmm_mc_result_t *res)
+{
+    mmm_mc_settings_t sdef;
+    if (!settings) {
+        mmm_mc_settings_default(&sdef);
+        settings = &sdef;
+    }
+    const mmm_mc_settings_t *s = settings;
+    if (mmm_mc_settings_check(s) != MMM_OK)
+        return MMM_E_INVAL;
+    if ((n_vertices && !labels) || (n_edges && (!edge_u || !edge_v || !cost)))
+        return MMM_E_INVAL;
+    if (n_edges >= (1u << 31))
+        return MMM_E_INVAL;
+    for (uint32_t e = 0; e < n_edges; e++) {
+        if (edge_u[e] >= n_vertices || edge_v[e] >= n_vertices || !isfinite(cost[e])) {
+            mmm_logf(s->log, s->log_user, MMM_LOG_ERROR,
+                     "multicut: edge %u invalid (vertex id >= %u or cost not finite)", e,
+                     n_vertices);
+            return MMM_E_INVAL;
+        }
+    }
+    const double t0 = mc_now_ms();
+    mmm_mc_result_t r = {0};
+    mmm_status_t st = MMM_OK;
+    const uint32_t n = n_vertices;
+    const size_t nv = n ? n : 1;
+    uint32_t *uf = NULL, *cid = NULL, *cnt = NULL, *pos = NULL, *vbeg = NULL, *loclab = NULL;
+    uint32_t *order = NULL, *kc = NULL, *nbr = NULL, *lmap = NULL, *lbase = NULL;
+    size_t *off = NULL, *cur = NULL;
+    double *w = NULL, *obj_g = NULL;
+    uint8_t *solved = NULL;
+    mc_sortkey_t *keys = NULL;
+    mc_worker_t *wk = NULL;
+    uint32_t nthreads = 0;
+    mc_job_t job;
+    memset(&job, 0, sizeof(job));
+
+    /* 1. components of the positive-edge graph; root = smallest vertex */
+    uf = malloc(nv * sizeof(uint32_t));
+    cid = malloc(nv * sizeof(uint32_t));
+    if (!uf || !cid)
+        goto nomem;
+    for (uint32_t v = 0; v < n; v++)
+        uf[v] = v;
+    for (uint32_t e = 0; e < n_edges; e++) {
+        if (!(cost[e] > 0.0))
+            continue;
+        uint32_t a = mc_find_min(uf, edge_u[e]), b = mc_find_min(uf, edge_v[e]);
+        if (a < b)
+            uf[b] = a;
+        else if (b < a)
+            uf[a] = b;
+    }
+    uint32_t ncomp = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        uint32_t root = mc_find_min(uf, v);
+        cid[v] = (root == v) ? ncomp++ : cid[root];
+    }
+    /* 2. sub-problems = components with >= 2 vertices; positions contiguous per sub-problem */
+    cnt = calloc(ncomp ? ncomp : 1, sizeof(uint32_t)); /* size, then sub-problem index */
+    pos = malloc(nv * sizeof(uint32_t));
+    if (!cnt || !pos)
+        goto nomem;
+    for (uint32_t v = 0; v < n; v++)
+        cnt[cid[v]]++;
+    uint32_t nsub = 0;
+    for (uint32_t c = 0; c < ncomp; c++)
+        if (cnt[c] >= 2)
+            nsub++;
+    vbeg = malloc(((size_t)nsub + 1) * sizeof(uint32_t));
+    if (!vbeg)
+        goto nomem;
+    {
+        uint32_t si = 0, p = 0;
+        for (uint32_t c = 0; c < ncomp; c++) {
+            if (cnt[c] >= 2) {
+                vbeg[si] = p;
+                p += cnt[c];
+                cnt[c] = si++;
+            } else {
+                cnt[c] = MC_NIL;
+            }
+        }
+        vbeg[nsub] = p;
+    }
+    const uint32_t npos = vbeg[nsub];
+    /* uf is no longer needed: reuse it as the per-sub-problem fill cursor */
+    for (uint32_t i = 0; i < nsub; i++)
+        uf[i] = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        uint32_t si = cnt[cid[v]];
+        pos[v] = (si == MC_NIL) ? MC_NIL : vbeg[si] + uf[si]++;
+    }
+    free(uf);
+    uf = NULL;
+
+    /* 3. CSR of the edges inside sub-problems; the rest are cut in every optimum */
+    off = calloc((size_t)npos + 1, sizeof(size_t));
+    if (!off)
+        goto nomem;
+    mmm_mc_kahan_t between = {0.0, 0.0};
+    for (uint32_t e = 0; e < n_edges; e++) {
+        uint32_t a = edge_u[e], b = edge_v[e];
+        if (a == b)
+            continue;
+        if (cid[a] != cid[b]) {
+            mmm_mc_kahan_add(&between, cost[e]);
+            continue;
+        }
+        off[pos[a] + 1]++;
+        off[pos[b] + 1]++;
+    }
+    for (uint32_t p = 0; p < npos; p++)
+        off[p + 1] += off[p];
+    const size_t nh = off[npos];
+    cur = malloc(((size_t)npos + 1) * sizeof(size_t));
+    nbr = malloc((nh ? nh : 1) * sizeof(uint32_t));
+    w = malloc((nh ? nh : 1) * sizeof(double));
+    if (!cur || !nbr || !w)
+        goto nomem;
+    memcpy(cur, off, (size_t)npos * sizeof(size_t));
+    for (uint32_t e = 0; e < n_edges; e++) {
+        uint32_t a = edge_u[e], b = edge_v[e];
+        if (a == b || cid[a] != cid[b])
+            continue;
+        uint32_t base = vbeg[cnt[cid[a]]];
+        uint32_t pa = pos[a], pb = pos[b];
+        size_t ja = cur[pa]++, jb = cur[pb]++;
+        nbr[ja] = pb - base;
+        w[ja] = cost[e];
+        nbr[jb] = pa - base;
+        w[jb] = cost[e];
+    }
+    free(cur);
+    cur = NULL;
+
+    /* 4. schedule, largest first; workspaces sized for the largest */
+    uint32_t vmax = 0;
+    size_t hmax = 0;
+    order = malloc(((size_t)nsub + 1) * sizeof(uint32_t));
+    keys = malloc(((size_t)nsub + 1) * sizeof(mc_sortkey_t));
+    kc = malloc(((size_t)nsub + 1) * sizeof(uint32_t));
+    obj_g = malloc(((size_t)nsub + 1) * sizeof(double));
+    solved = calloc((size_t)nsub + 1, 1);
+    loclab = malloc(((size_t)npos + 1) * sizeof(uint32_t));
+    if (!order || !keys || !kc || !obj_g || !solved || !loclab)
+        goto nomem;
+    for (uint32_t k = 0; k < nsub; k++) {
+        uint32_t vn = vbeg[k + 1] - vbeg[k];
+        size_t hn = off[vbeg[k + 1]] - off[vbeg[k]];
+        if (vn > vmax)
+            vmax = vn;
+        if (hn > hmax)
+            hmax = hn;
+        keys[k].h = hn + vn;
+        keys[k].k = k;
+        kc[k] = vn; /* all singletons until solved */
+        for (uint32_t p = vbeg[k]; p < vbeg[k + 1]; p++)
+            loclab[p] = p - vbeg[k];
+    }
+    qsort(keys, nsub, sizeof(mc_sortkey_t), mc_cmp_size_desc);
+    for (uint32_t k = 0; k < nsub; k++)
+        order[k] = keys[k].k;
+    free(keys);
+    keys = NULL;
+    r.subproblems = ncomp;
+    r.largest_subproblem = nsub ? vbeg[order[0] + 1] - vbeg[order[0]] : (n ? 1 : 0);
+    r.time_decompose_ms = mc_now_ms() - t0;
+
+    nthreads = s->threads ? s->threads : MMM_MC_THREADS_DEFAULT;
+    if (nthreads > nsub)
+        nthreads = nsub ? nsub : 1;
+    wk = calloc(nthreads, sizeof(mc_worker_t));
+    if (!wk)
+        goto nomem;
+    job.off = off;
+    job.nbr = nbr;
+    job.w = w;
+    job.vbeg = vbeg;
+    job.order = order;
+    job.nsub = nsub;
+    job.loclab = loclab;
+    job.kc = kc;
+    job.obj_g = obj_g;
+    job.solved = solved;
+    job.s = s;
+    atomic_init(&job.next, 0u);
+    atomic_init(&job.stop, 0);
+    atomic_init(&job.err, 0);
+    atomic_init(&job.done_h, 0ull);
+    atomic_init(&job.done, 0u);
+    atomic_init(&job.kl_pairs, 0ull);
+    atomic_init(&job.kl_moves, 0ull);
+    atomic_init(&job.kl_outer_most, 0u);
+    for (uint32_t t = 0; t < nthreads; t++) {
+        wk[t].job = &job;
+        wk[t].gws = mmm_gaec_ws_create(vmax, hmax);
+        wk[t].kws = mmm_kl_ws_create(vmax, hmax);
+        wk[t].save = malloc((vmax ? vmax : 1) * sizeof(uint32_t));
+        if (!wk[t].gws || !wk[t].kws || !wk[t].save)
+            goto nomem;
+    }
+    for (uint32_t t = 1; t < nthreads; t++) {
+        if (pthread_create(&wk[t].th, NULL, mc_thread, &wk[t]) != 0) {
+            mmm_logf(s->log, s->log_user, MMM_LOG_ERROR, "multicut: cannot start a thread");
+            atomic_store(&job.stop, 1);
+            st = MMM_E_BACKEND;
+            break;
+        }
+        wk[t].started = 1;
+    }
+    if (st == MMM_OK) {
+        if (!s->progress) {
+            mc_work(&wk[0]);
+        } else {
+            /* the calling thread solves and reports progress between sub-problems */
+            const double total = (double)(nh + 1);
+            for (;;) {
+                if (atomic_load(&job.stop))
+                    break;
+                unsigned i = atomic_fetch_add(&job.next, 1u);
+                if (i >= nsub)
+                    break;
+                mmm_status_t st1 = mc_solve_one(&wk[0], order[i]);
+                if (st1 != MMM_OK) {
+                    int zero = 0;
+                    atomic_compare_exchange_strong(&job.err, &zero, (int)st1);
+                    atomic_store(&job.stop, 1);
+                    break;
+                }
+                uint32_t k = order[i];
+                atomic_fetch_add(&job.done_h,
+                                 (unsigned long long)(off[vbeg[k + 1]] - off[vbeg[k]]));
+                atomic_fetch_add(&job.done, 1u);
+                if (s->progress(s->progress_user, (double)atomic_load(&job.done_h) / total)) {
+                    atomic_store(&job.stop, 1);
+                    r.stopped_early = 1;
+                }
+            }
+            while (!atomic_load(&job.stop) && atomic_load(&job.done) < nsub) {
+                struct timespec ts = {0, 20 * 1000 * 1000};
+                nanosleep(&ts, NULL);
+                if (s->progress(s->progress_user, (double)atomic_load(&job.done_h) / total)) {
+                    atomic_store(&job.stop, 1);
+                    r.stopped_early = 1;
+                }
+            }
+        }
+    }
+    for (uint32_t t = 1; t < nthreads; t++)
+        if (wk[t].started)
+            pthread_join(wk[t].th, NULL);
+    if (st == MMM_OK && atomic_load(&job.err) != 0) {
+        st = (mmm_status_t)atomic_load(&job.err);
+        mmm_logf(s->log, s->log_user, MMM_LOG_ERROR, "multicut: sub-problem failed: %s",
+                 mmm_status_str(st));
+    }
+    if (st != MMM_OK)
+        goto fail;
+    for (uint32_t t = 0; t < nthreads; t++) {
+        mmm_gaec_ws_destroy(wk[t].gws);
+        mmm_kl_ws_destroy(wk[t].kws);
+        free(wk[t].save);
+    }
+    free(wk);
+    wk = NULL;
+
+    /* 5. assemble: labels numbered by smallest vertex id */
+    lbase = malloc(((size_t)nsub + 1) * sizeof(uint32_t));
+    if (!lbase)
+        goto nomem;
+    {
+        uint32_t acc = 0;
+        for (uint32_t k = 0; k < nsub; k++) {
+            lbase[k] = acc;
+            acc += kc[k];
+        }
+        lbase[nsub] = acc;
+        lmap = malloc(((size_t)acc + 1) * sizeof(uint32_t));
+        if (!lmap)
+            goto nomem;
+        for (uint32_t i = 0; i < acc; i++)
+            lmap[i] = MC_NIL;
+    }
+    mmm_mc_kahan_t og = between;
+    for (uint32_t k = 0; k < nsub; k++) {
+        if (!solved[k]) {
+            mmm_mc_csr_t g = {vbeg[k + 1] - vbeg[k], off + vbeg[k], nbr, w};
+            obj_g[k] = mmm_mc_csr_objective(&g, loclab + vbeg[k]);
+            r.stopped_early = 1;
+        }
+        mmm_mc_kahan_add(&og, obj_g[k]);
+    }
+    uint32_t nl = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        uint32_t si = cnt[cid[v]];
+        if (si == MC_NIL) {
+            labels[v] = nl++;
+            continue;
+        }
+        uint32_t key = lbase[si] + loclab[pos[v]];
+        if (lmap[key] == MC_NIL)
+            lmap[key] = nl++;
+        labels[v] = lmap[key];
+    }
+    free(off);
+    free(nbr);
+    free(w);
+    off = NULL;
+    nbr = NULL;
+    w = NULL;
+
+    /* 6. validate and score */
+    int valid = 0;
+    uint32_t comps = 0;
+    st = mmm_mc_check(n, n_edges, edge_u, edge_v, labels, &valid, &comps);
+    if (st != MMM_OK)
+        goto fail;
+    if (!valid || comps != nl) {
+        mmm_logf(s->log, s->log_user, MMM_LOG_ERROR,
+                 "multicut: internal error: labelling is not a valid multicut");
+        st = MMM_E_BACKEND;
+        goto fail;
+    }
+    st = mmm_mc_objective(n, n_edges, edge_u, edge_v, cost, labels, &r.objective);
+    if (st != MMM_OK)
+        goto fail;
+    r.objective_gaec = og.sum;
+    r.kl_pairs = atomic_load(&job.kl_pairs);
+    r.kl_moves = atomic_load(&job.kl_moves);
+    r.kl_outer_most = atomic_load(&job.kl_outer_most);
+    r.components = nl;
+    r.time_ms = mc_now_ms() - t0;
+    if (r.objective > r.objective_gaec + 1e-9 * (1.0 + fabs(r.objective_gaec)))
+        mmm_logf(s->log, s->log_user, MMM_LOG_WARN,
+                 "multicut: objective %.6f above GAEC's %.6f (rounding?)", r.objective,
+                 r.objective_gaec);
+    mmm_logf(s->log, s->log_user, MMM_LOG_INFO,
+             "multicut: n=%u m=%u subproblems=%u (largest %u vertices) gaec=%.6f final=%.6f "
+             "components=%u threads=%u %.1f ms",
+             n, n_edges, r.subproblems, r.largest_subproblem, r.objective_gaec, r.objective,
+             r.components, nthreads, r.time_ms);
+    if (res)
+        *res = r;
+    goto done;
+
+nomem:
+    mmm_logf(s->log, s->log_user, MMM_LOG_ERROR, "multicut: out of memory");
+    st = MMM_E_NOMEM;
+fail:
+    if (wk) {
+        atomic_store(&job.stop, 1);
+        for (uint32_t t = 0; t < nthreads; t++) {
+            mmm_gaec_ws_destroy(wk[t].gws);
+            mmm_kl_ws_destroy(wk[t].kws);
+            free(wk[t].save);
+        }
+        free(wk);
+    }
+done:
+    free(lmap);
+    free(lbase);
+    free(loclab);
+    free(solved);
+    free(obj_g);
+    free(kc);
+    free(keys);
+    free(order);
+    free(w);
+    free(nbr);
+    free(cur);
+    free(off);
+    free(vbeg);
+    free(pos);
+    free(cnt);
+    free(cid);
+    free(uf);
+    return st;
+}

@@ -1,0 +1,10 @@
+# Tests of the --edges path of mmm-segment (offline/segment.cmake, target mmm_offline).
+if(TARGET mmm_offline)
+  mmm_add_test(test_edgelog SOURCES test_edgelog.c LIBS mmm_offline LABELS unit)
+  mmm_add_test(test_bgraph SOURCES test_bgraph.c LIBS mmm_offline LABELS unit)
+  mmm_add_test(test_segments SOURCES test_segments.c LIBS mmm_offline LABELS unit)
+  mmm_add_test(test_mapwrite SOURCES test_mapwrite.c LIBS mmm_offline LABELS unit TIMEOUT 600)
+  if(TARGET mmm-segment)
+    add_dependencies(test_mapwrite mmm-segment)
+  endif()
+endif()

@@ -1,0 +1,215 @@
+/* test_box.c - box sources: tiny YOLO load errors and detections, the cap, and BOXES
+ * matching by utime. */
+#include "mmm_test.h"
+
+#include <string.h>
+
+#include "mmm_box.h"
+#include "mmm_cv.h"
+
+static char g_cfg[1024], g_weights[1024];
+
+static int have_model(void)
+{
+    snprintf(g_cfg, sizeof g_cfg, "%s/models/yolov3-tiny.cfg", MMM_SOURCE_DIR);
+    snprintf(g_weights, sizeof g_weights, "%s/models/yolov3-tiny.weights", MMM_SOURCE_DIR);
+    FILE *f = fopen(g_weights, "rb");
+    if (!f)
+        return 0;
+    fclose(f);
+    return 1;
+}
+
+static mmm_status_t init_box(mmm_box_t *b, const mmm_box_config_t *c, void **mem)
+{
+    size_t n = mmm_box_mem_size(c);
+    if (!n)
+        return MMM_E_INVAL;
+    *mem = malloc(n);
+    return mmm_box_init(b, c, *mem, n);
+}
+
+static void test_box_rejects_invalid_config(void **state)
+{
+    (void)state;
+    mmm_box_config_t c;
+    mmm_box_config_default(&c);
+    c.kind = MMM_BOX_YOLO; /* no paths */
+    assert_int_equal(mmm_box_mem_size(&c), 0);
+    c.kind = MMM_BOX_LCM;
+    c.ring_len = 12; /* not a power of two */
+    assert_int_equal(mmm_box_mem_size(&c), 0);
+    c.ring_len = 16;
+    c.max_boxes = 65;
+    assert_int_equal(mmm_box_mem_size(&c), 0);
+    c.max_boxes = 4;
+    assert_true(mmm_box_mem_size(&c) > 0);
+    c.kind = MMM_BOX_YOLO;
+    c.cfg_path = "a";
+    c.weights_path = "b";
+    c.input_px = 250; /* not a multiple of 32 */
+    assert_int_equal(mmm_box_mem_size(&c), 0);
+}
+
+static void test_box_missing_or_corrupt_model_is_clear_error(void **state)
+{
+    (void)state;
+    if (!have_model()) {
+        print_message("skip: models/yolov3-tiny.* absent (tools/setup.sh fetches them)\n");
+        skip();
+    }
+    mmm_box_config_t c;
+    mmm_box_config_default(&c);
+    mmm_box_t b;
+    void *mem = NULL;
+    c.cfg_path = g_cfg;
+    c.weights_path = "/nonexistent/yolov3-tiny.weights";
+    assert_int_equal(init_box(&b, &c, &mem), MMM_E_IO);
+    free(mem);
+    /* a truncated weights file and a garbage cfg */
+    char trunc[1200], junk[1200];
+    snprintf(trunc, sizeof trunc, "%s/trunc.weights", mmm_test_tmp_dir());
+    snprintf(junk, sizeof junk, "%s/junk.cfg", mmm_test_tmp_dir());
+    assert_int_equal(mmm_test_sh("head -c 100000 '%s' > '%s'", g_weights, trunc), 0);
+    assert_int_equal(mmm_test_sh("echo 'this is not a darknet cfg' > '%s'", junk), 0);
+    c.weights_path = trunc;
+    mmm_status_t st = init_box(&b, &c, &mem);
+    print_message("truncated weights: %s\n", mmm_status_str(st));
+    assert_int_equal(st, MMM_E_DECODE);
+    free(mem);
+    c.cfg_path = junk;
+    c.weights_path = g_weights;
+    st = init_box(&b, &c, &mem);
+    print_message("garbage cfg: %s\n", mmm_status_str(st));
+    assert_int_equal(st, MMM_E_DECODE);
+    free(mem);
+}
+
+static void test_box_yolo_finds_objects_in_dashcam(void **state)
+{
+    (void)state;
+    const char *data = mmm_test_data_dir();
+    if (!have_model() || !data) {
+        print_message("skip: model or ../shared/data absent\n");
+        skip();
+    }
+    char path[1200];
+    snprintf(path, sizeof path, "%s/udacity_dashcam/frames/000100.jpg", data);
+    mmm_img_u8_mut_t img;
+    if (mmm_cv_imread(path, 3, &img) != MMM_OK) {
+        print_message("skip: %s absent\n", path);
+        skip();
+    }
+    mmm_box_config_t c;
+    mmm_box_config_default(&c);
+    c.cfg_path = g_cfg;
+    c.weights_path = g_weights;
+    mmm_box_t b;
+    void *mem = NULL;
+    assert_int_equal(init_box(&b, &c, &mem), MMM_OK);
+    mmm_box_det_t det[MMM_BOX_MAX_PER_FRAME];
+    uint32_t n = 0;
+    mmm_img_u8_t v = {img.width, img.height, img.stride, 3, img.data};
+    assert_int_equal(mmm_box_detect(&b, &v, det, &n), MMM_OK);
+    print_message("dashcam frame 100: %u boxes, best score %.3f\n", n, n ? det[0].score : 0.0);
+    assert_true(n >= 1);
+    for (uint32_t i = 0; i < n; i++) {
+        assert_true(det[i].score >= c.obj_thresh && det[i].score <= 1.0f);
+        assert_true(det[i].w_px > 0 && det[i].h_px > 0);
+        if (i)
+            assert_true(det[i].score <= det[i - 1].score);
+    }
+    /* same frame, same boxes */
+    mmm_box_det_t det2[MMM_BOX_MAX_PER_FRAME];
+    uint32_t n2 = 0;
+    assert_int_equal(mmm_box_detect(&b, &v, det2, &n2), MMM_OK);
+    assert_int_equal(n, n2);
+    assert_memory_equal(det, det2, n * sizeof det[0]);
+    mmm_box_fini(&b);
+    free(mem);
+    /* capacity 1: one box kept, the rest dropped and counted */
+    c.max_boxes = 1;
+    assert_int_equal(init_box(&b, &c, &mem), MMM_OK);
+    assert_int_equal(mmm_box_detect(&b, &v, det2, &n2), MMM_OK);
+    assert_int_equal(n2, 1);
+    assert_int_equal(mmm_box_stats(&b)->boxes_dropped, n - 1);
+    MMM_ASSERT_NEAR(det2[0].score, det[0].score, 1e-6);
+    mmm_box_fini(&b);
+    free(mem);
+    free(img.data);
+}
+
+static void offer(mmm_box_t *b, int64_t utime, int n)
+{
+    mmm_msg_boxes_t m;
+    memset(&m, 0, sizeof m);
+    m.utime = utime;
+    m.nboxes = n;
+    for (int i = 0; i < n; i++) {
+        m.boxes[i].x_px = 10.0f * (float)i;
+        m.boxes[i].y_px = 5;
+        m.boxes[i].w_px = 8;
+        m.boxes[i].h_px = 8;
+        m.boxes[i].score = 1;
+        m.boxes[i].class_id = i;
+    }
+    assert_int_equal(mmm_box_offer(b, &m), MMM_OK);
+}
+
+static void test_box_lcm_matches_by_utime(void **state)
+{
+    (void)state;
+    mmm_box_config_t c;
+    mmm_box_config_default(&c);
+    c.kind = MMM_BOX_LCM;
+    c.ring_len = 4;
+    mmm_box_t b;
+    void *mem = NULL;
+    assert_int_equal(init_box(&b, &c, &mem), MMM_OK);
+    mmm_box_det_t det[MMM_BOX_MAX_PER_FRAME];
+    uint32_t n = 9;
+    assert_false(mmm_box_ready(&b, 100));
+    offer(&b, 100, 2);
+    offer(&b, 150, 1); /* a frame never seen */
+    offer(&b, 200, 3);
+    assert_true(mmm_box_ready(&b, 100));
+    assert_int_equal(mmm_box_take(&b, 100, det, &n), MMM_OK);
+    assert_int_equal(n, 2);
+    MMM_ASSERT_NEAR(det[1].x_px, 10, 0);
+    assert_int_equal(mmm_box_take(&b, 200, det, &n), MMM_OK); /* 150 is passed: unmatched */
+    assert_int_equal(n, 3);
+    assert_int_equal(mmm_box_stats(&b)->boxes_unmatched, 1);
+    assert_int_equal(mmm_box_take(&b, 300, det, &n), MMM_OK); /* no entry */
+    assert_int_equal(n, 0);
+    assert_int_equal(mmm_box_stats(&b)->frames_no_boxes, 1);
+    offer(&b, 250, 1); /* older than the last frame (300): unmatched at once */
+    assert_int_equal(mmm_box_stats(&b)->boxes_unmatched, 2);
+    /* ring of 4: the 5th evicts the oldest (before: 400..700, after: 500..800) */
+    for (int64_t t = 400; t <= 800; t += 100)
+        offer(&b, t, 1);
+    assert_int_equal(mmm_box_stats(&b)->boxes_unmatched, 3);
+    assert_int_equal(mmm_box_take(&b, 400, det, &n), MMM_OK);
+    assert_int_equal(n, 0);
+    assert_int_equal(mmm_box_take(&b, 500, det, &n), MMM_OK);
+    assert_int_equal(n, 1);
+    mmm_msg_boxes_t bad;
+    memset(&bad, 0, sizeof bad);
+    bad.nboxes = 65;
+    assert_int_equal(mmm_box_offer(&b, &bad), MMM_E_DECODE);
+    mmm_box_reset(&b); /* 600..800 pending -> unmatched */
+    assert_int_equal(mmm_box_stats(&b)->boxes_unmatched, 6);
+    assert_false(mmm_box_ready(&b, 0));
+    mmm_box_fini(&b);
+    free(mem);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_box_rejects_invalid_config),
+        cmocka_unit_test(test_box_missing_or_corrupt_model_is_clear_error),
+        cmocka_unit_test(test_box_yolo_finds_objects_in_dashcam),
+        cmocka_unit_test(test_box_lcm_matches_by_utime),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

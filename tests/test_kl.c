@@ -1,0 +1,225 @@
+/* test_kl.c - Kernighan-Lin with joins: moves, joins, splits, never worse than its input. */
+#include <string.h>
+
+#include "mmm_gaec.h"
+#include "mmm_kl.h"
+#include "mmm_mc.h"
+#include "mmm_rng.h"
+#include "mmm_test.h"
+
+#define NMAX 16
+#define MMAX 120
+
+typedef struct small_csr {
+    size_t off[NMAX + 1];
+    uint32_t nbr[2 * MMAX];
+    double w[2 * MMAX];
+    mmm_mc_csr_t g;
+} small_csr_t;
+
+static void build_csr(small_csr_t *s, uint32_t n, uint32_t m, const uint32_t *u, const uint32_t *v,
+                      const double *c)
+{
+    memset(s, 0, sizeof(*s));
+    for (uint32_t e = 0; e < m; e++) {
+        s->off[u[e] + 1]++;
+        s->off[v[e] + 1]++;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        s->off[i + 1] += s->off[i];
+    size_t cur[NMAX];
+    memcpy(cur, s->off, sizeof(cur));
+    for (uint32_t e = 0; e < m; e++) {
+        s->nbr[cur[u[e]]] = v[e];
+        s->w[cur[u[e]]++] = c[e];
+        s->nbr[cur[v[e]]] = u[e];
+        s->w[cur[v[e]]++] = c[e];
+    }
+    s->g.n = n;
+    s->g.off = s->off;
+    s->g.nbr = s->nbr;
+    s->g.w = s->w;
+}
+
+static const mmm_kl_settings_t k_settings = {0, 0, 0, 1e-9, NULL};
+
+static int setup(void **state)
+{
+    *state = mmm_kl_ws_create(NMAX, 2 * MMAX);
+    return *state ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    mmm_kl_ws_destroy(*state);
+    return 0;
+}
+
+static void test_kl_joins_attractive_clusters(void **state)
+{
+    /* before: {0} {1} {2} on a triangle of +1 edges; after: {0,1,2} */
+    uint32_t u[3] = {0, 1, 0}, v[3] = {1, 2, 2}, lab[3] = {0, 1, 2}, k = 0;
+    double c[3] = {1.0, 1.0, 1.0};
+    small_csr_t s;
+    build_csr(&s, 3, 3, u, v, c);
+    mmm_kl_stats_t st;
+    assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab, &k, &st), MMM_OK);
+    assert_int_equal(k, 1);
+    MMM_ASSERT_NEAR(st.objective_before, 3.0, 1e-12);
+    MMM_ASSERT_NEAR(st.objective_after, 0.0, 1e-12);
+}
+
+static void test_kl_splits_into_new_cluster(void **state)
+{
+    /* two +1 triangles {0,1,2} {3,4,5} tied by a -4 edge 2-3, all in one cluster.
+     * before: {0..5}; after: {0,1,2} {3,4,5} (objective 0 -> -4) */
+    uint32_t u[7] = {0, 1, 0, 3, 4, 3, 2}, v[7] = {1, 2, 2, 4, 5, 5, 3}, k = 0;
+    uint32_t lab[6] = {0, 0, 0, 0, 0, 0};
+    double c[7] = {1, 1, 1, 1, 1, 1, -4};
+    small_csr_t s;
+    build_csr(&s, 6, 7, u, v, c);
+    mmm_kl_stats_t st;
+    assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab, &k, &st), MMM_OK);
+    assert_int_equal(k, 2);
+    uint32_t want[6] = {0, 0, 0, 1, 1, 1};
+    assert_memory_equal(lab, want, sizeof(want));
+    MMM_ASSERT_NEAR(st.objective_after, -4.0, 1e-12);
+}
+
+static void test_kl_moves_boundary_vertex(void **state)
+{
+    /* path 0-1-2-3-4: 0-1 +1, 1-2 +0.2, 2-3 +2, 3-4 +1; before {0,1,2} {3,4} (cut 2-3: 2.0);
+     * after {0,1} {2,3,4} (cut 1-2: 0.2) */
+    uint32_t u[4] = {0, 1, 2, 3}, v[4] = {1, 2, 3, 4}, lab[5] = {0, 0, 0, 1, 1}, k = 0;
+    double c[4] = {1.0, 0.2, 2.0, 1.0};
+    small_csr_t s;
+    build_csr(&s, 5, 4, u, v, c);
+    /* an iteration limit of 1 keeps the join (objective 0) out of reach? no: join gains 0.2
+     * more than the move, so allow it and check the optimum (all joined, objective 0) */
+    mmm_kl_stats_t st;
+    assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab, &k, &st), MMM_OK);
+    MMM_ASSERT_NEAR(st.objective_after, 0.0, 1e-12);
+    /* with 0-1 repulsive the best is {0} {1,2,3,4}: 1 moves over to the big side */
+    c[0] = -1.0;
+    uint32_t lab2[5] = {0, 0, 0, 1, 1};
+    build_csr(&s, 5, 4, u, v, c);
+    assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab2, &k, &st), MMM_OK);
+    uint32_t want[5] = {0, 1, 1, 1, 1};
+    assert_memory_equal(lab2, want, sizeof(want));
+    MMM_ASSERT_NEAR(st.objective_after, -1.0, 1e-12);
+}
+
+static void test_kl_never_worse_than_input(void **state)
+{
+    uint32_t u[MMAX], v[MMAX], lab[NMAX], k = 0;
+    double c[MMAX];
+    int improved = 0;
+    for (uint64_t seed = 1; seed <= 300; seed++) {
+        mmm_rng_t r;
+        mmm_rng_seed(&r, seed);
+        uint32_t n = 3 + mmm_rng_below(&r, NMAX - 2), m = 0;
+        for (uint32_t i = 0; i < n; i++)
+            for (uint32_t j = i + 1; j < n; j++)
+                if (m < MMAX && mmm_rng_unit(&r) < 0.5) {
+                    u[m] = i;
+                    v[m] = j;
+                    c[m++] = mmm_rng_unit(&r) < 0.4 ? mmm_rng_unit(&r) : -mmm_rng_unit(&r);
+                }
+        for (uint32_t i = 0; i < n; i++)
+            lab[i] = mmm_rng_below(&r, n); /* arbitrary, possibly disconnected classes */
+        small_csr_t s;
+        build_csr(&s, n, m, u, v, c);
+        double before = mmm_mc_csr_objective(&s.g, lab);
+        mmm_kl_stats_t st;
+        assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab, &k, &st), MMM_OK);
+        double after = mmm_mc_csr_objective(&s.g, lab);
+        MMM_ASSERT_NEAR(after, st.objective_after, 1e-12);
+        assert_true(after <= before + 1e-12);
+        improved += after < before - 1e-9;
+        int valid = 0;
+        uint32_t comps = 0;
+        assert_int_equal(mmm_mc_check(n, m, u, v, lab, &valid, &comps), MMM_OK);
+        assert_int_equal(valid, 1);
+        assert_int_equal(comps, k);
+    }
+    assert_true(improved > 100);
+}
+
+static void test_kl_improves_on_gaec_sometimes_never_worse(void **state)
+{
+    mmm_gaec_ws_t *gws = mmm_gaec_ws_create(NMAX, 2 * MMAX);
+    assert_non_null(gws);
+    uint32_t u[MMAX], v[MMAX], lab[NMAX], k = 0;
+    double c[MMAX];
+    int better = 0;
+    for (uint64_t seed = 1; seed <= 500; seed++) {
+        mmm_rng_t r;
+        mmm_rng_seed(&r, 1000 + seed);
+        uint32_t n = 6 + mmm_rng_below(&r, NMAX - 5), m = 0;
+        for (uint32_t i = 0; i < n; i++)
+            for (uint32_t j = i + 1; j < n; j++)
+                if (m < MMAX && mmm_rng_unit(&r) < 0.6) {
+                    u[m] = i;
+                    v[m] = j;
+                    c[m++] = mmm_rng_normal(&r) + 0.2;
+                }
+        small_csr_t s;
+        build_csr(&s, n, m, u, v, c);
+        assert_int_equal(mmm_gaec_run(&s.g, gws, lab, &k), MMM_OK);
+        double g = mmm_mc_csr_objective(&s.g, lab);
+        mmm_kl_stats_t st;
+        assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab, &k, &st), MMM_OK);
+        MMM_ASSERT_NEAR(st.objective_before, g, 1e-12);
+        assert_true(st.objective_after <= g + 1e-12);
+        better += st.objective_after < g - 1e-9;
+    }
+    printf("# KLj improved GAEC on %d of 500 random graphs\n", better);
+    assert_true(better > 0);
+    mmm_gaec_ws_destroy(gws);
+}
+
+static void test_kl_invalid_input_rejected(void **state)
+{
+    uint32_t u[1] = {0}, v[1] = {1}, lab[2] = {0, 2}, k = 0;
+    double c[1] = {1.0};
+    small_csr_t s;
+    build_csr(&s, 2, 1, u, v, c);
+    assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab, &k, NULL), MMM_E_INVAL);
+    lab[1] = 1;
+    mmm_kl_settings_t bad = k_settings;
+    bad.epsilon = -1.0;
+    assert_int_equal(mmm_kl_run(&s.g, &bad, *state, lab, &k, NULL), MMM_E_INVAL);
+    mmm_kl_ws_t *tiny = mmm_kl_ws_create(1, 2);
+    assert_non_null(tiny);
+    assert_int_equal(mmm_kl_run(&s.g, &k_settings, tiny, lab, &k, NULL), MMM_E_NOMEM);
+    mmm_kl_ws_destroy(tiny);
+}
+
+static void test_kl_stop_flag_keeps_input(void **state)
+{
+    uint32_t u[3] = {0, 1, 0}, v[3] = {1, 2, 2}, lab[3] = {0, 1, 2}, k = 0;
+    double c[3] = {1.0, 1.0, 1.0};
+    small_csr_t s;
+    build_csr(&s, 3, 3, u, v, c);
+    atomic_int stop;
+    atomic_init(&stop, 1);
+    mmm_kl_settings_t ks = k_settings;
+    ks.stop = &stop;
+    assert_int_equal(mmm_kl_run(&s.g, &ks, *state, lab, &k, NULL), MMM_OK);
+    assert_int_equal(k, 3);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_kl_joins_attractive_clusters, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kl_splits_into_new_cluster, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kl_moves_boundary_vertex, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kl_never_worse_than_input, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kl_improves_on_gaec_sometimes_never_worse, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(test_kl_invalid_input_rejected, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kl_stop_flag_keeps_input, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,223 @@
+/* test_vpc: the place-classifier interface (localizer/mmm_vpc.h) on a tiny hand-made map
+ * with real ORB descriptors of synthetic textures, and the BOW vocabulary file. */
+#include "mmm_test.h"
+
+#include <string.h>
+
+#include "mmm_loc_fixture.h"
+#include "mmm_vocab.h"
+#include "mmm_vpc.h"
+
+typedef struct st {
+    lf_map_t f;
+    mmm_map_t *map;
+    mmm_vocab_t *voc;
+    mmm_cv_orb_t *orb;
+    char path[4200];
+} st_t;
+
+static _Alignas(64) uint8_t g_mem[4 << 20];
+
+static int setup(void **state)
+{
+    static st_t s;
+    memset(&s.map, 0, sizeof s - offsetof(st_t, map));
+    snprintf(s.path, sizeof s.path, "%s/tiny.mmmmap", mmm_test_tmp_dir());
+    assert_int_equal(lf_make_map(&s.f, s.path, 1.0), 0);
+    char err[512];
+    assert_int_equal(mmm_map_read(s.path, &s.map, err, sizeof err), MMM_OK);
+    assert_int_equal(mmm_cv_orb_create(500, 20, &s.orb), MMM_OK);
+    *state = &s;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    st_t *s = *state;
+    mmm_vocab_free(s->voc);
+    mmm_cv_orb_destroy(s->orb);
+    mmm_map_free(s->map);
+    return 0;
+}
+
+/* ORB of a crop of map image i (x 30..290, y 25..215): a view into the image, no copy */
+static uint32_t crop_desc(st_t *s, int i, uint8_t *desc, uint32_t cap)
+{
+    mmm_img_u8_t v = {260, 190, LF_W, 1, s->f.img[i] + 25 * LF_W + 30};
+    uint32_t n = 0;
+    assert_int_equal(mmm_cv_orb_compute(s->orb, &v, NULL, desc, NULL, cap, &n), MMM_OK);
+    assert_true(n > 20);
+    return n;
+}
+
+static int argmax(const float *v, int n)
+{
+    int b = 0;
+    for (int i = 1; i < n; i++)
+        if (v[i] > v[b])
+            b = i;
+    return b;
+}
+
+static void check_crops_rank_own_image(st_t *s, const char *name, const mmm_vpc_config_t *cfg)
+{
+    const mmm_vpc_ops_t *ops = mmm_vpc_find(name);
+    assert_non_null(ops);
+    mmm_vpc_t v;
+    size_t need = mmm_vpc_mem_size(ops, s->map, cfg);
+    assert_true(need > 0 && need <= sizeof g_mem);
+    assert_int_equal(mmm_vpc_init(&v, ops, s->map, cfg, g_mem, need), MMM_OK);
+    static uint8_t desc[500 * 32];
+    float sc[LF_NIMG];
+    for (int i = 0; i < LF_NCLS; i++) {
+        uint32_t n = crop_desc(s, i, desc, 500);
+        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n};
+        assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
+        if (argmax(sc, LF_NIMG) != i)
+            fail_msg("%s: crop of image %d ranks image %d first (%.3f vs %.3f)", name, i,
+                     argmax(sc, LF_NIMG), sc[argmax(sc, LF_NIMG)], sc[i]);
+        assert_true(sc[i] > 0);
+        for (int k = 0; k < LF_NIMG; k++)
+            assert_true(sc[k] >= 0);
+        if (strcmp(name, "bow") != 0)
+            MMM_ASSERT_NEAR(sc[4], 0.0, 0); /* image 4 holds no class */
+        /* same input, same output */
+        float sc2[LF_NIMG];
+        assert_int_equal(mmm_vpc_score(&v, &q, sc2), MMM_OK);
+        assert_memory_equal(sc, sc2, sizeof sc);
+    }
+    assert_true(mmm_vpc_model_bytes(&v) > 0);
+    mmm_vpc_fini(&v);
+}
+
+static void test_vpc_registry_and_invalid_config(void **state)
+{
+    st_t *s = *state;
+    assert_non_null(mmm_vpc_find("mmm-bow"));
+    assert_non_null(mmm_vpc_find("index"));
+    assert_non_null(mmm_vpc_find("bow"));
+    assert_null(mmm_vpc_find("cnn"));
+    mmm_vpc_config_t c = mmm_vpc_config_default();
+    mmm_vpc_t v;
+    /* bow without a vocabulary cannot serve the map */
+    assert_int_equal(mmm_vpc_mem_size(mmm_vpc_find("bow"), s->map, &c), 0);
+    assert_int_equal(mmm_vpc_init(&v, mmm_vpc_find("bow"), s->map, &c, g_mem, sizeof g_mem),
+                     MMM_E_INVAL);
+    c.ratio = 0;
+    assert_int_equal(mmm_vpc_init(&v, mmm_vpc_find("mmm-bow"), s->map, &c, g_mem, sizeof g_mem),
+                     MMM_E_INVAL);
+    c = mmm_vpc_config_default();
+    assert_int_equal(mmm_vpc_init(&v, mmm_vpc_find("mmm-bow"), s->map, &c, g_mem, 64),
+                     MMM_E_NOMEM);
+    assert_int_equal(mmm_vpc_init(&v, mmm_vpc_find("mmm-bow"), s->map, &c, g_mem, sizeof g_mem),
+                     MMM_OK);
+    /* more descriptors than the configured cap are refused */
+    static uint8_t d[2000 * 32];
+    float sc[LF_NIMG];
+    mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[0]}, d, 1001};
+    assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_E_INVAL);
+}
+
+static void test_vpc_mmmbow_crop_ranks_its_class_first(void **state)
+{
+    mmm_vpc_config_t c = mmm_vpc_config_default();
+    check_crops_rank_own_image(*state, "mmm-bow", &c);
+}
+
+static void test_vpc_index_crop_ranks_its_class_first(void **state)
+{
+    mmm_vpc_config_t c = mmm_vpc_config_default();
+    check_crops_rank_own_image(*state, "index", &c);
+    c.index_top_k = 1;
+    check_crops_rank_own_image(*state, "index", &c);
+}
+
+static void build_vocab(st_t *s)
+{
+    if (s->voc)
+        return;
+    static uint8_t all[LF_NIMG * 500 * 32], per[LF_NIMG][500 * 32];
+    uint32_t n[LF_NIMG], tot = 0;
+    for (int i = 0; i < LF_NIMG; i++) {
+        mmm_img_u8_t v = {LF_W, LF_H, LF_W, 1, s->f.img[i]};
+        assert_int_equal(mmm_cv_orb_compute(s->orb, &v, NULL, per[i], NULL, 500, &n[i]), MMM_OK);
+        memcpy(all + (size_t)tot * 32, per[i], (size_t)n[i] * 32);
+        tot += n[i];
+    }
+    assert_int_equal(mmm_vocab_train(all, tot, 6, 3, 8, 7, LF_NIMG, &s->voc), MMM_OK);
+    uint32_t *cnt = calloc(s->voc->nwords, 4);
+    for (int i = 0; i < LF_NIMG; i++)
+        mmm_vocab_count_image(s->voc, per[i], n[i], cnt);
+    mmm_vocab_set_idf(s->voc, cnt);
+    free(cnt);
+    for (int i = 0; i < LF_NIMG; i++)
+        assert_int_equal(mmm_vocab_add_image(s->voc, (uint32_t)i, per[i], n[i]), MMM_OK);
+    assert_int_equal(mmm_vocab_finish(s->voc, &s->map->m), MMM_OK);
+    assert_true(mmm_vocab_matches_map(s->voc, &s->map->m));
+}
+
+static void test_vpc_bow_crop_ranks_its_image_first(void **state)
+{
+    st_t *s = *state;
+    build_vocab(s);
+    mmm_vpc_config_t c = mmm_vpc_config_default();
+    c.vocab = s->voc;
+    check_crops_rank_own_image(s, "bow", &c);
+}
+
+static void test_vpc_vocab_file_round_trip_and_corruption(void **state)
+{
+    st_t *s = *state;
+    build_vocab(s);
+    char path[4200], err[512];
+    snprintf(path, sizeof path, "%s/tiny.vocab", mmm_test_tmp_dir());
+    assert_int_equal(mmm_vocab_write(path, s->voc, err, sizeof err), MMM_OK);
+    mmm_vocab_t *v = NULL;
+    assert_int_equal(mmm_vocab_read(path, &v, err, sizeof err), MMM_OK);
+    assert_int_equal(v->nwords, s->voc->nwords);
+    assert_int_equal(v->npost, s->voc->npost);
+    assert_memory_equal(v->post_weight, s->voc->post_weight, (size_t)v->npost * 4);
+    assert_true(mmm_vocab_matches_map(v, &s->map->m));
+    mmm_vocab_free(v);
+    /* a flipped byte fails the checksum; a truncated file fails the length */
+    FILE *fp = fopen(path, "rb");
+    static uint8_t buf[1 << 20];
+    size_t n = fread(buf, 1, sizeof buf, fp);
+    fclose(fp);
+    char bad[4200];
+    snprintf(bad, sizeof bad, "%s/bad.vocab", mmm_test_tmp_dir());
+    buf[100] ^= 1;
+    fp = fopen(bad, "wb");
+    assert_int_equal(fwrite(buf, 1, n, fp), n);
+    fclose(fp);
+    assert_int_equal(mmm_vocab_read(bad, &v, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "checksum"));
+    assert_non_null(strstr(err, "bad.vocab"));
+    buf[100] ^= 1;
+    fp = fopen(bad, "wb");
+    assert_int_equal(fwrite(buf, 1, n - 7, fp), n - 7);
+    fclose(fp);
+    assert_int_equal(mmm_vocab_read(bad, &v, err, sizeof err), MMM_E_DECODE);
+    /* a map file is not a vocabulary */
+    assert_int_equal(mmm_vocab_read(s->path, &v, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "magic"));
+    /* a vocabulary of another map is refused by the classifier */
+    mmm_msg_map_t other = s->map->m;
+    int64_t ut[LF_NIMG];
+    memcpy(ut, other.image_utime, sizeof ut);
+    ut[0] += 1;
+    other.image_utime = ut;
+    assert_false(mmm_vocab_matches_map(s->voc, &other));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_vpc_registry_and_invalid_config),
+        cmocka_unit_test(test_vpc_mmmbow_crop_ranks_its_class_first),
+        cmocka_unit_test(test_vpc_index_crop_ranks_its_class_first),
+        cmocka_unit_test(test_vpc_bow_crop_ranks_its_image_first),
+        cmocka_unit_test(test_vpc_vocab_file_round_trip_and_corruption),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}

@@ -1,0 +1,429 @@
+/* mmm-bench-mapper - benchmark of the mapper library (prints figures; never pass/fail).
+ *
+ *   mmm-bench-mapper --log in.lcmlog [--width 640 --height 480] [--detector none|yolo]
+ *   mmm-bench-mapper --synthetic 200 [--raw] [--rss-at 1000,10000]
+ *
+ * Frames (CAMERA of a log, resized to --width x --height and re-encoded as JPEG q90; or a
+ * synthetic multi-scale texture moving 2 px a frame, JPEG or --raw gray) are prepared first,
+ * then fed to the mapper (on_camera + step) in one thread: frames/s and per-stage ms. With
+ * --bare, the same KLT work on the same gray frames by bare OpenCV calls
+ * (mmm_cv_klt_bench_bare) gives the overhead ratio. --rss-at prints the peak RSS after those
+ * frame counts (synthetic frames are made on the fly, so the input costs no memory).
+ * stdout: one JSON line. */
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+
+#include <lcm/eventlog.h>
+
+#include "mmm_camview.h"
+#include "mmm_cv.h"
+#include "mmm_log.h"
+#include "mmm_mapper.h"
+#include "mmm_msg_image_t.h"
+
+#define PROG "mmm-bench-mapper"
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static double cpu_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static long rss_kb(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return ru.ru_maxrss;
+}
+
+static int discard(void *u, const char *c, const void *b, size_t l)
+{
+    (void)u;
+    (void)c;
+    (void)b;
+    (void)l;
+    return 0;
+}
+
+/* Multi-scale blob texture (box means of random fields at 2, 6, 18, 54 px). */
+static uint8_t *texture(uint32_t w, uint32_t h, uint32_t seed)
+{
+    size_t n = (size_t)w * h;
+    double *acc = calloc(n, sizeof *acc), *ii = calloc((size_t)(w + 1) * (h + 1), sizeof *ii);
+    uint8_t *out = malloc(n);
+    if (!acc || !ii || !out)
+        exit(1);
+    uint32_t s = seed * 2654435761u + 1u;
+    static const int rad[4] = {2, 6, 18, 54};
+    static const double gain[4] = {5, 9, 16, 28};
+    for (int o = 0; o < 4; o++) {
+        for (uint32_t y = 0; y < h; y++)
+            for (uint32_t x = 0; x < w; x++) {
+                s ^= s << 13;
+                s ^= s >> 17;
+                s ^= s << 5;
+                ii[(size_t)(y + 1) * (w + 1) + x + 1] = (double)(s >> 24) +
+                    ii[(size_t)y * (w + 1) + x + 1] + ii[(size_t)(y + 1) * (w + 1) + x] -
+                    ii[(size_t)y * (w + 1) + x];
+            }
+        int r = rad[o];
+        for (int y = 0; y < (int)h; y++)
+            for (int x = 0; x < (int)w; x++) {
+                int x0 = x - r < 0 ? 0 : x - r, x1 = x + r + 1 > (int)w ? (int)w : x + r + 1;
+                int y0 = y - r < 0 ? 0 : y - r, y1 = y + r + 1 > (int)h ? (int)h : y + r + 1;
+                double v = ii[(size_t)y1 * (w + 1) + x1] - ii[(size_t)y0 * (w + 1) + x1] -
+                           ii[(size_t)y1 * (w + 1) + x0] + ii[(size_t)y0 * (w + 1) + x0];
+                acc[(size_t)y * w + x] += (v / ((double)(x1 - x0) * (y1 - y0)) - 127.5) * gain[o];
+            }
+    }
+    for (size_t i = 0; i < n; i++) {
+        double v = 128.0 + acc[i] * 0.12;
+        out[i] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
+    }
+    free(acc);
+    free(ii);
+    return out;
+}
+
+typedef struct frames {
+    uint32_t n, cap;
+    uint8_t **msg;
+    size_t *len;
+    uint8_t **gray; /* for --bare */
+} frames_t;
+
+static void frames_add(frames_t *f, const uint8_t *msg, size_t len, const uint8_t *gray,
+                       size_t gray_len)
+{
+    if (f->n == f->cap) {
+        f->cap = f->cap ? 2 * f->cap : 256;
+        f->msg = realloc(f->msg, f->cap * sizeof *f->msg);
+        f->len = realloc(f->len, f->cap * sizeof *f->len);
+        f->gray = realloc(f->gray, f->cap * sizeof *f->gray);
+        if (!f->msg || !f->len || !f->gray)
+            exit(1);
+    }
+    f->msg[f->n] = malloc(len);
+    memcpy(f->msg[f->n], msg, len);
+    f->len[f->n] = len;
+    f->gray[f->n] = NULL;
+    if (gray) {
+        f->gray[f->n] = malloc(gray_len);
+        memcpy(f->gray[f->n], gray, gray_len);
+    }
+    f->n++;
+}
+
+/* Encode a CAMERA message (heap) from pixels; JPEG when jpeg, else raw. */
+static uint8_t *camera_msg(int64_t utime, uint32_t w, uint32_t h, uint32_t ch, const uint8_t *pix,
+                           int jpeg, size_t *out_len)
+{
+    mmm_msg_image_t im;
+    memset(&im, 0, sizeof im);
+    uint8_t *enc = NULL;
+    size_t elen = 0;
+    im.utime = utime;
+    im.width = (int32_t)w;
+    im.height = (int32_t)h;
+    if (jpeg) {
+        mmm_img_u8_t v = {w, h, w * ch, ch, pix};
+        if (mmm_cv_encode(&v, ".jpg", 90, &enc, &elen) != MMM_OK)
+            exit(1);
+        im.pixelformat = MMM_PIXFMT_MJPEG;
+        im.size = (int32_t)elen;
+        im.data = enc;
+    } else {
+        im.row_stride = (int32_t)(w * ch);
+        im.pixelformat = ch == 1 ? MMM_PIXFMT_GRAY : MMM_PIXFMT_BGR;
+        im.size = (int32_t)(w * h * ch);
+        im.data = (uint8_t *)pix;
+    }
+    int n = mmm_msg_image_t_encoded_size(&im);
+    uint8_t *buf = malloc((size_t)n);
+    if (!buf || mmm_msg_image_t_encode(buf, 0, n, &im) < 0)
+        exit(1);
+    free(enc);
+    *out_len = (size_t)n;
+    return buf;
+}
+
+static void load_log(const char *path, uint32_t W, uint32_t H, uint32_t maxn, frames_t *fr)
+{
+    lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+    if (!log) {
+        fprintf(stderr, PROG ": error: cannot open %s\n", path);
+        exit(1);
+    }
+    uint8_t *bgr = malloc((size_t)4096 * 4096 * 3), *small = malloc((size_t)W * H * 3),
+            *gray = malloc((size_t)W * H);
+    lcm_eventlog_event_t *ev;
+    while (fr->n < maxn && (ev = lcm_eventlog_read_next_event(log))) {
+        mmm_camview_t v;
+        if (!strcmp(ev->channel, "CAMERA") &&
+            mmm_camview_parse(ev->data, (size_t)ev->datalen, &v) == MMM_OK &&
+            (v.pixelformat == MMM_PIXFMT_MJPEG || v.pixelformat == MMM_PIXFMT_PNG)) {
+            mmm_img_u8_mut_t d = {0, 0, 0, 3, bgr};
+            if (mmm_cv_decode(v.data, (size_t)v.size, &d, (size_t)4096 * 4096 * 3) == MMM_OK) {
+                mmm_img_u8_t s = {d.width, d.height, d.stride, 3, bgr};
+                mmm_img_u8_mut_t r = {W, H, W * 3, 3, small};
+                mmm_img_u8_mut_t g = {W, H, W, 1, gray};
+                mmm_img_u8_t rs = {W, H, W * 3, 3, small};
+                if (mmm_cv_resize(&s, &r) != MMM_OK || mmm_cv_convert(&rs, MMM_PIXFMT_BGR, &g))
+                    exit(1);
+                size_t len;
+                uint8_t *m = camera_msg(v.utime, W, H, 3, small, 1, &len);
+                frames_add(fr, m, len, gray, (size_t)W * H);
+                free(m);
+            }
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+    free(bgr);
+    free(small);
+    free(gray);
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"log", required_argument, 0, 'l'},       {"synthetic", required_argument, 0, 's'},
+        {"width", required_argument, 0, 'W'},     {"height", required_argument, 0, 'H'},
+        {"detector", required_argument, 0, 'd'},  {"model", required_argument, 0, 'm'},
+        {"frames", required_argument, 0, 'n'},    {"bare", no_argument, 0, 'b'},
+        {"raw", no_argument, 0, 'r'},             {"rss-at", required_argument, 0, 'R'},
+        {"set", required_argument, 0, 'S'},       {"threads", required_argument, 0, 't'},
+        {"label", required_argument, 0, 'L'},     {"help", no_argument, 0, 'h'},
+        {"version", no_argument, 0, 'V'},         {0, 0, 0, 0},
+    };
+    const char *logpath = NULL, *label = "run";
+    uint32_t W = 640, H = 480, synth = 0, maxn = 100000;
+    int bare = 0, raw = 0, threads = -1000;
+    long rss_at[8];
+    int nrss = 0;
+    mmm_mapper_config_t cfg;
+    mmm_mapper_config_default(&cfg);
+    if (mmm_mapper_config_set(&cfg, "detector", "none") != MMM_OK)
+        return 1;
+    int c;
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'l': logpath = optarg; break;
+        case 's': synth = (uint32_t)strtoul(optarg, NULL, 10); break;
+        case 'W': W = (uint32_t)strtoul(optarg, NULL, 10); break;
+        case 'H': H = (uint32_t)strtoul(optarg, NULL, 10); break;
+        case 'n': maxn = (uint32_t)strtoul(optarg, NULL, 10); break;
+        case 'b': bare = 1; break;
+        case 'r': raw = 1; break;
+        case 't': threads = atoi(optarg); break;
+        case 'L': label = optarg; break;
+        case 'R': {
+            char *p = optarg;
+            while (*p && nrss < 8) {
+                rss_at[nrss++] = strtol(p, &p, 10);
+                if (*p == ',')
+                    p++;
+            }
+            break;
+        }
+        case 'd':
+        case 'm':
+        case 'S': {
+            char key[128], val[1024];
+            if (c == 'd') {
+                snprintf(key, sizeof key, "detector");
+                snprintf(val, sizeof val, "%s", optarg);
+            } else if (c == 'm') {
+                snprintf(key, sizeof key, "model_dir");
+                snprintf(val, sizeof val, "%s", optarg);
+            } else {
+                const char *eq = strchr(optarg, '=');
+                if (!eq) {
+                    fprintf(stderr, PROG ": error: --set wants KEY=VALUE\n");
+                    return 2;
+                }
+                snprintf(key, sizeof key, "%.*s", (int)(eq - optarg), optarg);
+                snprintf(val, sizeof val, "%s", eq + 1);
+            }
+            if (mmm_mapper_config_set(&cfg, key, val) != MMM_OK) {
+                fprintf(stderr, PROG ": error: bad %s = %s\n", key, val);
+                return 2;
+            }
+            break;
+        }
+        case 'h':
+            printf("usage: " PROG " (--log FILE | --synthetic N) [--width W --height H] "
+                   "[--detector none|yolo] [--model DIR] [--frames N] [--bare] [--raw] "
+                   "[--rss-at N,M] [--set KEY=VALUE] [--threads N] [--label S]\n");
+            return 0;
+        case 'V': printf(PROG " 0.1.0\n"); return 0;
+        default: return 2;
+        }
+    }
+    if (!logpath && !synth) {
+        fprintf(stderr, PROG ": error: --log or --synthetic is required\n");
+        return 2;
+    }
+    if (threads != -1000)
+        mmm_cv_set_threads(threads);
+    char tmp[32];
+    snprintf(tmp, sizeof tmp, "%u", W);
+    if (mmm_mapper_config_set(&cfg, "max_width_px", tmp) != MMM_OK)
+        return 2;
+    snprintf(tmp, sizeof tmp, "%u", H);
+    if (mmm_mapper_config_set(&cfg, "max_height_px", tmp) != MMM_OK)
+        return 2;
+    cfg.publish = discard;
+    cfg.log = mmm_log_stderr;
+    cfg.log_user = (void *)PROG;
+
+    frames_t fr = {0};
+    uint8_t *tex = NULL;
+    const uint32_t TW = W + 600, TH = H + 400;
+    uint32_t nframes;
+    if (logpath) {
+        load_log(logpath, W, H, maxn, &fr);
+        nframes = fr.n;
+    } else {
+        tex = texture(TW, TH, 3);
+        nframes = synth;
+        if (!nrss) { /* prepare frames up front (bare comparison needs them) */
+            uint8_t *g = malloc((size_t)W * H);
+            for (uint32_t t = 0; t < synth; t++) {
+                uint32_t k = t % 400, x0 = k < 200 ? 2 * k : 2 * (400 - k), y0 = x0 / 2;
+                for (uint32_t y = 0; y < H; y++)
+                    memcpy(g + (size_t)y * W, tex + (size_t)(y0 + y) * TW + x0, W);
+                size_t len;
+                uint8_t *m = camera_msg(1700000000000000LL + (int64_t)t * 33333, W, H, 1, g,
+                                        !raw, &len);
+                frames_add(&fr, m, len, g, (size_t)W * H);
+                free(m);
+            }
+            free(g);
+        }
+    }
+    if (nframes == 0) {
+        fprintf(stderr, PROG ": error: no frames\n");
+        return 1;
+    }
+    size_t need = mmm_mapper_mem_size(&cfg);
+    void *mem = need ? malloc(need) : NULL;
+    mmm_mapper_t *m;
+    if (!mem || mmm_mapper_init(&m, &cfg, mem, need) != MMM_OK) {
+        fprintf(stderr, PROG ": error: mapper init failed\n");
+        return 1;
+    }
+    long rss_val[8] = {0};
+    int ri = 0;
+    uint8_t *g = nrss ? malloc((size_t)W * H) : NULL;
+    double t0 = now_s(), c0 = cpu_s();
+    for (uint32_t t = 0; t < nframes; t++) {
+        const uint8_t *msg;
+        size_t len;
+        uint8_t *own = NULL;
+        if (fr.n) {
+            msg = fr.msg[t];
+            len = fr.len[t];
+        } else { /* on the fly */
+            uint32_t k = t % 400, x0 = k < 200 ? 2 * k : 2 * (400 - k), y0 = x0 / 2;
+            for (uint32_t y = 0; y < H; y++)
+                memcpy(g + (size_t)y * W, tex + (size_t)(y0 + y) * TW + x0, W);
+            own = camera_msg(1700000000000000LL + (int64_t)t * 33333, W, H, 1, g, !raw, &len);
+            msg = own;
+        }
+        int done = 1;
+        if (mmm_mapper_on_camera(m, msg, len) != MMM_OK)
+            return 1;
+        while (done)
+            if (mmm_mapper_step(m, 1, &done) != MMM_OK)
+                return 1;
+        free(own);
+        if (ri < nrss && t + 1 == (uint32_t)rss_at[ri])
+            rss_val[ri++] = rss_kb();
+    }
+    double wall = now_s() - t0, cpu = cpu_s() - c0;
+    if (mmm_mapper_finish(m, 1) != MMM_OK)
+        return 1;
+    const mmm_mapper_stats_t *st = mmm_mapper_stats(m);
+    double nf = (double)st->counter[MMM_MC_FRAMES_PROCESSED];
+    printf("{\"label\":\"%s\",\"frames\":%.0f,\"width\":%u,\"height\":%u,\"detector\":\"%s\","
+           "\"fps\":%.2f,\"cpu_ms_per_frame\":%.2f,\"fps_cpu\":%.2f,\"tracks_mean\":%.1f,\"boxes_per_frame\":%.2f,\"edges_per_frame\":%.1f,"
+           "\"ms\":{",
+           label, nf, W, H,
+           cfg.box.kind == MMM_BOX_YOLO ? "yolo" : cfg.box.kind == MMM_BOX_LCM ? "lcm" : "none",
+           nf / wall, 1e3 * cpu / nf, nf / cpu, (double)st->tracks_live_sum / nf,
+           (double)st->counter[MMM_MC_BOXES_OUT] / nf, (double)st->counter[MMM_MC_EDGES_OUT] / nf);
+    double tot = 0;
+    for (int i = 0; i < MMM_MS_COUNT; i++) {
+        tot += st->stage_ms_total[i] / nf;
+        printf("\"%s\":%.3f,", mmm_mapper_stage_name((mmm_mapper_stage_t)i),
+               st->stage_ms_total[i] / nf);
+    }
+    printf("\"total\":%.3f}", tot);
+    if (bare && fr.n && fr.gray[0]) {
+        mmm_img_u8_t *views = malloc(fr.n * sizeof *views);
+        for (uint32_t i = 0; i < fr.n; i++)
+            views[i] = (mmm_img_u8_t){W, H, W, 1, fr.gray[i]};
+        const mmm_klt_config_t *k = &mmm_mapper_klt(m)->cfg;
+        mmm_cv_klt_params_t p = {W, H, k->win_px, k->levels, k->lk_max_iters, k->lk_eps_px,
+                                 k->lk_min_eig, k->max_tracks, k->max_corners, k->quality,
+                                 k->min_distance_px, k->block_px};
+        /* CPU time (robust on a loaded machine), best of 2 alternating runs each: the
+         * mapper's tracker module (mmm_klt: shim + slots + ids) vs bare OpenCV. */
+        mmm_klt_config_t kc = *k;
+        size_t kn = mmm_klt_mem_size(&kc);
+        void *kmem = malloc(kn);
+        double best_ours = 1e30, best_bare = 1e30, tm = 0, tours = 0;
+        for (int rep = 0; rep < 2; rep++) {
+            mmm_klt_t kl;
+            if (!kmem || mmm_klt_init(&kl, &kc, kmem, kn) != MMM_OK)
+                return 1;
+            double live = 0, a = cpu_s();
+            for (uint32_t i = 0; i < fr.n; i++) {
+                if (mmm_klt_step(&kl, &views[i]) != MMM_OK)
+                    return 1;
+                live += mmm_klt_track_count(&kl);
+            }
+            double ours = (cpu_s() - a) * 1e3 / fr.n;
+            tours = live / fr.n;
+            mmm_klt_fini(&kl);
+            double ms = 0;
+            a = cpu_s();
+            if (mmm_cv_klt_bench_bare(views, fr.n, &p, k->max_tracks, k->refill_min_free,
+                                      k->fb_max_px, &ms, &tm) != MMM_OK)
+                return 1;
+            double bare_cpu = (cpu_s() - a) * 1e3 / fr.n;
+            if (ours < best_ours)
+                best_ours = ours;
+            if (bare_cpu < best_bare)
+                best_bare = bare_cpu;
+        }
+        free(kmem);
+        printf(",\"klt_vs_bare_opencv\":{\"mmm_klt_cpu_ms\":%.3f,\"mmm_klt_tracks_mean\":%.1f,"
+               "\"bare_cpu_ms\":%.3f,\"bare_tracks_mean\":%.1f,\"overhead\":%.3f}",
+               best_ours, tours, best_bare, tm, best_ours / best_bare - 1.0);
+        free(views);
+    }
+    if (nrss) {
+        printf(",\"peak_rss_kb\":{");
+        for (int i = 0; i < ri; i++)
+            printf("%s\"%ld\":%ld", i ? "," : "", rss_at[i], rss_val[i]);
+        printf("}");
+    }
+    printf("}\n");
+    mmm_mapper_fini(m);
+    free(mem);
+    return 0;
+}

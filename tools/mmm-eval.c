@@ -1,0 +1,615 @@
+/* mmm-eval: the evaluation protocol of DESIGN §4.8 for each place classifier: Top-X accuracy
+ * of the topometric MCL at the goal of test runs, the paper's Table I form, CSV/JSON/PNG. */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <lcm/eventlog.h>
+
+#include "mmm_eval.h"
+#include "mmm_localizer.h"
+#include "mmm_loctool.h"
+#include "mmm_map.h"
+#include "mmm_plot.h"
+#include "mmm_vocab.h"
+
+#define PROG "mmm-eval"
+#define MAX_VPC 8
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: " PROG " --map MAP --map-log LOG --query-log LOG [options]\n"
+            "Top-X accuracy of the topometric MCL at the goal of test runs (DESIGN 4.8).\n"
+            "  --map FILE           segment map (mmm-segment)\n"
+            "  --map-log FILE       LCM log of the map run (builds the BOW vocabulary when\n"
+            "                       --vocab is not given)\n"
+            "  --query-log FILE     LCM log of the query run (CAMERA, POSE, POSE_GT)\n"
+            "  --vpc LIST           classifiers, comma-separated (bow,mmm-bow,index)\n"
+            "  --vocab FILE         BOW vocabulary + database (mmm-vocab)\n"
+            "  --report DIR         write eval.csv, eval.json, accuracy.png there\n"
+            "  --start-every-m M    test-run start spacing (100)\n"
+            "  --run-length-m M     start-to-goal distance (10)\n"
+            "  --nms-m M            NMS radius at the goal (10)\n"
+            "  --correct-m M        correctness radius (10)\n"
+            "  --overlap-m M        viewpoint tolerance of the overlap filters (= --correct-m)\n"
+            "  --topx LIST          X values (10,20,50,100,200)\n"
+            "  --chance-trials N    random rankings per run for the chance level (200)\n"
+            "  --config FILE        localizer settings (key = value; see mmm-localize)\n"
+            "  --work-width N|map   resize query frames before ORB (0 = as is)\n"
+            "  --equalize 0|1       histogram-equalise frames before ORB (config equalize)\n"
+            "  --vocab-levels N     depth of the BOW tree built from --map-log (5)\n"
+            "  --camera-channel NAME (CAMERA) --pose-channel NAME (POSE) --gt-channel NAME (POSE_GT)\n"
+            "  -q, --quiet   -v, --verbose   -h, --help   --version\n"
+            "Distances are in metres, or in the importer's frame-spacing unit for frame-aligned\n"
+            "traversals. stdout: the table.\n");
+}
+
+static int quiet_flag;
+
+static void logq(void *user, int level, const char *msg)
+{
+    (void)user;
+    if (quiet_flag && level > MMM_LOG_WARN)
+        return;
+    fprintf(stderr, PROG ": %s%s\n", level == MMM_LOG_ERROR ? "error: " :
+            level == MMM_LOG_WARN ? "warning: " : "", msg);
+}
+
+static int parse_dbl(const char *s, double *out)
+{
+    char *e;
+    errno = 0;
+    double v = strtod(s, &e);
+    if (errno || e == s || *e || !isfinite(v) || v < 0)
+        return 0;
+    *out = v;
+    return 1;
+}
+
+static const char *row_name(const char *vpc)
+{
+    if (!strcmp(vpc, "bow"))
+        return "BOW";
+    if (!strcmp(vpc, "mmm-bow"))
+        return "MMM-BOW";
+    if (!strcmp(vpc, "index"))
+        return "MMM-index";
+    return vpc;
+}
+
+typedef struct vpc_run {
+    char name[32];
+    const mmm_vpc_ops_t *ops;
+    mmm_localizer_t loc;
+    void *mem;
+    float *scores; /* nframes x nhyps */
+    double ms_sum;
+    uint64_t ms_n;
+    size_t model_bytes;
+    mmm_eval_result_t res;
+    int ok;
+} vpc_run_t;
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+static FILE *open_tmp(const char *dir, const char *name, char *tmp, char *fin, size_t n)
+{
+    snprintf(fin, n, "%s/%s", dir, name);
+    snprintf(tmp, n, "%s/%s.tmp.%ld", dir, name, (long)getpid());
+    return fopen(tmp, "w");
+}
+
+static int close_tmp(FILE *f, const char *tmp, const char *fin)
+{
+    int ok = fflush(f) == 0;
+    ok = fclose(f) == 0 && ok;
+    if (!ok || rename(tmp, fin) != 0) {
+        remove(tmp);
+        return 0;
+    }
+    return 1;
+}
+
+int main(int argc, char **argv)
+{
+    const char *map_path = NULL, *map_log = NULL, *query_log = NULL, *vpc_list = "bow,mmm-bow,index",
+               *vocab_path = NULL, *report = NULL, *cfg_path = NULL, *work = NULL,
+               *cam_ch = "CAMERA", *pose_ch = "POSE", *gt_ch = "POSE_GT";
+    mmm_eval_params_t prm = mmm_eval_params_default();
+    int have_overlap = 0, equalize = -1;
+    uint32_t vocab_levels = 0;
+    enum { O_MAP = 256, O_MLOG, O_QLOG, O_VPC, O_VOC, O_REP, O_SE, O_RL, O_NMS, O_COR, O_OV,
+           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_VER };
+    static const struct option opts[] = {
+        {"map", required_argument, 0, O_MAP},          {"map-log", required_argument, 0, O_MLOG},
+        {"query-log", required_argument, 0, O_QLOG},   {"vpc", required_argument, 0, O_VPC},
+        {"vocab", required_argument, 0, O_VOC},        {"report", required_argument, 0, O_REP},
+        {"start-every-m", required_argument, 0, O_SE}, {"run-length-m", required_argument, 0, O_RL},
+        {"nms-m", required_argument, 0, O_NMS},        {"correct-m", required_argument, 0, O_COR},
+        {"overlap-m", required_argument, 0, O_OV},     {"topx", required_argument, 0, O_TOPX},
+        {"chance-trials", required_argument, 0, O_CT}, {"config", required_argument, 0, O_CFG},
+        {"work-width", required_argument, 0, O_WORK},  {"camera-channel", required_argument, 0, O_CAM},
+        {"pose-channel", required_argument, 0, O_POSE}, {"gt-channel", required_argument, 0, O_GT},
+        {"equalize", required_argument, 0, O_EQ},     {"vocab-levels", required_argument, 0, O_VL},
+        {"quiet", no_argument, 0, 'q'},                {"verbose", no_argument, 0, 'v'},
+        {"help", no_argument, 0, 'h'},                 {"version", no_argument, 0, O_VER},
+        {0, 0, 0, 0}};
+    int c;
+    while ((c = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+        int ok = 1;
+        double d;
+        switch (c) {
+        case O_MAP: map_path = optarg; break;
+        case O_MLOG: map_log = optarg; break;
+        case O_QLOG: query_log = optarg; break;
+        case O_VPC: vpc_list = optarg; break;
+        case O_VOC: vocab_path = optarg; break;
+        case O_REP: report = optarg; break;
+        case O_SE: ok = parse_dbl(optarg, &prm.start_every_m) && prm.start_every_m > 0; break;
+        case O_RL: ok = parse_dbl(optarg, &prm.run_length_m); break;
+        case O_NMS: ok = parse_dbl(optarg, &prm.nms_m); break;
+        case O_COR: ok = parse_dbl(optarg, &prm.correct_m); break;
+        case O_OV: ok = parse_dbl(optarg, &prm.overlap_m); have_overlap = 1; break;
+        case O_CT: ok = parse_dbl(optarg, &d) && d <= 100000; prm.chance_trials = (uint32_t)d; break;
+        case O_TOPX: {
+            prm.ntopx = 0;
+            char buf[256];
+            snprintf(buf, sizeof buf, "%s", optarg);
+            for (char *t = strtok(buf, ","); t && ok; t = strtok(NULL, ",")) {
+                ok = prm.ntopx < MMM_EVAL_MAX_TOPX && parse_dbl(t, &d) && d >= 1 && d == floor(d);
+                if (ok)
+                    prm.topx[prm.ntopx++] = (uint32_t)d;
+                if (ok && prm.ntopx > 1 && prm.topx[prm.ntopx - 1] <= prm.topx[prm.ntopx - 2])
+                    ok = 0;
+            }
+            ok = ok && prm.ntopx > 0;
+            break;
+        }
+        case O_CFG: cfg_path = optarg; break;
+        case O_WORK: work = optarg; break;
+        case O_CAM: cam_ch = optarg; break;
+        case O_POSE: pose_ch = optarg; break;
+        case O_GT: gt_ch = optarg; break;
+        case O_EQ: ok = parse_dbl(optarg, &d) && (d == 0 || d == 1); equalize = (int)d; break;
+        case O_VL: ok = parse_dbl(optarg, &d) && d >= 1 && d <= 8 && d == floor(d);
+                   vocab_levels = (uint32_t)d; break;
+        case 'q': quiet_flag = 1; break;
+        case 'v': break;
+        case 'h': usage(stdout); return 0;
+        case O_VER: printf(PROG " 0.1.0\n"); return 0;
+        default: usage(stderr); return 2;
+        }
+        if (!ok) {
+            fprintf(stderr, PROG ": error: bad value '%s' (distances >= 0; --topx ascending "
+                    "integers)\n", optarg);
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (!have_overlap)
+        prm.overlap_m = prm.correct_m;
+    if (!map_path || !query_log || optind != argc) {
+        fprintf(stderr, PROG ": error: --map and --query-log are required\n");
+        usage(stderr);
+        return 2;
+    }
+    static vpc_run_t runs[MAX_VPC];
+    uint32_t nrun = 0;
+    {
+        char buf[256];
+        snprintf(buf, sizeof buf, "%s", vpc_list);
+        for (char *t = strtok(buf, ","); t; t = strtok(NULL, ",")) {
+            const mmm_vpc_ops_t *ops = mmm_vpc_find(t);
+            if (!ops || nrun == MAX_VPC) {
+                fprintf(stderr, PROG ": error: unknown classifier '%s' (known: %s)\n", t,
+                        mmm_vpc_names());
+                return 2;
+            }
+            snprintf(runs[nrun].name, sizeof runs[nrun].name, "%s", t);
+            runs[nrun++].ops = ops;
+        }
+    }
+    char err[1024];
+    int rc = 1;
+    mmm_map_t *map = NULL;
+    mmm_vocab_t *voc = NULL;
+    mmm_lt_poses_t pose = {0}, gt = {0};
+    double *s_odo = NULL, *s_gt = NULL;
+    uint8_t *scored = NULL, *has_class = NULL;
+    if (mmm_map_read(map_path, &map, err, sizeof err) != MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        return 1;
+    }
+    mmm_localizer_config_t cfg = mmm_localizer_config_default();
+    cfg.log = logq;
+    if (cfg_path && mmm_lt_config_file(cfg_path, &cfg, err, sizeof err) != MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        goto done;
+    }
+    if (equalize >= 0)
+        cfg.equalize = equalize;
+    if (work) {
+        char *e;
+        if (!strcmp(work, "map"))
+            cfg.work_width_px = (uint32_t)map->m.image_width_px;
+        else {
+            unsigned long w = strtoul(work, &e, 10);
+            if (*e || e == work || w > 16384) {
+                fprintf(stderr, PROG ": error: bad --work-width '%s'\n", work);
+                rc = 2;
+                goto done;
+            }
+            cfg.work_width_px = (uint32_t)w;
+        }
+    }
+    /* BOW baseline vocabulary */
+    for (uint32_t k = 0; k < nrun; k++) {
+        if (strcmp(runs[k].name, "bow") != 0)
+            continue;
+        if (vocab_path) {
+            if (mmm_vocab_read(vocab_path, &voc, err, sizeof err) != MMM_OK) {
+                fprintf(stderr, PROG ": error: %s\n", err);
+                goto done;
+            }
+            if (!mmm_vocab_matches_map(voc, &map->m)) {
+                fprintf(stderr, PROG ": error: %s was built for another map than %s\n",
+                        vocab_path, map_path);
+                goto done;
+            }
+        } else if (map_log) {
+            mmm_lt_vocab_opts_t vo = mmm_lt_vocab_opts_default();
+            vo.cam_ch = cam_ch;
+            vo.equalize = cfg.equalize;
+            vo.orb_max_features = cfg.orb_max_features;
+            vo.orb_fast_threshold = cfg.orb_fast_threshold;
+            if (vocab_levels)
+                vo.levels = vocab_levels;
+            vo.log = logq;
+            uint32_t found = 0;
+            if (!quiet_flag)
+                fprintf(stderr, PROG ": building the BOW vocabulary from %s\n", map_log);
+            mmm_status_t st = mmm_lt_build_vocab(map, map_log, &vo, &voc, &found, err, sizeof err);
+            if (st != MMM_OK) {
+                fprintf(stderr, PROG ": error: BOW vocabulary: %s\n",
+                        st == MMM_E_NOMEM ? "out of memory" : err);
+                goto done;
+            }
+        } else {
+            fprintf(stderr, PROG ": error: classifier bow needs --vocab or --map-log\n");
+            rc = 2;
+            goto done;
+        }
+    }
+    cfg.vpc_cfg.vocab = voc;
+    /* pass 1: poses */
+    size_t ncam = 0;
+    if (mmm_lt_read_poses(query_log, cam_ch, pose_ch, gt_ch, &pose, &gt, &ncam, err,
+                          sizeof err) != MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        goto done;
+    }
+    if (ncam == 0 || pose.n == 0) {
+        fprintf(stderr, PROG ": error: %s: %zu %s frames, %zu %s poses: nothing to evaluate\n",
+                query_log, ncam, cam_ch, pose.n, pose_ch);
+        goto done;
+    }
+    int use_gt = gt.n > 0;
+    if (!quiet_flag)
+        fprintf(stderr, PROG ": query %s: %zu frames; ground truth from %s\n", query_log, ncam,
+                use_gt ? gt_ch : pose_ch);
+    /* localizers, one per classifier */
+    mmm_mcl_config_t mc = {map->m.route_length_m, cfg.hyp_spacing_m};
+    for (int32_t i = 0; i < map->m.nimages; i++)
+        if (map->m.image_s_m[i] > mc.route_length_m)
+            mc.route_length_m = map->m.image_s_m[i];
+    uint32_t nh = mmm_mcl_count(&mc);
+    for (uint32_t k = 0; k < nrun; k++) {
+        vpc_run_t *r = &runs[k];
+        mmm_localizer_config_t lc = cfg;
+        lc.vpc = r->ops;
+        size_t need = mmm_localizer_mem_size(&lc, map);
+        if (need == 0) {
+            fprintf(stderr, PROG ": warning: classifier %s cannot serve map %s: row skipped\n",
+                    r->name, map_path);
+            continue;
+        }
+        r->mem = malloc(need);
+        r->scores = calloc(ncam * (size_t)nh, sizeof(float));
+        if (!r->mem || !r->scores) {
+            fprintf(stderr, PROG ": error: out of memory\n");
+            goto done;
+        }
+        if (mmm_localizer_init(&r->loc, &lc, map, r->mem, need) != MMM_OK) {
+            fprintf(stderr, PROG ": warning: classifier %s: init failed: row skipped\n", r->name);
+            continue;
+        }
+        r->ok = 1;
+        r->model_bytes = mmm_vpc_model_bytes(mmm_localizer_vpc(&r->loc));
+    }
+    /* pass 2: score every query frame once per classifier */
+    s_odo = calloc(ncam, sizeof *s_odo);
+    s_gt = calloc(ncam, sizeof *s_gt);
+    scored = calloc(ncam, 1);
+    if (!s_odo || !s_gt || !scored)
+        goto done;
+    lcm_eventlog_t *log = lcm_eventlog_create(query_log, "r");
+    if (!log) {
+        fprintf(stderr, PROG ": error: %s: cannot open LCM log\n", query_log);
+        goto done;
+    }
+    size_t nf = 0;
+    uint64_t bad = 0;
+    double t_prog = now_ms();
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log)) != NULL && nf < ncam) {
+        if (strcmp(ev->channel, cam_ch) != 0) {
+            lcm_eventlog_free_event(ev);
+            continue;
+        }
+        mmm_camview_t cam;
+        if (mmm_camview_parse(ev->data, ev->datalen, &cam) != MMM_OK) {
+            fprintf(stderr, PROG ": warning: %s: event %lld: malformed %s message (skipped)\n",
+                    query_log, (long long)ev->eventnum, cam_ch);
+            bad++;
+            lcm_eventlog_free_event(ev);
+            continue;
+        }
+        const mmm_lt_pose_t *p = mmm_lt_pose_at(&pose, cam.utime);
+        const mmm_lt_pose_t *g = use_gt ? mmm_lt_pose_at(&gt, cam.utime) : p;
+        s_odo[nf] = p->s_m;
+        s_gt[nf] = g->s_m;
+        int all = 1;
+        for (uint32_t k = 0; k < nrun; k++) {
+            vpc_run_t *r = &runs[k];
+            if (!r->ok)
+                continue;
+            const float *v = NULL;
+            double t0 = now_ms();
+            mmm_status_t st = mmm_localizer_score(&r->loc, &cam, &v);
+            double dt = now_ms() - t0;
+            if (st != MMM_OK) {
+                all = 0;
+                continue;
+            }
+            r->ms_sum += dt;
+            r->ms_n++;
+            memcpy(r->scores + nf * nh, v, (size_t)nh * sizeof(float));
+        }
+        scored[nf] = (uint8_t)all;
+        if (!all) {
+            bad++;
+            fprintf(stderr, PROG ": warning: %s: event %lld: frame could not be scored\n",
+                    query_log, (long long)ev->eventnum);
+        }
+        nf++;
+        lcm_eventlog_free_event(ev);
+        if (!quiet_flag && now_ms() - t_prog > 1000) {
+            fprintf(stderr, PROG ": scored %zu / %zu frames\n", nf, ncam);
+            t_prog = now_ms();
+        }
+    }
+    if (ev)
+        lcm_eventlog_free_event(ev);
+    lcm_eventlog_destroy(log);
+    /* the protocol per classifier */
+    has_class = calloc((size_t)map->m.nimages, 1);
+    if (!has_class)
+        goto done;
+    for (int32_t i = 0; i < map->m.nimages; i++)
+        has_class[i] = map->m.image_nentries[i] > 0;
+    mmm_eval_query_t q = {(uint32_t)nf, s_odo, s_gt, scored};
+    mmm_eval_map_t em = {(uint32_t)map->m.nimages, map->m.image_s_m, has_class, mc.route_length_m,
+                         mc.spacing_m};
+    for (uint32_t k = 0; k < nrun; k++) {
+        vpc_run_t *r = &runs[k];
+        if (!r->ok)
+            continue;
+        mmm_status_t st = mmm_eval_run(&prm, &q, &em, r->scores, nh, &r->res);
+        if (st != MMM_OK) {
+            fprintf(stderr, PROG ": error: evaluation of %s failed: %s\n", r->name,
+                    mmm_status_str(st));
+            goto done;
+        }
+    }
+    /* the table */
+    double r_i, r_p;
+    mmm_lt_map_costs(map, &r_i, &r_p);
+    size_t map_bytes = mmm_lt_file_bytes(map_path);
+    const mmm_eval_result_t *any = NULL;
+    for (uint32_t k = 0; k < nrun; k++)
+        if (runs[k].ok)
+            any = &runs[k].res;
+    if (!any) {
+        fprintf(stderr, PROG ": error: no classifier could run on this map\n");
+        goto done;
+    }
+    printf("# mmm-eval: map %s (%d images, %d classes, %d class bits, %zu bytes), query %s "
+           "(%zu frames, %llu unscored), ground truth %s\n",
+           map_path, map->m.nimages, map->m.nclasses, map->m.class_bits, map_bytes, query_log, nf,
+           (unsigned long long)bad, use_gt ? gt_ch : pose_ch);
+    printf("# flags: --start-every-m %g --run-length-m %g --nms-m %g --correct-m %g --overlap-m %g "
+           "--topx ", prm.start_every_m, prm.run_length_m, prm.nms_m, prm.correct_m, prm.overlap_m);
+    for (uint32_t x = 0; x < prm.ntopx; x++)
+        printf("%s%u", x ? "," : "", prm.topx[x]);
+    printf(" (MCL: %u hypotheses, D_o %g m, route %g m; work width %u, equalize %d, ORB %u, "
+           "ratio %.2f, class_norm_pow %.2f%s)\n", nh, mc.spacing_m, mc.route_length_m,
+           cfg.work_width_px, cfg.equalize, cfg.orb_max_features, (double)cfg.vpc_cfg.ratio,
+           (double)cfg.vpc_cfg.class_norm_pow, vocab_path ? "; vocab from file" : "");
+    printf("# runs: %u on the traversal, %u used, left out %u (map viewpoint overlap < %.0f %%) + "
+           "%u (segment overlap < %.0f %%)\n", any->runs_total, any->runs_used, any->left_out_seen,
+           100 * prm.min_seen_share, any->left_out_segment, 100 * prm.min_segment_share);
+    printf("%-10s", "method");
+    for (uint32_t x = 0; x < prm.ntopx; x++) {
+        char h[16];
+        snprintf(h, sizeof h, "Top-%u", prm.topx[x]);
+        printf(" %8s", h);
+    }
+    printf(" %7s %7s %11s %9s\n", "R_i%", "R_p%", "map_bytes", "ms/query");
+    for (uint32_t k = 0; k < nrun; k++) {
+        vpc_run_t *r = &runs[k];
+        if (!r->ok)
+            continue;
+        int full = !strcmp(r->name, "bow");
+        printf("%-10s", row_name(r->name));
+        for (uint32_t x = 0; x < prm.ntopx; x++)
+            printf(" %8.1f", 100 * r->res.acc[x]);
+        printf(" %7.1f %7.2f %11zu %9.2f\n", full ? 100.0 : 100 * r_i, full ? 100.0 : 100 * r_p,
+               r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0);
+    }
+    printf("%-10s", "chance");
+    for (uint32_t x = 0; x < prm.ntopx; x++)
+        printf(" %8.1f", 100 * any->chance[x]);
+    printf("\n");
+    static const uint32_t paper_x[5] = {10, 20, 50, 100, 200};
+    static const double paper[5][5] = {{66.5, 74.2, 83.4, 89.8, 95.7}, {54.2, 64.6, 73.5, 80.6, 91.7},
+                                       {74.8, 79.4, 88.0, 93.8, 96.6}, {44.6, 54.5, 72.9, 86.2, 95.1},
+                                       {8.9, 16.6, 35.7, 57.5, 83.4}};
+    static const char *const paper_n[5] = {"BOW", "MMM-BOW", "CNN", "MMM-CNN", "MMM-OCD"};
+    printf("# paper Table I (NCLT, Top-X %% at X = 10/20/50/100/200, paper's flags 100/10/10/10):\n");
+    for (int k = 0; k < 5; k++) {
+        printf("# %-9s", paper_n[k]);
+        for (int x = 0; x < 5; x++)
+            printf(" %5.1f", paper[k][x]);
+        printf("\n");
+    }
+    (void)paper_x;
+    if (report) {
+        if (mkdir(report, 0777) != 0 && errno != EEXIST) {
+            fprintf(stderr, PROG ": error: cannot create %s: %s\n", report, strerror(errno));
+            goto done;
+        }
+        char tmp[4200], fin[4200];
+        FILE *f = open_tmp(report, "eval.csv", tmp, fin, sizeof tmp);
+        if (!f) {
+            fprintf(stderr, PROG ": error: cannot write in %s\n", report);
+            goto done;
+        }
+        fprintf(f, "method,x,accuracy,chance,hits,runs_used,runs_total,left_out_seen,"
+                   "left_out_segment,r_i,r_p,model_bytes,ms_per_query\n");
+        for (uint32_t k = 0; k < nrun; k++) {
+            vpc_run_t *r = &runs[k];
+            if (!r->ok)
+                continue;
+            int full = !strcmp(r->name, "bow");
+            for (uint32_t x = 0; x < prm.ntopx; x++)
+                fprintf(f, "%s,%u,%.6f,%.6f,%u,%u,%u,%u,%u,%.6f,%.6f,%zu,%.4f\n", row_name(r->name),
+                        prm.topx[x], r->res.acc[x], r->res.chance[x], r->res.hits[x],
+                        r->res.runs_used, r->res.runs_total, r->res.left_out_seen,
+                        r->res.left_out_segment, full ? 1.0 : r_i, full ? 1.0 : r_p,
+                        r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0);
+        }
+        if (!close_tmp(f, tmp, fin)) {
+            fprintf(stderr, PROG ": error: %s: write failed\n", fin);
+            goto done;
+        }
+        f = open_tmp(report, "eval.json", tmp, fin, sizeof tmp);
+        if (!f) {
+            fprintf(stderr, PROG ": error: cannot write in %s\n", report);
+            goto done;
+        }
+        fprintf(f, "{\"map\":\"%s\",\"query_log\":\"%s\",\"frames\":%zu,\"unscored\":%llu,"
+                   "\"ground_truth\":\"%s\",\"map_images\":%d,\"classes\":%d,\"class_bits\":%d,"
+                   "\"map_file_bytes\":%zu,\"r_i\":%.6f,\"r_p\":%.6f,\n \"flags\":{"
+                   "\"start_every_m\":%g,\"run_length_m\":%g,\"nms_m\":%g,\"correct_m\":%g,"
+                   "\"overlap_m\":%g,\"min_seen_share\":%g,\"min_segment_share\":%g,"
+                   "\"chance_trials\":%u,\"hyp_spacing_m\":%g,\"hypotheses\":%u,"
+                   "\"work_width_px\":%u},\n \"topx\":[",
+                map_path, query_log, nf, (unsigned long long)bad, use_gt ? gt_ch : pose_ch,
+                map->m.nimages, map->m.nclasses, map->m.class_bits, map_bytes, r_i, r_p,
+                prm.start_every_m, prm.run_length_m, prm.nms_m, prm.correct_m, prm.overlap_m,
+                prm.min_seen_share, prm.min_segment_share, prm.chance_trials, mc.spacing_m, nh,
+                cfg.work_width_px);
+        for (uint32_t x = 0; x < prm.ntopx; x++)
+            fprintf(f, "%s%u", x ? "," : "", prm.topx[x]);
+        fprintf(f, "],\n \"chance\":[");
+        for (uint32_t x = 0; x < prm.ntopx; x++)
+            fprintf(f, "%s%.6f", x ? "," : "", any->chance[x]);
+        fprintf(f, "],\n \"methods\":[");
+        int first = 1;
+        for (uint32_t k = 0; k < nrun; k++) {
+            vpc_run_t *r = &runs[k];
+            if (!r->ok)
+                continue;
+            fprintf(f, "%s\n  {\"method\":\"%s\",\"vpc\":\"%s\",\"runs_total\":%u,\"runs_used\":%u,"
+                       "\"left_out_seen\":%u,\"left_out_segment\":%u,\"model_bytes\":%zu,"
+                       "\"ms_per_query\":%.4f,\"accuracy\":[",
+                    first ? "" : ",", row_name(r->name), r->name, r->res.runs_total,
+                    r->res.runs_used, r->res.left_out_seen, r->res.left_out_segment,
+                    r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0);
+            first = 0;
+            for (uint32_t x = 0; x < prm.ntopx; x++)
+                fprintf(f, "%s%.6f", x ? "," : "", r->res.acc[x]);
+            fprintf(f, "],\"runs\":[");
+            for (uint32_t j = 0; j < r->res.runs_total; j++) {
+                const mmm_eval_run_info_t *ri = &r->res.runs[j];
+                fprintf(f, "%s{\"start_s_m\":%g,\"goal_s_m\":%g,\"used\":%d,\"seen\":%.3f,"
+                           "\"segment\":%.3f,\"rank\":%d,\"best_s_m\":%g}",
+                        j ? "," : "", ri->start_s_m, ri->goal_s_m, ri->used, ri->seen_share,
+                        ri->segment_share, ri->rank, isfinite(ri->best_s_m) ? ri->best_s_m : -1);
+            }
+            fprintf(f, "]}");
+        }
+        fprintf(f, "\n ]}\n");
+        if (!close_tmp(f, tmp, fin)) {
+            fprintf(stderr, PROG ": error: %s: write failed\n", fin);
+            goto done;
+        }
+        mmm_plot_series_t ser[MMM_PLOT_MAX_SERIES];
+        static const uint8_t col[4][3] = {{200, 60, 20}, {30, 30, 220}, {20, 150, 30}, {120, 0, 160}};
+        uint32_t ns = 0;
+        for (uint32_t k = 0; k < nrun && ns < MMM_PLOT_MAX_SERIES - 1; k++) {
+            if (!runs[k].ok)
+                continue;
+            ser[ns].label = row_name(runs[k].name);
+            ser[ns].y = runs[k].res.acc;
+            memcpy(ser[ns].bgr, col[ns % 4], 3);
+            ser[ns].dashed = 0;
+            ns++;
+        }
+        ser[ns].label = "CHANCE";
+        ser[ns].y = any->chance;
+        ser[ns].bgr[0] = ser[ns].bgr[1] = ser[ns].bgr[2] = 130;
+        ser[ns].dashed = 1;
+        ns++;
+        snprintf(tmp, sizeof tmp, "%s/accuracy.tmp.%ld.png", report, (long)getpid());
+        snprintf(fin, sizeof fin, "%s/accuracy.png", report);
+        if (mmm_plot_topx_png(tmp, prm.topx, prm.ntopx, ser, ns, "TOP-X ACCURACY") != MMM_OK ||
+            rename(tmp, fin) != 0) {
+            remove(tmp);
+            fprintf(stderr, PROG ": error: %s: write failed\n", fin);
+            goto done;
+        }
+        if (!quiet_flag)
+            fprintf(stderr, PROG ": wrote %s/eval.csv, eval.json, accuracy.png\n", report);
+    }
+    rc = 0;
+done:
+    for (uint32_t k = 0; k < nrun; k++) {
+        if (runs[k].ok)
+            mmm_localizer_fini(&runs[k].loc);
+        mmm_eval_result_free(&runs[k].res);
+        free(runs[k].mem);
+        free(runs[k].scores);
+    }
+    free(has_class);
+    free(scored);
+    free(s_odo);
+    free(s_gt);
+    mmm_lt_poses_free(&pose);
+    mmm_lt_poses_free(&gt);
+    mmm_vocab_free(voc);
+    mmm_map_free(map);
+    return rc;
+}

@@ -1,0 +1,119 @@
+/* mmm_eval.h - the evaluation protocol of DESIGN §4.8 over a table of cached classifier scores.
+ *
+ * Input: for every query frame its odometry route position (POSE s_m), its ground-truth
+ * position on the map route (POSE_GT s_m, or POSE s_m for frame-aligned traversals), and a
+ * classifier's per-hypothesis scores v(p) (what mmm_localizer_score returns; each frame is
+ * scored once and reused by every run). The map gives its image positions and which images
+ * hold a segment class.
+ *
+ * Protocol: test run k starts at the first query frame whose ground-truth s reaches
+ * s_first + k * start_every_m, and ends at the goal: the first frame whose ground-truth s is
+ * at least run_length_m beyond the start (runs whose goal lies beyond the traversal are not
+ * runs). Over the run the MCL (mmm_mcl.h) starts uniform, takes a perception update at every
+ * frame and a motion update (odometry difference) between frames. At the goal its ranked list,
+ * thinned by greedy NMS at nms_m, is scored: the run is a Top-X hit when one of the first X
+ * hypotheses lies within correct_m of the goal's ground truth.
+ * Left out (and counted): runs whose frames see a map viewpoint (a map image within
+ * overlap_m) less than min_seen_share of the time, or see a minimal-segment viewpoint (a map
+ * image holding a class within overlap_m) less than min_segment_share of the time.
+ * Chance level: the same runs scored with iid uniform random hypothesis values, averaged over
+ * chance_trials draws (seeded).
+ *
+ * Call sequence: mmm_eval_params_default -> mmm_eval_run (per classifier).
+ * Library: mmm_evallib (tools; allocates its work arrays per call). Thread-safety: reentrant. */
+#ifndef MMM_EVAL_H
+#define MMM_EVAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MMM_EVAL_MAX_TOPX 16
+
+/** Protocol settings (distances in m, or in the frame-spacing unit of frame-aligned data). */
+typedef struct mmm_eval_params {
+    double start_every_m;     /**< spacing of test-run starts (paper 100) */
+    double run_length_m;      /**< start-to-goal distance (paper 10) */
+    double nms_m;             /**< NMS radius (paper 10) */
+    double correct_m;         /**< correctness radius (paper 10) */
+    double overlap_m;         /**< viewpoint tolerance of the overlap filters */
+    double min_seen_share;    /**< 0.8 */
+    double min_segment_share; /**< 0.1 */
+    uint32_t ntopx;           /**< entries of topx */
+    uint32_t topx[MMM_EVAL_MAX_TOPX]; /**< X values, ascending (paper 10 20 50 100 200) */
+    uint32_t chance_trials;   /**< random rankings per run for the chance level */
+    uint64_t seed;            /**< chance RNG seed */
+} mmm_eval_params_t;
+
+/** The query traversal. */
+typedef struct mmm_eval_query {
+    uint32_t nframes;     /**< frames */
+    const double *s_odo_m;/**< nframes odometry positions (motion updates); borrowed */
+    const double *s_gt_m; /**< nframes ground-truth positions on the map route; borrowed */
+    const uint8_t *scored;/**< nframes flags: 1 = the frame has scores (0 = failed to decode:
+                               no perception update at that frame); NULL = all scored */
+} mmm_eval_query_t;
+
+/** The map as the protocol needs it. */
+typedef struct mmm_eval_map {
+    uint32_t nimages;            /**< map images */
+    const double *image_s_m;     /**< nimages route positions; borrowed */
+    const uint8_t *image_has_class; /**< nimages flags; borrowed */
+    double route_length_m;       /**< D, m */
+    double hyp_spacing_m;        /**< D_o, m */
+} mmm_eval_map_t;
+
+/** One run's outcome. */
+typedef struct mmm_eval_run_info {
+    uint32_t start_frame, goal_frame;
+    double start_s_m, goal_s_m;  /**< ground truth */
+    double seen_share, segment_share;
+    int used;                    /**< 0 = left out */
+    int32_t rank;                /**< 1-based rank of the first correct hypothesis after NMS,
+                                      -1 = none among the reported ones */
+    double best_s_m;             /**< top-ranked hypothesis */
+} mmm_eval_run_info_t;
+
+/** Results of one classifier. */
+typedef struct mmm_eval_result {
+    uint32_t runs_total;          /**< runs whose goal lies on the traversal */
+    uint32_t runs_used;           /**< runs scored */
+    uint32_t left_out_seen;       /**< left out: map viewpoint overlap < min_seen_share */
+    uint32_t left_out_segment;    /**< left out: segment overlap < min_segment_share */
+    uint32_t hits[MMM_EVAL_MAX_TOPX];   /**< Top-X hits */
+    double acc[MMM_EVAL_MAX_TOPX];      /**< Top-X accuracy, 0..1 */
+    double chance[MMM_EVAL_MAX_TOPX];   /**< Top-X chance level, 0..1 */
+    uint32_t nhyps;               /**< MCL hypotheses */
+    mmm_eval_run_info_t *runs;    /**< runs_total entries (malloc'ed; mmm_eval_result_free) */
+} mmm_eval_result_t;
+
+/** Paper defaults: 100, 10, 10, 10; overlap = correct_m; 0.8 / 0.1; X = 10 20 50 100 200;
+ *  200 chance trials; seed 1. */
+mmm_eval_params_t mmm_eval_params_default(void);
+
+/** Run the protocol.
+ *  @param[in] prm     settings
+ *  @param[in] q       query traversal
+ *  @param[in] map     map positions
+ *  @param[in] scores  q->nframes rows of nhyps per-hypothesis scores (row-major); borrowed;
+ *                     nhyps must equal the MCL's N for (route_length_m, hyp_spacing_m)
+ *  @param[in] nhyps   N
+ *  @param[out] out    results (release with mmm_eval_result_free)
+ *  @return MMM_OK, MMM_E_INVAL (inconsistent sizes or parameters), MMM_E_NOMEM.
+ *  Allocates: work arrays (freed) and out->runs. */
+MMM_NODISCARD mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
+                                        const mmm_eval_map_t *map, const float *scores,
+                                        uint32_t nhyps, mmm_eval_result_t *out);
+
+/** Release out->runs. */
+void mmm_eval_result_free(mmm_eval_result_t *r);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

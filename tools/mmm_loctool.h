@@ -1,0 +1,95 @@
+/* mmm_loctool.h - helpers shared by mmm-localize, mmm-eval and mmm-vocab (tools only):
+ * a key = value config file for the localizer, LCM log scanning, frame decoding for the
+ * offline tools, and the map-maintenance figures R_i / R_p.
+ * Allocates: yes (tools). Thread-safety: reentrant. */
+#ifndef MMM_LOCTOOL_H
+#define MMM_LOCTOOL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_camview.h"
+#include "mmm_localizer.h"
+#include "mmm_map.h"
+#include "mmm_status.h"
+#include "mmm_vocab.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Apply a config file ("key = value" lines, '#' comments) to a localizer config. Keys:
+ *  max_width_px max_height_px work_width_px orb_max_features orb_fast_threshold top_k nms_m
+ *  hyp_spacing_m max_hamming ratio index_top_k index_min_votes class_norm_pow equalize.
+ *  @param[out] err  "FILE:LINE: reason" on failure
+ *  @return MMM_OK, MMM_E_IO, MMM_E_DECODE (unknown key / bad value). */
+MMM_NODISCARD mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg,
+                                              char *err, size_t errlen);
+
+/** One pose sample. */
+typedef struct mmm_lt_pose {
+    int64_t utime;
+    double s_m, x_m, y_m;
+} mmm_lt_pose_t;
+
+/** Poses of one channel read from a log, sorted by utime. */
+typedef struct mmm_lt_poses {
+    mmm_lt_pose_t *p;
+    size_t n, cap;
+    uint64_t bad; /**< undecodable messages */
+} mmm_lt_poses_t;
+
+/** Read every message of pose_ch (and gt_ch, may be NULL) from an LCM log.
+ *  @param[out] ncamera  CAMERA (cam_ch) events seen
+ *  @return MMM_OK, MMM_E_IO (cannot open), MMM_E_NOMEM. */
+MMM_NODISCARD mmm_status_t mmm_lt_read_poses(const char *path, const char *cam_ch,
+                                             const char *pose_ch, const char *gt_ch,
+                                             mmm_lt_poses_t *pose, mmm_lt_poses_t *gt,
+                                             size_t *ncamera, char *err, size_t errlen);
+
+/** Pose with exactly this utime, else the latest before it, else the first; NULL if empty. */
+const mmm_lt_pose_t *mmm_lt_pose_at(const mmm_lt_poses_t *p, int64_t utime);
+
+void mmm_lt_poses_free(mmm_lt_poses_t *p);
+
+/** Decode a camera view into a heap gray image (tools).
+ *  @param[in,out] buf, cap  grown as needed
+ *  @return MMM_OK, MMM_E_DECODE, MMM_E_NOMEM, MMM_E_BACKEND. */
+MMM_NODISCARD mmm_status_t mmm_lt_gray(const mmm_camview_t *cam, uint8_t **buf, size_t *cap,
+                                       mmm_img_u8_t *out);
+
+/** R_i (share of map images holding a class) and R_p (share of map pixels inside class
+ *  boxes, boxes clipped to the image, per-image sum capped at the image area). */
+void mmm_lt_map_costs(const mmm_map_t *map, double *r_i, double *r_p);
+
+/** Vocabulary build settings. */
+typedef struct mmm_lt_vocab_opts {
+    uint32_t k, levels, iters;   /**< tree shape (10, 5, 10) */
+    uint32_t orb_max_features;   /**< per map image (1000) */
+    int orb_fast_threshold;      /**< 20 */
+    uint32_t max_train_desc;     /**< descriptors used to train the tree (subsampled; 400000) */
+    uint64_t seed;               /**< 1 */
+    int equalize;                /**< histogram-equalise frames before ORB (as the localizer) */
+    const char *cam_ch;          /**< "CAMERA" */
+    mmm_log_fn log;              /**< progress / warnings */
+    void *log_user;
+} mmm_lt_vocab_opts_t;
+
+/** Defaults of mmm_lt_vocab_opts_t. */
+mmm_lt_vocab_opts_t mmm_lt_vocab_opts_default(void);
+
+/** Build the BOW baseline's vocabulary + database from the map run's camera log: ORB of every
+ *  CAMERA frame whose utime is a map image's utime, tree trained on all of them.
+ *  @param[out] images_found  map images matched in the log
+ *  @return MMM_OK, MMM_E_IO, MMM_E_DECODE (no frame matched), MMM_E_NOMEM, MMM_E_BACKEND. */
+MMM_NODISCARD mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
+                                              const mmm_lt_vocab_opts_t *o, mmm_vocab_t **out,
+                                              uint32_t *images_found, char *err, size_t errlen);
+
+/** Bytes of a file (0 if unreadable). */
+size_t mmm_lt_file_bytes(const char *path);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
