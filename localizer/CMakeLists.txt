@@ -3,7 +3,7 @@
 # build/load time only).
 add_library(mmm_localizer STATIC
   mmm_mcl.c mmm_vpc.c mmm_vpc_mmmbow.c mmm_vpc_index.c mmm_vpc_bow.c mmm_vocab_lookup.c
-  mmm_localizer.c)
+  mmm_localizer.c mmm_vpc_cnn.c mmm_vpc_mmmcnn.c)
 target_include_directories(mmm_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmm_localizer PUBLIC mmm_core mmm_mapfile mmm_shim_cv mmm_msg m)
 include(CheckCCompilerFlag)

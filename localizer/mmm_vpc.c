@@ -7,7 +7,8 @@
 #include "mmm_vpc_internal.h"
 
 static const mmm_vpc_ops_t *const vpc_builtin[] = {&mmm_vpc_ops_mmmbow, &mmm_vpc_ops_index,
-                                                    &mmm_vpc_ops_bow};
+                                                    &mmm_vpc_ops_bow, &mmm_vpc_ops_cnn,
+                                                    &mmm_vpc_ops_mmmcnn};
 
 mmm_vpc_config_t mmm_vpc_config_default(void)
 {
@@ -32,7 +33,7 @@ const mmm_vpc_ops_t *mmm_vpc_find(const char *name)
     return NULL;
 }
 
-const char *mmm_vpc_names(void) { return "mmm-bow,index,bow"; }
+const char *mmm_vpc_names(void) { return "mmm-bow,index,bow,cnn,mmm-cnn"; }
 
 static int vpc_cfg_ok(const mmm_vpc_config_t *cfg)
 {

@@ -9,6 +9,8 @@
 extern const mmm_vpc_ops_t mmm_vpc_ops_mmmbow;
 extern const mmm_vpc_ops_t mmm_vpc_ops_index;
 extern const mmm_vpc_ops_t mmm_vpc_ops_bow;
+extern const mmm_vpc_ops_t mmm_vpc_ops_cnn;    /* mmm_vpc_cnn.h (issue 8) */
+extern const mmm_vpc_ops_t mmm_vpc_ops_mmmcnn; /* mmm_vpc_cnn.h (issue 8) */
 
 /** Hamming distance of two 32-byte descriptors. */
 static inline uint32_t mmm_vpc_hamming(const uint8_t *a, const uint8_t *b)

@@ -753,9 +753,13 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
 
 static int frame_ready(const mmm_mapper_t *m, const mmm_fslot_t *s)
 {
+    /* Ready when the frame's own data is complete: a pose at or after it (so the bracket
+     * for interpolation is final) and, for the lcm detector, its BOXES or newer ones. Until
+     * a first pose arrives, and whenever the data is late, a newer queued frame releases it
+     * (a stream without POSE then runs one frame behind). */
     if (mmm_fqueue_count(&m->q) >= 2)
         return 1;
-    if (m->st.counter[MMM_MC_POSES_IN] > 0 &&
+    if (m->st.counter[MMM_MC_POSES_IN] == 0 ||
         mmm_posering_newest_utime(&m->poses) < s->utime)
         return 0;
     return mmm_box_ready(&m->box, s->utime);

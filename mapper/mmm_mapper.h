@@ -9,10 +9,11 @@
  *
  * Intake never processes: mmm_mapper_on_camera copies the message into a bounded queue
  * (EVICT_OLDEST, counted dropped_queue), on_pose/on_boxes decode into fixed rings.
- * mmm_mapper_step processes the oldest queued frame once it is ready (its pose and, with the
- * lcm detector, its boxes have arrived, or a newer frame is queued, or `flush`), so the output
- * depends only on the order of the input messages: a file:// replay and a live run of the
- * same stream give the same edges.
+ * mmm_mapper_step processes the oldest queued frame once it is ready: a pose at or after its
+ * utime has arrived and, with the lcm detector, its BOXES (or newer ones); else when a newer
+ * frame is queued (late or missing data; a stream without POSE runs one frame behind), or on
+ * `flush`. The output thus depends on the order of the input messages, not on timing: a
+ * file:// replay and a live run of the same stream give the same edges.
  *
  * Bad input policy (every case counted, first one logged, then rate-limited; the stream
  * goes on): a message that does not decode (bad_message); an unknown or unsupported pixel

@@ -61,12 +61,22 @@ mmm_status_t mmm_baseline_equal(const mmm_bgraph_t *g, uint32_t k, uint32_t *lab
 
 static double dist2(const double *a, const double *b, uint32_t d)
 {
-    double s = 0;
-    for (uint32_t j = 0; j < d; j++) {
-        double t = a[j] - b[j];
-        s += t * t;
+    /* four partial sums: lets the compiler keep the loop in vector registers */
+    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+    uint32_t j = 0;
+    for (; j + 4 <= d; j += 4) {
+        double t0 = a[j] - b[j], t1 = a[j + 1] - b[j + 1];
+        double t2 = a[j + 2] - b[j + 2], t3 = a[j + 3] - b[j + 3];
+        s0 += t0 * t0;
+        s1 += t1 * t1;
+        s2 += t2 * t2;
+        s3 += t3 * t3;
     }
-    return s;
+    for (; j < d; j++) {
+        double t = a[j] - b[j];
+        s0 += t * t;
+    }
+    return (s0 + s1) + (s2 + s3);
 }
 
 /* k-means (k-means++ seeding, Lloyd) of n points of dimension d; labels out. */
@@ -183,6 +193,7 @@ mmm_status_t mmm_baseline_spectral(const mmm_bgraph_t *g, uint32_t k, uint64_t s
     uint32_t nconv = 0;
     st = mmm_eig_spectral_embed(n, g->off, g->nbr, w, k, tau, SPECTRAL_LANCZOS_ITER_MAX,
                                 SPECTRAL_TOL, vec, ev, &nconv);
+    double t_eig = now_ms() - t0;
     if (st != MMM_OK)
         goto done;
     if (nconv * 2 < k) {
@@ -212,6 +223,7 @@ mmm_status_t mmm_baseline_spectral(const mmm_bgraph_t *g, uint32_t k, uint64_t s
         info->kmeans_iter = iters;
         info->lambda_min = ev[nconv - 1];
         info->time_ms = now_ms() - t0;
+        info->eig_ms = t_eig;
     }
 done:
     free(w);

@@ -31,6 +31,7 @@ typedef struct mmm_spectral_info {
     uint32_t kmeans_iter;  /**< Lloyd iterations run */
     double lambda_min;     /**< smallest eigenvalue kept */
     double time_ms;        /**< wall time, ms */
+    double eig_ms;         /**< of which the eigensolver, ms */
 } mmm_spectral_info_t;
 
 /** Equal-length subsequences of the route.

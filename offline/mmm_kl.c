@@ -20,14 +20,13 @@
 #include <string.h>
 
 #define KL_NIL UINT32_MAX
+#define KL_ARITY 4u /* heap fan-out: shallower sift-ups, which dominate */
 
 typedef struct kl_vx {
     double own;    /* sum of costs into its own cluster */
     double gain;   /* objective decrease if moved to the other set (valid when seen) */
-    uint32_t lab;  /* cluster id */
     uint32_t hpos; /* heap position or KL_NIL */
-    uint32_t moved; /* == vstamp when moved in the current pass */
-    uint32_t seen;  /* == vstamp when gain is set in the current pass */
+    uint32_t mark; /* 2*vstamp: gain set in the current pass; 2*vstamp+1: also moved */
 } kl_vx_t;
 
 typedef struct kl_he {
@@ -39,6 +38,7 @@ struct mmm_kl_ws {
     uint32_t max_v;
     size_t max_pairs;
     kl_vx_t *vx;              /* per vertex */
+    uint32_t *lab;            /* per vertex: cluster id (dense, for the neighbour scans) */
     uint32_t *lab_save;       /* labels before the current outer iteration */
     uint32_t *cnext, *cprev;  /* cluster member lists (per vertex) */
     uint32_t *chead, *csize;  /* per cluster id */
@@ -64,6 +64,7 @@ mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
     ws->max_v = max_vertices;
     ws->max_pairs = np;
     ws->vx = calloc(nv, sizeof(kl_vx_t));
+    ws->lab = malloc(nv * sizeof(uint32_t));
     ws->lab_save = malloc(nv * sizeof(uint32_t));
     ws->cnext = malloc(nv * sizeof(uint32_t));
     ws->cprev = malloc(nv * sizeof(uint32_t));
@@ -77,8 +78,8 @@ mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
     ws->cst = calloc(nv, sizeof(uint32_t));
     ws->stack = malloc(nv * sizeof(uint32_t));
     ws->newlab = malloc(nv * sizeof(uint32_t));
-    int ok = ws->vx && ws->lab_save && ws->cnext && ws->cprev && ws->chead && ws->csize &&
-             ws->lc && ws->newexam && ws->freeids && ws->heap && ws->mlog && ws->cst &&
+    int ok = ws->vx && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
+             ws->csize && ws->lc && ws->newexam && ws->freeids && ws->heap && ws->mlog && ws->cst &&
              ws->stack && ws->newlab;
     for (int b = 0; b < 2 && ok; b++) {
         ws->pa[b] = malloc(np * sizeof(uint32_t));
@@ -100,6 +101,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     if (!ws)
         return;
     free(ws->vx);
+    free(ws->lab);
     free(ws->lab_save);
     free(ws->cnext);
     free(ws->cprev);
@@ -121,7 +123,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws);
 }
 
-/* ---- max-heap of (gain, vertex) on (gain desc, vertex asc) ---- */
+/* ---- 4-ary max-heap of (gain, vertex) on (gain desc, vertex asc) ---- */
 
 static inline int kl_better(kl_he_t x, kl_he_t y)
 {
@@ -133,7 +135,7 @@ static void kl_sift_up(mmm_kl_ws_t *ws, uint32_t i)
     kl_he_t *h = ws->heap;
     kl_he_t e = h[i];
     while (i > 0) {
-        uint32_t p = (i - 1) / 2;
+        uint32_t p = (i - 1) / KL_ARITY;
         if (!kl_better(e, h[p]))
             break;
         h[i] = h[p];
@@ -149,11 +151,13 @@ static void kl_sift_down(mmm_kl_ws_t *ws, uint32_t i, uint32_t size)
     kl_he_t *h = ws->heap;
     kl_he_t e = h[i];
     for (;;) {
-        uint32_t c = 2 * i + 1;
-        if (c >= size)
+        uint32_t c0 = KL_ARITY * i + 1, c = c0;
+        if (c0 >= size)
             break;
-        if (c + 1 < size && kl_better(h[c + 1], h[c]))
-            c++;
+        uint32_t ce = c0 + KL_ARITY < size ? c0 + KL_ARITY : size;
+        for (uint32_t k = c0 + 1; k < ce; k++)
+            if (kl_better(h[k], h[c]))
+                c = k;
         if (!kl_better(h[c], e))
             break;
         h[i] = h[c];
@@ -211,9 +215,9 @@ static inline void kl_list_del(mmm_kl_ws_t *ws, uint32_t c, uint32_t v)
 
 static uint32_t kl_next_vstamp(mmm_kl_ws_t *ws, uint32_t n)
 {
-    if (ws->vstamp == UINT32_MAX) {
+    if (ws->vstamp >= (UINT32_MAX >> 1)) {
         for (uint32_t v = 0; v < n; v++)
-            ws->vx[v].moved = ws->vx[v].seen = 0;
+            ws->vx[v].mark = 0;
         ws->vstamp = 0;
     }
     return ++ws->vstamp;
@@ -236,7 +240,7 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
         ws->csize[c] = 0;
     }
     for (uint32_t v = n; v-- > 0;)
-        kl_list_add(ws, ws->vx[v].lab, v);
+        kl_list_add(ws, ws->lab[v], v);
     ws->nfree = 0;
     for (uint32_t c = n; c-- > 0;)
         if (ws->csize[c] == 0)
@@ -247,11 +251,12 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
 static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
     kl_vx_t *vx = ws->vx;
+    const uint32_t *lab = ws->lab;
     for (uint32_t v = 0; v < g->n; v++) {
         double s = 0.0;
-        const uint32_t l = vx[v].lab;
+        const uint32_t l = lab[v];
         for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
-            if (vx[g->nbr[j]].lab == l)
+            if (lab[g->nbr[j]] == l)
                 s += g->w[j];
         vx[v].own = s;
     }
@@ -261,12 +266,12 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 {
     double sum = 0.0, comp = 0.0;
-    const kl_vx_t *vx = ws->vx;
+    const uint32_t *lab = ws->lab;
     for (uint32_t i = 0; i < g->n; i++) {
-        const uint32_t li = vx[i].lab;
+        const uint32_t li = lab[i];
         for (size_t j = g->off[i]; j < g->off[i + 1]; j++) {
             uint32_t b = g->nbr[j];
-            if (b > i && vx[b].lab != li) {
+            if (b > i && lab[b] != li) {
                 double y = g->w[j] - comp;
                 double t = sum + y;
                 comp = (t - sum) - y;
@@ -282,7 +287,7 @@ static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
     const uint32_t n = g->n;
-    kl_vx_t *vx = ws->vx;
+    uint32_t *lab = ws->lab;
     uint32_t *nl = ws->newlab;
     for (uint32_t v = 0; v < n; v++)
         nl[v] = KL_NIL;
@@ -290,7 +295,7 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     for (uint32_t s = 0; s < n; s++) {
         if (nl[s] != KL_NIL)
             continue;
-        uint32_t l = vx[s].lab, c = l, sp = 0;
+        uint32_t l = lab[s], c = l, sp = 0;
         if (ws->cst[l] != cs) {
             ws->cst[l] = cs;
         } else {
@@ -308,22 +313,21 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
             uint32_t x = ws->stack[--sp];
             for (size_t j = g->off[x]; j < g->off[x + 1]; j++) {
                 uint32_t y = g->nbr[j];
-                if (nl[y] == KL_NIL && vx[y].lab == l) {
+                if (nl[y] == KL_NIL && lab[y] == l) {
                     nl[y] = c;
                     ws->stack[sp++] = y;
                 }
             }
         }
     }
-    for (uint32_t v = 0; v < n; v++)
-        vx[v].lab = nl[v];
+    memcpy(lab, nl, (size_t)n * sizeof(uint32_t));
     kl_rebuild_lists(n, ws);
 }
 
 static inline void kl_seen(kl_vx_t *x, uint32_t stamp)
 {
-    if (x->seen != stamp) {
-        x->seen = stamp;
+    if ((x->mark >> 1) != stamp) {
+        x->mark = stamp << 1;
         x->gain = -x->own;
     }
 }
@@ -336,6 +340,7 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
 {
     const uint32_t stamp = kl_next_vstamp(ws, g->n);
     kl_vx_t *vx = ws->vx;
+    uint32_t *lab = ws->lab;
     const size_t *off = g->off;
     const uint32_t *nbr = g->nbr;
     const double *w = g->w;
@@ -352,9 +357,9 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         for (uint32_t v = ws->chead[sa]; v != KL_NIL; v = ws->cnext[v]) {
             int border = 0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                kl_vx_t *x = &vx[nbr[j]];
-                if (x->lab != so)
+                if (lab[nbr[j]] != so)
                     continue;
+                kl_vx_t *x = &vx[nbr[j]];
                 const double c = w[j];
                 if (!border) {
                     kl_seen(&vx[v], stamp);
@@ -377,19 +382,20 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         for (uint32_t i = 0; i < hs; i++)
             ws->heap[i].g = vx[ws->heap[i].v].gain;
     }
-    for (uint32_t i = hs / 2; i-- > 0;)
-        kl_sift_down(ws, i, hs);
+    for (uint32_t i = hs / KL_ARITY + 1; i-- > 0;)
+        if (i < hs)
+            kl_sift_down(ws, i, hs);
 
     uint32_t nm = 0, best_i = 0;
     double cum = 0.0, best = 0.0;
     const uint32_t inner_max = s->inner_max ? s->inner_max : UINT32_MAX;
-    const uint32_t patience = (s->patience && !(getenv("KLNEWFULL") && b_new)) ? s->patience : UINT32_MAX;
+    const uint32_t patience = s->patience ? s->patience : UINT32_MAX;
     while (hs > 0 && nm < inner_max && nm - best_i <= patience) {
         uint32_t v = kl_pop(ws, &hs);
-        uint32_t from = vx[v].lab, to = (from == a) ? b : a;
+        uint32_t from = lab[v], to = (from == a) ? b : a;
         cum += vx[v].gain;
-        vx[v].lab = to;
-        vx[v].moved = stamp;
+        lab[v] = to;
+        vx[v].mark = (stamp << 1) | 1u;
         ws->mlog[nm++] = v;
         if (cum > best) {
             best = cum;
@@ -397,9 +403,11 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         }
         for (size_t j = off[v]; j < off[v + 1]; j++) {
             const uint32_t u = nbr[j];
+            const uint32_t lw = lab[u];
+            if (lw != a && lw != b)
+                continue;
             kl_vx_t *x = &vx[u];
-            const uint32_t lw = x->lab;
-            if ((lw != a && lw != b) || x->moved == stamp)
+            if (x->mark == ((stamp << 1) | 1u))
                 continue;
             kl_seen(x, stamp);
             /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
@@ -427,8 +435,8 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
     kst->moves_tried += nm;
     /* back to the labels before the pass */
     for (uint32_t i = 0; i < nm; i++) {
-        kl_vx_t *x = &vx[ws->mlog[i]];
-        x->lab = (x->lab == a) ? b : a;
+        uint32_t v = ws->mlog[i];
+        lab[v] = (lab[v] == a) ? b : a;
     }
 
     const double eps = s->epsilon;
@@ -437,17 +445,16 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                kl_vx_t *x = &vx[nbr[j]];
-                if (x->lab == bg) {
+                if (lab[nbr[j]] == bg) {
                     vx[v].own += w[j];
-                    x->own += w[j];
+                    vx[nbr[j]].own += w[j];
                 }
             }
         }
         uint32_t v = ws->chead[sm];
         while (v != KL_NIL) {
             uint32_t nx = ws->cnext[v];
-            vx[v].lab = bg;
+            lab[v] = bg;
             kl_list_add(ws, bg, v);
             v = nx;
         }
@@ -463,19 +470,19 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
     if (best > eps) {
         for (uint32_t i = 0; i < best_i; i++) {
             uint32_t v = ws->mlog[i];
-            uint32_t from = vx[v].lab, to = (from == a) ? b : a;
+            uint32_t from = lab[v], to = (from == a) ? b : a;
             double nown = 0.0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                kl_vx_t *x = &vx[nbr[j]];
-                if (x->lab == from) {
-                    x->own -= w[j];
-                } else if (x->lab == to) {
-                    x->own += w[j];
+                const uint32_t lw = lab[nbr[j]];
+                if (lw == from) {
+                    vx[nbr[j]].own -= w[j];
+                } else if (lw == to) {
+                    vx[nbr[j]].own += w[j];
                     nown += w[j];
                 }
             }
             vx[v].own = nown;
-            vx[v].lab = to;
+            lab[v] = to;
             kl_list_del(ws, from, v);
             kl_list_add(ws, to, v);
         }
@@ -539,9 +546,10 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         return MMM_OK;
     }
     kl_vx_t *vx = ws->vx;
+    uint32_t *lab = ws->lab;
     ws->clock = 0;
     for (uint32_t v = 0; v < n; v++) {
-        vx[v].lab = labels[v];
+        lab[v] = labels[v];
         vx[v].hpos = KL_NIL;
         ws->lc[v] = 0;
         ws->newexam[v] = 0;
@@ -561,8 +569,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         if (ws->clock > UINT32_MAX - 4u * n - 4u)
             break; /* tick space exhausted (never in practice) */
         st.outer_iterations++;
-        for (uint32_t v = 0; v < n; v++)
-            ws->lab_save[v] = vx[v].lab;
+        memcpy(ws->lab_save, lab, (size_t)n * sizeof(uint32_t));
 
         /* neighbouring pairs (a < b) across attractive edges, sorted, with the tick of
          * their last examination carried over from the previous iteration's list */
@@ -576,7 +583,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             size_t p0 = np;
             for (uint32_t v = ws->chead[c]; v != KL_NIL; v = ws->cnext[v]) {
                 for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
-                    uint32_t b = vx[g->nbr[j]].lab;
+                    uint32_t b = lab[g->nbr[j]];
                     if (b > c && ws->cst[b] != cs && g->w[j] > 0.0) {
                         ws->cst[b] = cs;
                         pb[np++] = b;
@@ -622,8 +629,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         double obj_new = kl_objective(g, ws);
         if (!(obj_new < obj - s->epsilon)) {
             /* not an improvement (rounding): undo this iteration and stop */
-            for (uint32_t v = 0; v < n; v++)
-                vx[v].lab = ws->lab_save[v];
+            memcpy(lab, ws->lab_save, (size_t)n * sizeof(uint32_t));
             break;
         }
         obj = obj_new;
@@ -636,7 +642,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     for (uint32_t c = 0; c < n; c++)
         map[c] = KL_NIL;
     for (uint32_t v = 0; v < n; v++) {
-        uint32_t l = vx[v].lab;
+        uint32_t l = lab[v];
         if (map[l] == KL_NIL)
             map[l] = k++;
         labels[v] = map[l];

@@ -1,13 +1,16 @@
 /* mmm_kl.h - Kernighan-Lin with joins (KLj) for the minimum-cost multicut.
  *
  * Improves a labelling (Keuper et al., ICCV 2015). One outer iteration:
- *  1. for every pair of neighbouring clusters (A, B) of which at least one changed in the
- *     previous (or the current) iteration: a two-set Kernighan-Lin pass - repeatedly move the
- *     unmoved boundary vertex of largest gain to the other set (each vertex at most once), and
- *     keep the best prefix of that move sequence - compared with joining A and B; the better
- *     of the two is applied when it lowers the objective by more than epsilon;
- *  2. for every changed cluster A: the same pass between A and a new empty cluster;
- *  3. clusters are split into their connected components (objective unchanged) and renumbered.
+ *  1. for every pair of clusters (A, B) joined by at least one attractive edge, unless neither
+ *     changed since the pair was last examined: a two-set Kernighan-Lin pass - repeatedly move
+ *     the unmoved boundary vertex of largest gain (ties: lower vertex id) to the other set,
+ *     each vertex at most once, and keep the best prefix of that move sequence - compared with
+ *     joining A and B; the better of the two is applied when it lowers the objective by more
+ *     than epsilon. (With only repulsive edges between A and B, any exchange gains less than
+ *     splitting the moved sets off on their own, which step 2 covers, and a join loses.)
+ *  2. for every cluster changed since its last such pass: the same pass between it and a new,
+ *     empty cluster (a split);
+ *  3. clusters are split into their connected components (objective unchanged).
  * The iteration is kept only when it lowers the objective by more than epsilon; otherwise the
  * labelling from before it is restored and the run ends. So the result is never worse than
  * the input.
@@ -57,7 +60,7 @@ typedef struct mmm_kl_ws mmm_kl_ws_t;
 
 /** Create a workspace for graphs of at most max_vertices vertices and max_half_edges
  *  half-edges. @return the workspace (mmm_kl_ws_destroy), or NULL when out of memory.
- *  Allocates: heap, about 70 bytes per vertex + 4 per half-edge. */
+ *  Allocates: heap, about 92 bytes per vertex + 12 per half-edge. */
 mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges);
 
 /** Free a workspace. @param[in] ws owned; NULL is fine. Allocates: never. */

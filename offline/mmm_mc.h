@@ -6,7 +6,7 @@
  * negative cost repels. DESIGN.md §4.4, STYLE.md §11.
  *
  * Solver (mmm_mc_solve): split into the connected components of the positive-cost edge graph
- * (independent sub-problems; every edge between two of them is cut in an optimal solution),
+ * (independent sub-problems: some optimal multicut cuts every edge between two of them),
  * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h). Sub-problems
  * run on `threads` workers; each writes its labels into its own fixed slots, so the result does
  * not depend on thread timing. Every solve is validated (labels == connected components of the
@@ -49,9 +49,11 @@ typedef struct mmm_mc_settings {
                                 (0 = full depth, the default; see mmm_kl.h) */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
     double epsilon;        /**< minimum improvement that counts (>= 0, finite) */
-    /** Optional; called from the calling thread with the fraction of edges solved (0..1).
-     *  A nonzero return stops early: unsolved sub-problems keep their GAEC (or, if not yet
-     *  reached, all-singleton) labelling, which is still valid. */
+    /** Optional; called from the calling thread, between sub-problems and about every 20 ms
+     *  while waiting for the workers, with the fraction of sub-problem edges solved (0..1).
+     *  A nonzero return stops early with a valid labelling: sub-problems not yet reached stay
+     *  all-singleton, those in progress finish GAEC and end KL after the current outer
+     *  iteration (result.stopped_early = 1). */
     int (*progress)(void *user, double fraction_done);
     void *progress_user; /**< passed to progress; borrowed */
     mmm_log_fn log;      /**< optional; NULL = silent */
@@ -116,7 +118,9 @@ MMM_NODISCARD mmm_status_t mmm_mc_settings_check(const mmm_mc_settings_t *s);
  *  @return MMM_OK, MMM_E_INVAL (NULL array with n > 0, vertex id out of range, cost not finite,
  *          n_edges >= 2^31, bad settings), MMM_E_NOMEM (heap exhausted), MMM_E_BACKEND (thread start failed, or
  *          the internal validity check failed: a bug, logged).
- *  Allocates: heap, about 60-90 bytes per edge, freed before return; starts threads-1 threads. */
+ *  Allocates: heap, freed before return: 24 bytes per edge inside a sub-problem, about 40 per
+ *  vertex, and per thread a GAEC + KL workspace sized for the largest sub-problem (mmm_gaec.h,
+ *  mmm_kl.h); on tracks_1e7 (10^7 edges) about 210 MB. Starts threads-1 threads. */
 MMM_NODISCARD mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges,
                                         const uint32_t *edge_u, const uint32_t *edge_v,
                                         const double *cost, const mmm_mc_settings_t *s,

@@ -508,9 +508,10 @@ mmm_status_t mmm_report_json(const mmm_report_t *r, int full, FILE *f)
     json_str(f, r->version);
     fprintf(f, ",\"total_ms\":%.1f", r->total_ms);
     fprintf(f, ",\"config\":{\"min_traj\":%u,\"min_boxes\":%u,\"min_frames\":%u,"
-               "\"train_min_box_px\":%u}",
+               "\"train_min_box_px\":%u,\"min_train\":%u}",
             r->segcfg ? r->segcfg->min_traj : 0, r->segcfg ? r->segcfg->min_boxes : 0,
-            r->segcfg ? r->segcfg->min_frames : 0, r->segcfg ? r->segcfg->train_min_box_px : 0);
+            r->segcfg ? r->segcfg->min_frames : 0, r->segcfg ? r->segcfg->train_min_box_px : 0,
+            r->segcfg ? r->segcfg->min_train : 0);
     fprintf(f, ",\"graph\":{\"images\":%u,\"trajectories\":%u,\"boxes\":%u,\"edges\":%u,"
                "\"bad_edges\":%llu,\"dup_edges\":%llu,\"bad_boxes\":%llu,\"runs\":%llu}",
             g->n_frames, g->n_traj, g->n_boxes, g->n_edges,
@@ -637,10 +638,10 @@ static void write_md(const mmm_report_t *r, FILE *f, int have_montage)
             g->n_frames, g->n_traj, g->n_boxes, g->n_edges,
             (unsigned long long)g->stats.bad_edges, (unsigned long long)g->stats.dup_edges);
     if (r->segcfg)
-        fprintf(f, "Class thresholds: >= %u trajectories, >= %u boxes, >= %u map images; boxes "
-                   "under %u px do not train.\n\n",
+        fprintf(f, "Class thresholds: >= %u trajectories, >= %u boxes, >= %u map images, >= %u "
+                   "training boxes; boxes under %u px do not train.\n\n",
                 r->segcfg->min_traj, r->segcfg->min_boxes, r->segcfg->min_frames,
-                r->segcfg->train_min_box_px);
+                r->segcfg->min_train, r->segcfg->train_min_box_px);
     fprintf(f, "## Map-maintenance cost\n\n"
                "| method | segments | C | trajectories/class | R_i | R_p | class px/image | "
                "R_i (train) | R_p (train) | objective | ms |\n"

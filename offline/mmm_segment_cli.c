@@ -105,7 +105,7 @@ typedef struct seg_opts {
     double q;
     int q_set;
     mmm_seg_config_t seg;
-    int min_traj_set, min_boxes_set, min_frames_set, train_px_set;
+    int min_traj_set, min_boxes_set, min_frames_set, train_px_set, min_train_set;
     mmm_mapwrite_config_t mw;
     uint32_t k;
     uint32_t threads;
@@ -124,6 +124,7 @@ static void usage(FILE *f, const char *prog)
             "Usage: %s --edges LOG [--edges LOG2 ...] [--camera LOG] -o MAP [--report DIR]\n"
             "          [--method multicut|equal|spectral] [--bias-quantile Q] [--config FILE]\n"
             "          [--min-traj N] [--min-boxes N] [--min-frames N] [--train-min-px N]\n"
+            "          [--min-train N]\n"
             "          [--edges-channel NAME] [--camera-channel NAME] [--k N] [--sweep Q,Q,...]\n"
             "          [--no-baselines] [--threads N] [--seed S] [--spacing-m M] [-q] [-v]\n"
             "       %s --compare MAP_A MAP_B [--cell-m M]\n"
@@ -139,11 +140,13 @@ static void usage(FILE *f, const char *prog)
             "  --method M          multicut (default), equal or spectral\n"
             "  --bias-quantile Q   c_o = Q-quantile of the edge weights (default 0.8)\n"
             "  --config FILE       key = value lines (min_traj, min_boxes, min_frames,\n"
-            "                      train_min_box_px, bias_quantile, orb_per_class, orb_per_box,\n"
-            "                      orb_features, orb_fast_threshold, camera_tol_us, spacing_m,\n"
-            "                      k_baseline, threads, seed); flags override it\n"
+            "                      train_min_box_px, min_train, bias_quantile, orb_per_class,\n"
+            "                      orb_per_box, orb_features, orb_fast_threshold,\n"
+            "                      camera_tol_us, spacing_m, k_baseline, threads, seed);\n"
+            "                      flags override it\n"
             "  --min-traj/--min-boxes/--min-frames N   class thresholds (default 5/2/2)\n"
             "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
+            "  --min-train N       a class also needs N training-size boxes (default 0)\n"
             "  --k N               clusters of the baselines (default: the multicut's C)\n"
             "  --sweep Q,...       also solve at these bias quantiles (report table)\n"
             "  --no-baselines      do not run the other two methods for the report\n"
@@ -207,6 +210,11 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
             return -1;
         if (!o->train_px_set)
             o->seg.train_min_box_px = u;
+    } else if (!strcmp(key, "min_train")) {
+        if (parse_u32(val, &u))
+            return -1;
+        if (!o->min_train_set)
+            o->seg.min_train = u;
     } else if (!strcmp(key, "orb_per_class")) {
         if (parse_u32(val, &u) || !u)
             return -1;
@@ -302,7 +310,7 @@ static int config_load(seg_opts_t *o, const char *path, seg_ui_t *ui)
 
 enum {
     OPT_EDGES = 256, OPT_CAMERA, OPT_REPORT, OPT_METHOD, OPT_Q, OPT_CONFIG, OPT_MIN_TRAJ,
-    OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_TRAIN_PX, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
+    OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
     OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION
 };
 
@@ -334,6 +342,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"min-boxes", required_argument, 0, OPT_MIN_BOXES},
         {"min-frames", required_argument, 0, OPT_MIN_FRAMES},
         {"train-min-px", required_argument, 0, OPT_TRAIN_PX},
+        {"min-train", required_argument, 0, OPT_MIN_TRAIN},
         {"edges-channel", required_argument, 0, OPT_EDGES_CH},
         {"camera-channel", required_argument, 0, OPT_CAMERA_CH},
         {"k", required_argument, 0, OPT_K},
@@ -400,6 +409,12 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
                 return usage_error(ui, "--train-min-px: expected px, got '%s'", optarg);
             o->seg.train_min_box_px = u;
             o->train_px_set = 1;
+            break;
+        case OPT_MIN_TRAIN:
+            if (parse_u32(optarg, &u))
+                return usage_error(ui, "--min-train: expected a count, got '%s'", optarg);
+            o->seg.min_train = u;
+            o->min_train_set = 1;
             break;
         case OPT_EDGES_CH: o->edges_channel = optarg; break;
         case OPT_CAMERA_CH: o->camera_channel = optarg; break;
@@ -648,7 +663,7 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
     rep.n_inputs = o->n_edges;
     rep.primary = o->method;
     rep.segcfg = &o->seg;
-    static const char *names[MMM_REPORT_NMETHODS] = {"multicut", "equal", "spectral"};
+    static const char *const names[MMM_REPORT_NMETHODS] = {"multicut", "equal", "spectral"};
     for (int m = 0; m < MMM_REPORT_NMETHODS; m++)
         rep.methods[m].name = names[m];
     int want[MMM_REPORT_NMETHODS] = {0, 0, 0};
@@ -714,9 +729,9 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
                                    : MMM_E_INVAL;
             ui_endline(ui);
             snprintf(mt->note, sizeof mt->note,
-                     "k = %u clusters; %u eigenvectors converged (smallest kept eigenvalue %.4f); "
-                     "%u k-means iterations",
-                     km, info.nconv, info.lambda_min, info.kmeans_iter);
+                     "k = %u clusters; %u eigenvectors converged (smallest kept eigenvalue %.4f) "
+                     "in %.0f ms; %u k-means iterations",
+                     km, info.nconv, info.lambda_min, info.eig_ms, info.kmeans_iter);
         }
         mt->solve_ms = mono_ms() - ts;
         if (st != MMM_OK) {

@@ -10,6 +10,7 @@ void mmm_seg_config_default(mmm_seg_config_t *c)
     c->min_boxes = MMM_SEG_MIN_BOXES_DEFAULT;
     c->min_frames = MMM_SEG_MIN_FRAMES_DEFAULT;
     c->train_min_box_px = MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT;
+    c->min_train = 0;
 }
 
 mmm_status_t mmm_seg_config_check(const mmm_seg_config_t *c)
@@ -206,6 +207,15 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
             q->first_frame = pts[i].frame;
         q->last_frame = pts[i].frame;
         q->n_frames++;
+        float x0 = pts[i].x, x1 = pts[i].x, y0 = pts[i].y, y1 = pts[i].y;
+        for (uint32_t k = i; k < j; k++) {
+            x0 = fminf(x0, pts[k].x);
+            x1 = fmaxf(x1, pts[k].x);
+            y0 = fminf(y0, pts[k].y);
+            y1 = fmaxf(y1, pts[k].y);
+        }
+        if (x1 - x0 >= (float)cfg->train_min_box_px && y1 - y0 >= (float)cfg->train_min_box_px)
+            q->n_train++;
         i = j;
     }
     /* Select and order by first frame, then label. */
@@ -215,7 +225,7 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
     uint32_t C = 0;
     for (uint32_t l = 0; l < nl; l++)
         if (L[l].n_traj >= cfg->min_traj && L[l].n_boxes >= cfg->min_boxes &&
-            L[l].n_frames >= cfg->min_frames)
+            L[l].n_frames >= cfg->min_frames && L[l].n_train >= cfg->min_train)
             order[C++] = l;
     {
         uint64_t *key = malloc(((size_t)C + 1) * sizeof *key);

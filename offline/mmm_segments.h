@@ -7,7 +7,8 @@
  * portion. Classes are numbered 0..C-1 in route order (first map image, then label).
  * A class's box in a map image is the bounding box of its trajectories' points in that image
  * (the points carried by the edges); a box narrower or lower than train_min_box_px does not
- * train (entry.train = 0) but still marks the class as present in the image.
+ * train (entry.train = 0) but still marks the class as present in the image. With
+ * min_train > 0 a class also needs that many training boxes (an appearance model).
  *
  * Figures: C; trajectories per class (mean, sample sd); R_i = share of map images holding any
  * class; R_p = share of map pixels inside class boxes (union per image); class-box pixels per
@@ -40,6 +41,7 @@ typedef struct mmm_seg_config {
     uint32_t min_boxes;        /**< minimum box vertices of a class */
     uint32_t min_frames;       /**< minimum map images the class appears in (>= 1) */
     uint32_t train_min_box_px; /**< boxes below this width or height do not train, px */
+    uint32_t min_train;        /**< minimum training-size boxes of a class (0 = any) */
 } mmm_seg_config_t;
 
 /** One place class. */
@@ -92,7 +94,8 @@ typedef struct mmm_segments {
     mmm_seg_stats_t stats;    /**< figures */
 } mmm_segments_t;
 
-/** Defaults: 5 trajectories, 2 boxes, 2 images, 100 px training boxes. Allocates: never. */
+/** Defaults: 5 trajectories, 2 boxes, 2 images, 100 px training boxes, min_train 0.
+ *  Allocates: never. */
 void mmm_seg_config_default(mmm_seg_config_t *c);
 
 /** Check a config. @return MMM_OK or MMM_E_INVAL (min_traj or min_frames 0). */

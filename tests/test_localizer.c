@@ -16,6 +16,10 @@
 
 #include "mmm_loc_fixture.h"
 #include "mmm_localizer.h"
+#include "mmm_msg_image_t.h"
+#include "mmm_msg_loc_t.h"
+
+#include <lcm/eventlog.h>
 
 #if defined(__SANITIZE_ADDRESS__)
 #define LT_COUNTING 0
@@ -334,6 +338,83 @@ static void test_localizer_corrupt_map_refused(void **state)
                                  mmm_test_bin_dir()), 2);
 }
 
+static void log_write(lcm_eventlog_t *log, const char *ch, int64_t utime, const void *buf,
+                      int len)
+{
+    lcm_eventlog_event_t ev;
+    memset(&ev, 0, sizeof ev);
+    ev.timestamp = utime;
+    ev.channellen = (int32_t)strlen(ch);
+    ev.channel = (char *)ch;
+    ev.datalen = len;
+    ev.data = (void *)buf;
+    assert_int_equal(lcm_eventlog_write_event(log, &ev), 0);
+}
+
+/* mmm-localize on a file:// log of the map's own frames (GRAY) with POSE: one MMM_LOC per
+ * frame, the top hypothesis at the frame's route position, MMM_STATUS present, and a
+ * malformed CAMERA message counted without stopping the stream. */
+static void test_localizer_replay_publishes_ranked_hypotheses(void **state)
+{
+    st_t *s = *state;
+    char in[4200], out[4200], js[4200];
+    snprintf(in, sizeof in, "%s/replay_in.lcmlog", mmm_test_tmp_dir());
+    snprintf(out, sizeof out, "%s/replay_out.lcmlog", mmm_test_tmp_dir());
+    snprintf(js, sizeof js, "%s/replay.json", mmm_test_tmp_dir());
+    lcm_eventlog_t *log = lcm_eventlog_create(in, "w");
+    assert_non_null(log);
+    static uint8_t buf[LF_W * LF_H + 1024];
+    for (int i = 0; i < LF_NCLS; i++) {
+        int64_t ut = 2000000 + i * 100000;
+        mmm_msg_pose_t p = {ut, i, (double)i, (double)i, 0, 0};
+        int n = mmm_msg_pose_t_encode(buf, 0, sizeof buf, &p);
+        log_write(log, "POSE", ut, buf, n);
+        mmm_msg_image_t im;
+        memset(&im, 0, sizeof im);
+        im.utime = ut;
+        im.width = LF_W;
+        im.height = LF_H;
+        im.row_stride = LF_W;
+        im.pixelformat = MMM_PIXFMT_GRAY;
+        im.size = LF_W * LF_H;
+        im.data = s->f.img[i];
+        n = mmm_msg_image_t_encode(buf, 0, sizeof buf, &im);
+        assert_true(n > 0);
+        log_write(log, "CAMERA", ut, buf, n);
+        if (i == 1)
+            log_write(log, "CAMERA", ut, buf, 40); /* truncated message */
+    }
+    lcm_eventlog_destroy(log);
+    int rc = mmm_test_sh("'%s/mmm-localize' -q --map '%s' --lcm-url 'file://%s?speed=0' "
+                         "--out-url 'file://%s?mode=w' --top-k 3 > '%s'",
+                         mmm_test_bin_dir(), s->path, in, out, js);
+    assert_int_equal(rc, 0);
+    assert_int_equal(mmm_test_sh("grep -q '\"frames_processed\":4,' '%s'", js), 0);
+    assert_int_equal(mmm_test_sh("grep -q '\"bad_messages\":1,' '%s'", js), 0);
+    log = lcm_eventlog_create(out, "r");
+    assert_non_null(log);
+    int nloc = 0, nstatus = 0;
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+        if (!strcmp(ev->channel, "MMM_LOC")) {
+            mmm_msg_loc_t m;
+            assert_true(mmm_msg_loc_t_decode(ev->data, 0, (int)ev->datalen, &m) > 0);
+            assert_int_equal(m.nhyps, 3);
+            assert_int_equal(m.seq, nloc);
+            MMM_ASSERT_NEAR(m.hyps[0].s_m, (double)nloc, 1e-9);
+            assert_int_equal(m.utime, 2000000 + nloc * 100000);
+            mmm_msg_loc_t_decode_cleanup(&m);
+            nloc++;
+        } else if (!strcmp(ev->channel, "MMM_STATUS")) {
+            nstatus++;
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+    assert_int_equal(nloc, LF_NCLS);
+    assert_true(nstatus >= 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -342,6 +423,7 @@ int main(void)
         cmocka_unit_test(test_localizer_step_allocates_nothing),
         cmocka_unit_test(test_localizer_full_step_heap_inside_shim_only),
         cmocka_unit_test(test_localizer_corrupt_map_refused),
+        cmocka_unit_test(test_localizer_replay_publishes_ranked_hypotheses),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

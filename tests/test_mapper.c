@@ -38,9 +38,9 @@
 
 static _Thread_local int g_count_on;
 static _Thread_local int g_in_shim;
-static _Thread_local unsigned long g_ours, g_shim;
 
 #if MMM_COUNT_ALLOCS
+static _Thread_local unsigned long g_ours, g_shim;
 void *__libc_malloc(size_t n);
 void *__libc_calloc(size_t n, size_t s);
 void *__libc_realloc(void *p, size_t n);
@@ -666,9 +666,17 @@ static void test_mapper_tool_reads_log_to_end(void **state)
     }
     lcm_eventlog_destroy(log);
     fx_free(f);
+    char conf[1200];
+    snprintf(conf, sizeof conf, "%s/mapper.conf", mmm_test_tmp_dir());
+    FILE *cf = fopen(conf, "w");
+    assert_non_null(cf);
+    fprintf(cf, "# test config\nmax_width_px = 320\nmax_height_px = 240   # capacity\n"
+                "detector = yolo\n");
+    fclose(cf);
+    /* the --detector flag overrides the file */
     int rc = mmm_test_sh("'%s' --lcm-url 'file://%s?speed=0' --out-url 'file://%s?mode=w' "
-                         "--detector none --set max_width_px=320 --set max_height_px=240 -q > '%s'",
-                         bin, in, out, js);
+                         "--config '%s' --detector none -q > '%s'",
+                         bin, in, out, conf, js);
     assert_int_equal(rc, 0);
     assert_int_equal(mmm_test_sh("grep -q '\"frames\":30,' '%s'", js), 0);
     log = lcm_eventlog_create(out, "r");
@@ -698,6 +706,14 @@ static void test_mapper_tool_reads_log_to_end(void **state)
                                  bin, in, out),
                      1);
     assert_int_equal(mmm_test_sh("'%s' --help > /dev/null", bin), 0);
+    /* a bad config line is a usage error naming the line */
+    cf = fopen(conf, "w");
+    assert_non_null(cf);
+    fprintf(cf, "max_tracks = lots\n");
+    fclose(cf);
+    assert_int_equal(mmm_test_sh("'%s' --lcm-url 'file://%s?speed=0' --out-url 'file://%s?mode=w' "
+                                 "--config '%s' -q 2>/dev/null", bin, in, out, conf),
+                     2);
 }
 
 int main(void)

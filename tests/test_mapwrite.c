@@ -374,6 +374,43 @@ static void test_mapwrite_segment_tool_end_to_end(void **state)
                      1);
 }
 
+static void test_mapwrite_invalid_config_is_rejected(void **state)
+{
+    (void)state;
+    seg_fix_t f;
+    seg_fix_default(&f);
+    f.nframes = 6;
+    mmm_bgraph_t *g = fixture_graph(&f);
+    uint32_t *lab = calloc(g->n_vertices, sizeof *lab);
+    object_labels(g, lab);
+    mmm_seg_config_t sc;
+    mmm_seg_config_default(&sc);
+    mmm_segments_t *s = NULL;
+    assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
+    mmm_mapwrite_config_t c;
+    mmm_mapwrite_t *w = NULL;
+    mmm_mapwrite_config_default(&c);
+    c.orb_per_class = 0;
+    assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_E_INVAL);
+    mmm_mapwrite_config_default(&c);
+    c.spacing_m = 0;
+    assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_E_INVAL);
+    mmm_mapwrite_config_default(&c);
+    c.camera_tol_us = -1;
+    assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_E_INVAL);
+    assert_null(w);
+    /* writing before finish is refused */
+    mmm_mapwrite_config_default(&c);
+    assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_OK);
+    char p[512], err[128];
+    tmp_path(p, sizeof p, "unfinished.mmmmap");
+    assert_int_equal(mmm_mapwrite_write(w, p, err, sizeof err), MMM_E_INVAL);
+    mmm_mapwrite_destroy(w);
+    mmm_segments_destroy(s);
+    free(lab);
+    mmm_bgraph_destroy(g);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -381,6 +418,7 @@ int main(void)
         cmocka_unit_test(test_mapwrite_corrupt_and_truncated_maps_are_rejected),
         cmocka_unit_test(test_mapwrite_orb_descriptors_are_capped_per_class),
         cmocka_unit_test(test_mapwrite_camera_pass_matches_frames_by_utime),
+        cmocka_unit_test(test_mapwrite_invalid_config_is_rejected),
         cmocka_unit_test(test_mapwrite_segment_tool_end_to_end),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

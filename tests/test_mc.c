@@ -338,6 +338,13 @@ static void test_mc_solve_progress_can_stop(void **state)
     MMM_ASSERT_NEAR(r.objective, 0.0, 0.0);
 }
 
+static int count_calls(void *user, double f)
+{
+    assert_true(f >= 0.0 && f <= 1.0);
+    (*(int *)user)++;
+    return 0;
+}
+
 /* ---- shared benchmark instances ---- */
 
 static const char *instance_path(const char *name)
@@ -374,6 +381,16 @@ static void solve_instance_checked(const char *name, double best_reference)
     /* deterministic whatever the thread count and timing */
     assert_memory_equal(l1, l2, p->n_vertices * sizeof(uint32_t));
     assert_true(r1.objective == r2.objective);
+    /* the same with a progress callback (the calling thread reports between sub-problems) */
+    int calls = 0;
+    s.progress = count_calls;
+    s.progress_user = &calls;
+    assert_int_equal(mmm_mc_solve(p->n_vertices, p->n_edges, p->edge_u, p->edge_v, p->cost, &s,
+                                  l2, &r2),
+                     MMM_OK);
+    assert_true(calls > 0);
+    assert_int_equal(r2.stopped_early, 0);
+    assert_memory_equal(l1, l2, p->n_vertices * sizeof(uint32_t));
     int valid = 0;
     uint32_t comps = 0;
     assert_int_equal(mmm_mc_check(p->n_vertices, p->n_edges, p->edge_u, p->edge_v, l1, &valid,

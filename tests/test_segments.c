@@ -141,6 +141,12 @@ static void test_segments_lower_thresholds_admit_more_classes_in_route_order(voi
     assert_int_equal(s->entries[2].frame, 1);
     assert_int_equal(s->entries[2].cls, 1);
     mmm_segments_destroy(s);
+    c.min_train = 1; /* B has no training-size box: {A, B} -> {A} */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 1);
+    assert_int_equal(s->classes[0].label, OBJ_A);
+    mmm_segments_destroy(s);
+    c.min_train = 0;
     c.min_traj = 1;
     c.min_boxes = 1;
     c.min_frames = 1; /* now C too */
@@ -167,7 +173,7 @@ static void test_segments_overlapping_boxes_count_pixels_once(void **state)
      * y 100..200 (+10f); class 2 = {1, 3} spans x 130..190, y 125..175: inside class 1. */
     for (uint32_t v = 0; v < 21; v++)
         lab[v] = (v < 5 && v % 2 == 0) ? 1 : (v < 5 ? 2 : 99);
-    mmm_seg_config_t c = {1, 0, 1, 100};
+    mmm_seg_config_t c = {1, 0, 1, 100, 0};
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
     assert_int_equal(s->n_classes, 3); /* 1, 2 and the rest (99: B's and C's points) */
@@ -217,7 +223,7 @@ static void test_segments_baseline_equal_is_a_valid_partition(void **state)
     for (uint32_t v = 0; v < g->n_vertices; v++)
         assert_true(lab[v] < 50);
     assert_int_equal(mmm_baseline_equal(g, 0, lab), MMM_E_INVAL);
-    mmm_seg_config_t c = {1, 1, 1, 100};
+    mmm_seg_config_t c = {1, 1, 1, 100, 0};
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_baseline_equal(g, 2, lab), MMM_OK);
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);

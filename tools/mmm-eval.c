@@ -18,6 +18,7 @@
 #include "mmm_map.h"
 #include "mmm_plot.h"
 #include "mmm_vocab.h"
+#include "mmm_cnntool.h" /* cnn, mmm-cnn (issue 8) */
 
 #define PROG "mmm-eval"
 #define MAX_VPC 8
@@ -33,6 +34,8 @@ static void usage(FILE *f)
             "  --query-log FILE     LCM log of the query run (CAMERA, POSE, POSE_GT)\n"
             "  --vpc LIST           classifiers, comma-separated (bow,mmm-bow,index)\n"
             "  --vocab FILE         BOW vocabulary + database (mmm-vocab)\n"
+            "  --cnn OPTS           cnn/mmm-cnn settings key=value,... (model=DIR layer=leaky_11\n"
+            "                       input=256 pool=max grid=2 temp=0.02 crops=0 protos=1)\n"
             "  --report DIR         write eval.csv, eval.json, accuracy.png there\n"
             "  --start-every-m M    test-run start spacing (100)\n"
             "  --run-length-m M     start-to-goal distance (10)\n"
@@ -81,6 +84,10 @@ static const char *row_name(const char *vpc)
         return "MMM-BOW";
     if (!strcmp(vpc, "index"))
         return "MMM-index";
+    if (!strcmp(vpc, "cnn"))
+        return "CNN";
+    if (!strcmp(vpc, "mmm-cnn"))
+        return "MMM-CNN";
     return vpc;
 }
 
@@ -90,17 +97,25 @@ typedef struct vpc_run {
     mmm_localizer_t loc;
     void *mem;
     float *scores; /* nframes x nhyps */
-    double ms_sum;
+    double ms_sum, cpu_sum;
     uint64_t ms_n;
     size_t model_bytes;
     mmm_eval_result_t res;
     int ok;
+    mmm_ct_t *cnn; /* cnn / mmm-cnn data (mmm_cnntool.h) */
 } vpc_run_t;
 
 static double now_ms(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+static double cpu_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
 }
 
@@ -129,9 +144,10 @@ int main(int argc, char **argv)
                *cam_ch = "CAMERA", *pose_ch = "POSE", *gt_ch = "POSE_GT";
     mmm_eval_params_t prm = mmm_eval_params_default();
     int have_overlap = 0, equalize = -1;
+    const char *cnn_opts = NULL;
     uint32_t vocab_levels = 0;
     enum { O_MAP = 256, O_MLOG, O_QLOG, O_VPC, O_VOC, O_REP, O_SE, O_RL, O_NMS, O_COR, O_OV,
-           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_VER };
+           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_CNN, O_VER };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},          {"map-log", required_argument, 0, O_MLOG},
         {"query-log", required_argument, 0, O_QLOG},   {"vpc", required_argument, 0, O_VPC},
@@ -143,6 +159,7 @@ int main(int argc, char **argv)
         {"work-width", required_argument, 0, O_WORK},  {"camera-channel", required_argument, 0, O_CAM},
         {"pose-channel", required_argument, 0, O_POSE}, {"gt-channel", required_argument, 0, O_GT},
         {"equalize", required_argument, 0, O_EQ},     {"vocab-levels", required_argument, 0, O_VL},
+        {"cnn", required_argument, 0, O_CNN},
         {"quiet", no_argument, 0, 'q'},                {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},                 {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
@@ -185,6 +202,7 @@ int main(int argc, char **argv)
         case O_EQ: ok = parse_dbl(optarg, &d) && (d == 0 || d == 1); equalize = (int)d; break;
         case O_VL: ok = parse_dbl(optarg, &d) && d >= 1 && d <= 8 && d == floor(d);
                    vocab_levels = (uint32_t)d; break;
+        case O_CNN: cnn_opts = optarg; break;
         case 'q': quiet_flag = 1; break;
         case 'v': break;
         case 'h': usage(stdout); return 0;
@@ -319,6 +337,19 @@ int main(int argc, char **argv)
         vpc_run_t *r = &runs[k];
         mmm_localizer_config_t lc = cfg;
         lc.vpc = r->ops;
+        if (mmm_ct_is_cnn(r->name)) {
+            mmm_ct_opts_t co = mmm_ct_opts_default();
+            co.equalize = cfg.equalize;
+            snprintf(co.cam_ch, sizeof co.cam_ch, "%s", cam_ch);
+            co.log = logq;
+            if ((cnn_opts && mmm_ct_opts_parse(cnn_opts, &co, err, sizeof err) != MMM_OK) ||
+                mmm_ct_create(r->name, map, map_path, map_log, &co, &r->cnn, err,
+                              sizeof err) != MMM_OK) {
+                fprintf(stderr, PROG ": warning: classifier %s: %s: row skipped\n", r->name, err);
+                continue;
+            }
+            lc.vpc_cfg.extra = mmm_ct_extra(r->cnn);
+        }
         size_t need = mmm_localizer_mem_size(&lc, map);
         if (need == 0) {
             fprintf(stderr, PROG ": warning: classifier %s cannot serve map %s: row skipped\n",
@@ -376,9 +407,10 @@ int main(int argc, char **argv)
             if (!r->ok)
                 continue;
             const float *v = NULL;
-            double t0 = now_ms();
+            double t0 = now_ms(), c0 = cpu_ms();
             mmm_status_t st = mmm_localizer_score(&r->loc, &cam, &v);
             double dt = now_ms() - t0;
+            r->cpu_sum += cpu_ms() - c0;
             if (st != MMM_OK) {
                 all = 0;
                 continue;
@@ -456,17 +488,19 @@ int main(int argc, char **argv)
         snprintf(h, sizeof h, "Top-%u", prm.topx[x]);
         printf(" %8s", h);
     }
-    printf(" %7s %7s %11s %9s\n", "R_i%", "R_p%", "map_bytes", "ms/query");
+    printf(" %7s %7s %11s %9s %9s\n", "R_i%", "R_p%", "map_bytes", "ms/query", "cpu_ms/q");
     for (uint32_t k = 0; k < nrun; k++) {
         vpc_run_t *r = &runs[k];
         if (!r->ok)
             continue;
-        int full = !strcmp(r->name, "bow");
+        int full = !strcmp(r->name, "bow") || !strcmp(r->name, "cnn");
         printf("%-10s", row_name(r->name));
         for (uint32_t x = 0; x < prm.ntopx; x++)
             printf(" %8.1f", 100 * r->res.acc[x]);
-        printf(" %7.1f %7.2f %11zu %9.2f\n", full ? 100.0 : 100 * r_i, full ? 100.0 : 100 * r_p,
-               r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0);
+        printf(" %7.1f %7.2f %11zu %9.2f %9.2f\n", full ? 100.0 : 100 * r_i,
+               full ? 100.0 : 100 * r_p, r->model_bytes,
+               r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0,
+               r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0);
     }
     printf("%-10s", "chance");
     for (uint32_t x = 0; x < prm.ntopx; x++)
@@ -502,7 +536,7 @@ int main(int argc, char **argv)
             vpc_run_t *r = &runs[k];
             if (!r->ok)
                 continue;
-            int full = !strcmp(r->name, "bow");
+            int full = !strcmp(r->name, "bow") || !strcmp(r->name, "cnn");
             for (uint32_t x = 0; x < prm.ntopx; x++)
                 fprintf(f, "%s,%u,%.6f,%.6f,%u,%u,%u,%u,%u,%.6f,%.6f,%zu,%.4f\n", row_name(r->name),
                         prm.topx[x], r->res.acc[x], r->res.chance[x], r->res.hits[x],
@@ -544,10 +578,11 @@ int main(int argc, char **argv)
                 continue;
             fprintf(f, "%s\n  {\"method\":\"%s\",\"vpc\":\"%s\",\"runs_total\":%u,\"runs_used\":%u,"
                        "\"left_out_seen\":%u,\"left_out_segment\":%u,\"model_bytes\":%zu,"
-                       "\"ms_per_query\":%.4f,\"accuracy\":[",
+                       "\"ms_per_query\":%.4f,\"cpu_ms_per_query\":%.4f,\"accuracy\":[",
                     first ? "" : ",", row_name(r->name), r->name, r->res.runs_total,
                     r->res.runs_used, r->res.left_out_seen, r->res.left_out_segment,
-                    r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0);
+                    r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0,
+                    r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0);
             first = 0;
             for (uint32_t x = 0; x < prm.ntopx; x++)
                 fprintf(f, "%s%.6f", x ? "," : "", r->res.acc[x]);
@@ -600,6 +635,7 @@ done:
         if (runs[k].ok)
             mmm_localizer_fini(&runs[k].loc);
         mmm_eval_result_free(&runs[k].res);
+        mmm_ct_destroy(runs[k].cnn);
         free(runs[k].mem);
         free(runs[k].scores);
     }

@@ -18,7 +18,7 @@
 #define SYN_SEG_LEN_M 20.0          /* world segment length along the route */
 #define SYN_SEG_RING 8u             /* live segments (ring slots) */
 #define SYN_MAX_OBJ 48u             /* objects per segment */
-#define SYN_SEG_TEX_BYTES (5u << 20) /* texture arena per segment */
+#define SYN_SEG_TEX_BYTES (3u << 20) /* texture arena per segment (measured peak ~1.9 MB) */
 #define SYN_ROUTE_RING 32u          /* live route pieces */
 #define SYN_NEAR_M 0.3              /* near clipping depth */
 #define SYN_GROUND_LOG2 9           /* ground tile 512 x 512 */
@@ -1654,6 +1654,17 @@ static void syn_postprocess(mmm_synth_t *s, uint32_t frame)
 
 /* ---- lifecycle ------------------------------------------------------------------------------ */
 
+/* Write every page of a block (volatile, so that the compiler cannot turn malloc + memset
+ * into calloc): the memory is resident from the start and use does not grow later. */
+static void syn_touch(void *p, size_t n)
+{
+    volatile uint8_t *v = p;
+    for (size_t i = 0; i < n; i += 4096)
+        v[i] = 0;
+    if (n)
+        v[n - 1] = 0;
+}
+
 mmm_status_t mmm_synth_create(const mmm_synth_config_t *cfg, mmm_synth_t **out)
 {
     if (!out)
@@ -1662,9 +1673,11 @@ mmm_status_t mmm_synth_create(const mmm_synth_config_t *cfg, mmm_synth_t **out)
     mmm_status_t st = mmm_synth_config_check(cfg);
     if (st != MMM_OK)
         return st;
-    mmm_synth_t *s = calloc(1, sizeof *s);
+    mmm_synth_t *s = malloc(sizeof *s);
     if (!s)
         return MMM_E_NOMEM;
+    memset(s, 0, sizeof *s);
+    syn_touch(s, sizeof *s);
     s->cfg = *cfg;
     s->W = cfg->width_px;
     s->H = cfg->height_px;
@@ -1676,7 +1689,7 @@ mmm_status_t mmm_synth_create(const mmm_synth_config_t *cfg, mmm_synth_t **out)
         if (!s->seg[i].mem)
             goto fail;
         /* touch the whole block now: memory use is fixed from the first frame on */
-        memset(s->seg[i].mem, 0, SYN_SEG_TEX_BYTES);
+        syn_touch(s->seg[i].mem, SYN_SEG_TEX_BYTES);
         if (mmm_arena_init(&s->seg[i].arena, s->seg[i].mem, SYN_SEG_TEX_BYTES) != MMM_OK)
             goto fail;
     }
@@ -1698,6 +1711,10 @@ mmm_status_t mmm_synth_create(const mmm_synth_config_t *cfg, mmm_synth_t **out)
         !s->idmap || !s->before)
         goto fail;
     memset(s->before, 0, (size_t)SYN_MAX_DRAW * SYN_MAX_DRAW);
+    syn_touch(s->emis, (size_t)SYN_TEX_MAX_W * SYN_TEX_MAX_H);
+    syn_touch(s->frame, npx * 3);
+    syn_touch(s->idmap, npx * sizeof(uint16_t));
+    syn_touch(s->before, (size_t)SYN_MAX_DRAW * SYN_MAX_DRAW);
     st = mmm_cv_synth_create(s->W, s->H, &s->cv);
     if (st != MMM_OK)
         goto fail;
@@ -1861,6 +1878,19 @@ uint32_t mmm_synth_live_objects(const mmm_synth_t *s)
 uint32_t mmm_synth_drawn_objects(const mmm_synth_t *s)
 {
     return s->ndraw;
+}
+
+size_t mmm_synth_arena_peak(const mmm_synth_t *s, size_t *cap, uint64_t *dropped)
+{
+    size_t peak = 0;
+    for (uint32_t i = 0; i < SYN_SEG_RING; i++)
+        if (s->seg[i].arena.peak > peak)
+            peak = s->seg[i].arena.peak;
+    if (cap)
+        *cap = SYN_SEG_TEX_BYTES;
+    if (dropped)
+        *dropped = s->dropped_objects;
+    return peak;
 }
 
 /* ---- log writer ------------------------------------------------------------------------------ */

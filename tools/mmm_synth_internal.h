@@ -50,6 +50,10 @@ MMM_NODISCARD mmm_status_t mmm_synth_route_pose(mmm_synth_t *s, double s_m,
 uint32_t mmm_synth_live_objects(const mmm_synth_t *s);
 uint32_t mmm_synth_drawn_objects(const mmm_synth_t *s);
 
+/** Largest texture-arena use of any segment so far, bytes; *cap = the per-segment budget;
+ *  *dropped = objects left out because a segment's budget was exhausted (either may be NULL). */
+size_t mmm_synth_arena_peak(const mmm_synth_t *s, size_t *cap, uint64_t *dropped);
+
 #ifdef __cplusplus
 }
 #endif

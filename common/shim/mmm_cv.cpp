@@ -411,7 +411,12 @@ mmm_status_t mmm_cv_synth_create(uint32_t width, uint32_t height, mmm_cv_synth_t
         s->tex_roi.create((int)height, (int)width, CV_8UC3);
         s->mask_roi.create((int)height, (int)width, CV_8UC1);
         s->blur_tmp.create((int)height, (int)width, CV_8UC3);
-        s->jpeg.reserve((size_t)width * height * 3 / 2 + 4096);
+        // Touch every scratch page now, so that memory use is fixed from the first frame on.
+        s->tex_roi.setTo(cv::Scalar::all(0));
+        s->mask_roi.setTo(cv::Scalar::all(0));
+        s->blur_tmp.setTo(cv::Scalar::all(0));
+        s->jpeg.resize((size_t)width * height * 3 / 2 + 4096);
+        s->jpeg.clear(); // keeps the (touched) capacity
         *out = s;
         return MMM_OK;
     } catch (const std::bad_alloc &) {
@@ -1154,5 +1159,258 @@ mmm_status_t mmm_cv_draw_text(mmm_img_u8_mut_t *img, float x, float y, const cha
 }
 
 /* ---- end draw ------------------------------------------------------------------------ */
+
+/* ---- cnn ----------------------------------------------------------------------------- */
+
+struct mmm_cv_cnn {
+    cv::dnn::Net own;          // empty when shared
+    cv::dnn::Net *net;         // &own or the detector's net
+    mmm_cv_cnn_params_t p;
+    std::vector<cv::String> layer_names;
+    int C, H, W;               // layer output shape
+    uint32_t dim;
+    cv::Mat blob, out, bgr, crop;
+};
+
+mmm_cv_cnn_params_t mmm_cv_cnn_params_default(void)
+{
+    mmm_cv_cnn_params_t p;
+    std::memset(&p, 0, sizeof p);
+    std::snprintf(p.layer, sizeof p.layer, "%s", "leaky_11");
+    p.input_px = 256;
+    p.pool = MMM_CV_CNN_POOL_MAX;
+    p.grid = 2;
+    return p;
+}
+
+static bool cnn_params_ok(const mmm_cv_cnn_params_t *p)
+{
+    return p && p->input_px >= 32 && p->input_px <= 1024 && p->input_px % 32 == 0 &&
+           (p->pool == MMM_CV_CNN_POOL_SUM || p->pool == MMM_CV_CNN_POOL_MAX) && p->grid >= 1 &&
+           p->grid <= MMM_CV_CNN_MAX_GRID && p->layer[0] != '\0' &&
+           std::memchr(p->layer, '\0', sizeof p->layer) != nullptr;
+}
+
+static bool cnn_file_readable(const char *path)
+{
+    FILE *f = std::fopen(path, "rb");
+    if (!f)
+        return false;
+    int ch = std::fgetc(f);
+    std::fclose(f);
+    return ch != EOF;
+}
+
+// Darknet weights: 3 int32 version fields, "seen" (int64 from 0.2 on, else int32), then the
+// floats of every convolution / batch-norm layer; a short or foreign file reads short
+// silently in OpenCV, so its size is checked against what the cfg needs.
+static bool cnn_weights_fit(const char *path, const cv::dnn::Net &net)
+{
+    FILE *f = std::fopen(path, "rb");
+    if (!f)
+        return false;
+    int32_t ver[3] = {0, 0, 0};
+    bool ok = std::fread(ver, sizeof ver, 1, f) == 1;
+    long size = -1;
+    if (ok && std::fseek(f, 0, SEEK_END) == 0)
+        size = std::ftell(f);
+    std::fclose(f);
+    if (!ok || size < 0)
+        return false;
+    const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
+    size_t floats = 0;
+    for (const cv::String &name : net.getLayerNames()) {
+        cv::Ptr<cv::dnn::Layer> layer = net.getLayer(net.getLayerId(name));
+        if (layer->type != "Convolution" && layer->type != "BatchNorm")
+            continue;
+        for (const cv::Mat &b : layer->blobs)
+            floats += b.total();
+    }
+    return floats > 0 && (size_t)size == header + 4 * floats;
+}
+
+// run the chosen layer once on a blank image and size the descriptor
+static mmm_status_t cnn_setup(mmm_cv_cnn_t *c)
+{
+    c->layer_names = c->net->getLayerNames();
+    bool found = false;
+    for (const cv::String &n : c->layer_names)
+        if (n == c->p.layer)
+            found = true;
+    if (!found)
+        return MMM_E_INVAL;
+    const int S = (int)c->p.input_px;
+    cv::Mat blank(S, S, CV_8UC3, cv::Scalar(0, 0, 0));
+    cv::dnn::blobFromImage(blank, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
+                           false, CV_32F);
+    try {
+        c->net->setInput(c->blob);
+        c->out = c->net->forward(c->p.layer);
+    } catch (const cv::Exception &) {
+        return MMM_E_DECODE;
+    }
+    if (c->out.dims != 4 || c->out.size[0] != 1 || c->out.type() != CV_32F)
+        return MMM_E_INVAL; // not a feature map (e.g. a YOLO region output)
+    c->C = c->out.size[1];
+    c->H = c->out.size[2];
+    c->W = c->out.size[3];
+    if (c->C <= 0 || c->H < (int)c->p.grid || c->W < (int)c->p.grid)
+        return MMM_E_INVAL;
+    c->dim = (uint32_t)c->C * c->p.grid * c->p.grid;
+    return MMM_OK;
+}
+
+mmm_status_t mmm_cv_cnn_create(const char *cfg_path, const char *weights_path,
+                               const mmm_cv_cnn_params_t *p, mmm_cv_cnn_t **out)
+{
+    mmm_cv_cnn_t *c = nullptr;
+    try {
+        if (!cfg_path || !weights_path || !out || !cnn_params_ok(p))
+            return MMM_E_INVAL;
+        *out = nullptr;
+        if (!cnn_file_readable(cfg_path) || !cnn_file_readable(weights_path))
+            return MMM_E_IO;
+        c = new mmm_cv_cnn_t();
+        c->p = *p;
+        try {
+            c->own = cv::dnn::readNetFromDarknet(cfg_path, weights_path);
+        } catch (const cv::Exception &) {
+            delete c;
+            return MMM_E_DECODE;
+        }
+        if (c->own.empty() || !cnn_weights_fit(weights_path, c->own)) {
+            delete c;
+            return MMM_E_DECODE;
+        }
+        c->own.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+        c->own.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+        c->net = &c->own;
+        mmm_status_t st = cnn_setup(c);
+        if (st != MMM_OK) {
+            delete c;
+            return st;
+        }
+        *out = c;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        delete c;
+        return MMM_E_NOMEM;
+    } catch (...) {
+        delete c;
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_cnn_create_shared(mmm_cv_dnn_t *dnn, const mmm_cv_cnn_params_t *p,
+                                      mmm_cv_cnn_t **out)
+{
+    mmm_cv_cnn_t *c = nullptr;
+    try {
+        if (!dnn || !out || !cnn_params_ok(p) || dnn->net.empty())
+            return MMM_E_INVAL;
+        *out = nullptr;
+        c = new mmm_cv_cnn_t();
+        c->p = *p;
+        c->net = &dnn->net;
+        mmm_status_t st = cnn_setup(c);
+        if (st != MMM_OK) {
+            delete c;
+            return st;
+        }
+        *out = c;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        delete c;
+        return MMM_E_NOMEM;
+    } catch (...) {
+        delete c;
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_cnn_destroy(mmm_cv_cnn_t *c)
+{
+    try {
+        delete c;
+    } catch (...) {
+    }
+}
+
+uint32_t mmm_cv_cnn_dim(const mmm_cv_cnn_t *c) { return c ? c->dim : 0; }
+
+const mmm_cv_cnn_params_t *mmm_cv_cnn_get_params(const mmm_cv_cnn_t *c) { return c ? &c->p : nullptr; }
+
+uint32_t mmm_cv_cnn_layer_name(const mmm_cv_cnn_t *c, uint32_t k, char *buf, size_t n)
+{
+    try {
+        if (!c)
+            return 0;
+        if (buf && n > 0 && k < c->layer_names.size())
+            std::snprintf(buf, n, "%s", c->layer_names[k].c_str());
+        return (uint32_t)c->layer_names.size();
+    } catch (...) {
+        return 0;
+    }
+}
+
+mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
+                                 const int32_t *roi_xywh, float *out, uint32_t cap)
+{
+    try {
+        if (!c || !view_ok(img) || (img->channels != 1 && img->channels != 3) || !out ||
+            cap < c->dim)
+            return MMM_E_INVAL;
+        cv::Mat src = wrap(img);
+        if (roi_xywh) {
+            const int64_t W = img->width, H = img->height;
+            int64_t x0 = std::max<int64_t>(0, roi_xywh[0]), y0 = std::max<int64_t>(0, roi_xywh[1]);
+            int64_t x1 = std::min<int64_t>(W, (int64_t)roi_xywh[0] + roi_xywh[2]);
+            int64_t y1 = std::min<int64_t>(H, (int64_t)roi_xywh[1] + roi_xywh[3]);
+            if (roi_xywh[2] <= 0 || roi_xywh[3] <= 0 || x1 <= x0 || y1 <= y0)
+                return MMM_E_INVAL;
+            src = src(cv::Rect((int)x0, (int)y0, (int)(x1 - x0), (int)(y1 - y0)));
+        }
+        const int S = (int)c->p.input_px;
+        cv::resize(src, c->crop, cv::Size(S, S), 0, 0, cv::INTER_AREA);
+        if (c->crop.channels() == 1)
+            cv::cvtColor(c->crop, c->bgr, cv::COLOR_GRAY2BGR);
+        else
+            c->crop.copyTo(c->bgr);
+        cv::dnn::blobFromImage(c->bgr, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
+                               false, CV_32F);
+        c->net->setInput(c->blob);
+        c->out = c->net->forward(c->p.layer);
+        if (c->out.dims != 4 || c->out.size[1] != c->C || c->out.size[2] != c->H ||
+            c->out.size[3] != c->W || c->out.type() != CV_32F)
+            return MMM_E_BACKEND;
+        const int g = (int)c->p.grid;
+        const bool use_max = c->p.pool == MMM_CV_CNN_POOL_MAX;
+        double norm2 = 0;
+        for (int ch = 0; ch < c->C; ch++) {
+            const float *plane = c->out.ptr<float>(0, ch);
+            for (int gy = 0; gy < g; gy++)
+                for (int gx = 0; gx < g; gx++) {
+                    const int ya = gy * c->H / g, yb = (gy + 1) * c->H / g;
+                    const int xa = gx * c->W / g, xb = (gx + 1) * c->W / g;
+                    double acc = use_max ? -HUGE_VAL : 0.0;
+                    for (int y = ya; y < yb; y++)
+                        for (int x = xa; x < xb; x++) {
+                            const double v = plane[y * c->W + x];
+                            acc = use_max ? std::max(acc, v) : acc + v;
+                        }
+                    out[((size_t)(gy * g + gx)) * (size_t)c->C + (size_t)ch] = (float)acc;
+                    norm2 += acc * acc;
+                }
+        }
+        const double inv = norm2 > 0 ? 1.0 / std::sqrt(norm2) : 0.0;
+        for (uint32_t k = 0; k < c->dim; k++)
+            out[k] = (float)(out[k] * inv);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end cnn ------------------------------------------------------------------------- */
 
 } // extern "C"

@@ -378,6 +378,83 @@ MMM_NODISCARD mmm_status_t mmm_cv_draw_text(mmm_img_u8_mut_t *img, float x, floa
 
 /* ---- end draw ------------------------------------------------------------------------- */
 
+/* ---- cnn: pooled tiny-YOLO activations as a place descriptor (issue 8) ----------------- */
+
+/** Opaque descriptor network: the Darknet net (own, or borrowed from an mmm_cv_dnn_t), the
+ *  chosen layer, input blob, output tensor and crop scratch, all built once at create. */
+typedef struct mmm_cv_cnn mmm_cv_cnn_t;
+
+#define MMM_CV_CNN_POOL_SUM 0u   /**< per channel and cell: sum of the activations */
+#define MMM_CV_CNN_POOL_MAX 1u   /**< per channel and cell: max of the activations */
+#define MMM_CV_CNN_MAX_GRID 4u   /**< largest spatial grid side */
+#define MMM_CV_CNN_LAYER_CHARS 64u /**< longest layer name + NUL */
+
+/** What the descriptor is. Measured on gardens_point day_left -> night_right (see the
+ *  report of issue 8): leaky_11 with 2 x 2 max pooling is the default. */
+typedef struct mmm_cv_cnn_params {
+    char layer[MMM_CV_CNN_LAYER_CHARS]; /**< layer whose output is pooled, a name of
+                                             mmm_cv_cnn_layer_name (e.g. "leaky_11") */
+    uint32_t input_px; /**< square network input side, px (multiple of 32, 32..1024) */
+    uint32_t pool;     /**< MMM_CV_CNN_POOL_SUM or MMM_CV_CNN_POOL_MAX */
+    uint32_t grid;     /**< spatial grid side g, 1..MMM_CV_CNN_MAX_GRID: the layer output
+                            is cut into g x g cells, each pooled, concatenated */
+} mmm_cv_cnn_params_t;
+
+/** Defaults: "leaky_11", 256 px, max pooling, grid 2 (dim 512 * 4 = 2048). */
+mmm_cv_cnn_params_t mmm_cv_cnn_params_default(void);
+
+/** Load a Darknet network (cfg + weights) once and run it once on a blank image to size the
+ *  chosen layer's output.
+ *  @param[in]  cfg_path, weights_path  files; borrowed
+ *  @param[in]  p     descriptor params; copied
+ *  @param[out] out   new object; release with mmm_cv_cnn_destroy
+ *  @return MMM_OK, MMM_E_INVAL (bad params, unknown layer name, layer output smaller than
+ *          the grid), MMM_E_IO (a file is missing or unreadable), MMM_E_DECODE (OpenCV
+ *          refused the model, or the weights file does not fit the cfg), MMM_E_NOMEM,
+ *          MMM_E_BACKEND.
+ *  Allocates: the network and its buffers (heap, inside the shim), once. */
+MMM_NODISCARD mmm_status_t mmm_cv_cnn_create(const char *cfg_path, const char *weights_path,
+                                             const mmm_cv_cnn_params_t *p, mmm_cv_cnn_t **out);
+
+/** Same, on the network of a detector already loaded (one network instance per process
+ *  where the detector and the descriptor both run). The detector's forward pass and this
+ *  one ask the net for different outputs (and maybe another input size), so OpenCV
+ *  re-plans the net when calls alternate: correct, but slower than two instances.
+ *  @param[in]  dnn   detector; kept (must outlive the descriptor; not used concurrently)
+ *  @return as mmm_cv_cnn_create without MMM_E_IO. Allocates: the object and its buffers. */
+MMM_NODISCARD mmm_status_t mmm_cv_cnn_create_shared(mmm_cv_dnn_t *dnn,
+                                                    const mmm_cv_cnn_params_t *p,
+                                                    mmm_cv_cnn_t **out);
+
+/** Release the object (a shared detector is not touched; NULL is a no-op). */
+void mmm_cv_cnn_destroy(mmm_cv_cnn_t *c);
+
+/** Floats in one descriptor: channels of the layer * grid * grid. */
+uint32_t mmm_cv_cnn_dim(const mmm_cv_cnn_t *c);
+
+/** The params the object was built with. */
+const mmm_cv_cnn_params_t *mmm_cv_cnn_get_params(const mmm_cv_cnn_t *c);
+
+/** Layers of the network, in order (candidates for params.layer).
+ *  @return layer count; name k (k < count) copied into buf (truncated to n - 1 chars);
+ *  0 on a NULL object. Allocates: never in our code. */
+uint32_t mmm_cv_cnn_layer_name(const mmm_cv_cnn_t *c, uint32_t k, char *buf, size_t n);
+
+/** Describe an image, or a crop of it: resize to input_px x input_px, forward up to the
+ *  layer, pool per grid cell, L2-normalise (an all-zero pooling stays all zero).
+ *  @param[in]  img       1-channel gray (replicated to 3 channels) or 3-channel BGR view;
+ *                        borrowed
+ *  @param[in]  roi_xywh  x, y, w, h px of a crop, clipped to the image; NULL = whole image
+ *  @param[out] out       cap floats; the first mmm_cv_cnn_dim are written
+ *  @return MMM_OK, MMM_E_INVAL (NULL, bad view, cap < dim, crop empty after clipping),
+ *          MMM_E_BACKEND. Deterministic for equal input. Allocates: never in our code;
+ *          OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
+                                               const int32_t *roi_xywh, float *out,
+                                               uint32_t cap);
+
+/* ---- end cnn ------------------------------------------------------------------------- */
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,118 @@
+/* mmm_vpc_cnn.c - the CNN full-map baseline classifier "cnn" (see mmm_vpc_cnn.h). */
+#include "mmm_vpc_cnn.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "mmm_vpc_cnn_internal.h"
+#include "mmm_vpc_internal.h"
+
+mmm_vpc_cnn_extra_t mmm_vpc_cnn_extra_default(void)
+{
+    mmm_vpc_cnn_extra_t e;
+    memset(&e, 0, sizeof e);
+    e.temperature = 0.02f;
+    return e;
+}
+
+uint32_t mmm_vpc_cnn_crops(uint32_t w, uint32_t h, uint32_t g, int32_t *xywh)
+{
+    xywh[0] = 0;
+    xywh[1] = 0;
+    xywh[2] = (int32_t)w;
+    xywh[3] = (int32_t)h;
+    if (g < 2)
+        return 1;
+    uint32_t n = 1;
+    const uint64_t cw = 2ull * w / (g + 1), ch = 2ull * h / (g + 1);
+    for (uint32_t j = 0; j < g; j++)
+        for (uint32_t i = 0; i < g; i++, n++) {
+            xywh[4 * n + 0] = (int32_t)((uint64_t)i * w / (g + 1));
+            xywh[4 * n + 1] = (int32_t)((uint64_t)j * h / (g + 1));
+            xywh[4 * n + 2] = (int32_t)(cw > 0 ? cw : 1);
+            xywh[4 * n + 3] = (int32_t)(ch > 0 ? ch : 1);
+        }
+    return n;
+}
+
+/* the extra is usable by either classifier */
+int mmm_vpc_cnn_extra_ok(const mmm_vpc_cnn_extra_t *e)
+{
+    return e && e->net && e->dim > 0 && e->dim == mmm_cv_cnn_dim(e->net) &&
+           e->temperature > 0 && isfinite(e->temperature) &&
+           e->crop_grid <= MMM_VPC_CNN_MAX_CROP_GRID;
+}
+
+float mmm_vpc_cnn_dot(const float *a, const float *b, uint32_t n)
+{
+    float s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+    uint32_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+        s0 += a[k] * b[k];
+        s1 += a[k + 1] * b[k + 1];
+        s2 += a[k + 2] * b[k + 2];
+        s3 += a[k + 3] * b[k + 3];
+    }
+    for (; k < n; k++)
+        s0 += a[k] * b[k];
+    return (s0 + s1) + (s2 + s3);
+}
+
+typedef struct vpc_cnn {
+    const mmm_vpc_cnn_extra_t *e;
+    uint32_t nimages;
+    float *qdesc; /**< dim */
+} vpc_cnn_t;
+
+static size_t cnn_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
+{
+    const mmm_vpc_cnn_extra_t *e = cfg->extra;
+    if (!mmm_vpc_cnn_extra_ok(e) || !e->image_desc || map->m.nimages <= 0 ||
+        e->nimages != (uint32_t)map->m.nimages)
+        return 0;
+    return mmm_arena_need(sizeof(vpc_cnn_t)) + mmm_arena_need((size_t)e->dim * sizeof(float));
+}
+
+static mmm_status_t cnn_init(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
+                             mmm_arena_t *a)
+{
+    vpc_cnn_t *s = mmm_arena_alloc(a, sizeof *s);
+    if (!s)
+        return MMM_E_NOMEM;
+    s->e = cfg->extra;
+    s->nimages = (uint32_t)map->m.nimages;
+    s->qdesc = mmm_arena_alloc(a, (size_t)s->e->dim * sizeof(float));
+    if (!s->qdesc)
+        return MMM_E_NOMEM;
+    *self = s;
+    return MMM_OK;
+}
+
+static mmm_status_t cnn_score(void *self, const mmm_vpc_query_t *q, float *image_scores)
+{
+    vpc_cnn_t *s = self;
+    const mmm_vpc_cnn_extra_t *e = s->e;
+    mmm_status_t st = mmm_cv_cnn_describe(e->net, &q->gray, NULL, s->qdesc, e->dim);
+    if (st != MMM_OK)
+        return st;
+    float best = -2.0f;
+    for (uint32_t i = 0; i < s->nimages; i++) {
+        image_scores[i] = mmm_vpc_cnn_dot(e->image_desc + (size_t)i * e->dim, s->qdesc, e->dim);
+        if (image_scores[i] > best)
+            best = image_scores[i];
+    }
+    const float inv_t = 1.0f / e->temperature;
+    for (uint32_t i = 0; i < s->nimages; i++)
+        image_scores[i] = expf((image_scores[i] - best) * inv_t);
+    return MMM_OK;
+}
+
+static size_t cnn_model_bytes(const void *self)
+{
+    const vpc_cnn_t *s = self;
+    /* one float descriptor per map image (the network itself is shared with the mapper) */
+    return (size_t)s->nimages * s->e->dim * sizeof(float);
+}
+
+const mmm_vpc_ops_t mmm_vpc_ops_cnn = {"cnn", 0, cnn_mem_size, cnn_init, cnn_score,
+                                       cnn_model_bytes};

@@ -1,0 +1,70 @@
+/* mmm_vpc_cnn.h - the two CNN place classifiers (issue 8) behind the mmm_vpc.h interface.
+ *
+ * Descriptor: pooled, L2-normalised activations of one layer of the tiny-YOLOv3 network the
+ * mapper loads (mmm_cv_cnn_* in the OpenCV shim). Similarity = cosine (dot product).
+ *
+ *   "cnn"      full-map baseline: the descriptor of every map image (computed by a tool from
+ *              the map run's camera log, or read from a cache file beside the map);
+ *              image score = exp((cos_i - max_j cos_j) / temperature).
+ *   "mmm-cnn"  PartCNN style: per segment class one or a few prototypes (descriptors of the
+ *              class's training crops, boxes >= 100 px, stored in the map's proto fields);
+ *              the live image's crops (the whole image, plus a crop_grid x crop_grid grid of
+ *              half-overlapping crops when crop_grid >= 2) are described; class similarity =
+ *              max over crops and the class's prototypes of the cosine; class weight =
+ *              exp((sim_c - max_k sim_k) / temperature); image score = sum of the weights of
+ *              the classes the image holds (inverted file), as mmm-bow.
+ *
+ * Both read their data from mmm_vpc_config_t.extra, which must point to an
+ * mmm_vpc_cnn_extra_t (the tools fill it: tools/mmm_cnntool.h). The descriptor network is a
+ * shim object owned by the caller; these classifiers keep a pointer to it and run it from
+ * score() (one object per classifier instance; not shared between threads).
+ *
+ * Allocates: never (state and every scratch buffer from the classifier block; OpenCV
+ * allocates inside the shim, the documented exception of mmm_cv.h). */
+#ifndef MMM_VPC_CNN_H
+#define MMM_VPC_CNN_H
+
+#include <stdint.h>
+
+#include "mmm_cv.h"
+#include "mmm_vpc.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MMM_VPC_CNN_MAX_CROP_GRID 4u /**< largest crop grid side of mmm-cnn */
+
+/** Data and settings of the CNN classifiers (mmm_vpc_config_t.extra). */
+typedef struct mmm_vpc_cnn_extra {
+    mmm_cv_cnn_t *net;        /**< descriptor network; kept; used by score() */
+    uint32_t dim;             /**< descriptor floats (= mmm_cv_cnn_dim(net)) */
+    float temperature;        /**< score sharpness, cosine units (> 0; 0.02) */
+    /* cnn */
+    const float *image_desc;  /**< nimages * dim map image descriptors (row i = map image
+                                   i); kept; NULL = cnn cannot serve */
+    uint32_t nimages;         /**< rows of image_desc (must equal the map's nimages) */
+    /* mmm-cnn */
+    uint32_t crop_grid;       /**< live crops: 0/1 = whole image only; g >= 2 = whole image
+                                   plus g x g crops of 2/(g+1) of the width and height */
+    const float *proto;       /**< nproto * dim prototypes overriding the map's (NULL = use
+                                   map->m.proto); kept */
+    const int32_t *proto_class; /**< nproto class codes of proto; kept */
+    uint32_t nproto;          /**< rows of proto */
+} mmm_vpc_cnn_extra_t;
+
+/** Defaults: temperature 0.02, crop_grid 0, everything else zero / NULL. */
+mmm_vpc_cnn_extra_t mmm_vpc_cnn_extra_default(void);
+
+/** Crops of a w x h live image for crop_grid g (the whole image first).
+ *  @param[out] xywh  4 * (1 + g*g) int32 (x, y, w, h px)
+ *  @return crops written (1 + g*g for g >= 2, else 1). Allocates: never. */
+uint32_t mmm_vpc_cnn_crops(uint32_t w, uint32_t h, uint32_t g, int32_t *xywh);
+
+extern const mmm_vpc_ops_t mmm_vpc_ops_cnn;
+extern const mmm_vpc_ops_t mmm_vpc_ops_mmmcnn;
+
+#ifdef __cplusplus
+}
+#endif
+#endif

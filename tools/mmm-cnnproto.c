@@ -1,0 +1,135 @@
+/* mmm-cnnproto: add CNN class prototypes (the mmm-cnn classifier's appearance models, issue 8)
+ * to a segment map: descriptors of each class's training crops (boxes >= 100 px) in the map
+ * run's frames, one or a few per class, written into the map's proto fields as a new map
+ * file (atomic). */
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "mmm_cnntool.h"
+#include "mmm_map.h"
+
+#define PROG "mmm-cnnproto"
+
+static int quiet;
+
+static void logq(void *user, int level, const char *msg)
+{
+    (void)user;
+    if (quiet && level > MMM_LOG_WARN)
+        return;
+    fprintf(stderr, PROG ": %s%s\n", level == MMM_LOG_ERROR ? "error: " :
+            level == MMM_LOG_WARN ? "warning: " : "", msg);
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: " PROG " --map MAP --map-log LOG -o OUT [options]\n"
+               "Add CNN class prototypes (tiny-YOLO descriptors of the class crops) to a map.\n"
+               "  --map FILE        segment map (mmm-segment)\n"
+               "  --map-log FILE    LCM log of the map run (CAMERA)\n"
+               "  -o, --out FILE    new map file (written atomically; may equal --map)\n"
+               "  --cnn OPTS        descriptor / prototype settings, key=value,...: model=DIR\n"
+               "                    layer=leaky_11 input=256 pool=max|sum grid=2 protos=1\n"
+               "                    minbox=100\n"
+               "  --equalize 0|1    histogram-equalise frames (must match the localizer)\n"
+               "  --camera-channel NAME (CAMERA)\n"
+               "  -q, --quiet   -h, --help   --version\n"
+               "stdout: one JSON line {classes, covered, prototypes, dim, bytes}.\n");
+}
+
+int main(int argc, char **argv)
+{
+    const char *map_path = NULL, *map_log = NULL, *out_path = NULL, *cnn = NULL;
+    mmm_ct_opts_t o = mmm_ct_opts_default();
+    enum { O_MAP = 256, O_LOG, O_CNN, O_EQ, O_CAM, O_VER };
+    static const struct option opts[] = {
+        {"map", required_argument, 0, O_MAP}, {"map-log", required_argument, 0, O_LOG},
+        {"out", required_argument, 0, 'o'},  {"cnn", required_argument, 0, O_CNN},
+        {"equalize", required_argument, 0, O_EQ}, {"camera-channel", required_argument, 0, O_CAM},
+        {"quiet", no_argument, 0, 'q'},      {"help", no_argument, 0, 'h'},
+        {"version", no_argument, 0, O_VER},  {0, 0, 0, 0}};
+    int c;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case O_MAP: map_path = optarg; break;
+        case O_LOG: map_log = optarg; break;
+        case 'o': out_path = optarg; break;
+        case O_CNN: cnn = optarg; break;
+        case O_EQ:
+            if (strcmp(optarg, "0") && strcmp(optarg, "1")) {
+                fprintf(stderr, PROG ": error: --equalize takes 0 or 1\n");
+                return 2;
+            }
+            o.equalize = optarg[0] == '1';
+            break;
+        case O_CAM: snprintf(o.cam_ch, sizeof o.cam_ch, "%s", optarg); break;
+        case 'q': quiet = 1; break;
+        case 'h': usage(stdout); return 0;
+        case O_VER: printf(PROG " 0.1.0\n"); return 0;
+        default: usage(stderr); return 2;
+        }
+    }
+    char err[1024];
+    if (cnn && mmm_ct_opts_parse(cnn, &o, err, sizeof err) != MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        usage(stderr);
+        return 2;
+    }
+    if (!map_path || !map_log || !out_path || optind != argc) {
+        fprintf(stderr, PROG ": error: --map, --map-log and -o are required\n");
+        usage(stderr);
+        return 2;
+    }
+    o.log = logq;
+    mmm_map_t *map = NULL;
+    if (mmm_map_read(map_path, &map, err, sizeof err) != MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        return 1;
+    }
+    int rc = 1;
+    float *P = NULL, **rows = NULL;
+    int32_t *PC = NULL;
+    uint32_t np = 0, covered = 0;
+    mmm_ct_t *ct = NULL;
+    o.map_protos = 0;
+    /* mmm_ct_create("mmm-cnn") loads the net and computes the prototypes from the log */
+    mmm_status_t st = mmm_ct_create("mmm-cnn", map, map_path, map_log, &o, &ct, err, sizeof err);
+    if (st != MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        goto done;
+    }
+    P = ct->proto;
+    PC = ct->proto_class;
+    np = ct->nproto;
+    covered = ct->classes_with_proto;
+    uint32_t dim = ct->extra.dim;
+    rows = malloc(((size_t)np + 1) * sizeof *rows);
+    if (!rows) {
+        fprintf(stderr, PROG ": error: out of memory\n");
+        goto done;
+    }
+    for (uint32_t p = 0; p < np; p++)
+        rows[p] = P + (size_t)p * dim;
+    /* swap the prototype fields in, write, swap back (the map owns its own arrays) */
+    mmm_msg_map_t m = map->m;
+    m.proto_dim = (int32_t)dim;
+    m.nproto = (int32_t)np;
+    m.proto_class = PC;
+    m.proto = rows;
+    if (mmm_map_write(out_path, &m, err, sizeof err) != MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        goto done;
+    }
+    printf("{\"map\":\"%s\",\"out\":\"%s\",\"classes\":%d,\"covered\":%u,\"prototypes\":%u,"
+           "\"dim\":%u,\"layer\":\"%s\",\"proto_bytes\":%zu,\"map_bytes\":%zu}\n",
+           map_path, out_path, map->m.nclasses, covered, np, dim, o.net.layer,
+           (size_t)np * dim * 4, mmm_map_file_bytes(&m));
+    rc = 0;
+done:
+    free(rows);
+    mmm_ct_destroy(ct);
+    mmm_map_free(map);
+    return rc;
+}

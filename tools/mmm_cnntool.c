@@ -1,0 +1,667 @@
+/* mmm_cnntool.c - preparation of the CNN place classifiers (see mmm_cnntool.h). */
+#include "mmm_cnntool.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <lcm/eventlog.h>
+
+#include "mmm_camview.h"
+#include "mmm_crc32.h"
+#include "mmm_localizer.h"
+#include "mmm_loctool.h"
+
+#define CT_MAGIC "MMMCNN\0\1"
+#define CT_VERSION 1u
+#define CT_HEADER_WORDS 8u
+
+static void ct_err(char *err, size_t n, const char *fmt, ...)
+{
+    if (!err || n == 0)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, n, fmt, ap);
+    va_end(ap);
+}
+
+static double ct_now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+mmm_ct_opts_t mmm_ct_opts_default(void)
+{
+    mmm_ct_opts_t o;
+    memset(&o, 0, sizeof o);
+    const char *env = getenv("MMM_MODEL_DIR");
+    snprintf(o.model_dir, sizeof o.model_dir, "%s", env && *env ? env : "models");
+    o.net = mmm_cv_cnn_params_default();
+    o.temperature = 0.02f;
+    o.crop_grid = 0;
+    o.protos_per_class = 1;
+    o.min_box_px = 100;
+    o.equalize = 0;
+    o.use_cache = 1;
+    o.map_protos = 1;
+    snprintf(o.cam_ch, sizeof o.cam_ch, "%s", "CAMERA");
+    return o;
+}
+
+static int ct_u32(const char *v, uint32_t lo, uint32_t hi, uint32_t *out)
+{
+    char *e;
+    unsigned long x = strtoul(v, &e, 10);
+    if (e == v || *e || x < lo || x > hi)
+        return 0;
+    *out = (uint32_t)x;
+    return 1;
+}
+
+mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_t errlen)
+{
+    if (!s || !o)
+        return MMM_E_INVAL;
+    char buf[1024];
+    if (strlen(s) >= sizeof buf) {
+        ct_err(err, errlen, "CNN options too long");
+        return MMM_E_INVAL;
+    }
+    snprintf(buf, sizeof buf, "%s", s);
+    char *save = NULL;
+    for (char *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+        char *eq = strchr(t, '=');
+        if (!eq) {
+            ct_err(err, errlen, "CNN option '%s': expected key=value", t);
+            return MMM_E_INVAL;
+        }
+        *eq = '\0';
+        const char *k = t, *v = eq + 1;
+        uint32_t u = 0;
+        int ok = 1;
+        if (!strcmp(k, "model"))
+            ok = strlen(v) < sizeof o->model_dir &&
+                 snprintf(o->model_dir, sizeof o->model_dir, "%s", v) > 0;
+        else if (!strcmp(k, "layer"))
+            ok = *v && strlen(v) < sizeof o->net.layer &&
+                 snprintf(o->net.layer, sizeof o->net.layer, "%s", v) > 0;
+        else if (!strcmp(k, "input"))
+            ok = ct_u32(v, 32, 1024, &o->net.input_px) && o->net.input_px % 32 == 0;
+        else if (!strcmp(k, "pool")) {
+            ok = !strcmp(v, "max") || !strcmp(v, "sum");
+            o->net.pool = !strcmp(v, "sum") ? MMM_CV_CNN_POOL_SUM : MMM_CV_CNN_POOL_MAX;
+        } else if (!strcmp(k, "grid"))
+            ok = ct_u32(v, 1, MMM_CV_CNN_MAX_GRID, &o->net.grid);
+        else if (!strcmp(k, "temp")) {
+            char *e;
+            double d = strtod(v, &e);
+            ok = e != v && !*e && d > 0 && d < 100;
+            o->temperature = (float)d;
+        } else if (!strcmp(k, "crops"))
+            ok = ct_u32(v, 0, MMM_VPC_CNN_MAX_CROP_GRID, &o->crop_grid);
+        else if (!strcmp(k, "protos"))
+            ok = ct_u32(v, 1, 1000, &o->protos_per_class);
+        else if (!strcmp(k, "minbox"))
+            ok = ct_u32(v, 1, 100000, &o->min_box_px);
+        else if (!strcmp(k, "cache"))
+            ok = ct_u32(v, 0, 1, &u), o->use_cache = (int)u;
+        else if (!strcmp(k, "mapprotos"))
+            ok = ct_u32(v, 0, 1, &u), o->map_protos = (int)u;
+        else {
+            ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
+                   "crops protos minbox cache mapprotos)", k);
+            return MMM_E_INVAL;
+        }
+        if (!ok) {
+            ct_err(err, errlen, "bad value '%s' for CNN option '%s'", v, k);
+            return MMM_E_INVAL;
+        }
+    }
+    return MMM_OK;
+}
+
+int mmm_ct_is_cnn(const char *vpc_name)
+{
+    return vpc_name && (!strcmp(vpc_name, "cnn") || !strcmp(vpc_name, "mmm-cnn"));
+}
+
+/* ---- map frames in the log ---------------------------------------------------------- */
+
+typedef struct ct_key {
+    int64_t utime;
+    uint32_t idx;
+} ct_key_t;
+
+static int ct_key_cmp(const void *a, const void *b)
+{
+    const ct_key_t *x = a, *y = b;
+    return x->utime < y->utime ? -1 : x->utime > y->utime ? 1 : (x->idx < y->idx ? -1 : 1);
+}
+
+typedef mmm_status_t (*ct_frame_fn)(void *user, uint32_t image, const mmm_img_u8_t *gray);
+
+/* call fn once per map image found in the log (first frame with that utime) */
+static mmm_status_t ct_for_map_frames(const mmm_map_t *map, const char *map_log,
+                                      const mmm_ct_opts_t *o, ct_frame_fn fn, void *user,
+                                      uint32_t *found, char *err, size_t errlen)
+{
+    uint32_t ni = (uint32_t)map->m.nimages;
+    ct_key_t *keys = malloc((size_t)ni * sizeof *keys);
+    uint8_t *seen = calloc(ni ? ni : 1, 1);
+    uint8_t *gbuf = NULL, *ebuf = NULL;
+    size_t gcap = 0, ecap = 0;
+    lcm_eventlog_t *log = NULL;
+    mmm_status_t st = MMM_E_NOMEM;
+    *found = 0;
+    if (!keys || !seen)
+        goto fail;
+    for (uint32_t i = 0; i < ni; i++)
+        keys[i] = (ct_key_t){map->m.image_utime[i], i};
+    qsort(keys, ni, sizeof *keys, ct_key_cmp);
+    log = lcm_eventlog_create(map_log, "r");
+    if (!log) {
+        ct_err(err, errlen, "%s: cannot open LCM log", map_log);
+        st = MMM_E_IO;
+        goto fail;
+    }
+    double t_prog = ct_now_ms();
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+        mmm_camview_t cam;
+        if (strcmp(ev->channel, o->cam_ch) != 0 ||
+            mmm_camview_parse(ev->data, ev->datalen, &cam) != MMM_OK) {
+            lcm_eventlog_free_event(ev);
+            continue;
+        }
+        size_t lo = 0, hi = ni;
+        while (lo < hi) {
+            size_t mid = (lo + hi) / 2;
+            if (keys[mid].utime < cam.utime)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        for (size_t k = lo; k < ni && keys[k].utime == cam.utime; k++) {
+            uint32_t i = keys[k].idx;
+            if (seen[i])
+                continue;
+            mmm_img_u8_t img;
+            st = mmm_lt_gray(&cam, &gbuf, &gcap, &img);
+            if (st != MMM_OK) {
+                mmm_logf(o->log, o->log_user, MMM_LOG_WARN, "%s: event %lld: undecodable frame",
+                         map_log, (long long)ev->eventnum);
+                break;
+            }
+            if (o->equalize) {
+                size_t need = (size_t)img.width * img.height;
+                if (need > ecap) {
+                    uint8_t *nb = realloc(ebuf, need);
+                    if (!nb) {
+                        lcm_eventlog_free_event(ev);
+                        st = MMM_E_NOMEM;
+                        goto fail;
+                    }
+                    ebuf = nb;
+                    ecap = need;
+                }
+                mmm_localizer_equalize(&img, ebuf, img.width);
+                img = (mmm_img_u8_t){img.width, img.height, img.width, 1, ebuf};
+            }
+            st = fn(user, i, &img);
+            if (st != MMM_OK) {
+                ct_err(err, errlen, "%s: event %lld: CNN descriptor failed: %s", map_log,
+                       (long long)ev->eventnum, mmm_status_str(st));
+                lcm_eventlog_free_event(ev);
+                goto fail;
+            }
+            seen[i] = 1;
+            (*found)++;
+        }
+        lcm_eventlog_free_event(ev);
+        if (ct_now_ms() - t_prog > 1000) {
+            mmm_logf(o->log, o->log_user, MMM_LOG_INFO, "CNN: %u / %u map images described",
+                     *found, ni);
+            t_prog = ct_now_ms();
+        }
+    }
+    st = MMM_OK;
+    if (*found == 0) {
+        ct_err(err, errlen, "%s: none of the %u map images is in the log (channel %s)", map_log,
+               ni, o->cam_ch);
+        st = MMM_E_DECODE;
+    }
+fail:
+    if (log)
+        lcm_eventlog_destroy(log);
+    free(ebuf);
+    free(gbuf);
+    free(seen);
+    free(keys);
+    return st;
+}
+
+/* ---- whole-image descriptors ---------------------------------------------------------- */
+
+typedef struct ct_imgdesc {
+    mmm_cv_cnn_t *net;
+    float *desc;
+    uint32_t dim;
+} ct_imgdesc_t;
+
+static mmm_status_t ct_imgdesc_fn(void *user, uint32_t image, const mmm_img_u8_t *gray)
+{
+    ct_imgdesc_t *u = user;
+    return mmm_cv_cnn_describe(u->net, gray, NULL, u->desc + (size_t)image * u->dim, u->dim);
+}
+
+mmm_status_t mmm_ct_image_desc(const mmm_map_t *map, const char *map_log, mmm_cv_cnn_t *net,
+                               const mmm_ct_opts_t *o, float **desc, uint32_t *found, char *err,
+                               size_t errlen)
+{
+    if (!map || !map_log || !net || !o || !desc || !found || map->m.nimages <= 0)
+        return MMM_E_INVAL;
+    uint32_t dim = mmm_cv_cnn_dim(net);
+    ct_imgdesc_t u = {net, calloc((size_t)map->m.nimages * dim, sizeof(float)), dim};
+    if (!u.desc)
+        return MMM_E_NOMEM;
+    mmm_status_t st = ct_for_map_frames(map, map_log, o, ct_imgdesc_fn, &u, found, err, errlen);
+    if (st != MMM_OK) {
+        free(u.desc);
+        return st;
+    }
+    *desc = u.desc;
+    return MMM_OK;
+}
+
+/* ---- class prototypes ----------------------------------------------------------------- */
+
+typedef struct ct_protos {
+    const mmm_map_t *map;
+    mmm_cv_cnn_t *net;
+    uint32_t dim, min_box;
+    float *crop_desc;     /* ncrop_cap * dim */
+    int32_t *crop_class;  /* ncrop_cap */
+    uint32_t ncrop, ncrop_cap;
+} ct_protos_t;
+
+static mmm_status_t ct_protos_fn(void *user, uint32_t image, const mmm_img_u8_t *gray)
+{
+    ct_protos_t *u = user;
+    const mmm_map_t *map = u->map;
+    for (uint32_t k = map->entry_begin[image]; k < map->entry_begin[image + 1]; k++) {
+        const int16_t *b = map->m.entry_box_px[k];
+        if (b[2] < (int32_t)u->min_box || b[3] < (int32_t)u->min_box)
+            continue;
+        if (u->ncrop == u->ncrop_cap)
+            return MMM_E_FULL; /* cannot happen: capacity = entries */
+        int32_t roi[4] = {b[0], b[1], b[2], b[3]};
+        mmm_status_t st = mmm_cv_cnn_describe(u->net, gray, roi,
+                                              u->crop_desc + (size_t)u->ncrop * u->dim, u->dim);
+        if (st == MMM_E_INVAL)
+            continue; /* box outside this frame */
+        if (st != MMM_OK)
+            return st;
+        u->crop_class[u->ncrop++] = (int32_t)map->entry_class[k];
+    }
+    return MMM_OK;
+}
+
+static void ct_normalise(float *v, uint32_t n)
+{
+    double s = 0;
+    for (uint32_t k = 0; k < n; k++)
+        s += (double)v[k] * v[k];
+    if (s > 0) {
+        float inv = (float)(1.0 / sqrt(s));
+        for (uint32_t k = 0; k < n; k++)
+            v[k] *= inv;
+    }
+}
+
+mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn_t *net,
+                           const mmm_ct_opts_t *o, float **proto, int32_t **proto_class,
+                           uint32_t *nproto, uint32_t *classes_with_proto, char *err,
+                           size_t errlen)
+{
+    if (!map || !map_log || !net || !o || !proto || !proto_class || !nproto ||
+        !classes_with_proto || map->m.nclasses <= 0 || o->protos_per_class == 0)
+        return MMM_E_INVAL;
+    const uint32_t dim = mmm_cv_cnn_dim(net), nc = (uint32_t)map->m.nclasses;
+    uint32_t ne = (uint32_t)map->m.nentries;
+    ct_protos_t u = {map, net, dim, o->min_box_px, NULL, NULL, 0, ne};
+    u.crop_desc = malloc(((size_t)ne + 1) * dim * sizeof(float));
+    u.crop_class = malloc(((size_t)ne + 1) * sizeof(int32_t));
+    uint32_t *ncls = calloc(nc, sizeof *ncls);
+    float *P = NULL;
+    int32_t *PC = NULL;
+    mmm_status_t st = MMM_E_NOMEM;
+    if (!u.crop_desc || !u.crop_class || !ncls)
+        goto fail;
+    uint32_t found = 0;
+    st = ct_for_map_frames(map, map_log, o, ct_protos_fn, &u, &found, err, errlen);
+    if (st != MMM_OK)
+        goto fail;
+    if (u.ncrop == 0) {
+        ct_err(err, errlen, "%s: no class box of at least %u x %u px in the %u map frames found",
+               map_log, o->min_box_px, o->min_box_px, found);
+        st = MMM_E_DECODE;
+        goto fail;
+    }
+    for (uint32_t k = 0; k < u.ncrop; k++)
+        ncls[u.crop_class[k]]++;
+    uint32_t np = 0, cw = 0;
+    for (uint32_t c = 0; c < nc; c++) {
+        uint32_t m = ncls[c] < o->protos_per_class ? ncls[c] : o->protos_per_class;
+        np += (o->protos_per_class == 1 && ncls[c] > 0) ? 1 : m;
+        cw += ncls[c] > 0;
+    }
+    P = calloc((size_t)np * dim, sizeof(float));
+    PC = malloc((size_t)np * sizeof(int32_t));
+    st = MMM_E_NOMEM;
+    if (!P || !PC)
+        goto fail;
+    uint32_t w = 0;
+    for (uint32_t c = 0; c < nc; c++) {
+        if (ncls[c] == 0)
+            continue;
+        if (o->protos_per_class == 1) {
+            /* the normalised mean of the class's crops */
+            float *d = P + (size_t)w * dim;
+            for (uint32_t k = 0; k < u.ncrop; k++)
+                if (u.crop_class[k] == (int32_t)c)
+                    for (uint32_t j = 0; j < dim; j++)
+                        d[j] += u.crop_desc[(size_t)k * dim + j];
+            ct_normalise(d, dim);
+            PC[w++] = (int32_t)c;
+            continue;
+        }
+        /* up to P crops, evenly spaced over the class's crops in route order */
+        uint32_t m = ncls[c] < o->protos_per_class ? ncls[c] : o->protos_per_class;
+        for (uint32_t t = 0; t < m; t++) {
+            uint32_t want = (uint32_t)(((uint64_t)t * ncls[c]) / m), seen = 0;
+            for (uint32_t k = 0; k < u.ncrop; k++) {
+                if (u.crop_class[k] != (int32_t)c)
+                    continue;
+                if (seen++ == want) {
+                    memcpy(P + (size_t)w * dim, u.crop_desc + (size_t)k * dim,
+                           (size_t)dim * sizeof(float));
+                    PC[w++] = (int32_t)c;
+                    break;
+                }
+            }
+        }
+    }
+    mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
+             "CNN prototypes: %u crops >= %u px from %u map frames, %u prototypes, %u of %u "
+             "classes covered", u.ncrop, o->min_box_px, found, w, cw, nc);
+    *proto = P;
+    *proto_class = PC;
+    *nproto = w;
+    *classes_with_proto = cw;
+    P = NULL;
+    PC = NULL;
+    st = MMM_OK;
+fail:
+    free(P);
+    free(PC);
+    free(ncls);
+    free(u.crop_class);
+    free(u.crop_desc);
+    return st;
+}
+
+/* ---- cache ---------------------------------------------------------------------------- */
+
+static int ct_map_crc(const char *map_path, uint32_t *crc)
+{
+    FILE *f = fopen(map_path, "rb");
+    if (!f)
+        return 0;
+    uint8_t h[MMM_MAP_HEADER_BYTES];
+    int ok = fread(h, sizeof h, 1, f) == 1;
+    fclose(f);
+    if (!ok)
+        return 0;
+    *crc = ((uint32_t)h[16] << 24) | ((uint32_t)h[17] << 16) | ((uint32_t)h[18] << 8) | h[19];
+    return 1;
+}
+
+static void ct_put32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+    p[2] = (uint8_t)(v >> 16);
+    p[3] = (uint8_t)(v >> 24);
+}
+
+static uint32_t ct_get32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
+           ((uint32_t)p[3] << 24);
+}
+
+static size_t ct_cache_bytes(uint32_t nimages, uint32_t dim)
+{
+    return 8 + 4 * CT_HEADER_WORDS + MMM_CV_CNN_LAYER_CHARS + (size_t)nimages * dim * 4 + 4;
+}
+
+static void ct_cache_header(uint8_t *b, uint32_t nimages, uint32_t dim,
+                            const mmm_cv_cnn_params_t *p, int equalize, uint32_t map_crc)
+{
+    memcpy(b, CT_MAGIC, 8);
+    const uint32_t w[CT_HEADER_WORDS] = {CT_VERSION, dim, nimages, p->input_px, p->pool,
+                                         p->grid, (uint32_t)(equalize != 0), map_crc};
+    for (uint32_t k = 0; k < CT_HEADER_WORDS; k++)
+        ct_put32(b + 8 + 4 * k, w[k]);
+    memset(b + 8 + 4 * CT_HEADER_WORDS, 0, MMM_CV_CNN_LAYER_CHARS);
+    snprintf((char *)b + 8 + 4 * CT_HEADER_WORDS, MMM_CV_CNN_LAYER_CHARS, "%s", p->layer);
+}
+
+/* 1 when path holds a valid cache for exactly these settings; desc filled */
+static int ct_cache_read(const char *path, uint32_t nimages, uint32_t dim,
+                         const mmm_cv_cnn_params_t *p, int equalize, uint32_t map_crc,
+                         float *desc)
+{
+    size_t n = ct_cache_bytes(nimages, dim);
+    uint8_t *b = malloc(n + 1);
+    FILE *f = fopen(path, "rb");
+    int ok = 0;
+    if (b && f && fread(b, 1, n + 1, f) == n) {
+        const size_t hb = 8 + 4 * CT_HEADER_WORDS + MMM_CV_CNN_LAYER_CHARS;
+        uint8_t want[8 + 4 * CT_HEADER_WORDS + MMM_CV_CNN_LAYER_CHARS];
+        ct_cache_header(want, nimages, dim, p, equalize, map_crc);
+        if (memcmp(b, want, hb) == 0 && mmm_crc32(0, b, n - 4) == ct_get32(b + n - 4)) {
+            for (size_t k = 0; k < (size_t)nimages * dim; k++) {
+                uint32_t u = ct_get32(b + hb + 4 * k);
+                memcpy(&desc[k], &u, 4);
+            }
+            ok = 1;
+        }
+    }
+    if (f)
+        fclose(f);
+    free(b);
+    return ok;
+}
+
+static mmm_status_t ct_cache_write(const char *path, uint32_t nimages, uint32_t dim,
+                                   const mmm_cv_cnn_params_t *p, int equalize, uint32_t map_crc,
+                                   const float *desc)
+{
+    size_t n = ct_cache_bytes(nimages, dim);
+    const size_t hb = 8 + 4 * CT_HEADER_WORDS + MMM_CV_CNN_LAYER_CHARS;
+    uint8_t *b = malloc(n);
+    if (!b)
+        return MMM_E_NOMEM;
+    ct_cache_header(b, nimages, dim, p, equalize, map_crc);
+    for (size_t k = 0; k < (size_t)nimages * dim; k++) {
+        uint32_t u;
+        memcpy(&u, &desc[k], 4);
+        ct_put32(b + hb + 4 * k, u);
+    }
+    ct_put32(b + n - 4, mmm_crc32(0, b, n - 4));
+    char tmp[4200];
+    if (strlen(path) + 32 > sizeof tmp) {
+        free(b);
+        return MMM_E_IO;
+    }
+    snprintf(tmp, sizeof tmp, "%.4000s.tmp.%ld", path, (long)getpid());
+    FILE *f = fopen(tmp, "wb");
+    int ok = f && fwrite(b, 1, n, f) == n;
+    if (f)
+        ok = (fclose(f) == 0) && ok;
+    free(b);
+    if (!ok || rename(tmp, path) != 0) {
+        remove(tmp);
+        return MMM_E_IO;
+    }
+    return MMM_OK;
+}
+
+/* ---- create ----------------------------------------------------------------------------- */
+
+mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const char *map_path,
+                           const char *map_log, const mmm_ct_opts_t *o, mmm_ct_t **out,
+                           char *err, size_t errlen)
+{
+    if (!mmm_ct_is_cnn(vpc_name) || !map || !o || !out) {
+        ct_err(err, errlen, "not a CNN classifier: %s", vpc_name ? vpc_name : "(null)");
+        return MMM_E_INVAL;
+    }
+    double t0 = ct_now_ms();
+    *out = NULL;
+    mmm_ct_t *ct = calloc(1, sizeof *ct);
+    if (!ct)
+        return MMM_E_NOMEM;
+    char cfgp[600], wp[600];
+    snprintf(cfgp, sizeof cfgp, "%s/yolov3-tiny.cfg", o->model_dir);
+    snprintf(wp, sizeof wp, "%s/yolov3-tiny.weights", o->model_dir);
+    mmm_status_t st = mmm_cv_cnn_create(cfgp, wp, &o->net, &ct->net);
+    if (st != MMM_OK) {
+        if (st == MMM_E_IO)
+            ct_err(err, errlen, "%s, %s: model file missing or unreadable (run tools/setup.sh "
+                   "or set model=DIR)", cfgp, wp);
+        else if (st == MMM_E_DECODE)
+            ct_err(err, errlen, "%s, %s: OpenCV refused the model (corrupt cfg or weights)",
+                   cfgp, wp);
+        else if (st == MMM_E_INVAL)
+            ct_err(err, errlen, "CNN layer '%s' (input %u, grid %u): unknown layer or not a "
+                   "feature map of at least the grid size", o->net.layer, o->net.input_px,
+                   o->net.grid);
+        else
+            ct_err(err, errlen, "CNN network: %s", mmm_status_str(st));
+        goto fail;
+    }
+    const uint32_t dim = mmm_cv_cnn_dim(ct->net), ni = (uint32_t)map->m.nimages;
+    ct->extra = mmm_vpc_cnn_extra_default();
+    ct->extra.net = ct->net;
+    ct->extra.dim = dim;
+    ct->extra.temperature = o->temperature;
+    ct->extra.crop_grid = o->crop_grid;
+    if (!strcmp(vpc_name, "cnn")) {
+        char cpath[4200];
+        uint32_t crc = 0;
+        int have_crc = map_path && ct_map_crc(map_path, &crc);
+        snprintf(cpath, sizeof cpath, "%.4100s.cnn", map_path ? map_path : "");
+        ct->image_desc = calloc((size_t)ni * dim, sizeof(float));
+        st = MMM_E_NOMEM;
+        if (!ct->image_desc)
+            goto fail;
+        if (o->use_cache && have_crc &&
+            ct_cache_read(cpath, ni, dim, &o->net, o->equalize, crc, ct->image_desc)) {
+            ct->from_cache = 1;
+            ct->images_found = ni;
+            mmm_logf(o->log, o->log_user, MMM_LOG_INFO, "CNN: map image descriptors from %s",
+                     cpath);
+        } else {
+            if (!map_log) {
+                ct_err(err, errlen, "classifier cnn needs the map run's log (--map-log) or a "
+                       "valid %s", cpath);
+                st = MMM_E_INVAL;
+                goto fail;
+            }
+            free(ct->image_desc);
+            ct->image_desc = NULL;
+            st = mmm_ct_image_desc(map, map_log, ct->net, o, &ct->image_desc, &ct->images_found,
+                                   err, errlen);
+            if (st != MMM_OK)
+                goto fail;
+            if (ct->images_found < ni)
+                mmm_logf(o->log, o->log_user, MMM_LOG_WARN,
+                         "CNN: only %u of %u map images found in %s (the rest score 0)",
+                         ct->images_found, ni, map_log);
+            if (o->use_cache && have_crc) {
+                if (ct_cache_write(cpath, ni, dim, &o->net, o->equalize, crc, ct->image_desc) ==
+                    MMM_OK)
+                    mmm_logf(o->log, o->log_user, MMM_LOG_INFO, "CNN: cached %s", cpath);
+                else
+                    mmm_logf(o->log, o->log_user, MMM_LOG_WARN, "CNN: cannot write cache %s",
+                             cpath);
+            }
+        }
+        ct->extra.image_desc = ct->image_desc;
+        ct->extra.nimages = ni;
+    } else {
+        int fits = o->map_protos && map->m.nproto > 0 && map->m.proto_dim == (int32_t)dim;
+        if (fits) {
+            uint8_t *has = calloc((size_t)map->m.nclasses + 1, 1);
+            if (has) {
+                for (int32_t p = 0; p < map->m.nproto; p++)
+                    if (map->m.proto_class[p] >= 0 && map->m.proto_class[p] < map->m.nclasses &&
+                        !has[map->m.proto_class[p]]) {
+                        has[map->m.proto_class[p]] = 1;
+                        ct->classes_with_proto++;
+                    }
+                free(has);
+            }
+            ct->nproto = (uint32_t)map->m.nproto;
+            mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
+                     "CNN: %d prototypes (dim %d) from the map file", map->m.nproto,
+                     map->m.proto_dim);
+        } else {
+            if (map->m.nproto > 0)
+                mmm_logf(o->log, o->log_user, MMM_LOG_WARN,
+                         "CNN: the map's %d prototypes have dim %d, the descriptor %u: "
+                         "recomputing them", map->m.nproto, map->m.proto_dim, dim);
+            if (!map_log) {
+                ct_err(err, errlen, "classifier mmm-cnn needs prototypes in the map "
+                       "(mmm-cnnproto) or the map run's log (--map-log)");
+                st = MMM_E_INVAL;
+                goto fail;
+            }
+            st = mmm_ct_protos(map, map_log, ct->net, o, &ct->proto, &ct->proto_class,
+                               &ct->nproto, &ct->classes_with_proto, err, errlen);
+            if (st != MMM_OK)
+                goto fail;
+            ct->extra.proto = ct->proto;
+            ct->extra.proto_class = ct->proto_class;
+            ct->extra.nproto = ct->nproto;
+        }
+    }
+    ct->ms_prepare = ct_now_ms() - t0;
+    *out = ct;
+    return MMM_OK;
+fail:
+    mmm_ct_destroy(ct);
+    return st;
+}
+
+const mmm_vpc_cnn_extra_t *mmm_ct_extra(const mmm_ct_t *ct) { return ct ? &ct->extra : NULL; }
+
+void mmm_ct_destroy(mmm_ct_t *ct)
+{
+    if (!ct)
+        return;
+    mmm_cv_cnn_destroy(ct->net);
+    free(ct->image_desc);
+    free(ct->proto);
+    free(ct->proto_class);
+    free(ct);
+}

@@ -1,0 +1,120 @@
+/* mmm_cnntool.h - tool-side preparation of the CNN place classifiers (issue 8) for
+ * mmm-eval, mmm-localize and mmm-cnnproto: the descriptor network, the map image
+ * descriptors of the "cnn" baseline (from the map run's camera log, cached beside the map)
+ * and the class prototypes of "mmm-cnn" (from the map file, or computed from the log).
+ *
+ * Cache file (MAP.cnn, written atomically: temp file + rename):
+ *   bytes 0..7   magic "MMMCNN\0\1"
+ *   then uint32 little-endian: version (1), dim, nimages, input_px, pool, grid, equalize,
+ *   map_crc (CRC-32 of the map payload, from the map file header), then 64 bytes layer
+ *   name, then nimages * dim float32 (little-endian), then uint32 CRC-32 of all bytes
+ *   before it. A cache for another map or other descriptor settings is ignored (rebuilt).
+ *
+ * Call sequence: mmm_ct_opts_default -> [mmm_ct_opts_parse] -> mmm_ct_create ->
+ *                mmm_ct_extra (-> mmm_vpc_config_t.extra) ... -> mmm_ct_destroy.
+ * Allocates: yes (tools). Thread-safety: an mmm_ct_t is single-threaded. */
+#ifndef MMM_CNNTOOL_H
+#define MMM_CNNTOOL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_cv.h"
+#include "mmm_log.h"
+#include "mmm_map.h"
+#include "mmm_status.h"
+#include "mmm_vpc_cnn.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Settings of the CNN classifiers' preparation. */
+typedef struct mmm_ct_opts {
+    char model_dir[512];        /**< holds yolov3-tiny.cfg / .weights ("models", or
+                                     $MMM_MODEL_DIR when set) */
+    mmm_cv_cnn_params_t net;    /**< descriptor (mmm_cv_cnn_params_default) */
+    float temperature;          /**< classifier score sharpness (0.02) */
+    uint32_t crop_grid;         /**< mmm-cnn live crops (0 = whole image) */
+    uint32_t protos_per_class;  /**< 1 = mean of the class crops; P > 1 = up to P crops */
+    uint32_t min_box_px;        /**< training crops need w and h >= this (100) */
+    int equalize;               /**< histogram-equalise map frames (as the localizer) */
+    int use_cache;              /**< read/write MAP.cnn (1) */
+    int map_protos;             /**< 1 = use the map's prototypes when they fit (1) */
+    char cam_ch[64];            /**< "CAMERA" */
+    mmm_log_fn log;             /**< progress, warnings (may be NULL) */
+    void *log_user;
+} mmm_ct_opts_t;
+
+/** Defaults (see the fields). */
+mmm_ct_opts_t mmm_ct_opts_default(void);
+
+/** Apply "key=value,key=value" settings: model, layer, input, pool (max|sum), grid, temp,
+ *  crops, protos, minbox, cache (0|1), mapprotos (0|1).
+ *  @param[out] err  reason on failure
+ *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err,
+                                             size_t errlen);
+
+/** 1 when name is one of the CNN classifiers ("cnn", "mmm-cnn"). */
+int mmm_ct_is_cnn(const char *vpc_name);
+
+/** Prepared classifier data. Fields are read-only for callers. */
+typedef struct mmm_ct {
+    mmm_cv_cnn_t *net;
+    mmm_vpc_cnn_extra_t extra;
+    float *image_desc;          /**< cnn: nimages * dim, or NULL */
+    float *proto;               /**< mmm-cnn: prototypes computed here, or NULL (map's) */
+    int32_t *proto_class;
+    uint32_t nproto;
+    uint32_t images_found;      /**< map images found in the log */
+    uint32_t classes_with_proto;/**< classes that have at least one prototype */
+    int from_cache;             /**< 1 = image descriptors read from MAP.cnn */
+    double ms_prepare;          /**< wall time of mmm_ct_create, ms */
+} mmm_ct_t;
+
+/** Load the network and prepare the data of classifier vpc_name for this map.
+ *  cnn: image descriptors from MAP.cnn when valid, else from map_log (then cached).
+ *  mmm-cnn: the map's prototypes when they fit the descriptor, else computed from map_log.
+ *  @param[in] map_path  map file (for the cache and its payload CRC); borrowed
+ *  @param[in] map_log   map run's LCM log, may be NULL when not needed
+ *  @param[out] err      "FILE: reason" on failure
+ *  @return MMM_OK, MMM_E_INVAL (not a CNN classifier, bad options, map_log needed but NULL,
+ *          unknown layer), MMM_E_IO, MMM_E_DECODE (model refused, no map frame in the log,
+ *          no class crop big enough), MMM_E_NOMEM, MMM_E_BACKEND.
+ *  Allocates: the object, the network, the descriptor arrays. */
+MMM_NODISCARD mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map,
+                                         const char *map_path, const char *map_log,
+                                         const mmm_ct_opts_t *o, mmm_ct_t **out, char *err,
+                                         size_t errlen);
+
+/** The classifier data for mmm_vpc_config_t.extra (valid while ct lives). */
+const mmm_vpc_cnn_extra_t *mmm_ct_extra(const mmm_ct_t *ct);
+
+/** Release (NULL is fine). */
+void mmm_ct_destroy(mmm_ct_t *ct);
+
+/** Class prototypes from the map's class boxes in the map run's frames.
+ *  @param[in]  net   descriptor; borrowed
+ *  @param[out] proto, proto_class, nproto  malloc'ed (free()); nproto * dim floats
+ *  @param[out] classes_with_proto  classes that got at least one prototype
+ *  @return MMM_OK, MMM_E_IO, MMM_E_DECODE (no crop big enough), MMM_E_NOMEM, MMM_E_BACKEND.
+ *  Allocates: the outputs and frame buffers. */
+MMM_NODISCARD mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log,
+                                         mmm_cv_cnn_t *net, const mmm_ct_opts_t *o,
+                                         float **proto, int32_t **proto_class, uint32_t *nproto,
+                                         uint32_t *classes_with_proto, char *err, size_t errlen);
+
+/** Whole-image descriptors of every map image from the map run's frames.
+ *  @param[out] desc   malloc'ed nimages * dim floats (rows of images not found are zero)
+ *  @param[out] found  map images found in the log
+ *  @return MMM_OK, MMM_E_IO, MMM_E_DECODE (no map frame found), MMM_E_NOMEM, MMM_E_BACKEND. */
+MMM_NODISCARD mmm_status_t mmm_ct_image_desc(const mmm_map_t *map, const char *map_log,
+                                             mmm_cv_cnn_t *net, const mmm_ct_opts_t *o,
+                                             float **desc, uint32_t *found, char *err,
+                                             size_t errlen);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
