@@ -47,13 +47,24 @@ static double gc_now_ms(void)
     return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
 }
 
+/* CPU time (user + system) of all threads of this process, ms. */
+static double gc_cpu_ms(void)
+{
+    struct rusage ru;
+    if (getrusage(RUSAGE_SELF, &ru) != 0)
+        return 0.0;
+    return (double)(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 +
+           (double)(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-3;
+}
+
 static int gc_on_progress(void *user, double f)
 {
     gc_progress_t *p = user;
     double now = gc_now_ms();
     if (now - p->last_ms >= 1000.0) {
         p->last_ms = now;
-        fprintf(stderr, p->tty ? "\rmmm-segment: solving %5.1f %%" : "mmm-segment: solving %.1f %%\n",
+        fprintf(stderr, p->tty ? "\rmmm-segment: solving %5.1f %%"
+                               : "mmm-segment: solving %.1f %%\n",
                 100.0 * f);
     }
     return 0;
@@ -276,7 +287,9 @@ int mmm_segment_graph_main(int argc, char **argv)
         return 1;
     }
     mmm_mc_result_t res;
+    const double cpu0 = gc_cpu_ms();
     st = mmm_mc_solve(p->n_vertices, p->n_edges, p->edge_u, p->edge_v, p->cost, &s, labels, &res);
+    const double solve_cpu_ms = gc_cpu_ms() - cpu0;
     if (pr.tty && s.progress)
         fprintf(stderr, "\r%40s\r", "");
     if (st != MMM_OK) {
@@ -292,11 +305,11 @@ int mmm_segment_graph_main(int argc, char **argv)
     printf("objective=%.6f components=%u time_ms=%.1f objective_gaec=%.6f subproblems=%u "
            "largest_subproblem=%u load_ms=%.1f decompose_ms=%.1f n=%u m=%u threads=%u kl=%d "
            "valid=1 stopped_early=%d kl_pairs=%llu kl_moves=%llu kl_outer_most=%u "
-           "peak_rss_mib=%.1f\n",
+           "solve_cpu_ms=%.1f peak_rss_mib=%.1f\n",
            res.objective, res.components, res.time_ms, res.objective_gaec, res.subproblems,
            res.largest_subproblem, load_ms, res.time_decompose_ms, p->n_vertices, p->n_edges,
            s.threads, s.run_kl ? 1 : 0, res.stopped_early, (unsigned long long)res.kl_pairs,
-           (unsigned long long)res.kl_moves, res.kl_outer_most, rss_mib);
+           (unsigned long long)res.kl_moves, res.kl_outer_most, solve_cpu_ms, rss_mib);
     fflush(stdout);
     int rc = 0;
     if (labels_out && gc_write_labels(labels_out, labels, p->n_vertices, &lg) != 0)

@@ -116,8 +116,8 @@ MMM_NODISCARD mmm_status_t mmm_mc_settings_check(const mmm_mc_settings_t *s);
  *                          of each segment's smallest vertex id (deterministic)
  *  @param[out] res         figures of the solve; may be NULL
  *  @return MMM_OK, MMM_E_INVAL (NULL array with n > 0, vertex id out of range, cost not finite,
- *          n_edges >= 2^31, bad settings), MMM_E_NOMEM (heap exhausted), MMM_E_BACKEND (thread start failed, or
- *          the internal validity check failed: a bug, logged).
+ *          n_edges >= 2^31, bad settings), MMM_E_NOMEM (heap exhausted), MMM_E_BACKEND
+ *          (thread start failed, or the internal validity check failed: a bug, logged).
  *  Allocates: heap, freed before return: 24 bytes per edge inside a sub-problem, about 40 per
  *  vertex, and per thread a GAEC + KL workspace sized for the largest sub-problem (mmm_gaec.h,
  *  mmm_kl.h); on tracks_1e7 (10^7 edges) about 210 MB. Starts threads-1 threads. */

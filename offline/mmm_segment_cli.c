@@ -30,6 +30,7 @@
 #define SEG_K_DEFAULT 50u
 #define SEG_TILE_PX 96u
 #define SEG_SEED_DEFAULT 1u
+#define SEG_SPECTRAL_REPORT_MAX_MB 1024
 
 typedef struct seg_ui {
     const char *prog;
@@ -610,8 +611,13 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
         int64_t off = 0;
         int first = 1;
         while ((st = mmm_edgelog_next(r, &m, &off)) == MMM_OK) {
-            if (any && m->seq <= prev_seq)
+            if (any && m->seq <= prev_seq) {
                 run++;
+                mmm_logf(ui_log, ui, MMM_LOG_WARN,
+                         "%s: seq %lld at offset %lld does not follow %lld: a new run (#%u); its "
+                         "track ids are kept apart",
+                         o->edges[i], (long long)m->seq, (long long)off, (long long)prev_seq, run);
+            }
             if (first) {
                 inputs[i].run = run;
                 first = 0;
@@ -723,6 +729,16 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
             st = mmm_baseline_equal(g, km, labels[m]);
             snprintf(mt->note, sizeof mt->note, "%u equal-length subsequences of the route", km);
         } else {
+            /* Lanczos basis (2k+20 vectors) plus the embedding: skip a report-only run that
+             * would not fit comfortably */
+            double need_mb = (double)g->n_vertices * (3.0 * km + 20.0) * 8.0 / 1048576.0;
+            if (m != o->method && need_mb > SEG_SPECTRAL_REPORT_MAX_MB) {
+                snprintf(mt->note, sizeof mt->note,
+                         "skipped: would need about %.0f MB (> %d MB); run --method spectral",
+                         need_mb, SEG_SPECTRAL_REPORT_MAX_MB);
+                mmm_logf(ui_log, ui, MMM_LOG_INFO, "spectral baseline %s", mt->note);
+                continue;
+            }
             mmm_spectral_info_t info;
             memset(&info, 0, sizeof info);
             st = g->n_vertices > 2 ? mmm_baseline_spectral(g, km, o->seed, labels[m], &info)

@@ -18,3 +18,4 @@ mmm_warnings(mmm_graphcli)
 install(FILES ${CMAKE_CURRENT_LIST_DIR}/mmm_mc.h ${CMAKE_CURRENT_LIST_DIR}/mmm_gaec.h
               ${CMAKE_CURRENT_LIST_DIR}/mmm_kl.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)
+install(TARGETS mmm_solver ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,5 +1,4 @@
 # Tests of mapper/ (KLT, boxes, edges, the whole mapper, the udpm replay) and the nm check.
-find_library(MMM_LCM_LIB_FOR_TESTS lcm)
 mmm_add_test(test_klt SOURCES test_klt.c LIBS mmm_mapper LABELS unit TIMEOUT 300)
 mmm_add_test(test_box SOURCES test_box.c LIBS mmm_mapper LABELS unit TIMEOUT 300)
 mmm_add_test(test_edges SOURCES test_edges.c LIBS mmm_mapper LABELS unit)

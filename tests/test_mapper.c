@@ -716,6 +716,59 @@ static void test_mapper_tool_reads_log_to_end(void **state)
                      2);
 }
 
+/* gardens_point day_left (imported by the built mmm-import) through mmm-mapper with tiny
+ * YOLO: the figures of DESIGN 4.1/4.2 within broad bounds. */
+static void test_mapper_gardens_point_day_left_figures(void **state)
+{
+    (void)state;
+    const char *data = mmm_test_data_dir();
+    char imp[1200], bin[1200], dir[1200], log[1200], out[1200], js[1200];
+    snprintf(imp, sizeof imp, "%s/mmm-import", mmm_test_bin_dir());
+    snprintf(bin, sizeof bin, "%s/mmm-mapper", mmm_test_bin_dir());
+    FILE *probe = data ? fopen(imp, "rb") : NULL;
+    FILE *model = fopen(MMM_SOURCE_DIR "/models/yolov3-tiny.weights", "rb");
+    if (!probe || !model) {
+        print_message("skip: ../shared/data, the built mmm-import or the model is absent\n");
+        if (probe)
+            fclose(probe);
+        if (model)
+            fclose(model);
+        skip();
+    }
+    fclose(probe);
+    fclose(model);
+    snprintf(dir, sizeof dir, "%s/gardens_point/day_left", data);
+    snprintf(log, sizeof log, "%s/gp_day_left.lcmlog", mmm_test_tmp_dir());
+    snprintf(out, sizeof out, "%s/gp_day_left_edges.lcmlog", mmm_test_tmp_dir());
+    snprintf(js, sizeof js, "%s/gp_day_left.json", mmm_test_tmp_dir());
+    assert_int_equal(mmm_test_sh("'%s' folder --images '%s' -o '%s' -q >/dev/null", imp, dir, log), 0);
+    assert_int_equal(mmm_test_sh("'%s' --lcm-url 'file://%s?speed=0' --out-url 'file://%s?mode=w' "
+                                 "--detector yolo --model '%s/models' -q > '%s'",
+                                 bin, log, out, MMM_SOURCE_DIR, js),
+                     0);
+    FILE *f = fopen(js, "r");
+    assert_non_null(f);
+    char line[8192] = "";
+    assert_non_null(fgets(line, sizeof line, f));
+    fclose(f);
+    double frames = 0, tracks = 0, boxes = 0, edges = 0;
+    const char *p;
+    assert_non_null(p = strstr(line, "\"frames\":"));
+    frames = atof(p + 9);
+    assert_non_null(p = strstr(line, "\"tracks_mean\":"));
+    tracks = atof(p + 14);
+    assert_non_null(p = strstr(line, "\"boxes_per_frame\":"));
+    boxes = atof(p + 18);
+    assert_non_null(p = strstr(line, "\"edges_per_frame\":"));
+    edges = atof(p + 18);
+    print_message("gardens_point day_left: %.0f frames, %.1f live tracks, %.2f boxes, %.1f edges "
+                  "per frame\n", frames, tracks, boxes, edges);
+    assert_int_equal((int)frames, 200);
+    assert_true(tracks > 150 && tracks < 1500); /* DESIGN 5: about 300 */
+    assert_true(boxes > 4 && boxes < 40);      /* DESIGN 4.2: about 12 at objectness >= 0.01 */
+    assert_true(edges > 10);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -728,6 +781,7 @@ int main(void)
         cmocka_unit_test(test_mapper_decodes_every_pixel_format),
         cmocka_unit_test(test_mapper_allocations_zero_after_warmup),
         cmocka_unit_test(test_mapper_tool_reads_log_to_end),
+        cmocka_unit_test(test_mapper_gardens_point_day_left_figures),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

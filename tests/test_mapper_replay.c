@@ -119,22 +119,25 @@ static int replay_and_compare(const char *name, const char *log, int ncamera,
     FILE *f = fopen(sh, "w");
     assert_non_null(f);
     fprintf(f,
-            "set -e\n"
-            "ip link set lo up\n"
-            "ip route add 224.0.0.0/4 dev lo\n"
+            "ip link set lo up || exit 1\n"
+            "ip route add 224.0.0.0/4 dev lo || exit 1\n"
             "URL='udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304'\n"
             "lcm-logger -f -c 'MMM_.*' --lcm-url=\"$URL\" '%s' >/dev/null 2>&1 &\n"
             "LOGGER=$!\n"
+            "trap 'kill -INT $LOGGER 2>/dev/null; kill -INT $MAPPER 2>/dev/null' EXIT\n"
             "'%s/mmm-mapper' --lcm-url \"$URL\" --lcm-queue 100000 %s -q > '%s/%s_live.json' &\n"
             "MAPPER=$!\n"
             "sleep 1.5\n"
-            "lcm-logplayer -s 1 --lcm-url=\"$URL\" '%s'\n"
+            "lcm-logplayer -s 1 --lcm-url=\"$URL\" '%s' || exit 1\n"
             "sleep 2\n"
             "kill -INT $MAPPER\n"
             "wait $MAPPER\n"
+            "RC=$?\n"
             "sleep 1\n"
             "kill -INT $LOGGER\n"
-            "wait $LOGGER || true\n",
+            "wait $LOGGER\n"
+            "trap - EXIT\n"
+            "exit $RC\n",
             live, bin, mapper_args, tmp, name, log);
     fclose(f);
     assert_int_equal(mmm_test_sh("unshare -n sh '%s'", sh), 0);

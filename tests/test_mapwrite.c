@@ -348,6 +348,19 @@ static void test_mapwrite_segment_tool_end_to_end(void **state)
                      0);
     assert_int_equal(mmm_test_sh("grep -q 'cut at offset' %s/cut.err", d), 0);
     assert_int_equal(mmm_test_sh("grep -q '\"truncated\":true' %s/cut.json", d), 0);
+    /* a seq gap: reported in report.json, the run goes on */
+    seg_fix_t fg = f;
+    fg.seq_gap_at = 10;
+    char gap[512];
+    tmp_path(gap, sizeof gap, "gap.lcmlog");
+    assert_int_equal(seg_fix_write(&fg, gap), 0);
+    assert_int_equal(mmm_test_sh("%s --edges %s -o %s/gap.mmmmap --report %s/gaprep --no-baselines "
+                                 "--bias-quantile 0.3 2> %s/gap.err > /dev/null",
+                                 tool, gap, d, d, d),
+                     0);
+    assert_int_equal(mmm_test_sh("grep -q '\"seq_gaps\":1,\"seq_missing\":3' %s/gaprep/report.json", d),
+                     0);
+    assert_int_equal(mmm_test_sh("grep -q 'seq gap at offset' %s/gap.err", d), 0);
     /* cross-season comparison of a map with itself: every class matches fully */
     assert_int_equal(mmm_test_sh("%s --compare %s/e2e.mmmmap %s/e2e.mmmmap > %s/cmp.json", tool,
                                  d, d, d),

@@ -191,7 +191,8 @@ static void test_mc_load_plain_reads_gzip(void **state)
     /* a truncated .gz is an I/O error, not a silent short read */
     char tr[1200];
     snprintf(tr, sizeof(tr), "%s/trunc.txt.gz", mmm_test_tmp_dir());
-    assert_int_equal(mmm_test_sh("seq 1 20000 | awk 'BEGIN{print 20001, 20000} {print $1-1, $1, 0.25}' "
+    assert_int_equal(mmm_test_sh("seq 1 20000 | "
+                                 "awk 'BEGIN{print 20001, 20000} {print $1-1, $1, 0.25}' "
                                  "| gzip -c | head -c 2000 > '%s'",
                                  tr),
                      0);

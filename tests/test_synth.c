@@ -208,6 +208,59 @@ static void test_synth_odometry_noise_changes_pose_only(void **state)
     mmm_synth_destroy(b);
 }
 
+
+static long rss_anon_kb(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    long v = -1;
+    if (!f)
+        return -1;
+    while (fgets(line, sizeof line, f))
+        if (strncmp(line, "RssAnon:", 8) == 0)
+            v = atol(line + 8);
+    fclose(f);
+    return v;
+}
+
+/* Streaming: 3 km of route (150 world segments) in bounded state and flat memory. */
+static void test_synth_memory_is_fixed_along_the_route(void **state)
+{
+    (void)state;
+    mmm_synth_config_t c;
+    mmm_synth_config_default(&c);
+    c.speed_mps = 50.0; /* 5 m a frame */
+    c.seed = 8;
+    mmm_synth_t *s = NULL;
+    assert_int_equal(mmm_synth_create(&c, &s), MMM_OK);
+    static mmm_synth_frame_t f;
+    long rss_early = 0;
+    for (uint32_t i = 0; i < 600; i++) {
+        assert_int_equal(mmm_synth_step(s, &f), MMM_OK);
+        assert_true(mmm_synth_live_objects(s) <= 8 * 48);
+        if (i == 40)
+            rss_early = rss_anon_kb();
+    }
+    MMM_ASSERT_NEAR(f.gt.s_m, 2995.0, 1e-6);
+    size_t cap = 0;
+    uint64_t dropped = 1;
+    size_t peak = mmm_synth_arena_peak(s, &cap, &dropped);
+    print_message("texture arena peak %zu of %zu bytes per segment, %llu objects dropped\n", peak,
+                  cap, (unsigned long long)dropped);
+    assert_true(peak <= cap);
+    assert_int_equal(dropped, 0);
+#if defined(__SANITIZE_ADDRESS__)
+    print_message("RSS check skipped under AddressSanitizer (its quarantine holds freed memory)\n");
+    (void)rss_early;
+#else
+    long rss_late = rss_anon_kb();
+    print_message("anonymous RSS after 200 m %ld kB, after 3 km %ld kB\n", rss_early, rss_late);
+    assert_true(rss_early > 0);
+    assert_true(rss_late <= rss_early + rss_early / 50 + 512); /* flat within 2 % */
+#endif
+    mmm_synth_destroy(s);
+}
+
 /* ---- the program ------------------------------------------------------------------------ */
 
 static void test_synth_same_flags_same_bytes(void **state)
@@ -330,6 +383,7 @@ int main(void)
         cmocka_unit_test(test_synth_seasons_share_places),
         cmocka_unit_test(test_synth_corners_per_frame_above_floor),
         cmocka_unit_test(test_synth_odometry_noise_changes_pose_only),
+        cmocka_unit_test(test_synth_memory_is_fixed_along_the_route),
         cmocka_unit_test(test_synth_same_flags_same_bytes),
         cmocka_unit_test(test_synth_log_has_four_channels_per_frame),
         cmocka_unit_test(test_synth_bad_flags_exit_2),

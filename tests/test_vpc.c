@@ -96,7 +96,7 @@ static void test_vpc_registry_and_invalid_config(void **state)
     assert_non_null(mmm_vpc_find("mmm-bow"));
     assert_non_null(mmm_vpc_find("index"));
     assert_non_null(mmm_vpc_find("bow"));
-    assert_null(mmm_vpc_find("cnn"));
+    assert_null(mmm_vpc_find("no-such-classifier"));
     mmm_vpc_config_t c = mmm_vpc_config_default();
     mmm_vpc_t v;
     /* bow without a vocabulary cannot serve the map */

@@ -2,7 +2,9 @@
 # bench_multicut.sh - multicut solver benchmark: every instance of ../shared/multicut (and, with
 # --big, the 1e7-edge instance made by gen_tracks in /tmp) through `mmm-segment --graph`.
 # Prints a Markdown table: objective (GAEC and GAEC+KLj), components, sub-problems, load ms,
-# solve ms, peak RSS (from /usr/bin/time -v when present, else the program's getrusage figure),
+# solve ms (wall), solve CPU ms (all threads; on a loaded machine solve CPU / threads is closer
+# to the unloaded wall time than the wall time is), process CPU seconds (user+sys, load + solve + gzip; with /usr/bin/time -v), peak RSS
+# (from /usr/bin/time -v when present, else the program's getrusage figure),
 # and scores against the .vtx ground truth (mmm-mcscore). Figures only: never fails on time.
 #
 # Usage: tools/bench_multicut.sh [--bin DIR] [--data DIR] [--big] [--threads N] [--reps R]
@@ -50,8 +52,8 @@ fi
 have_time=0
 [ -x /usr/bin/time ] && have_time=1
 echo "# mmm-segment --graph, threads=$threads, $(nproc) cores, load: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "| instance | n | m | sub-problems | GAEC objective | GAEC+KLj objective | components | load ms | solve ms | peak RSS MiB | ARI traj | ARI box | box purity | box frag |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| instance | n | m | sub-problems | GAEC objective | GAEC+KLj objective | components | load ms | solve ms | solve CPU ms | process CPU s | peak RSS MiB | ARI traj | ARI box | box purity | box frag |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for f in $instances; do
   name=$(basename "$f" | sed 's/\.txt.*//')
   best=""
@@ -62,15 +64,17 @@ for f in $instances; do
       /usr/bin/time -v "$seg" --graph "$f" --threads "$threads" -q --labels "$tmp/labels" \
         > "$tmp/out" 2> "$tmp/err" || { cat "$tmp/err" >&2; continue; }
       rss=$(awk -F: '/Maximum resident set size/ {printf "%.1f", $2/1024}' "$tmp/err")
+      cpu=$(awk -F: '/User time/ {u=$2} /System time/ {s=$2} END {printf "%.1f", u+s}' "$tmp/err")
     else
       "$seg" --graph "$f" --threads "$threads" -q --labels "$tmp/labels" > "$tmp/out"
       rss=$(tr ' ' '\n' < "$tmp/out" | awk -F= '$1=="peak_rss_mib" {print $2}')
+      cpu="-"
     fi
     kv() { tr ' ' '\n' < "$tmp/out" | awk -F= -v k="$1" '$1==k {print $2}'; }
     t=$(kv time_ms)
     if [ -z "$best" ] || awk -v a="$t" -v b="$best" 'BEGIN {exit !(a < b)}'; then
       best=$t
-      line="| $name | $(kv n) | $(kv m) | $(kv subproblems) | $(kv objective_gaec) | $(kv objective) | $(kv components) | $(kv load_ms) | $t | $rss"
+      line="| $name | $(kv n) | $(kv m) | $(kv subproblems) | $(kv objective_gaec) | $(kv objective) | $(kv components) | $(kv load_ms) | $t | $(kv solve_cpu_ms) | $cpu | $rss"
       vtx=$(echo "$f" | sed 's/\.txt/.vtx/')
       sc=""
       if [ -x "$score" ] && [ -e "$vtx" ]; then

@@ -3,7 +3,9 @@
 # run. Prints figures only (never pass/fail on time).
 #   tools/bench_synth.sh [BUILD_DIR] [LONG_FRAMES]
 # BUILD_DIR defaults to build/; LONG_FRAMES to 10000. The long run writes MJPEG (quality 90)
-# so the log stays small (~0.6 GB); a raw BGR run of 1000 frames is timed too.
+# so the log stays small (~1 GB); a raw BGR run of 1000 frames is timed too. wall_fps is what
+# a user waits for; cpu_fps = frames / (user + sys CPU time) is the one-core figure that does
+# not depend on how loaded the (shared) machine is.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 bdir=${1:-$here/build}
@@ -23,11 +25,12 @@ run() { # name frames args...
     t0=$(date +%s.%N)
     /usr/bin/time -v -o "$tmp/$name.time" $pin "$bin" -q --frames "$frames" --seed 1 -o "$tmp/$name.lcmlog" "$@"
     t1=$(date +%s.%N)
-    local rss size
+    local rss size cpu
     rss=$(awk -F: '/Maximum resident set size/ {gsub(/ /,"",$2); print $2}' "$tmp/$name.time")
+    cpu=$(awk -F: '/User time|System time/ {c += $2} END {print c}' "$tmp/$name.time")
     size=$(stat -c %s "$tmp/$name.lcmlog")
-    awk -v n="$name" -v f="$frames" -v a="$t0" -v b="$t1" -v r="$rss" -v s="$size" \
-        'BEGIN { printf "%-12s frames=%-6d wall_s=%8.2f fps=%7.1f peak_rss_kb=%-8d log_mb=%.1f\n", n, f, b-a, f/(b-a), r, s/1048576 }'
+    awk -v n="$name" -v f="$frames" -v a="$t0" -v b="$t1" -v r="$rss" -v s="$size" -v c="$cpu" \
+        'BEGIN { printf "%-10s frames=%-6d wall_s=%7.2f wall_fps=%6.1f cpu_s=%7.2f cpu_fps=%6.1f peak_rss_kb=%-7d log_mb=%.1f\n", n, f, b-a, f/(b-a), c, f/c, r, s/1048576 }'
     rm -f "$tmp/$name.lcmlog"
 }
 

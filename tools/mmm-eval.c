@@ -47,7 +47,7 @@ static void usage(FILE *f)
             "  --config FILE        localizer settings (key = value; see mmm-localize)\n"
             "  --work-width N|map   resize query frames before ORB (0 = as is)\n"
             "  --equalize 0|1       histogram-equalise frames before ORB (config equalize)\n"
-            "  --vocab-levels N     depth of the BOW tree built from --map-log (5)\n"
+            "  --vocab-levels N     depth of the BOW tree built from --map-log (auto)\n"
             "  --camera-channel NAME (CAMERA) --pose-channel NAME (POSE) --gt-channel NAME (POSE_GT)\n"
             "  -q, --quiet   -v, --verbose   -h, --help   --version\n"
             "Distances are in metres, or in the importer's frame-spacing unit for frame-aligned\n"

@@ -20,6 +20,7 @@
 #include "mmm_msg_pose_t.h"
 #include "mmm_msg_status_t.h"
 #include "mmm_vocab.h"
+#include "mmm_cnntool.h" /* cnn, mmm-cnn (issue 8) */
 
 #define PROG "mmm-localize"
 
@@ -33,6 +34,10 @@ static void usage(FILE *f)
             "  --out-url URL            output bus (default: the input's; needed for file:// input)\n"
             "  --vpc NAME               classifier: mmm-bow (default), index, bow\n"
             "  --vocab FILE             vocabulary + database for --vpc bow (mmm-vocab)\n"
+            "  --cnn OPTS               --vpc cnn|mmm-cnn settings key=value,... (model=DIR\n"
+            "                           layer=leaky_11 temp=0.02 crops=0); cnn reads MAP.cnn\n"
+            "                           (mmm-eval writes it), mmm-cnn the map's prototypes\n"
+            "                           (mmm-cnnproto)\n"
             "  --camera-channel NAME    (CAMERA)   --pose-channel NAME (POSE)\n"
             "  --loc-channel NAME       (MMM_LOC)  --status-channel NAME (MMM_STATUS)\n"
             "  --config FILE            key = value localizer settings (see mmm_loctool.h)\n"
@@ -129,10 +134,13 @@ static void publish_status(app_t *a)
     const mmm_localizer_stats_t *s = mmm_localizer_stats(&a->loc);
     static const char *const cn[] = {"frames_in", "frames_processed", "frames_bad",
                                      "frames_oversize", "poses_in", "poses_bad", "bad_messages",
-                                     "loc_published", "publish_failed"};
+                                     "loc_published", "publish_failed", "orb_features_last",
+                                     "orb_features_cap", "hypotheses"};
     int64_t cv[] = {(int64_t)s->frames_in, (int64_t)s->frames_processed, (int64_t)s->frames_bad,
                     (int64_t)s->frames_oversize, (int64_t)s->poses_in, (int64_t)s->poses_bad,
-                    (int64_t)a->bad_msgs, (int64_t)a->published, (int64_t)a->publish_failed};
+                    (int64_t)a->bad_msgs, (int64_t)a->published, (int64_t)a->publish_failed,
+                    (int64_t)s->orb_last, (int64_t)a->loc.cfg.orb_max_features,
+                    (int64_t)mmm_mcl_size(mmm_localizer_mcl(&a->loc))};
     static const char *const sn[] = {"decode", "orb", "vpc", "mcl"};
     float sm[4];
     for (int k = 0; k < 4; k++)
@@ -142,7 +150,7 @@ static void publish_status(app_t *a)
     st.utime = a->last_utime;
     st.seq = a->status_seq++;
     st.node = (char *)PROG;
-    st.ncounters = 9;
+    st.ncounters = (int32_t)(sizeof cv / sizeof cv[0]);
     st.counter_name = (char **)cn;
     st.counter_value = cv;
     st.nstages = 4;
@@ -181,10 +189,11 @@ int main(int argc, char **argv)
     a.loc_ch = "MMM_LOC";
     a.status_ch = "MMM_STATUS";
     int quiet = 0, have_topk = 0, have_nms = 0;
+    const char *cnn_opts = NULL;
     uint32_t top_k = 0;
     double nms = 0;
     enum { O_MAP = 256, O_URL, O_OUT, O_VPC, O_VOC, O_CAM, O_POSE, O_LOC, O_STAT, O_CFG, O_TOPK,
-           O_NMS, O_WORK, O_VER };
+           O_NMS, O_WORK, O_CNN, O_VER };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},        {"lcm-url", required_argument, 0, O_URL},
         {"out-url", required_argument, 0, O_OUT},    {"vpc", required_argument, 0, O_VPC},
@@ -194,6 +203,7 @@ int main(int argc, char **argv)
         {"status-channel", required_argument, 0, O_STAT},
         {"config", required_argument, 0, O_CFG},     {"top-k", required_argument, 0, O_TOPK},
         {"nms-m", required_argument, 0, O_NMS},      {"work-width", required_argument, 0, O_WORK},
+        {"cnn", required_argument, 0, O_CNN},
         {"quiet", no_argument, 0, 'q'},              {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},               {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
@@ -215,6 +225,7 @@ int main(int argc, char **argv)
         case O_TOPK: ok = parse_u32(optarg, &top_k) && top_k > 0; have_topk = 1; break;
         case O_NMS: nms = strtod(optarg, &e); ok = *e == 0 && e != optarg && nms >= 0; have_nms = 1; break;
         case O_WORK: work = optarg; break;
+        case O_CNN: cnn_opts = optarg; break;
         case 'q': quiet = 1; break;
         case 'v': break;
         case 'h': usage(stdout); return 0;
@@ -288,6 +299,20 @@ int main(int argc, char **argv)
     int rc = 1;
     lcm_t *in = NULL, *out = NULL;
     void *mem = NULL;
+    mmm_ct_t *cnn = NULL; /* cnn / mmm-cnn data: MAP.cnn cache or the map's prototypes */
+    if (mmm_ct_is_cnn(vpc_name)) {
+        mmm_ct_opts_t co = mmm_ct_opts_default();
+        co.equalize = cfg.equalize;
+        snprintf(co.cam_ch, sizeof co.cam_ch, "%s", cam_ch);
+        co.log = logq;
+        co.log_user = &quiet;
+        if ((cnn_opts && mmm_ct_opts_parse(cnn_opts, &co, err, sizeof err) != MMM_OK) ||
+            mmm_ct_create(vpc_name, map, map_path, NULL, &co, &cnn, err, sizeof err) != MMM_OK) {
+            fprintf(stderr, PROG ": error: --vpc %s: %s\n", vpc_name, err);
+            goto done;
+        }
+        cfg.vpc_cfg.extra = mmm_ct_extra(cnn);
+    }
     size_t need = mmm_localizer_mem_size(&cfg, map);
     if (need == 0) {
         fprintf(stderr, PROG ": error: config does not fit map %s (classifier %s)\n", map_path,
@@ -386,6 +411,7 @@ done:
     free(a.loc_buf);
     free(a.status_buf);
     mmm_vocab_free(voc);
+    mmm_ct_destroy(cnn);
     mmm_map_free(map);
     return rc;
 }

@@ -230,9 +230,18 @@ int main(int argc, char **argv)
         return st == MMM_E_INVAL ? 2 : 1;
     }
     double sec = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+    double fps = sec > 0 ? cfg.frames / sec : 0.0;
     if (!quiet)
         fprintf(stderr, PROG ": wrote %u frames (season %u %s, seed %llu) to %s in %.2f s (%.1f fps)\n",
                 cfg.frames, cfg.season, mmm_synth_season_name(cfg.season),
-                (unsigned long long)cfg.seed, out, sec, sec > 0 ? cfg.frames / sec : 0.0);
+                (unsigned long long)cfg.seed, out, sec, fps);
+    /* result line (JSON) on stdout; the path is printed as given */
+    printf("{\"output\":\"");
+    for (const char *q = out; *q; q++)
+        printf(*q == '"' || *q == '\\' ? "\\%c" : "%c", *q);
+    printf("\",\"frames\":%u,\"season\":%u,\"seed\":%llu,\"route_m\":%.3f,\"seconds\":%.3f,"
+           "\"fps\":%.1f}\n",
+           cfg.frames, cfg.season, (unsigned long long)cfg.seed,
+           (cfg.frames - 1) * cfg.speed_mps / cfg.fps, sec, fps);
     return 0;
 }

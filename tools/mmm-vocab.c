@@ -21,7 +21,8 @@ static void usage(FILE *f)
             "  --map-log FILE         LCM log of the map run (CAMERA frames)\n"
             "  -o, --output FILE      vocabulary file to write (atomic)\n"
             "  --k N                  branching factor (10)\n"
-            "  --levels N             tree depth (5)\n"
+            "  --levels N             tree depth (0 = auto: deepest tree <= 6 with >= 2\n"
+            "                         training descriptors per word)\n"
             "  --iters N              k-majority iterations per node (10)\n"
             "  --orb-features N       ORB features per map image (1000)\n"
             "  --camera-channel NAME  (CAMERA)\n"
@@ -92,7 +93,7 @@ int main(int argc, char **argv)
         }
     }
     if (!map_path || !log_path || !out_path || optind != argc || o.k < 2 || o.k > 32 ||
-        o.levels < 1 || o.levels > 8 || o.iters == 0) {
+        o.levels > 8 || o.iters == 0) {
         fprintf(stderr, PROG ": error: --map, --map-log and -o are required (k 2..32, levels 1..8)\n");
         usage(stderr);
         return 2;

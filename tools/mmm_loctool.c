@@ -290,7 +290,7 @@ mmm_lt_vocab_opts_t mmm_lt_vocab_opts_default(void)
     mmm_lt_vocab_opts_t o;
     memset(&o, 0, sizeof o);
     o.k = 10;
-    o.levels = 5;
+    o.levels = 0;
     o.iters = 10;
     o.orb_max_features = 1000;
     o.orb_fast_threshold = 20;
@@ -424,7 +424,16 @@ mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
         for (uint32_t d = 0; d < ndesc[i]; d++, g++)
             if (g % step == 0)
                 memcpy(all + (size_t)nt++ * 32, desc[i] + (size_t)d * 32, 32);
-    st = mmm_vocab_train(all, nt, o->k, o->levels, o->iters, o->seed, ni, &v);
+    uint32_t levels = o->levels;
+    if (levels == 0) { /* auto: the deepest tree with >= 2 training descriptors per word */
+        double words = o->k;
+        levels = 1;
+        while (levels < 6 && words * o->k * 2.0 <= (double)nt) {
+            words *= o->k;
+            levels++;
+        }
+    }
+    st = mmm_vocab_train(all, nt, o->k, levels, o->iters, o->seed, ni, &v);
     if (st != MMM_OK)
         goto fail;
     counts = calloc(v->nwords, sizeof *counts);
@@ -443,8 +452,9 @@ mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
     st = mmm_vocab_finish(v, &map->m);
     if (st != MMM_OK)
         goto fail;
-    mmm_logf(o->log, o->log_user, MMM_LOG_INFO, "vocab: %u nodes, %u words, %u postings",
-             v->nnodes, v->nwords, v->npost);
+    mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
+             "vocab: k %u, %u levels: %u nodes, %u words, %u postings", o->k, levels, v->nnodes,
+             v->nwords, v->npost);
     *out = v;
     v = NULL;
     st = MMM_OK;

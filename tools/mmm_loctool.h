@@ -64,7 +64,8 @@ void mmm_lt_map_costs(const mmm_map_t *map, double *r_i, double *r_p);
 
 /** Vocabulary build settings. */
 typedef struct mmm_lt_vocab_opts {
-    uint32_t k, levels, iters;   /**< tree shape (10, 5, 10) */
+    uint32_t k, levels, iters;   /**< tree shape (10, 0 = auto: the deepest tree (<= 6) with
+                                      >= 2 training descriptors per word, 10 iterations) */
     uint32_t orb_max_features;   /**< per map image (1000) */
     int orb_fast_threshold;      /**< 20 */
     uint32_t max_train_desc;     /**< descriptors used to train the tree (subsampled; 400000) */

@@ -114,7 +114,8 @@ MMM_NODISCARD mmm_status_t mmm_synth_config_check(const mmm_synth_config_t *cfg)
  *  @param[in]  cfg  copied
  *  @param[out] out  new generator; release with mmm_synth_destroy
  *  @return MMM_OK, MMM_E_INVAL (bad config), MMM_E_NOMEM, MMM_E_BACKEND.
- *  Allocates: every buffer of the generator, once (about 40 MB at the defaults). */
+ *  Allocates: every buffer of the generator, once, and touches it (about 30 MB at 640x480:
+ *  8 segment texture arenas of 3 MB, the frame, id map, ground mip chain, noise table). */
 MMM_NODISCARD mmm_status_t mmm_synth_create(const mmm_synth_config_t *cfg, mmm_synth_t **out);
 
 /** Release a generator (NULL is fine). */
