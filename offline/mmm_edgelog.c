@@ -66,6 +66,35 @@ mmm_status_t mmm_edgelog_open(const char *path, const char *channel, mmm_log_fn 
     return MMM_OK;
 }
 
+/* Encoded sizes of edges_t's parts (lcmtypes/edges_t.lcm): fingerprint + fixed fields up to
+ * nboxes, then 32 bytes per frame_box_t, nedges, 24 bytes per edge_t. */
+#define EDGELOG_MSG_NBOXES_AT 77
+#define EDGELOG_MSG_BOX_BYTES 32
+#define EDGELOG_MSG_EDGE_BYTES 24
+
+static int32_t be_i32(const uint8_t *b)
+{
+    return (int32_t)((uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3]);
+}
+
+/* 1 when the counts an edges_t event claims fit in its datalen. The generated decoder
+ * allocates count * element bytes before it checks the data (a corrupt count would ask for
+ * gigabytes) and leaks what it allocated when a later field fails, so the counts are checked
+ * here first; with them in range every later field is fixed-size and present. */
+static int edges_counts_fit(const uint8_t *d, int64_t len)
+{
+    if (!d || len < EDGELOG_MSG_NBOXES_AT + 4)
+        return 0;
+    int32_t nb = be_i32(d + EDGELOG_MSG_NBOXES_AT);
+    if (nb < 0)
+        return 0;
+    int64_t at = EDGELOG_MSG_NBOXES_AT + 4 + (int64_t)nb * EDGELOG_MSG_BOX_BYTES;
+    if (at + 4 > len)
+        return 0;
+    int32_t ne = be_i32(d + at);
+    return ne >= 0 && at + 4 + (int64_t)ne * EDGELOG_MSG_EDGE_BYTES <= len;
+}
+
 static void release_current(mmm_edgelog_t *r)
 {
     if (r->have_msg) {
@@ -158,7 +187,9 @@ mmm_status_t mmm_edgelog_next(mmm_edgelog_t *r, const mmm_msg_edges_t **out_msg,
             continue;
         }
         memset(&r->msg, 0, sizeof r->msg);
-        int n = mmm_msg_edges_t_decode(e->data, 0, e->datalen, &r->msg);
+        int n = edges_counts_fit(e->data, e->datalen)
+                    ? mmm_msg_edges_t_decode(e->data, 0, e->datalen, &r->msg)
+                    : -1;
         if (n < 0 || r->msg.nboxes < 0 || r->msg.nedges < 0) {
             if (n >= 0)
                 mmm_msg_edges_t_decode_cleanup(&r->msg);

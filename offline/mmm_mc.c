@@ -357,8 +357,34 @@ typedef struct mc_loader {
     uint64_t line;
     int have_header;
     uint32_t n, m, count;
+    uint32_t cap; /* edges allocated so far: grows with the lines read, up to m */
     mmm_mc_problem_t *p;
 } mc_loader_t;
+
+/* First allocation of the edge arrays: the header's m is not trusted for memory (a corrupt
+ * header would ask for gigabytes before any line is read); the arrays double as lines come. */
+#define MC_EDGES_FIRST_CAP 4096u
+
+static int mc_grow(mc_loader_t *L)
+{
+    uint64_t want = L->cap ? 2ull * L->cap : MC_EDGES_FIRST_CAP;
+    if (want > L->m)
+        want = L->m ? L->m : 1;
+    mmm_mc_problem_t *pr = L->p;
+    uint32_t *u = realloc(pr->edge_u, (size_t)want * sizeof(uint32_t));
+    if (u)
+        pr->edge_u = u;
+    uint32_t *v = u ? realloc(pr->edge_v, (size_t)want * sizeof(uint32_t)) : NULL;
+    if (v)
+        pr->edge_v = v;
+    double *c = v ? realloc(pr->cost, (size_t)want * sizeof(double)) : NULL;
+    if (c)
+        pr->cost = c;
+    if (!c)
+        return 0;
+    L->cap = (uint32_t)want;
+    return 1;
+}
 
 static mmm_status_t mc_bad(mc_loader_t *L, const char *what)
 {
@@ -387,13 +413,9 @@ static mmm_status_t mc_line(mc_loader_t *L, const char *p, const char *end)
         L->m = (uint32_t)m;
         L->have_header = 1;
         mmm_mc_problem_t *pr = L->p;
-        size_t mm = m ? (size_t)m : 1;
         pr->n_vertices = L->n;
         pr->n_edges = 0;
-        pr->edge_u = malloc(mm * sizeof(uint32_t));
-        pr->edge_v = malloc(mm * sizeof(uint32_t));
-        pr->cost = malloc(mm * sizeof(double));
-        if (!pr->edge_u || !pr->edge_v || !pr->cost) {
+        if (!mc_grow(L)) {
             mmm_logf(L->log, L->lu, MMM_LOG_ERROR, "%s: out of memory for %llu edges", L->path,
                      (unsigned long long)m);
             return MMM_E_NOMEM;
@@ -402,6 +424,11 @@ static mmm_status_t mc_line(mc_loader_t *L, const char *p, const char *end)
     }
     if (L->count >= L->m)
         return mc_bad(L, "more edge lines than m of the header");
+    if (L->count >= L->cap && !mc_grow(L)) {
+        mmm_logf(L->log, L->lu, MMM_LOG_ERROR, "%s: out of memory for %llu edges", L->path,
+                 (unsigned long long)L->m);
+        return MMM_E_NOMEM;
+    }
     uint64_t u, v;
     double c;
     const char *q = mc_parse_u64(p, end, &u);

@@ -33,10 +33,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         mmm_mapper_config_set(&cfg, "max_width_px", "64") != MMM_OK ||
         mmm_mapper_config_set(&cfg, "max_height_px", "48") != MMM_OK)
         abort();
-    size_t need = mmm_mapper_mem_size(&cfg);
-    void *mem = malloc(need);
-    if (!mem)
-        return 0;
+    /* one block for the process (init/fini per input, as a restart of the node) */
+    static void *mem;
+    static size_t need;
+    if (!mem) {
+        need = mmm_mapper_mem_size(&cfg);
+        mem = malloc(need);
+        if (!mem)
+            abort();
+    }
     mmm_mapper_t *m = NULL;
     if (mmm_mapper_init(&m, &cfg, mem, need) != MMM_OK)
         abort();
@@ -82,6 +87,5 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         st->counter[MMM_MC_FRAMES_PROCESSED] > ncam)
         abort();
     mmm_mapper_fini(m);
-    free(mem);
     return 0;
 }
