@@ -5,7 +5,7 @@
 # Outputs go to out/demo/ (git-ignored); the Top-X table is printed on stdout.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-frames=600; qseason=3; out="$here/out/demo"; setup=1; detector=lcm
+frames=1000; qseason=3; out="$here/out/demo"; setup=1; detector=lcm
 while [ $# -gt 0 ]; do
     case "$1" in
         --frames) frames=$2; shift ;;
@@ -28,21 +28,25 @@ need() { [ -x "$bin/$1" ] || { say "error: $bin/$1 was not built"; exit 1; }; }
 need mmm-synth; need mmm-mapper; need mmm-segment; need mmm-eval
 
 say "1/5 synthetic map run (season 0, $frames frames) and query run (season $qseason)"
-"$bin/mmm-synth" --frames "$frames" --season 0 --seed 1 -q -o "$out/map_run.lcmlog"
-"$bin/mmm-synth" --frames "$frames" --season "$qseason" --seed 1 -q -o "$out/query_run.lcmlog"
+# 2 m/s at 10 fps: 0.2 m a frame, so 1000 frames make a 200 m route; JPEG keeps logs small.
+synth=(--frames "$frames" --seed 1 --speed-mps 2 --jpeg 90 -q)
+"$bin/mmm-synth" "${synth[@]}" --season 0 -o "$out/map_run.lcmlog" > /dev/null
+"$bin/mmm-synth" "${synth[@]}" --season "$qseason" -o "$out/query_run.lcmlog" > /dev/null
 say "2/5 mmm-mapper on the map run (detector: $detector)"
 if [ "$detector" = lcm ]; then dflags=(--detector lcm --boxes-channel BOXES_GT); else dflags=(--detector yolo --model "$here/models"); fi
 "$bin/mmm-mapper" --lcm-url "file://$out/map_run.lcmlog?speed=0" \
     --out-url "file://$out/edges.lcmlog?mode=w" "${dflags[@]}" -q > "$out/mapper.json"
 say "3/5 mmm-segment: multicut -> minimal map segments"
 "$bin/mmm-segment" --edges "$out/edges.lcmlog" --camera "$out/map_run.lcmlog" \
-    -o "$out/map.mmmmap" --report "$out/report" -q > "$out/segment.json"
+    -o "$out/map.mmmmap" --report "$out/report" --no-baselines -q > "$out/segment.json"
 say "4/5 mmm-vocab: full-map BOW baseline vocabulary"
 if [ -x "$bin/mmm-vocab" ]; then
     "$bin/mmm-vocab" --map "$out/map.mmmmap" --map-log "$out/map_run.lcmlog" -o "$out/map.vocab" -q
     vflags=(--vocab "$out/map.vocab")
 else vflags=(); fi
 say "5/5 mmm-eval: Top-X table (map season 0 -> query season $qseason)"
+# Distances sized for a 200 m route (the paper's 100 m / 10 m / 10 m fit km-long routes).
 "$bin/mmm-eval" --map "$out/map.mmmmap" --map-log "$out/map_run.lcmlog" \
-    --query-log "$out/query_run.lcmlog" "${vflags[@]}" --report "$out/eval"
+    --query-log "$out/query_run.lcmlog" "${vflags[@]}" --report "$out/eval" -q \
+    --start-every-m 10 --run-length-m 20 --nms-m 5 --correct-m 5 --topx 1,2,5,10,20
 say "done: outputs in $out"

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# valgrind memcheck over a subset: test_core, test_map, test_msg, test_mc and a short
+# mmm-mapper run (--detector none) on a tiny synthetic log. Any memcheck error fails.
+#   tools/valgrind.sh [--build DIR]   (default build-valgrind/, configured and built here)
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+build="$here/build-valgrind"
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --build) build=$2; shift ;;
+        -h|--help) sed -n '2,4p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) echo "usage: tools/valgrind.sh [--build DIR]" >&2; exit 2 ;;
+    esac
+    shift
+done
+command -v valgrind >/dev/null || { echo "mmm-valgrind: error: valgrind is not installed" >&2; exit 1; }
+tests="test_core test_map test_msg test_mc"
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake --build "$build" -j "$(nproc)" --target $tests mmm-mapper mmm-synth
+vg=(valgrind --tool=memcheck --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite
+    --show-leak-kinds=definite --track-origins=no -q
+    --suppressions="$here/tools/valgrind.supp")
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+fail=0
+printf '%-12s %8s %s\n' run seconds result
+for t in $tests; do
+    s=$(date +%s)
+    if (cd "$build/tests" 2>/dev/null || cd "$build"; "${vg[@]}" "$build/bin/$t") > "$tmp/$t.log" 2>&1; then
+        r="no errors"
+    else r="ERRORS (log below)"; fail=1; cat "$tmp/$t.log" >&2; fi
+    printf '%-12s %8d %s\n' "$t" $(( $(date +%s) - s )) "$r"
+done
+"$build/bin/mmm-synth" -q -n 8 --width 64 --height 48 --jpeg 80 -o "$tmp/tiny.lcmlog" >/dev/null
+s=$(date +%s)
+if "${vg[@]}" "$build/bin/mmm-mapper" --lcm-url "file://$tmp/tiny.lcmlog?speed=0" \
+        --out-url "file://$tmp/out.lcmlog?mode=w" --detector none --threads 0 -q \
+        > "$tmp/mapper.log" 2>&1; then r="no errors"
+else r="ERRORS (log below)"; fail=1; cat "$tmp/mapper.log" >&2; fi
+printf '%-12s %8d %s\n' mmm-mapper $(( $(date +%s) - s )) "$r"
+exit $fail
