@@ -11,6 +11,7 @@ void mmm_seg_config_default(mmm_seg_config_t *c)
     c->min_frames = MMM_SEG_MIN_FRAMES_DEFAULT;
     c->train_min_box_px = MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT;
     c->min_train = 0;
+    c->max_span_frames = 0;
 }
 
 mmm_status_t mmm_seg_config_check(const mmm_seg_config_t *c)
@@ -225,7 +226,9 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
     uint32_t C = 0;
     for (uint32_t l = 0; l < nl; l++)
         if (L[l].n_traj >= cfg->min_traj && L[l].n_boxes >= cfg->min_boxes &&
-            L[l].n_frames >= cfg->min_frames && L[l].n_train >= cfg->min_train)
+            L[l].n_frames >= cfg->min_frames && L[l].n_train >= cfg->min_train &&
+            (cfg->max_span_frames == 0 ||
+             L[l].last_frame - L[l].first_frame + 1 <= cfg->max_span_frames))
             order[C++] = l;
     {
         uint64_t *key = malloc(((size_t)C + 1) * sizeof *key);

@@ -40,6 +40,9 @@ typedef struct mmm_seg_config {
     uint32_t min_traj;         /**< minimum trajectories of a class (>= 1) */
     uint32_t min_boxes;        /**< minimum box vertices of a class */
     uint32_t min_frames;       /**< minimum map images the class appears in (>= 1) */
+    uint32_t max_span_frames;  /**< maximum map images from the class's first to its last
+                                    (0 = no limit): a longer component is no place-specific
+                                    landmark and joins the unimportant portion */
     uint32_t train_min_box_px; /**< boxes below this width or height do not train, px */
     uint32_t min_train;        /**< minimum training-size boxes of a class (0 = any) */
 } mmm_seg_config_t;
