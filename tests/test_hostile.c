@@ -1,8 +1,10 @@
 /* test_hostile: crafted LCM logs (written here with lcm_eventlog) played into the real
  * mmm-mapper binary (file:// input, --detector none). Each case must be survived (exit 0),
  * counted by the right counter of the final MMM_STATUS (decoded from the output log), and
- * must not raise the process's peak RSS (wait4 rusage) above a clean run of the same frames
- * by more than a small tolerance. Prints a table case -> outcome, counter. */
+ * must not raise the process's peak RSS (its VmHWM, polled) above a clean run of the same frames
+ * by more than a small tolerance. Prints a table case -> outcome, counter. The same crafted
+ * streams (those the localizer has a counter for) are then played into mmm-localize with a
+ * tiny hand-made map (tests/mmm_loc_fixture.h). */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -11,8 +13,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <fcntl.h>
-#include <sys/resource.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -20,11 +22,11 @@
 #include <cmocka.h>
 #include <lcm/eventlog.h>
 
+#include "mmm_loc_fixture.h"
 #include "mmm_mapper_fixture.h"
 #include "mmm_msg_status_t.h"
 #include "mmm_test.h"
 
-pid_t wait4(pid_t pid, int *status, int options, struct rusage *rusage);
 
 #define H_W 96
 #define H_H 72
@@ -32,7 +34,8 @@ pid_t wait4(pid_t pid, int *status, int options, struct rusage *rusage);
 #define H_FRAMES 40
 #define H_DT_US 100000
 #define H_T0 1700000000000000LL
-/* peak RSS tolerance over the clean run: 10 % + 3 MiB (LCM's own event buffers) */
+/* peak RSS tolerance over the clean run: 10 % + 3 MiB (LCM's own event buffers; the
+ * sampling every 2 ms may miss the last growth of a run) */
 #define H_RSS_TOL_FRAC 0.10
 #define H_RSS_TOL_KB 3072
 
@@ -87,8 +90,8 @@ static void inj_random_camera(h_log_t *L, int i, int64_t t)
     for (int k = 0; k < n; k++)
         L->buf[k] = (uint8_t)h_rand(L);
     if (i % 4 == 0 && n >= 8) { /* half of them with CAMERA's own fingerprint: garbage past it */
-        uint8_t hdr[64];
-        fx_camera(0, 0, 0, 0, 0, NULL, 0, hdr, sizeof hdr);
+        uint8_t hdr[64], none = 0;
+        fx_camera(0, 0, 0, 0, 0, &none, 0, hdr, sizeof hdr);
         memcpy(L->buf, hdr, 8);
     }
     h_put(L, t - 10, "CAMERA", L->buf, n);
@@ -265,11 +268,14 @@ static void h_write_log(const char *path, const h_case_t *c)
     free(L);
 }
 
-/* Run mmm-mapper on in -> out; returns the exit status (-1: signal) and peak RSS (kB). */
-static int h_run(const char *in, const char *out, const char *errlog, long *maxrss_kb)
+/* Run mmm-mapper (map == NULL) or mmm-localize --map map on in -> out; returns the exit
+ * status (-1: signal) and the peak RSS (kB). */
+static int h_run(const char *in, const char *out, const char *errlog, const char *map,
+                 long *maxrss_kb)
 {
     char bin[1024], url_in[1200], url_out[1200];
-    snprintf(bin, sizeof bin, "%s/mmm-mapper", mmm_test_bin_dir());
+    const char *prog = map ? "mmm-localize" : "mmm-mapper";
+    snprintf(bin, sizeof bin, "%s/%s", mmm_test_bin_dir(), prog);
     snprintf(url_in, sizeof url_in, "file://%s?speed=0", in);
     snprintf(url_out, sizeof url_out, "file://%s?mode=w", out);
     pid_t pid = fork();
@@ -280,15 +286,42 @@ static int h_run(const char *in, const char *out, const char *errlog, long *maxr
             dup2(fd, 1);
             dup2(fd, 2);
         }
-        execl(bin, bin, "--lcm-url", url_in, "--out-url", url_out, "--detector", "none",
-              "--threads", "0", "-q", (char *)NULL);
+        if (map)
+            execl(bin, bin, "--map", map, "--lcm-url", url_in, "--out-url", url_out, "-q",
+                  (char *)NULL);
+        else
+            execl(bin, bin, "--lcm-url", url_in, "--out-url", url_out, "--detector", "none",
+                  "--threads", "0", "-q", (char *)NULL);
         _exit(127);
     }
+    /* Peak RSS of the program itself: its VmHWM, polled until it exits. (wait4's ru_maxrss
+     * is not used: Linux folds the forked copy of this test process, before exec, into it.) */
     int status = 0;
-    struct rusage ru;
-    memset(&ru, 0, sizeof ru);
-    assert_int_equal(wait4(pid, &status, 0, &ru), pid);
-    *maxrss_kb = ru.ru_maxrss;
+    long hwm = 0;
+    char st_path[64];
+    snprintf(st_path, sizeof st_path, "/proc/%d/status", (int)pid);
+    for (;;) {
+        pid_t r = waitpid(pid, &status, WNOHANG);
+        assert_true(r >= 0);
+        if (r == pid)
+            break;
+        FILE *f = fopen(st_path, "r");
+        if (f) {
+            char line[256], name[64] = "";
+            long v;
+            while (fgets(line, sizeof line, f)) {
+                if (sscanf(line, "Name: %63s", name) == 1)
+                    continue;
+                /* only after exec: before it the child is a copy of this test process */
+                if (!strcmp(name, prog) && sscanf(line, "VmHWM: %ld kB", &v) == 1 && v > hwm)
+                    hwm = v;
+            }
+            fclose(f);
+        }
+        struct timespec ts = {0, 2000000};
+        nanosleep(&ts, NULL);
+    }
+    *maxrss_kb = hwm;
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
@@ -321,23 +354,23 @@ static int64_t h_counter(const mmm_msg_status_t *s, const char *name)
     return -1;
 }
 
-static void test_hostile_mapper_survives_counts_and_keeps_memory(void **state)
+static void h_battery(const h_case_t *cases, size_t ncases, const char *prefix,
+                      const char *map)
 {
-    (void)state;
     const char *tmp = mmm_test_tmp_dir();
     long rss_clean = 0;
     int failures = 0;
-    printf("%-34s %-6s %-18s %6s %6s %6s %8s  %s\n", "case", "exit", "counter", "value",
-           "expect", "frames", "rss_kB", "outcome");
-    for (size_t ci = 0; ci < H_NCASES; ci++) {
-        const h_case_t *c = &k_cases[ci];
+    printf("%s\n%-34s %-6s %-18s %6s %6s %6s %8s  %s\n", map ? "mmm-localize" : "mmm-mapper",
+           "case", "exit", "counter", "value", "expect", "frames", "rss_kB", "outcome");
+    for (size_t ci = 0; ci < ncases; ci++) {
+        const h_case_t *c = &cases[ci];
         char in[1024], out[1024], err[1024];
-        snprintf(in, sizeof in, "%s/hostile%zu.lcmlog", tmp, ci);
-        snprintf(out, sizeof out, "%s/hostile%zu.out.lcmlog", tmp, ci);
-        snprintf(err, sizeof err, "%s/hostile%zu.stderr", tmp, ci);
+        snprintf(in, sizeof in, "%s/%s%zu.lcmlog", tmp, prefix, ci);
+        snprintf(out, sizeof out, "%s/%s%zu.out.lcmlog", tmp, prefix, ci);
+        snprintf(err, sizeof err, "%s/%s%zu.stderr", tmp, prefix, ci);
         h_write_log(in, c);
         long rss = 0;
-        int rc = h_run(in, out, err, &rss);
+        int rc = h_run(in, out, err, map, &rss);
         mmm_msg_status_t s;
         memset(&s, 0, sizeof s);
         int have = rc == 0 && h_last_status(out, &s);
@@ -348,7 +381,7 @@ static void test_hostile_mapper_survives_counts_and_keeps_memory(void **state)
             rss_clean = rss;
         long rss_lim = (long)((double)rss_clean * (1.0 + H_RSS_TOL_FRAC)) + H_RSS_TOL_KB;
         int ok_count = c->expect < 0 ? v >= 1 : v == c->expect;
-        /* the utime jump loses the frames older than the jumped one's successor at most */
+        /* the utime jump may process the jumped frame on top of the clean ones */
         int ok_proc = c->inject == inj_utime_jump ? proc >= H_FRAMES - 1 : proc == want_proc;
         int ok = rc == 0 && have && ok_count && ok_proc && rss <= rss_lim;
         char expect[32];
@@ -366,10 +399,42 @@ static void test_hostile_mapper_survives_counts_and_keeps_memory(void **state)
     assert_int_equal(failures, 0);
 }
 
+static void test_hostile_mapper_survives_counts_and_keeps_memory(void **state)
+{
+    (void)state;
+    h_battery(k_cases, H_NCASES, "mapper", NULL);
+}
+
+/* The localizer's counters (tools/mmm-localize.c): bad_messages (does not decode),
+ * poses_bad (NaN/inf pose). */
+static const h_case_t k_loc_cases[] = {
+    {"clean", inj_none, "bad_messages", 0, -1},
+    {"random bytes on CAMERA", inj_random_camera, "bad_messages", 20, -1},
+    {"foreign type on CAMERA/POSE", inj_foreign_type, "bad_messages", 20, -1},
+    {"width x height overflows 32 bits", inj_wh_overflow, "bad_messages", 10, -1},
+    {"negative or zero sizes", inj_neg_zero, "bad_messages", 15, -1},
+    {"claimed size > data", inj_size_larger, "bad_messages", 10, -1},
+    {"interleaved channels", inj_interleaved, "bad_messages", 0, -1},
+    /* the localizer uses only s_m (route distance) of a POSE: the 10 poses with a NaN/inf
+     * s_m are counted; the 10 with NaN x/y/yaw but a finite s_m are used as odometry */
+    {"pose NaN/Inf (s_m)", inj_nan_pose, "poses_bad", 10, -1},
+};
+
+static void test_hostile_localize_survives_counts_and_keeps_memory(void **state)
+{
+    (void)state;
+    static lf_map_t f;
+    char map[1024];
+    snprintf(map, sizeof map, "%s/hostile.map", mmm_test_tmp_dir());
+    assert_int_equal(lf_make_map(&f, map, 1.0), 0);
+    h_battery(k_loc_cases, sizeof k_loc_cases / sizeof k_loc_cases[0], "loc", map);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_hostile_mapper_survives_counts_and_keeps_memory),
+        cmocka_unit_test(test_hostile_localize_survives_counts_and_keeps_memory),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

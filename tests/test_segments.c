@@ -173,7 +173,7 @@ static void test_segments_overlapping_boxes_count_pixels_once(void **state)
      * y 100..200 (+10f); class 2 = {1, 3} spans x 130..190, y 125..175: inside class 1. */
     for (uint32_t v = 0; v < 21; v++)
         lab[v] = (v < 5 && v % 2 == 0) ? 1 : (v < 5 ? 2 : 99);
-    mmm_seg_config_t c = {1, 0, 1, 100, 0};
+    mmm_seg_config_t c = {.min_traj = 1, .min_boxes = 0, .min_frames = 1, .train_min_box_px = 100};
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
     assert_int_equal(s->n_classes, 3); /* 1, 2 and the rest (99: B's and C's points) */
@@ -223,7 +223,7 @@ static void test_segments_baseline_equal_is_a_valid_partition(void **state)
     for (uint32_t v = 0; v < g->n_vertices; v++)
         assert_true(lab[v] < 50);
     assert_int_equal(mmm_baseline_equal(g, 0, lab), MMM_E_INVAL);
-    mmm_seg_config_t c = {1, 1, 1, 100, 0};
+    mmm_seg_config_t c = {.min_traj = 1, .min_boxes = 1, .min_frames = 1, .train_min_box_px = 100};
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_baseline_equal(g, 2, lab), MMM_OK);
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # valgrind memcheck over a subset: test_core, test_map, test_msg, test_mc and a short
 # mmm-mapper run (--detector none) on a tiny synthetic log. Any memcheck error fails.
-#   tools/valgrind.sh [--build DIR]   (default build-valgrind/, configured and built here)
+#   tools/valgrind.sh [--build DIR]   (default build/, the plain build of tools/test.sh; configured/built if needed)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-build="$here/build-valgrind"
+build="$here/build"
 while [ $# -gt 0 ]; do
     case "$1" in
         --build) build=$2; shift ;;
@@ -15,10 +15,10 @@ while [ $# -gt 0 ]; do
 done
 command -v valgrind >/dev/null || { echo "mmm-valgrind: error: valgrind is not installed" >&2; exit 1; }
 tests="test_core test_map test_msg test_mc"
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake -S "$here" -B "$build" -G Ninja >/dev/null
 cmake --build "$build" -j "$(nproc)" --target $tests mmm-mapper mmm-synth
 vg=(valgrind --tool=memcheck --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite
-    --show-leak-kinds=definite --track-origins=no -q
+    --show-leak-kinds=definite --track-origins=no --fair-sched=yes -q
     --suppressions="$here/tools/valgrind.supp")
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fail=0
