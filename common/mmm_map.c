@@ -65,6 +65,11 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
+    if (m->nentries > 0 && m->nclasses == 0) {
+        /* else class_bits is unchecked and unpacking the codes reads past packed_classes */
+        seterr(err, errlen, "%d entries but no classes", m->nentries);
+        return MMM_E_DECODE;
+    }
     if (m->nclasses > 0 && (uint32_t)m->class_bits != mmm_map_class_bits((uint32_t)m->nclasses)) {
         seterr(err, errlen, "class_bits %d does not match %d classes", m->class_bits, m->nclasses);
         return MMM_E_DECODE;

@@ -145,11 +145,9 @@ mmm_status_t mmm_posering_push(mmm_posering_t *r, const mmm_pose_t *pose)
 
 static double wrap_pi(double a)
 {
-    while (a > MMM_INTAKE_PI)
-        a -= 2.0 * MMM_INTAKE_PI;
-    while (a < -MMM_INTAKE_PI)
-        a += 2.0 * MMM_INTAKE_PI;
-    return a;
+    /* remainder() is exact and O(1); stepping by 2 pi never ends on a huge finite yaw
+     * (1e300 - 2 pi == 1e300), which a POSE message can carry */
+    return remainder(a, 2.0 * MMM_INTAKE_PI);
 }
 
 int mmm_posering_lookup(const mmm_posering_t *r, int64_t utime, int64_t max_gap_us,
@@ -169,19 +167,25 @@ int mmm_posering_lookup(const mmm_posering_t *r, int64_t utime, int64_t max_gap_
         if (after->utime == before->utime) {
             *out = *before;
         } else {
-            double a = (double)(utime - before->utime) / (double)(after->utime - before->utime);
+            /* in double: the int64 differences of hostile utimes can overflow */
+            double a = ((double)utime - (double)before->utime) /
+                       ((double)after->utime - (double)before->utime);
             out->utime = utime;
             out->s_m = before->s_m + a * (after->s_m - before->s_m);
             out->x_m = before->x_m + a * (after->x_m - before->x_m);
             out->y_m = before->y_m + a * (after->y_m - before->y_m);
-            out->yaw_rad = wrap_pi(before->yaw_rad + a * wrap_pi(after->yaw_rad - before->yaw_rad));
+            /* wrap both ends first: their difference cannot overflow */
+            double ya = wrap_pi(before->yaw_rad), yb = wrap_pi(after->yaw_rad);
+            out->yaw_rad = wrap_pi(ya + a * wrap_pi(yb - ya));
         }
         out->utime = utime;
         return 1;
     }
     const mmm_pose_t *near = before ? before : after;
-    int64_t gap = near->utime > utime ? near->utime - utime : utime - near->utime;
-    if (gap > max_gap_us)
+    /* unsigned: the distance between two hostile int64 utimes can exceed INT64_MAX */
+    uint64_t gap = near->utime > utime ? (uint64_t)near->utime - (uint64_t)utime
+                                       : (uint64_t)utime - (uint64_t)near->utime;
+    if (max_gap_us < 0 || gap > (uint64_t)max_gap_us)
         return 0;
     *out = *near;
     out->utime = utime;

@@ -212,14 +212,16 @@ mmm_status_t mmm_edgelog_next(mmm_edgelog_t *r, const mmm_msg_edges_t **out_msg,
         }
         if (r->st.first_seq < 0) {
             r->st.first_seq = seq;
-        } else if (seq > r->st.last_seq + 1) {
+        } else if (seq > r->st.last_seq && (uint64_t)seq - (uint64_t)r->st.last_seq > 1u) {
+            /* unsigned: a hostile seq far from the last one overflows int64 arithmetic */
+            uint64_t missing = (uint64_t)seq - (uint64_t)r->st.last_seq - 1u;
             r->st.seq_gaps++;
-            r->st.seq_missing += (uint64_t)(seq - r->st.last_seq - 1);
+            r->st.seq_missing += missing;
             if (r->st.seq_gaps <= 20)
                 mmm_logf(r->log, r->log_user, MMM_LOG_WARN,
-                         "%s: seq gap at offset %lld: %lld follows %lld (%lld messages missing)",
+                         "%s: seq gap at offset %lld: %lld follows %lld (%llu messages missing)",
                          r->path, (long long)start, (long long)seq, (long long)r->st.last_seq,
-                         (long long)(seq - r->st.last_seq - 1));
+                         (unsigned long long)missing);
         } else if (seq <= r->st.last_seq) {
             r->st.seq_backwards++;
             if (r->st.seq_backwards <= 20)
