@@ -1201,32 +1201,11 @@ static bool cnn_file_readable(const char *path)
     return ch != EOF;
 }
 
-// Darknet weights: 3 int32 version fields, "seen" (int64 from 0.2 on, else int32), then the
-// floats of every convolution / batch-norm layer; a short or foreign file reads short
-// silently in OpenCV, so its size is checked against what the cfg needs.
+// A short or foreign weights file reads short silently in OpenCV: same size check as the
+// dnn block's.
 static bool cnn_weights_fit(const char *path, const cv::dnn::Net &net)
 {
-    FILE *f = std::fopen(path, "rb");
-    if (!f)
-        return false;
-    int32_t ver[3] = {0, 0, 0};
-    bool ok = std::fread(ver, sizeof ver, 1, f) == 1;
-    long size = -1;
-    if (ok && std::fseek(f, 0, SEEK_END) == 0)
-        size = std::ftell(f);
-    std::fclose(f);
-    if (!ok || size < 0)
-        return false;
-    const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
-    size_t floats = 0;
-    for (const cv::String &name : net.getLayerNames()) {
-        cv::Ptr<cv::dnn::Layer> layer = net.getLayer(net.getLayerId(name));
-        if (layer->type != "Convolution" && layer->type != "BatchNorm")
-            continue;
-        for (const cv::Mat &b : layer->blobs)
-            floats += b.total();
-    }
-    return floats > 0 && (size_t)size == header + 4 * floats;
+    return dnn_weights_size_ok(path, net);
 }
 
 // run the chosen layer once on a blank image and size the descriptor
