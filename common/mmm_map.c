@@ -205,11 +205,13 @@ void mmm_map_free(mmm_map_t *map)
     free(map);
 }
 
-mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err, size_t errlen)
+mmm_status_t mmm_file_read_all(const char *path, size_t max_len, uint8_t **out, size_t *out_len,
+                               char *err, size_t errlen)
 {
-    if (!path || !out)
+    if (!path || !out || !out_len)
         return MMM_E_INVAL;
     *out = NULL;
+    *out_len = 0;
     FILE *f = fopen(path, "rb");
     if (!f) {
         seterr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
@@ -217,33 +219,56 @@ mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err, size_t e
     }
     size_t cap = 1 << 16, len = 0;
     uint8_t *buf = malloc(cap);
-    while (buf) {
-        size_t got = fread(buf + len, 1, cap - len, f);
-        len += got;
+    mmm_status_t st = buf ? MMM_OK : MMM_E_NOMEM;
+    while (st == MMM_OK) {
+        len += fread(buf + len, 1, cap - len, f);
         if (len < cap)
             break;
-        if (cap >= ((size_t)1 << 31) + MMM_MAP_HEADER_BYTES + 1)
-            break; /* larger than any valid map: parse refuses it */
+        if (len > max_len) {
+            seterr(err, errlen, "%s: longer than %zu bytes", path, max_len);
+            st = MMM_E_DECODE;
+            break;
+        }
         uint8_t *nb = realloc(buf, cap * 2);
         if (!nb) {
-            free(buf);
-            buf = NULL;
+            st = MMM_E_NOMEM;
             break;
         }
         buf = nb;
         cap *= 2;
     }
-    int rerr = ferror(f);
-    fclose(f);
-    if (!buf)
-        return MMM_E_NOMEM;
-    if (rerr) {
-        free(buf);
+    if (st == MMM_OK && ferror(f)) {
         seterr(err, errlen, "%s: read error", path);
-        return MMM_E_IO;
+        st = MMM_E_IO;
     }
+    if (st == MMM_OK && len > max_len) {
+        seterr(err, errlen, "%s: longer than %zu bytes", path, max_len);
+        st = MMM_E_DECODE;
+    }
+    fclose(f);
+    if (st != MMM_OK) {
+        free(buf);
+        return st;
+    }
+    *out = buf;
+    *out_len = len;
+    return MMM_OK;
+}
+
+mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char *err, size_t errlen)
+{
+    if (!path || !out)
+        return MMM_E_INVAL;
+    *out = NULL;
+    uint8_t *buf = NULL;
+    size_t len = 0;
+    /* larger than any valid map (the header caps the payload at 2^31 bytes) */
+    mmm_status_t st = mmm_file_read_all(path, ((size_t)1 << 31) + MMM_MAP_HEADER_BYTES, &buf,
+                                        &len, err, errlen);
+    if (st != MMM_OK)
+        return st;
     char why[400];
-    mmm_status_t st = mmm_map_parse(buf, len, out, why, sizeof why);
+    st = mmm_map_parse(buf, len, out, why, sizeof why);
     free(buf);
     if (st != MMM_OK)
         seterr(err, errlen, "%s: %s", path, why);

@@ -82,6 +82,17 @@ MMM_NODISCARD mmm_status_t mmm_map_read(const char *path, mmm_map_t **out, char 
 MMM_NODISCARD mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out,
                                          char *err, size_t errlen);
 
+/** Read a whole file into a heap buffer (for the file codecs: map, vocabulary, caches).
+ *  @param[in]  path     file; borrowed
+ *  @param[in]  max_len  refuse files longer than this many bytes
+ *  @param[out] out      malloc'ed bytes (free() them); NULL on failure
+ *  @param[out] out_len  bytes read
+ *  @param[out] err      message naming the file (may be NULL)
+ *  @return MMM_OK, MMM_E_IO (cannot open or read), MMM_E_DECODE (longer than max_len),
+ *          MMM_E_NOMEM. Allocates: the returned buffer. */
+MMM_NODISCARD mmm_status_t mmm_file_read_all(const char *path, size_t max_len, uint8_t **out,
+                                             size_t *out_len, char *err, size_t errlen);
+
 /** Release a map from mmm_map_read (NULL is fine). */
 void mmm_map_free(mmm_map_t *map);
 

@@ -5,12 +5,14 @@
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
 #include "mmm_crc32.h"
+#include "mmm_map.h"
 #include "mmm_rng.h"
 #include "mmm_vpc_internal.h"
 
@@ -628,38 +630,13 @@ mmm_status_t mmm_vocab_read(const char *path, mmm_vocab_t **out, char *err, size
     if (!path || !out)
         return MMM_E_INVAL;
     *out = NULL;
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        verr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
-        return MMM_E_IO;
-    }
-    size_t cap = 1 << 16, len = 0;
-    uint8_t *buf = malloc(cap);
-    while (buf) {
-        size_t got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (len < cap)
-            break;
-        uint8_t *nb = realloc(buf, cap * 2);
-        if (!nb) {
-            free(buf);
-            buf = NULL;
-            break;
-        }
-        buf = nb;
-        cap *= 2;
-    }
-    int rerr = ferror(f);
-    fclose(f);
-    if (!buf)
-        return MMM_E_NOMEM;
-    if (rerr) {
-        free(buf);
-        verr(err, errlen, "%s: read error", path);
-        return MMM_E_IO;
-    }
+    uint8_t *buf = NULL;
+    size_t len = 0;
+    mmm_status_t st = mmm_file_read_all(path, SIZE_MAX, &buf, &len, err, errlen);
+    if (st != MMM_OK)
+        return st;
     char why[400];
-    mmm_status_t st = vocab_parse(buf, len, out, why, sizeof why);
+    st = vocab_parse(buf, len, out, why, sizeof why);
     free(buf);
     if (st != MMM_OK)
         verr(err, errlen, "%s: %s", path, why);
