@@ -24,6 +24,10 @@ void mmm_klt_config_default(mmm_klt_config_t *cfg, uint32_t max_width_px, uint32
     cfg->lk_eps_px = 0.01f;
     cfg->lk_min_eig = 1e-4f;
     cfg->fb_max_px = 1.0f;
+    cfg->adaptive_levels = 1;
+    cfg->min_levels = 1;
+    cfg->level_margin = 2.0f;
+    cfg->retry_ratio = 1.25f;
 }
 
 static int klt_config_ok(const mmm_klt_config_t *c)
@@ -34,7 +38,9 @@ static int klt_config_ok(const mmm_klt_config_t *c)
            c->quality < 1.0f && c->min_distance_px >= 0.0f && c->block_px >= 3 &&
            c->refill_min_free >= 1 && c->refill_min_free <= c->max_tracks && c->win_px >= 5 &&
            c->win_px % 2 == 1 && c->levels <= 8 && c->lk_max_iters > 0 && c->lk_eps_px > 0.0f &&
-           c->lk_min_eig >= 0.0f && c->fb_max_px > 0.0f && isfinite(c->fb_max_px);
+           c->lk_min_eig >= 0.0f && c->fb_max_px > 0.0f && isfinite(c->fb_max_px) &&
+           c->adaptive_levels <= 1 && c->min_levels <= c->levels && c->level_margin > 0.0f &&
+           isfinite(c->level_margin) && c->retry_ratio >= 0.0f && isfinite(c->retry_ratio);
 }
 
 size_t mmm_klt_mem_size(const mmm_klt_config_t *cfg)
@@ -45,7 +51,10 @@ size_t mmm_klt_mem_size(const mmm_klt_config_t *cfg)
     return mmm_arena_need(n * sizeof(uint64_t)) + 2 * mmm_arena_need(n * sizeof(float)) +
            3 * mmm_arena_need(n * sizeof(uint32_t)) + 2 * mmm_arena_need(2 * n * sizeof(float)) +
            mmm_arena_need(n * sizeof(float)) + mmm_arena_need(n) +
-           mmm_arena_need(2 * (size_t)cfg->max_corners * sizeof(float));
+           mmm_arena_need(2 * (size_t)cfg->max_corners * sizeof(float)) +
+           /* adaptive depth: retry and motion scratch */
+           mmm_arena_need(n * sizeof(uint32_t)) + 2 * mmm_arena_need(2 * n * sizeof(float)) +
+           2 * mmm_arena_need(n * sizeof(float)) + mmm_arena_need(n);
 }
 
 static void klt_clear_slots(mmm_klt_t *k)
@@ -82,9 +91,17 @@ mmm_status_t mmm_klt_init(mmm_klt_t *k, const mmm_klt_config_t *cfg, void *mem, 
     k->fb = mmm_arena_alloc(&a, n * sizeof(float));
     k->ok = mmm_arena_alloc(&a, n);
     k->cxy = mmm_arena_alloc(&a, 2 * (size_t)cfg->max_corners * sizeof(float));
+    k->ridx = mmm_arena_alloc(&a, n * sizeof(uint32_t));
+    k->rpxy = mmm_arena_alloc(&a, 2 * n * sizeof(float));
+    k->rnxy = mmm_arena_alloc(&a, 2 * n * sizeof(float));
+    k->rfb = mmm_arena_alloc(&a, n * sizeof(float));
+    k->mot = mmm_arena_alloc(&a, n * sizeof(float));
+    k->rok = mmm_arena_alloc(&a, n);
     if (!k->id || !k->x_px || !k->y_px || !k->age || !k->free_list || !k->gather || !k->pxy ||
-        !k->nxy || !k->fb || !k->ok || !k->cxy)
+        !k->nxy || !k->fb || !k->ok || !k->cxy || !k->ridx || !k->rpxy || !k->rnxy || !k->rfb ||
+        !k->mot || !k->rok)
         return MMM_E_NOMEM;
+    k->motion_px = INFINITY;
     mmm_cv_klt_params_t p = {
         .max_width_px = cfg->max_width_px,
         .max_height_px = cfg->max_height_px,
@@ -123,6 +140,72 @@ void mmm_klt_reset(mmm_klt_t *k)
     klt_clear_slots(k);
     mmm_cv_klt_reset(k->cv);
     k->width_px = k->height_px = 0;
+    k->motion_px = INFINITY;
+    k->fail_share = 0.0f;
+}
+
+/* The k-th smallest of a[0..n-1] (0-based, k < n); reorders a. Hoare quickselect. */
+static float klt_select(float *a, uint32_t n, uint32_t k)
+{
+    uint32_t lo = 0, hi = n - 1;
+    while (lo < hi) {
+        float pivot = a[lo + (hi - lo) / 2];
+        uint32_t i = lo, j = hi;
+        while (i <= j) {
+            while (a[i] < pivot)
+                i++;
+            while (a[j] > pivot)
+                j--;
+            if (i <= j) {
+                float t = a[i];
+                a[i] = a[j];
+                a[j] = t;
+                i++;
+                if (j == 0)
+                    break;
+                j--;
+            }
+        }
+        if (k <= j)
+            hi = j;
+        else if (k >= i)
+            lo = i;
+        else
+            return a[k];
+    }
+    return a[k];
+}
+
+/* Points of the last track call that failed (LK status or forward-backward error) tracked
+ * again at full depth; their results replace the shallow ones. */
+static mmm_status_t klt_retry_full(mmm_klt_t *k, uint32_t n)
+{
+    uint32_t m = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        if (k->ok[i] && k->fb[i] <= k->cfg.fb_max_px)
+            continue;
+        k->ridx[m] = i;
+        k->rpxy[2 * m] = k->pxy[2 * i];
+        k->rpxy[2 * m + 1] = k->pxy[2 * i + 1];
+        m++;
+    }
+    if (m == 0 || (float)m <= k->cfg.retry_ratio * k->fail_share * (float)n + 8.0f)
+        return MMM_OK;
+    mmm_status_t st =
+        mmm_cv_klt_track(k->cv, k->cfg.levels, k->rpxy, m, k->rnxy, k->rfb, k->rok);
+    if (st != MMM_OK)
+        return st;
+    k->stats.retried += m;
+    for (uint32_t j = 0; j < m; j++) {
+        uint32_t i = k->ridx[j];
+        k->nxy[2 * i] = k->rnxy[2 * j];
+        k->nxy[2 * i + 1] = k->rnxy[2 * j + 1];
+        k->fb[i] = k->rfb[j];
+        k->ok[i] = k->rok[j];
+        if (k->rok[j] && k->rfb[j] <= k->cfg.fb_max_px)
+            k->stats.rescued++;
+    }
+    return MMM_OK;
 }
 
 static mmm_status_t klt_track_live(mmm_klt_t *k)
@@ -139,10 +222,23 @@ static mmm_status_t klt_track_live(mmm_klt_t *k)
     assert(n == k->nlive);
     if (n == 0)
         return MMM_OK;
-    mmm_status_t st = mmm_cv_klt_track(k->cv, k->pxy, n, k->nxy, k->fb, k->ok);
+    const uint32_t full = k->cfg.levels;
+    const uint32_t lv =
+        k->cfg.adaptive_levels ? mmm_cv_klt_levels_for(k->cfg.win_px, full, k->cfg.min_levels,
+                                                       k->cfg.level_margin, k->motion_px)
+                               : full;
+    mmm_status_t st = mmm_cv_klt_track(k->cv, lv, k->pxy, n, k->nxy, k->fb, k->ok);
     if (st != MMM_OK)
         return st;
+    k->stats.tracked_frames++;
+    k->stats.levels_sum += lv;
+    if (lv < full) {
+        st = klt_retry_full(k, n);
+        if (st != MMM_OK)
+            return st;
+    }
     const float maxx = (float)k->width_px - 1.0f, maxy = (float)k->height_px - 1.0f;
+    uint32_t nmot = 0;
     for (uint32_t i = 0; i < n; i++) {
         uint32_t s = k->gather[i];
         float x = k->nxy[2 * i], y = k->nxy[2 * i + 1];
@@ -156,11 +252,15 @@ static mmm_status_t klt_track_live(mmm_klt_t *k)
             k->stats.died_fb++;
             klt_kill(k, s);
         } else {
+            float dx = x - k->x_px[s], dy = y - k->y_px[s];
+            k->mot[nmot++] = sqrtf(dx * dx + dy * dy);
             k->x_px[s] = x;
             k->y_px[s] = y;
             k->age[s]++;
         }
     }
+    k->fail_share = (float)(n - nmot) / (float)n;
+    k->motion_px = nmot >= 8 ? klt_select(k->mot, nmot, (nmot * 9u) / 10u) : INFINITY;
     return MMM_OK;
 }
 

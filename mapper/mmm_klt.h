@@ -7,6 +7,15 @@
  * points (mask), take free slots. Every new track gets a fresh 64-bit id; ids never repeat
  * during the object's life (also across mmm_klt_reset).
  *
+ * Motion-adaptive depth (adaptive_levels): per-point LK work grows with the number of pyramid
+ * levels, and a slow camera needs few of them. Each frame is tracked with the fewest levels
+ * whose reach covers level_margin x the previous frame's 90th-percentile displacement (all
+ * levels on the first frame, after a reset, or when fewer than 8 tracks survived). When more
+ * points fail at that depth (LK status or forward-backward error) than the previous frame's
+ * failure share predicts (retry_ratio), the failed ones are tracked again at full depth, so a
+ * sudden fast motion costs one retry instead of the tracks, while a stream whose tracks die
+ * often anyway (large viewpoint steps) is not charged a retry every frame.
+ *
  * Call sequence: mmm_klt_mem_size -> mmm_klt_init -> mmm_klt_step ... [mmm_klt_reset] ->
  * mmm_klt_fini.
  * Thread-safety: one object per thread.
@@ -43,6 +52,13 @@ typedef struct mmm_klt_config {
     float lk_eps_px;           /**< LK convergence, px */
     float lk_min_eig;          /**< LK minimum eigenvalue */
     float fb_max_px;           /**< forward-backward error above which a track dies, px */
+    uint32_t adaptive_levels;  /**< 1: pyramid depth from the last frame's motion (below) */
+    uint32_t min_levels;       /**< adaptive: fewest levels used (<= levels) */
+    float level_margin;        /**< adaptive: LK reach must be >= margin x the last frame's
+                                    90th-percentile track displacement (> 0) */
+    float retry_ratio;         /**< adaptive: the failed points are tracked again at full depth
+                                    when there are more than retry_ratio x the previous frame's
+                                    final failure share x n + 8 of them (>= 0) */
 } mmm_klt_config_t;
 
 /** Cumulative counters (since init or the last reset of the counters). */
@@ -53,6 +69,11 @@ typedef struct mmm_klt_stats {
     uint64_t died_border; /**< lost: point left the image */
     uint64_t died_reset;  /**< ended by mmm_klt_reset (size change, stream restart) */
     uint64_t refills;     /**< corner detections run */
+    uint64_t tracked_frames; /**< frames on which tracking ran */
+    uint64_t levels_sum;  /**< pyramid levels used, summed over tracked frames */
+    uint64_t retried;     /**< points that failed at a shallow depth and were tracked again at
+                               full depth (adaptive) */
+    uint64_t rescued;     /**< of those, points the full-depth pass kept */
 } mmm_klt_stats_t;
 
 /** The tracker. Fields are private to mmm_klt.c (public for embedding only). */
@@ -75,6 +96,14 @@ typedef struct mmm_klt {
     float *fb;             /**< [max_tracks] scratch: forward-backward error */
     uint8_t *ok;           /**< [max_tracks] scratch: LK status */
     float *cxy;            /**< [2*max_corners] scratch: new corners */
+    uint32_t *ridx;        /**< [max_tracks] scratch: index of each retried point */
+    float *rpxy;           /**< [2*max_tracks] scratch: retried points, previous frame */
+    float *rnxy;           /**< [2*max_tracks] scratch: retried points, current frame */
+    float *rfb;            /**< [max_tracks] scratch: retried points' forward-backward error */
+    uint8_t *rok;          /**< [max_tracks] scratch: retried points' LK status */
+    float *mot;            /**< [max_tracks] scratch: displacement of each surviving track */
+    float motion_px;       /**< last frame's 90th-percentile displacement (inf: unknown) */
+    float fail_share;      /**< last frame's final share of tracked points lost (0..1) */
     mmm_klt_stats_t stats; /**< counters */
 } mmm_klt_t;
 

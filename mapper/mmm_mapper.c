@@ -180,6 +180,10 @@ mmm_status_t mmm_mapper_config_set(mmm_mapper_config_t *c, const char *key, cons
     FLT("klt_eps_px", c->klt.lk_eps_px);
     FLT("klt_min_eig", c->klt.lk_min_eig);
     FLT("klt_fb_max_px", c->klt.fb_max_px);
+    U32("klt_adaptive_levels", c->klt.adaptive_levels);
+    U32("klt_min_levels", c->klt.min_levels);
+    FLT("klt_level_margin", c->klt.level_margin);
+    FLT("klt_retry_ratio", c->klt.retry_ratio);
     U32("yolo_input_px", c->box.input_px);
     FLT("yolo_obj_thresh", c->box.obj_thresh);
     FLT("yolo_nms_iou", c->box.nms_iou);

@@ -67,7 +67,8 @@ typedef struct mmm_mapper_config {
     int64_t pose_max_gap_us;    /**< [pose_max_gap_us] hold the nearest pose this long (0.5 s) */
     mmm_klt_config_t klt;       /**< [max_tracks klt_max_corners klt_quality klt_min_distance_px
                                      klt_block_px klt_refill_min_free klt_win_px klt_levels
-                                     klt_max_iters klt_eps_px klt_min_eig klt_fb_max_px] */
+                                     klt_max_iters klt_eps_px klt_min_eig klt_fb_max_px
+                                     klt_adaptive_levels klt_min_levels klt_level_margin klt_retry_ratio] */
     mmm_box_config_t box;       /**< [detector yolo_input_px yolo_obj_thresh yolo_nms_iou
                                      yolo_every_k yolo_max_candidates max_boxes boxes_ring_len
                                      box_match_tol_us]; paths from model_dir */

@@ -79,6 +79,17 @@ static void test_klt_rejects_invalid_config(void **state)
     bad = c;
     bad.levels = 9;
     assert_int_equal(mmm_klt_mem_size(&bad), 0);
+    bad = c;
+    bad.min_levels = c.levels + 1;
+    assert_int_equal(mmm_klt_mem_size(&bad), 0);
+    bad = c;
+    bad.level_margin = 0.0f;
+    assert_int_equal(mmm_klt_mem_size(&bad), 0);
+    bad = c;
+    bad.retry_ratio = NAN;
+    assert_int_equal(mmm_klt_mem_size(&bad), 0);
+    bad = c;
+    bad.levels = 9;
     mmm_klt_t k;
     char small[64];
     assert_int_equal(mmm_klt_init(&k, &bad, small, sizeof small), MMM_E_INVAL);
@@ -131,6 +142,8 @@ static double survival_at_shift(uint32_t levels, uint32_t shift)
     mmm_klt_config_t c;
     mmm_klt_config_default(&c, W, H);
     c.levels = levels;
+    c.adaptive_levels = 0; /* the fixed depth under test */
+    c.min_levels = 0;
     void *st;
     setup_cfg(&st, &c);
     fx_t *f = st;
@@ -158,6 +171,71 @@ static void test_klt_pyramid_handles_33px_motion(void **state)
     assert_true(deep > 0.6);
     assert_true(flat < deep - 0.3);
     assert_true(deep_small > 0.85);
+}
+
+static void test_klt_levels_for_covers_motion(void **state)
+{
+    (void)state;
+    /* win 21: half 10 px; reach(L) = 10 (2^(L+1) - 1) = 10, 30, 70, 150, 310 px */
+    assert_int_equal(mmm_cv_klt_levels_for(21, 4, 1, 2.0f, 2.0f), 1);   /* 4 <= 30 */
+    assert_int_equal(mmm_cv_klt_levels_for(21, 4, 0, 2.0f, 2.0f), 0);   /* 4 <= 10 */
+    assert_int_equal(mmm_cv_klt_levels_for(21, 4, 1, 2.0f, 33.0f), 2);  /* 66 <= 70 */
+    assert_int_equal(mmm_cv_klt_levels_for(21, 4, 1, 2.0f, 36.0f), 3);  /* 72 > 70 */
+    assert_int_equal(mmm_cv_klt_levels_for(21, 4, 1, 2.0f, 500.0f), 4); /* none reaches */
+    assert_int_equal(mmm_cv_klt_levels_for(21, 4, 1, 2.0f, INFINITY), 4);
+    assert_int_equal(mmm_cv_klt_levels_for(21, 4, 1, 2.0f, NAN), 4);
+    assert_int_equal(mmm_cv_klt_levels_for(21, 2, 5, 2.0f, 1.0f), 2); /* min clipped to max */
+}
+
+/* Adaptive depth: slow motion runs shallow, and a sudden jump (3 px a frame, then one 33 px
+ * step) is caught by the full-depth retry, so the tracks survive as with the fixed depth. */
+typedef struct jump_run {
+    uint32_t live_after_jump;
+    uint64_t levels_sum, tracked_frames, retried, rescued;
+} jump_run_t;
+
+static jump_run_t run_jump(uint32_t adaptive)
+{
+    mmm_klt_config_t c;
+    mmm_klt_config_default(&c, W, H);
+    c.adaptive_levels = adaptive;
+    void *st;
+    setup_cfg(&st, &c);
+    fx_t *f = st;
+    uint32_t x = 40, y = 40;
+    for (int t = 0; t < 10; t++) {
+        push_at(f, x, y);
+        x += 3;
+        y += 1;
+    }
+    uint32_t before = mmm_klt_track_count(&f->k);
+    uint64_t born = f->k.stats.born;
+    push_at(f, x + 30, y + 11); /* the jump */
+    jump_run_t r;
+    /* tracks that came through the jump (new corners of this frame not counted) */
+    r.live_after_jump = mmm_klt_track_count(&f->k) - (uint32_t)(f->k.stats.born - born);
+    r.levels_sum = f->k.stats.levels_sum;
+    r.tracked_frames = f->k.stats.tracked_frames;
+    r.retried = f->k.stats.retried;
+    r.rescued = f->k.stats.rescued;
+    print_message("adaptive %u: %u live before the jump, %u through it; levels mean %.2f, "
+                  "retried %llu, rescued %llu\n",
+                  adaptive, before, r.live_after_jump,
+                  (double)r.levels_sum / (double)r.tracked_frames,
+                  (unsigned long long)r.retried, (unsigned long long)r.rescued);
+    teardown(&st);
+    return r;
+}
+
+static void test_klt_adaptive_depth_survives_jump(void **state)
+{
+    (void)state;
+    jump_run_t fixed = run_jump(0), ad = run_jump(1);
+    assert_int_equal(fixed.levels_sum, 4 * fixed.tracked_frames);
+    assert_true(ad.levels_sum < 2 * ad.tracked_frames); /* mostly 1 level at 3 px a frame */
+    assert_true(fixed.live_after_jump > 100);
+    assert_true(ad.retried > 0 && ad.rescued > 0);
+    assert_true((double)ad.live_after_jump >= 0.95 * (double)fixed.live_after_jump);
 }
 
 static void test_klt_ids_never_reused(void **state)
@@ -320,6 +398,8 @@ int main(void)
         cmocka_unit_test(test_klt_rejects_invalid_config),
         cmocka_unit_test_setup_teardown(test_klt_tracks_translation, setup, teardown),
         cmocka_unit_test(test_klt_pyramid_handles_33px_motion),
+        cmocka_unit_test(test_klt_levels_for_covers_motion),
+        cmocka_unit_test(test_klt_adaptive_depth_survives_jump),
         cmocka_unit_test_setup_teardown(test_klt_ids_never_reused, setup, teardown),
         cmocka_unit_test(test_klt_full_rejects_extra_corners),
         cmocka_unit_test_setup_teardown(test_klt_reset_returns_to_initial_state, setup, teardown),

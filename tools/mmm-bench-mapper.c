@@ -386,6 +386,8 @@ int main(int argc, char **argv)
         size_t kn = mmm_klt_mem_size(&kc);
         void *kmem = malloc(kn);
         double best_ours = 1e30, best_bare = 1e30, tm = 0, tours = 0;
+        mmm_klt_stats_t kst;
+        memset(&kst, 0, sizeof kst);
         for (int rep = 0; rep < 2; rep++) {
             mmm_klt_t kl;
             if (!kmem || mmm_klt_init(&kl, &kc, kmem, kn) != MMM_OK)
@@ -398,11 +400,13 @@ int main(int argc, char **argv)
             }
             double ours = (cpu_s() - a) * 1e3 / fr.n;
             tours = live / fr.n;
+            kst = *mmm_klt_stats(&kl);
             mmm_klt_fini(&kl);
             double ms = 0;
             a = cpu_s();
             if (mmm_cv_klt_bench_bare(views, fr.n, &p, k->max_tracks, k->refill_min_free,
-                                      k->fb_max_px, &ms, &tm) != MMM_OK)
+                                      k->fb_max_px, k->adaptive_levels, k->min_levels,
+                                      k->level_margin, k->retry_ratio, &ms, &tm) != MMM_OK)
                 return 1;
             double bare_cpu = (cpu_s() - a) * 1e3 / fr.n;
             if (ours < best_ours)
@@ -412,8 +416,13 @@ int main(int argc, char **argv)
         }
         free(kmem);
         printf(",\"klt_vs_bare_opencv\":{\"mmm_klt_cpu_ms\":%.3f,\"mmm_klt_tracks_mean\":%.1f,"
-               "\"bare_cpu_ms\":%.3f,\"bare_tracks_mean\":%.1f,\"overhead\":%.3f}",
-               best_ours, tours, best_bare, tm, best_ours / best_bare - 1.0);
+               "\"bare_cpu_ms\":%.3f,\"bare_tracks_mean\":%.1f,\"overhead\":%.3f,"
+               "\"adaptive_levels\":%u,\"levels_mean\":%.2f,\"retried_per_frame\":%.1f,"
+               "\"rescued_per_frame\":%.1f}",
+               best_ours, tours, best_bare, tm, best_ours / best_bare - 1.0,
+               (unsigned)k->adaptive_levels,
+               kst.tracked_frames ? (double)kst.levels_sum / (double)kst.tracked_frames : 0.0,
+               (double)kst.retried / fr.n, (double)kst.rescued / fr.n);
         free(views);
     }
     if (nrss) {

@@ -739,7 +739,22 @@ int mmm_cv_klt_can_track(const mmm_cv_klt_t *k)
     return k->have[c] && k->have[p] && k->w[c] == k->w[p] && k->h[c] == k->h[p];
 }
 
-mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, const float *prev_xy, uint32_t n,
+uint32_t mmm_cv_klt_levels_for(uint32_t win_px, uint32_t max_levels, uint32_t min_levels,
+                               float margin, float motion_px)
+{
+    if (min_levels > max_levels)
+        min_levels = max_levels;
+    if (!std::isfinite(motion_px) || !std::isfinite(margin))
+        return max_levels;
+    const double need = (double)margin * (double)motion_px;
+    const double half = (double)(win_px / 2);
+    for (uint32_t l = min_levels; l < max_levels; l++)
+        if (half * (double)((2u << l) - 1u) >= need)
+            return l;
+    return max_levels;
+}
+
+mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, uint32_t levels, const float *prev_xy, uint32_t n,
                               float *next_xy, float *fb_px, uint8_t *ok)
 {
     try {
@@ -750,7 +765,7 @@ mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, const float *prev_xy, uint32_t n,
             return MMM_OK;
         const int c = k->cur, pv = 1 - k->cur;
         const cv::Size win((int)k->p.win_px, (int)k->p.win_px);
-        const int maxlvl = (int)k->pyr[c].size() - 1;
+        const int maxlvl = std::min((int)k->pyr[c].size() - 1, (int)levels);
         k->pin.resize(n);
         for (uint32_t i = 0; i < n; i++)
             k->pin[i] = cv::Point2f(prev_xy[2 * i], prev_xy[2 * i + 1]);
@@ -824,8 +839,9 @@ void mmm_cv_set_threads(int n)
 
 mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                                    const mmm_cv_klt_params_t *p, uint32_t max_tracks,
-                                   uint32_t refill_min_free, float fb_max_px, double *out_ms,
-                                   double *out_tracks_mean)
+                                   uint32_t refill_min_free, float fb_max_px, uint32_t adaptive,
+                                   uint32_t min_levels, float level_margin, float retry_ratio,
+                                   double *out_ms, double *out_tracks_mean)
 {
     try {
         if (!frames || !p || !out_ms || !out_tracks_mean || n == 0 || max_tracks == 0)
@@ -835,28 +851,69 @@ mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                                     (int)p->max_iters, (double)p->eps);
         std::vector<cv::Mat> prev, next;
         std::vector<cv::Point2f> pts, fwd, bwd, corners, keep;
-        std::vector<uchar> st, stb;
-        std::vector<float> err, errb;
+        std::vector<cv::Point2f> rpts, rfwd, rbwd;
+        std::vector<uchar> st, stb, rst, rstb;
+        std::vector<float> err, errb, rerr, rerrb, mot;
+        std::vector<size_t> ridx;
         cv::Mat mask;
         double live_sum = 0;
+        float motion = INFINITY, fail_share = 0.0f;
+        const int full = (int)p->levels;
         const int64 t0 = cv::getTickCount();
         for (uint32_t f = 0; f < n; f++) {
             cv::Mat img = wrap(&frames[f]);
             cv::buildOpticalFlowPyramid(img, next, win, (int)p->levels, false);
             if (!prev.empty() && !pts.empty()) {
-                cv::calcOpticalFlowPyrLK(prev, next, pts, fwd, st, err, win, (int)p->levels, crit,
-                                         0, (double)p->min_eig);
-                cv::calcOpticalFlowPyrLK(next, prev, fwd, bwd, stb, errb, win, (int)p->levels,
-                                         crit, 0, (double)p->min_eig);
+                const int lv = adaptive ? (int)mmm_cv_klt_levels_for(p->win_px, p->levels,
+                                                                     min_levels, level_margin,
+                                                                     motion)
+                                        : full;
+                cv::calcOpticalFlowPyrLK(prev, next, pts, fwd, st, err, win, lv, crit, 0,
+                                         (double)p->min_eig);
+                cv::calcOpticalFlowPyrLK(next, prev, fwd, bwd, stb, errb, win, lv, crit, 0,
+                                         (double)p->min_eig);
+                if (lv < full) { // failed points again at full depth
+                    ridx.clear();
+                    rpts.clear();
+                    for (size_t i = 0; i < pts.size(); i++)
+                        if (!st[i] || !stb[i] || cv::norm(bwd[i] - pts[i]) > fb_max_px) {
+                            ridx.push_back(i);
+                            rpts.push_back(pts[i]);
+                        }
+                    if (!rpts.empty() &&
+                        (float)rpts.size() >
+                            retry_ratio * fail_share * (float)pts.size() + 8.0f) {
+                        cv::calcOpticalFlowPyrLK(prev, next, rpts, rfwd, rst, rerr, win, full,
+                                                 crit, 0, (double)p->min_eig);
+                        cv::calcOpticalFlowPyrLK(next, prev, rfwd, rbwd, rstb, rerrb, win, full,
+                                                 crit, 0, (double)p->min_eig);
+                        for (size_t j = 0; j < ridx.size(); j++) {
+                            fwd[ridx[j]] = rfwd[j];
+                            bwd[ridx[j]] = rbwd[j];
+                            st[ridx[j]] = rst[j];
+                            stb[ridx[j]] = rstb[j];
+                        }
+                    }
+                }
                 keep.clear();
+                mot.clear();
                 for (size_t i = 0; i < pts.size(); i++) {
                     const cv::Point2f &q = fwd[i];
                     if (!st[i] || !stb[i] || q.x < 0 || q.y < 0 || q.x > img.cols - 1 ||
                         q.y > img.rows - 1 || cv::norm(bwd[i] - pts[i]) > fb_max_px)
                         continue;
                     keep.push_back(q);
+                    mot.push_back((float)cv::norm(q - pts[i]));
                 }
+                fail_share = (float)(pts.size() - keep.size()) / (float)pts.size();
                 pts.swap(keep);
+                if (mot.size() >= 8) {
+                    size_t k90 = (mot.size() * 9) / 10;
+                    std::nth_element(mot.begin(), mot.begin() + (long)k90, mot.end());
+                    motion = mot[k90];
+                } else {
+                    motion = INFINITY;
+                }
             }
             size_t nfree = max_tracks - pts.size();
             if (nfree >= refill_min_free) {

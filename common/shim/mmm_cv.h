@@ -175,6 +175,8 @@ MMM_NODISCARD mmm_status_t mmm_cv_klt_push(mmm_cv_klt_t *k, const mmm_img_u8_t *
 int mmm_cv_klt_can_track(const mmm_cv_klt_t *k);
 
 /** Track n points from the previous to the current frame (pyramidal LK), then back again.
+ *  @param[in]  levels   pyramid levels above the base to use (clipped to the built ones;
+ *                       fewer levels = less work per point, shorter reach)
  *  @param[in]  prev_xy  2n floats (x, y) in the previous frame, px; borrowed
  *  @param[in]  n        points, <= max_points
  *  @param[out] next_xy  2n floats, the points in the current frame, px
@@ -182,8 +184,15 @@ int mmm_cv_klt_can_track(const mmm_cv_klt_t *k);
  *  @param[out] ok       n bytes, 1 where both LK passes succeeded
  *  @return MMM_OK, MMM_E_INVAL (n > max_points, no frame pair, NULL), MMM_E_BACKEND.
  *  Allocates: never in our code (point vectors reserved at create); OpenCV scratch inside. */
-MMM_NODISCARD mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, const float *prev_xy, uint32_t n,
-                                            float *next_xy, float *fb_px, uint8_t *ok);
+MMM_NODISCARD mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, uint32_t levels,
+                                            const float *prev_xy, uint32_t n, float *next_xy,
+                                            float *fb_px, uint8_t *ok);
+
+/** Pyramid depth for a motion: the fewest levels L in [min_levels, max_levels] whose LK reach,
+ *  (win_px / 2) * (2^(L+1) - 1) px, is at least margin * motion_px (max_levels when none is,
+ *  or when motion_px is not finite). Allocates: never. */
+uint32_t mmm_cv_klt_levels_for(uint32_t win_px, uint32_t max_levels, uint32_t min_levels,
+                               float margin, float motion_px);
 
 /** Shi-Tomasi corners in the current frame, away from the given points (a disc of radius
  *  min_distance_px around each is masked out), strongest first.
@@ -202,18 +211,22 @@ MMM_NODISCARD mmm_status_t mmm_cv_klt_detect(mmm_cv_klt_t *k, const float *avoid
 void mmm_cv_set_threads(int n);
 
 /** Benchmark reference: the mapper's KLT work (pyramid, forward + backward LK, FB check,
- *  border check, masked Shi-Tomasi refill up to max_tracks) done with bare OpenCV calls and
- *  std::vector, no ids or slots, on n gray frames.
+ *  border check, masked Shi-Tomasi refill up to max_tracks, and, when adaptive, the same
+ *  motion-adaptive pyramid depth with a full-depth retry of failed points) done with bare
+ *  OpenCV calls and std::vector, no ids or slots, on n gray frames.
  *  @param[in]  frames       n 1-channel views; borrowed
  *  @param[in]  p            the same params as the mapper's tracker
- *  @param[in]  max_tracks, refill_min_free, fb_max_px   as mmm_klt_config_t
+ *  @param[in]  max_tracks, refill_min_free, fb_max_px, adaptive, min_levels, level_margin,
+ *              retry_ratio  as mmm_klt_config_t
  *  @param[out] out_ms       total wall time, ms
  *  @param[out] out_tracks_mean  live tracks per frame (mean)
  *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: freely (benchmarks only). */
 MMM_NODISCARD mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                                                  const mmm_cv_klt_params_t *p,
                                                  uint32_t max_tracks, uint32_t refill_min_free,
-                                                 float fb_max_px, double *out_ms,
+                                                 float fb_max_px, uint32_t adaptive,
+                                                 uint32_t min_levels, float level_margin,
+                                                 float retry_ratio, double *out_ms,
                                                  double *out_tracks_mean);
 
 /* ---- end klt ------------------------------------------------------------------------- */
