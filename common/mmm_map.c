@@ -61,7 +61,7 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
     if (!m)
         return MMM_E_INVAL;
     if (m->nimages < 0 || m->nclasses < 0 || m->nentries < 0 || m->ninv < 0 || m->ndesc < 0 ||
-        m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0) {
+        m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0 || m->ndesc_image < 0) {
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
@@ -122,6 +122,15 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         seterr(err, errlen, "classes hold %lld descriptors, ndesc is %d", (long long)sum, m->ndesc);
         return MMM_E_DECODE;
     }
+    if (m->ndesc_image != 0 && m->ndesc_image != m->ndesc) {
+        seterr(err, errlen, "%d descriptor images for %d descriptors", m->ndesc_image, m->ndesc);
+        return MMM_E_DECODE;
+    }
+    for (int32_t k = 0; k < m->ndesc_image; k++)
+        if (m->desc_image[k] < 0 || m->desc_image[k] >= m->nimages) {
+            seterr(err, errlen, "descriptor %d: image %d out of range", k, m->desc_image[k]);
+            return MMM_E_DECODE;
+        }
     for (int32_t k = 0; k < m->nproto; k++)
         if (m->proto_class[k] < 0 || m->proto_class[k] >= m->nclasses) {
             seterr(err, errlen, "prototype %d: class %d out of range", k, m->proto_class[k]);
@@ -306,25 +315,39 @@ static int64_t sc_count(scan_t *s)
     return v;
 }
 
-static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off)
+/* Payload offsets of map_t's main count fields, recorded by map_prescan so that an
+ * inconsistency found after the decode can name where the counts lie in the file. */
+typedef struct map_counts_at {
+    size_t nimages, nclasses, nentries, ninv, ndesc, nproto;
+} map_counts_at_t;
+
+static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts_at_t *at)
 {
     scan_t s = {p, len, 0, 1};
     sc_skip(&s, 8 + 8 + 4 + 4 + 4 + 8 + 8); /* fingerprint .. spacing_m */
+    at->nimages = s.off;
     int64_t ni = sc_count(&s);
     sc_skip(&s, (uint64_t)ni * (8 + 8 + 8 + 8 + 4));
+    at->nclasses = s.off;
     int64_t nc = sc_count(&s);
     sc_skip(&s, 4); /* class_bits */
+    at->nentries = s.off;
     int64_t ne = sc_count(&s);
     int64_t pb = sc_count(&s);
     sc_skip(&s, (uint64_t)pb);
     sc_skip(&s, (uint64_t)ne * 8);
     sc_skip(&s, (uint64_t)nc * 8);
+    at->ninv = s.off;
     int64_t ninv = sc_count(&s);
     sc_skip(&s, (uint64_t)ninv * 4);
     sc_skip(&s, (uint64_t)nc * 4);
+    at->ndesc = s.off;
     int64_t nd = sc_count(&s);
     sc_skip(&s, (uint64_t)nd * 32);
+    int64_t ndi = sc_count(&s);
+    sc_skip(&s, (uint64_t)ndi * 4);
     int64_t dim = sc_count(&s);
+    at->nproto = s.off;
     int64_t np = sc_count(&s);
     sc_skip(&s, (uint64_t)np * 4);
     sc_skip(&s, (uint64_t)np * (uint64_t)dim * 4);
@@ -369,8 +392,14 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
         seterr(err, errlen, "offset %d: checksum mismatch (corrupt file)", MMM_MAP_HEADER_BYTES);
         return MMM_E_DECODE;
     }
+    if (n >= 8 && get_be(buf, 8) != (uint64_t)__mmm_msg_map_t_get_hash()) {
+        seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t (foreign LCM type, "
+               "fingerprint %016llx)", MMM_MAP_HEADER_BYTES, (unsigned long long)get_be(buf, 8));
+        return MMM_E_DECODE;
+    }
     size_t bad_off = 0;
-    if (!map_prescan(buf, (size_t)n, &bad_off)) {
+    map_counts_at_t at;
+    if (!map_prescan(buf, (size_t)n, &bad_off, &at)) {
         seterr(err, errlen, "offset %zu: payload is not a well-formed mmm_msg.map_t (a count "
                "exceeds the bytes that follow, or trailing bytes)", MMM_MAP_HEADER_BYTES + bad_off);
         return MMM_E_DECODE;
@@ -390,7 +419,11 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
     char why[256];
     if (mmm_map_check(&map->m, why, sizeof why) != MMM_OK) {
         mmm_map_free(map);
-        seterr(err, errlen, "inconsistent map: %s", why);
+        const size_t h = MMM_MAP_HEADER_BYTES;
+        seterr(err, errlen, "inconsistent map: %s (count fields at offsets: nimages %zu, "
+               "nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu)", why,
+               h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv, h + at.ndesc,
+               h + at.nproto);
         return MMM_E_DECODE;
     }
     if (map->m.format_version != MMM_MAP_FORMAT_VERSION) {

@@ -27,7 +27,7 @@
 extern "C" {
 #endif
 
-#define MMM_MAP_FORMAT_VERSION 1
+#define MMM_MAP_FORMAT_VERSION 2
 #define MMM_MAP_HEADER_BYTES 24
 #define MMM_MAP_DESC_BYTES 32
 

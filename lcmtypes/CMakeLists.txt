@@ -19,3 +19,10 @@ add_library(mmm_msg STATIC ${gen_c})
 target_include_directories(mmm_msg PUBLIC ${gen_dir})
 target_link_libraries(mmm_msg PUBLIC mmm::lcm)
 target_compile_options(mmm_msg PRIVATE -w)
+# lcm-gen's decoders (and lcm_coretypes.h, inlined here) call memcpy(NULL, src, 0) for a
+# zero-length byte array (e.g. map_t.packed_classes of a map without entries: lcm_malloc(0)
+# returns NULL). That is UB by the letter of C11 but harmless in glibc; the code is generated,
+# not ours, so only this check is switched off, and only for these sources.
+if(MMM_SANITIZE OR MMM_FUZZ)
+  target_compile_options(mmm_msg PRIVATE -fno-sanitize=nonnull-attribute)
+endif()

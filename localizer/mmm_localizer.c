@@ -162,7 +162,10 @@ mmm_status_t mmm_localizer_pose(mmm_localizer_t *loc, const mmm_msg_pose_t *pose
     if (!pose)
         return MMM_E_INVAL;
     loc->stats.poses_in++;
-    if (!isfinite(pose->s_m)) {
+    /* only s_m moves the MCL, but a pose with any NaN/inf field is corrupt: ignored whole,
+     * counted (as the mapper's intake does) */
+    if (!isfinite(pose->s_m) || !isfinite(pose->x_m) || !isfinite(pose->y_m) ||
+        !isfinite(pose->yaw_rad)) {
         loc->stats.poses_bad++;
         return MMM_E_INVAL;
     }

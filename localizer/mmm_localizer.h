@@ -62,7 +62,7 @@ typedef struct mmm_localizer_stats {
     uint64_t frames_bad;       /**< undecodable / unsupported pixel format */
     uint64_t frames_oversize;  /**< larger than the configured maximum (rejected) */
     uint64_t poses_in;         /**< _pose calls */
-    uint64_t poses_bad;        /**< NaN / infinite pose (ignored) */
+    uint64_t poses_bad;        /**< pose with a NaN / infinite field (ignored) */
     uint64_t orb_last;         /**< ORB descriptors in the last frame */
     double ms_decode, ms_orb, ms_vpc, ms_mcl; /**< last frame's stage times, ms */
 } mmm_localizer_stats_t;
@@ -114,7 +114,8 @@ void mmm_localizer_reset(mmm_localizer_t *loc);
 
 /** Odometry: moves the hypotheses by pose->s_m minus the previous pose's s_m.
  *  @param[in] pose  borrowed
- *  @return MMM_OK, MMM_E_INVAL (NaN/infinite s_m: ignored, stats.poses_bad++).
+ *  @return MMM_OK, MMM_E_INVAL (NaN/infinite s_m, x_m, y_m or yaw_rad: the whole pose is
+ *          ignored, stats.poses_bad++).
  *  Allocates: never. */
 MMM_NODISCARD mmm_status_t mmm_localizer_pose(mmm_localizer_t *loc, const mmm_msg_pose_t *pose);
 

@@ -2,6 +2,7 @@
 #include "mmm_vpc.h"
 
 #include <assert.h>
+#include <math.h>
 #include <string.h>
 
 #include "mmm_vpc_internal.h"
@@ -20,6 +21,7 @@ mmm_vpc_config_t mmm_vpc_config_default(void)
     c.index_top_k = 0;
     c.index_min_votes = 3;
     c.class_norm_pow = 0.5f;
+    c.src_sigma_m = 2.0f;
     return c;
 }
 
@@ -38,7 +40,8 @@ const char *mmm_vpc_names(void) { return "mmm-bow,index,bow,cnn,mmm-cnn"; }
 static int vpc_cfg_ok(const mmm_vpc_config_t *cfg)
 {
     return cfg && cfg->max_query_desc > 0 && cfg->max_hamming <= 256 && cfg->ratio > 0 &&
-           cfg->ratio <= 1.0f && cfg->class_norm_pow >= 0 && cfg->class_norm_pow <= 2;
+           cfg->ratio <= 1.0f && cfg->class_norm_pow >= 0 && cfg->class_norm_pow <= 2 &&
+           cfg->src_sigma_m >= 0 && isfinite(cfg->src_sigma_m);
 }
 
 size_t mmm_vpc_mem_size(const mmm_vpc_ops_t *ops, const mmm_map_t *map,

@@ -55,6 +55,10 @@ typedef struct mmm_vpc_config {
     uint32_t index_min_votes; /**< index: a class is predicted with at least this many votes */
     float class_norm_pow;     /**< mmm-bow/index: class score = votes / ndesc_c^pow (0 = raw
                                    votes; 0.5 damps classes with many descriptors) */
+    float src_sigma_m;        /**< mmm-bow: a matched class descriptor spreads its vote over
+                                   the class's map images with a Gaussian of this sd (m, or the
+                                   map's spacing unit) around the image it was computed in,
+                                   where the map records it; 0 = evenly over the class's images */
     const mmm_vocab_t *vocab; /**< bow: vocabulary + database for this map; kept */
     const void *extra;        /**< plug-in data (other classifiers); kept */
 } mmm_vpc_config_t;

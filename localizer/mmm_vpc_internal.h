@@ -32,6 +32,8 @@ typedef struct mmm_vpc_votes {
     uint32_t *desc_class;/**< ndesc */
     float *votes;        /**< nclasses: raw votes */
     float *norm;         /**< nclasses: 1 / ndesc_c^class_norm_pow */
+    uint32_t *match;     /**< max_query_desc: class descriptor each accepted match hit */
+    uint32_t nmatch;     /**< accepted matches of the last compute */
 } mmm_vpc_votes_t;
 
 size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg);

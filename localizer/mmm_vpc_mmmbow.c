@@ -8,10 +8,10 @@
 
 size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {
-    (void)cfg;
     size_t nd = (size_t)map->m.ndesc, nc = (size_t)map->m.nclasses;
     return mmm_arena_need(nd * MMM_VPC_DESC_BYTES + 1) + mmm_arena_need(nd * 4 + 4) +
-           2 * mmm_arena_need(nc * sizeof(float) + 4);
+           2 * mmm_arena_need(nc * sizeof(float) + 4) +
+           mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t));
 }
 
 mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
@@ -26,7 +26,8 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
     vt->desc_class = mmm_arena_alloc(a, (size_t)vt->ndesc * 4 + 4);
     vt->votes = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
     vt->norm = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
-    if (!vt->desc || !vt->desc_class || !vt->votes || !vt->norm)
+    vt->match = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(uint32_t));
+    if (!vt->desc || !vt->desc_class || !vt->votes || !vt->norm || !vt->match)
         return MMM_E_NOMEM;
     for (uint32_t c = 0; c < vt->nclasses; c++) {
         uint32_t n = map->desc_begin[c + 1] - map->desc_begin[c];
@@ -43,10 +44,12 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
 void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
 {
     memset(vt->votes, 0, (size_t)vt->nclasses * sizeof(float));
+    vt->nmatch = 0;
     const uint32_t none = 1000;
-    for (uint32_t i = 0; i < q->norb; i++) {
+    const uint32_t nq = q->norb < vt->cfg.max_query_desc ? q->norb : vt->cfg.max_query_desc;
+    for (uint32_t i = 0; i < nq; i++) {
         const uint8_t *qd = q->orb_desc + (size_t)i * MMM_VPC_DESC_BYTES;
-        uint32_t d1 = none, d2 = none, c1 = UINT32_MAX;
+        uint32_t d1 = none, d2 = none, c1 = UINT32_MAX, best = 0;
         /* d1: best distance (class c1); d2: best distance of any class other than c1 */
         for (uint32_t d = 0; d < vt->ndesc; d++) {
             uint32_t h = mmm_vpc_hamming(qd, vt->desc + (size_t)d * MMM_VPC_DESC_BYTES);
@@ -58,6 +61,7 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
                     d2 = d1;
                 d1 = h;
                 c1 = c;
+                best = d;
             } else if (c != c1 && h < d2) {
                 d2 = h;
             }
@@ -67,6 +71,7 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
         if (d2 != none && (float)d1 >= vt->cfg.ratio * (float)d2)
             continue;
         vt->votes[c1] += 1.0f;
+        vt->match[vt->nmatch++] = best;
     }
 }
 
@@ -100,6 +105,29 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
     const mmm_map_t *map = s->vt.map;
     mmm_vpc_votes_compute(&s->vt, q);
     memset(image_scores, 0, (size_t)map->m.nimages * sizeof(float));
+    const mmm_msg_map_t *m = &map->m;
+    const float sigma = s->vt.cfg.src_sigma_m;
+    if (sigma > 0 && m->ndesc_image == m->ndesc && m->ndesc > 0) {
+        /* Each match spreads its class vote over the class's images by their route distance
+         * to the image the matched descriptor came from; the class's total is unchanged. */
+        const double inv2s2 = 1.0 / (2.0 * (double)sigma * (double)sigma);
+        for (uint32_t j = 0; j < s->vt.nmatch; j++) {
+            uint32_t d = s->vt.match[j], c = s->vt.desc_class[d];
+            double s0 = m->image_s_m[m->desc_image[d]], sum = 0;
+            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
+                double ds = m->image_s_m[m->inv_images[k]] - s0;
+                sum += exp(-ds * ds * inv2s2);
+            }
+            if (!(sum > 0))
+                continue;
+            double v = (double)s->vt.norm[c] * (double)(map->inv_begin[c + 1] - map->inv_begin[c]) / sum;
+            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
+                double ds = m->image_s_m[m->inv_images[k]] - s0;
+                image_scores[m->inv_images[k]] += (float)(v * exp(-ds * ds * inv2s2));
+            }
+        }
+        return MMM_OK;
+    }
     for (uint32_t c = 0; c < s->vt.nclasses; c++) {
         float v = s->vt.votes[c] * s->vt.norm[c];
         if (v <= 0)
@@ -114,9 +142,14 @@ static size_t mmmbow_model_bytes(const void *self)
 {
     const vpc_mmmbow_t *s = self;
     const mmm_msg_map_t *m = &s->vt.map->m;
-    /* class descriptors + inverted file + per-class counts */
+    /* class descriptors + inverted file + per-class counts, and where the descriptors'
+     * images are used, one image index per descriptor (ceil(log2 nimages) bits) */
+    size_t img_bits = s->vt.cfg.src_sigma_m > 0 && m->ndesc_image == m->ndesc && m->ndesc > 0
+                          ? mmm_map_packed_bytes((uint32_t)m->ndesc,
+                                                 mmm_map_class_bits((uint32_t)m->nimages))
+                          : 0;
     return (size_t)m->ndesc * MMM_VPC_DESC_BYTES + (size_t)m->ninv * 4 +
-           (size_t)m->nclasses * 8;
+           (size_t)m->nclasses * 8 + img_bits;
 }
 
 const mmm_vpc_ops_t mmm_vpc_ops_mmmbow = {"mmm-bow", 1, mmmbow_mem_size, mmmbow_init,

@@ -15,7 +15,8 @@
 #define MW_EVENT_HEADER_BYTES 28
 
 typedef struct mw_desc {
-    uint8_t *d; /* n * 32 */
+    uint8_t *d;     /* n * 32 */
+    int32_t *img;   /* n: map image of each descriptor */
     uint32_t n, cap;
 } mw_desc_t;
 
@@ -36,6 +37,7 @@ struct mmm_mapwrite {
     int16_t **box_rows;
     uint8_t *desc_store;
     uint8_t **desc_rows;
+    int32_t *desc_img;
     uint32_t *codes;
     mmm_mapwrite_stats_t st;
 };
@@ -56,8 +58,10 @@ void mmm_mapwrite_destroy(mmm_mapwrite_t *w)
     if (!w)
         return;
     if (w->desc)
-        for (uint32_t c = 0; c < w->s->n_classes; c++)
+        for (uint32_t c = 0; c < w->s->n_classes; c++) {
             free(w->desc[c].d);
+            free(w->desc[c].img);
+        }
     free(w->desc);
     mmm_cv_orb_destroy(w->orb);
     free(w->frame_entry);
@@ -77,6 +81,7 @@ void mmm_mapwrite_destroy(mmm_mapwrite_t *w)
     free(w->box_store);
     free(w->box_rows);
     free(w->desc_store);
+    free(w->desc_img);
     free(w->desc_rows);
     free(w->codes);
     free(w);
@@ -178,9 +183,15 @@ mmm_status_t mmm_mapwrite_add_image(mmm_mapwrite_t *w, uint32_t frame, const mmm
             if (!p)
                 return MMM_E_NOMEM;
             D->d = p;
+            int32_t *q = realloc(D->img, (size_t)nc * sizeof *D->img);
+            if (!q)
+                return MMM_E_NOMEM;
+            D->img = q;
             D->cap = nc;
         }
         memcpy(D->d + (size_t)D->n * MMM_MAP_DESC_BYTES, w->tmp, (size_t)got * MMM_MAP_DESC_BYTES);
+        for (uint32_t j = 0; j < got; j++)
+            D->img[D->n + j] = (int32_t)frame;
         D->n += got;
         w->st.boxes_described++;
     }
@@ -306,14 +317,19 @@ mmm_status_t mmm_mapwrite_finish(mmm_mapwrite_t *w, const mmm_msg_map_t **out_ma
     m->ndesc = (int32_t)nd;
     w->desc_store = malloc(((size_t)nd + 1) * MMM_MAP_DESC_BYTES);
     w->desc_rows = malloc(((size_t)nd + 1) * sizeof *w->desc_rows);
-    if (!w->desc_store || !w->desc_rows)
+    w->desc_img = malloc(((size_t)nd + 1) * sizeof *w->desc_img);
+    if (!w->desc_store || !w->desc_rows || !w->desc_img)
         return MMM_E_NOMEM;
     uint32_t at = 0;
     for (uint32_t c = 0; c < C; c++) {
         memcpy(w->desc_store + (size_t)at * MMM_MAP_DESC_BYTES, w->desc[c].d ? w->desc[c].d : w->desc_store,
                (size_t)w->desc[c].n * MMM_MAP_DESC_BYTES);
+        for (uint32_t j = 0; j < w->desc[c].n; j++)
+            w->desc_img[at + j] = w->desc[c].img[j];
         at += w->desc[c].n;
     }
+    m->ndesc_image = (int32_t)nd;
+    m->desc_image = w->desc_img;
     for (uint32_t k = 0; k < nd; k++)
         w->desc_rows[k] = w->desc_store + (size_t)k * MMM_MAP_DESC_BYTES;
     m->desc = w->desc_rows;

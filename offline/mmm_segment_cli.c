@@ -106,7 +106,8 @@ typedef struct seg_opts {
     double q;
     int q_set;
     mmm_seg_config_t seg;
-    int min_traj_set, min_boxes_set, min_frames_set, train_px_set, min_train_set, max_span_set;
+    int min_traj_set, min_boxes_set, min_frames_set, train_px_set, min_train_set, max_span_set,
+        train_only_set, max_ri_set;
     mmm_mapwrite_config_t mw;
     uint32_t k;
     uint32_t threads;
@@ -141,12 +142,15 @@ static void usage(FILE *f, const char *prog)
             "  --method M          multicut (default), equal or spectral\n"
             "  --bias-quantile Q   c_o = Q-quantile of the edge weights (default 0.8)\n"
             "  --config FILE       key = value lines (min_traj, min_boxes, min_frames, max_span_frames,\n"
-            "                      train_min_box_px, min_train, bias_quantile, orb_per_class,\n"
+            "                      train_only, max_ri, train_min_box_px, min_train,\n"
+            "                      bias_quantile, orb_per_class,\n"
             "                      orb_per_box, orb_features, orb_fast_threshold,\n"
             "                      camera_tol_us, spacing_m, k_baseline, threads, seed);\n"
             "                      flags override it\n"
             "  --min-traj/--min-boxes/--min-frames N   class thresholds (default 5/2/2)\n"
             "  --max-span-frames N a class may span at most N map images (0 = no limit)\n"
+            "  --train-only        a class is held only where its box has training size\n"
+            "  --max-ri R          keep the strongest classes while R_i <= R (0..1; 0 = all)\n"
             "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
             "  --min-train N       a class also needs N training-size boxes (default 0)\n"
             "  --k N               clusters of the baselines (default: the multicut's C)\n"
@@ -212,6 +216,16 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
             return -1;
         if (!o->max_span_set)
             o->seg.max_span_frames = u;
+    } else if (!strcmp(key, "train_only")) {
+        if (parse_u32(val, &u) || u > 1)
+            return -1;
+        if (!o->train_only_set)
+            o->seg.train_only = u;
+    } else if (!strcmp(key, "max_ri")) {
+        if (parse_double(val, &d) || d < 0 || d > 1)
+            return -1;
+        if (!o->max_ri_set)
+            o->seg.max_ri = d;
     } else if (!strcmp(key, "train_min_box_px")) {
         if (parse_u32(val, &u))
             return -1;
@@ -317,7 +331,7 @@ static int config_load(seg_opts_t *o, const char *path, seg_ui_t *ui)
 
 enum {
     OPT_EDGES = 256, OPT_CAMERA, OPT_REPORT, OPT_METHOD, OPT_Q, OPT_CONFIG, OPT_MIN_TRAJ,
-    OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_MAX_SPAN, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
+    OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_MAX_SPAN, OPT_TRAIN_ONLY, OPT_MAX_RI, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
     OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION
 };
 
@@ -349,6 +363,8 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"min-boxes", required_argument, 0, OPT_MIN_BOXES},
         {"min-frames", required_argument, 0, OPT_MIN_FRAMES},
         {"max-span-frames", required_argument, 0, OPT_MAX_SPAN},
+        {"train-only", no_argument, 0, OPT_TRAIN_ONLY},
+        {"max-ri", required_argument, 0, OPT_MAX_RI},
         {"train-min-px", required_argument, 0, OPT_TRAIN_PX},
         {"min-train", required_argument, 0, OPT_MIN_TRAIN},
         {"edges-channel", required_argument, 0, OPT_EDGES_CH},
@@ -417,6 +433,16 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
                 return usage_error(ui, "--max-span-frames: expected a count, got '%s'", optarg);
             o->seg.max_span_frames = u;
             o->max_span_set = 1;
+            break;
+        case OPT_TRAIN_ONLY:
+            o->seg.train_only = 1;
+            o->train_only_set = 1;
+            break;
+        case OPT_MAX_RI:
+            if (parse_double(optarg, &d) || d < 0 || d > 1)
+                return usage_error(ui, "--max-ri: expected a share in [0, 1], got '%s'", optarg);
+            o->seg.max_ri = d;
+            o->max_ri_set = 1;
             break;
         case OPT_TRAIN_PX:
             if (parse_u32(optarg, &u))

@@ -12,11 +12,14 @@ void mmm_seg_config_default(mmm_seg_config_t *c)
     c->train_min_box_px = MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT;
     c->min_train = 0;
     c->max_span_frames = 0;
+    c->train_only = 0;
+    c->max_ri = 0.0;
 }
 
 mmm_status_t mmm_seg_config_check(const mmm_seg_config_t *c)
 {
-    if (!c || c->min_traj == 0 || c->min_frames == 0)
+    if (!c || c->min_traj == 0 || c->min_frames == 0 || c->train_only > 1 ||
+        !(c->max_ri >= 0.0 && c->max_ri <= 1.0))
         return MMM_E_INVAL;
     return MMM_OK;
 }
@@ -69,8 +72,116 @@ static int cmp_entry(const void *a, const void *b)
 
 typedef struct seg_lab {
     uint32_t n_traj, n_boxes, n_frames, n_train, first_frame, last_frame;
+    uint32_t first_train, last_train;
     int32_t cls;
 } seg_lab_t;
+
+/* Images that hold label l under the config (all its images, or its training-size ones). */
+static uint32_t lab_held(const seg_lab_t *q, const mmm_seg_config_t *cfg)
+{
+    return cfg->train_only ? q->n_train : q->n_frames;
+}
+
+static uint32_t lab_span(const seg_lab_t *q, const mmm_seg_config_t *cfg)
+{
+    if (cfg->train_only)
+        return q->n_train ? q->last_train - q->first_train + 1 : 0;
+    return q->last_frame - q->first_frame + 1;
+}
+
+typedef struct seg_rank {
+    double strength;
+    uint32_t held, lab;
+} seg_rank_t;
+
+static int cmp_rank(const void *a, const void *b)
+{
+    const seg_rank_t *p = a, *q = b;
+    if (p->strength != q->strength)
+        return p->strength > q->strength ? -1 : 1;
+    if (p->held != q->held)
+        return p->held < q->held ? -1 : 1;
+    return p->lab < q->lab ? -1 : p->lab > q->lab;
+}
+
+/* Keep the strongest of the C candidates in order[] within the R_i budget; compacts order[]
+ * and returns the new count, or UINT32_MAX when out of memory. pts are grouped by (frame,
+ * label). */
+static uint32_t seg_budget(const seg_pt_t *pts, uint32_t npts, const seg_lab_t *L, uint32_t nl,
+                           uint32_t n_frames, const mmm_seg_config_t *cfg, uint32_t *order,
+                           uint32_t C, int32_t *tmp_cls)
+{
+    uint32_t limit = (uint32_t)floor(cfg->max_ri * (double)n_frames + 1e-9);
+    seg_rank_t *rk = malloc(((size_t)C + 1) * sizeof *rk);
+    uint32_t *beg = calloc((size_t)nl + 2, sizeof *beg);
+    uint32_t *frames = NULL;
+    uint8_t *used = calloc((size_t)n_frames + 1, 1);
+    if (!rk || !beg || !used) {
+        free(rk);
+        free(beg);
+        free(used);
+        return UINT32_MAX;
+    }
+    for (uint32_t l = 0; l < nl; l++)
+        tmp_cls[l] = -1;
+    for (uint32_t c = 0; c < C; c++) {
+        const seg_lab_t *q = &L[order[c]];
+        uint32_t held = lab_held(q, cfg);
+        /* strong: the detector finds the object again in the images that hold it */
+        rk[c].strength = held ? (double)q->n_boxes / (double)held : 0.0;
+        rk[c].held = held;
+        rk[c].lab = order[c];
+        tmp_cls[order[c]] = (int32_t)c;
+        beg[order[c] + 1] = held;
+    }
+    for (uint32_t l = 0; l < nl; l++)
+        beg[l + 1] += beg[l];
+    uint32_t kept = 0;
+    frames = malloc(((size_t)beg[nl] + 1) * sizeof *frames);
+    uint32_t *fill = calloc((size_t)nl + 1, sizeof *fill);
+    if (!frames || !fill) {
+        kept = UINT32_MAX;
+        goto out;
+    }
+    for (uint32_t i = 0; i < npts;) {
+        uint32_t j = i, l = pts[i].lab;
+        float x0 = pts[i].x, x1 = pts[i].x, y0 = pts[i].y, y1 = pts[i].y;
+        while (j < npts && pts[j].frame == pts[i].frame && pts[j].lab == l) {
+            x0 = fminf(x0, pts[j].x);
+            x1 = fmaxf(x1, pts[j].x);
+            y0 = fminf(y0, pts[j].y);
+            y1 = fmaxf(y1, pts[j].y);
+            j++;
+        }
+        int train = x1 - x0 >= (float)cfg->train_min_box_px &&
+                    y1 - y0 >= (float)cfg->train_min_box_px;
+        if (tmp_cls[l] >= 0 && (train || !cfg->train_only) && fill[l] < beg[l + 1] - beg[l])
+            frames[beg[l] + fill[l]++] = pts[i].frame;
+        i = j;
+    }
+    qsort(rk, C, sizeof *rk, cmp_rank);
+    uint32_t nused = 0;
+    for (uint32_t r = 0; r < C; r++) {
+        uint32_t l = rk[r].lab, add = 0;
+        for (uint32_t k = beg[l]; k < beg[l] + fill[l]; k++)
+            add += !used[frames[k]];
+        if (nused + add > limit)
+            continue;
+        for (uint32_t k = beg[l]; k < beg[l] + fill[l]; k++)
+            if (!used[frames[k]]) {
+                used[frames[k]] = 1;
+                nused++;
+            }
+        order[kept++] = l;
+    }
+out:
+    free(rk);
+    free(beg);
+    free(used);
+    free(frames);
+    free(fill);
+    return kept;
+}
 
 
 /* Integer pixel range of a box clipped to [0, lim). */
@@ -215,8 +326,12 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
             y0 = fminf(y0, pts[k].y);
             y1 = fmaxf(y1, pts[k].y);
         }
-        if (x1 - x0 >= (float)cfg->train_min_box_px && y1 - y0 >= (float)cfg->train_min_box_px)
+        if (x1 - x0 >= (float)cfg->train_min_box_px && y1 - y0 >= (float)cfg->train_min_box_px) {
+            if (q->n_train == 0)
+                q->first_train = pts[i].frame;
+            q->last_train = pts[i].frame;
             q->n_train++;
+        }
         i = j;
     }
     /* Select and order by first frame, then label. */
@@ -226,10 +341,20 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
     uint32_t C = 0;
     for (uint32_t l = 0; l < nl; l++)
         if (L[l].n_traj >= cfg->min_traj && L[l].n_boxes >= cfg->min_boxes &&
-            L[l].n_frames >= cfg->min_frames && L[l].n_train >= cfg->min_train &&
-            (cfg->max_span_frames == 0 ||
-             L[l].last_frame - L[l].first_frame + 1 <= cfg->max_span_frames))
+            lab_held(&L[l], cfg) >= cfg->min_frames && L[l].n_train >= cfg->min_train &&
+            (cfg->max_span_frames == 0 || lab_span(&L[l], cfg) <= cfg->max_span_frames))
             order[C++] = l;
+    if (cfg->max_ri > 0.0) {
+        /* L[].cls is scratch here (reset below) */
+        int32_t *tmp = malloc(((size_t)nl + 1) * sizeof *tmp);
+        if (!tmp)
+            goto fail;
+        uint32_t kept = seg_budget(pts, g->n_edges, L, nl, g->n_frames, cfg, order, C, tmp);
+        free(tmp);
+        if (kept == UINT32_MAX)
+            goto fail;
+        C = kept;
+    }
     {
         uint64_t *key = malloc(((size_t)C + 1) * sizeof *key);
         if (!key)
@@ -251,9 +376,9 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
         k->label = uniq[order[c]];
         k->n_traj = L[order[c]].n_traj;
         k->n_boxes = L[order[c]].n_boxes;
-        k->n_frames = L[order[c]].n_frames;
-        k->first_frame = L[order[c]].first_frame;
-        k->last_frame = L[order[c]].last_frame;
+        k->n_frames = lab_held(&L[order[c]], cfg);
+        k->first_frame = cfg->train_only ? L[order[c]].first_train : L[order[c]].first_frame;
+        k->last_frame = cfg->train_only ? L[order[c]].last_train : L[order[c]].last_frame;
     }
     for (uint32_t v = 0; v < n; v++)
         s->vertex_class[v] = L[lab[v]].cls;
@@ -264,7 +389,7 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
         while (j < g->n_edges && pts[j].frame == pts[i].frame && pts[j].lab == pts[i].lab)
             j++;
         if (L[pts[i].lab].cls >= 0)
-            ne++;
+            ne++; /* an upper bound with train_only */
         i = j;
     }
     s->entries = calloc((size_t)ne + 1, sizeof *s->entries);
@@ -282,7 +407,9 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
             j++;
         }
         int32_t c = L[pts[i].lab].cls;
-        if (c >= 0) {
+        int train = x1 - x0 >= (float)cfg->train_min_box_px &&
+                    y1 - y0 >= (float)cfg->train_min_box_px;
+        if (c >= 0 && (train || !cfg->train_only)) {
             mmm_seg_entry_t *en = &s->entries[ne++];
             en->frame = pts[i].frame;
             en->cls = (uint32_t)c;

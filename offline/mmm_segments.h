@@ -9,6 +9,8 @@
  * (the points carried by the edges); a box narrower or lower than train_min_box_px does not
  * train (entry.train = 0) but still marks the class as present in the image. With
  * min_train > 0 a class also needs that many training boxes (an appearance model).
+ * With train_only, only training-size boxes mark presence; with max_ri, the strongest classes
+ * are kept within a budget on R_i ("small strong components": a map that needs few images).
  *
  * Figures: C; trajectories per class (mean, sample sd); R_i = share of map images holding any
  * class; R_p = share of map pixels inside class boxes (union per image); class-box pixels per
@@ -45,6 +47,14 @@ typedef struct mmm_seg_config {
                                     landmark and joins the unimportant portion */
     uint32_t train_min_box_px; /**< boxes below this width or height do not train, px */
     uint32_t min_train;        /**< minimum training-size boxes of a class (0 = any) */
+    uint32_t train_only;       /**< 1: a class is held only by the map images where its box has
+                                    training size (a far glimpse is no landmark); min_frames
+                                    and max_span_frames then count those images */
+    double max_ri;             /**< budget on R_i, (0, 1]; 0 = none. The classes that pass the
+                                    thresholds are taken strongest first (boxes per held image,
+                                    then fewer images, then label) while the share of map
+                                    images holding any class stays within the budget; a class
+                                    that would exceed it is skipped */
 } mmm_seg_config_t;
 
 /** One place class. */

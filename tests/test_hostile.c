@@ -214,6 +214,17 @@ static void inj_nan_pose(h_log_t *L, int i, int64_t t)
     h_put(L, t - 15, "POSE", L->buf, n);
 }
 
+/* 10 poses whose s_m is finite but x_m / y_m are NaN or infinite (yaw finite) */
+static void inj_nan_xy_pose(h_log_t *L, int i, int64_t t)
+{
+    if (i % 4)
+        return;
+    const double v[3] = {NAN, INFINITY, -INFINITY};
+    int n = fx_pose(t - 20, i, 0.1 * i, v[i % 3], (i % 8) ? 0.0 : v[(i + 1) % 3], 0.0, L->buf,
+                    sizeof L->buf);
+    h_put(L, t - 20, "POSE", L->buf, n);
+}
+
 static void inj_oversize(h_log_t *L, int i, int64_t t)
 {
     if (i % 10)
@@ -415,9 +426,10 @@ static const h_case_t k_loc_cases[] = {
     {"negative or zero sizes", inj_neg_zero, "bad_messages", 15, -1},
     {"claimed size > data", inj_size_larger, "bad_messages", 10, -1},
     {"interleaved channels", inj_interleaved, "bad_messages", 0, -1},
-    /* the localizer uses only s_m (route distance) of a POSE: the 10 poses with a NaN/inf
-     * s_m are counted; the 10 with NaN x/y/yaw but a finite s_m are used as odometry */
-    {"pose NaN/Inf (s_m)", inj_nan_pose, "poses_bad", 10, -1},
+    /* a POSE with any NaN/inf field is ignored and counted: the 10 with a NaN/inf s_m and
+     * the 10 with NaN/inf x/y/yaw but a finite s_m (only s_m moves the MCL) */
+    {"pose NaN/Inf", inj_nan_pose, "poses_bad", 20, -1},
+    {"pose NaN/Inf x/y, finite s_m", inj_nan_xy_pose, "poses_bad", 10, -1},
 };
 
 static void test_hostile_localize_survives_counts_and_keeps_memory(void **state)

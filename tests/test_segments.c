@@ -185,6 +185,62 @@ static void test_segments_overlapping_boxes_count_pixels_once(void **state)
     mmm_bgraph_destroy(g);
 }
 
+static void test_segments_train_only_keeps_training_size_presence(void **state)
+{
+    (void)state;
+    uint32_t lab[21];
+    mmm_bgraph_t *g = abc_graph(lab);
+    mmm_seg_config_t c;
+    mmm_seg_config_default(&c);
+    c.min_traj = c.min_boxes = c.min_frames = 1; /* before: A, B, C all kept */
+    c.train_only = 1; /* after: B (30 x 15 px) and C (one row of points) hold no image */
+    mmm_segments_t *s = NULL;
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 1);
+    assert_int_equal(s->classes[0].label, OBJ_A);
+    assert_int_equal(s->classes[0].n_frames, 3);
+    assert_int_equal(s->n_entries, 3);
+    for (uint32_t k = 0; k < s->n_entries; k++)
+        assert_int_equal(s->entries[k].train, 1);
+    MMM_ASSERT_NEAR(s->stats.r_i, 0.75, 1e-12);
+    mmm_segments_destroy(s);
+    mmm_bgraph_destroy(g);
+}
+
+static void test_segments_ri_budget_keeps_strongest_within_budget(void **state)
+{
+    (void)state;
+    uint32_t lab[21];
+    mmm_bgraph_t *g = abc_graph(lab);
+    mmm_seg_config_t c;
+    mmm_seg_config_default(&c);
+    c.min_traj = c.min_boxes = c.min_frames = 1;
+    /* A: 3 images, B: 2 (both shared with A), C: 1; one box per held image each, so the
+     * order is C, B, A (fewer images first). */
+    mmm_segments_t *s = NULL;
+    c.max_ri = 0.5; /* 2 of 4 images: C (1); B would make 3; A would make 4 */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 1);
+    assert_int_equal(s->classes[0].label, OBJ_C);
+    MMM_ASSERT_NEAR(s->stats.r_i, 0.25, 1e-12);
+    mmm_segments_destroy(s);
+    c.max_ri = 0.75; /* 3 images: C, then B (3); A adds image 0 -> 4: skipped */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 2);
+    assert_int_equal(s->classes[0].label, OBJ_B); /* route order: B starts in image 1 */
+    assert_int_equal(s->classes[1].label, OBJ_C);
+    MMM_ASSERT_NEAR(s->stats.r_i, 0.75, 1e-12);
+    assert_int_equal(s->vertex_class[0], -1); /* A's trajectories: unimportant portion */
+    mmm_segments_destroy(s);
+    c.max_ri = 1.0; /* everything fits */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 3);
+    mmm_segments_destroy(s);
+    c.max_ri = 1.5;
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_E_INVAL);
+    mmm_bgraph_destroy(g);
+}
+
 static void test_segments_invalid_config_is_rejected(void **state)
 {
     (void)state;
@@ -288,6 +344,8 @@ int main(void)
         cmocka_unit_test(test_segments_default_thresholds_keep_only_the_landmark),
         cmocka_unit_test(test_segments_lower_thresholds_admit_more_classes_in_route_order),
         cmocka_unit_test(test_segments_overlapping_boxes_count_pixels_once),
+        cmocka_unit_test(test_segments_train_only_keeps_training_size_presence),
+        cmocka_unit_test(test_segments_ri_budget_keeps_strongest_within_budget),
         cmocka_unit_test(test_segments_invalid_config_is_rejected),
         cmocka_unit_test(test_segments_baseline_equal_is_a_valid_partition),
         cmocka_unit_test(test_segments_baseline_spectral_separates_two_objects),

@@ -90,6 +90,90 @@ static void check_crops_rank_own_image(st_t *s, const char *name, const mmm_vpc_
     mmm_vpc_fini(&v);
 }
 
+/* One class held by every image, its descriptors computed in images 0..3 (tagged): the
+ * route position of the matched descriptors locates a crop inside the class's span. */
+static void test_vpc_mmmbow_descriptor_image_locates_within_class(void **state)
+{
+    st_t *s = *state;
+    lf_map_t *f = &s->f;
+    mmm_msg_map_t m = f->m; /* the fixture's images, poses and descriptors */
+    static int32_t nent[LF_NIMG], inv[LF_NIMG], nimg[1], ntraj[1] = {10}, ndesc[1];
+    static int16_t boxes[LF_NIMG][4];
+    static int16_t *rows[LF_NIMG];
+    static int32_t dimg[LF_NCLS * LF_MAXD];
+    uint32_t codes[LF_NIMG] = {0};
+    uint8_t packed[8] = {0};
+    for (int i = 0; i < LF_NIMG; i++) {
+        nent[i] = 1;
+        inv[i] = i;
+        memcpy(boxes[i], f->boxes[0], sizeof boxes[i]);
+        rows[i] = boxes[i];
+    }
+    int32_t nd = 0;
+    for (int c = 0; c < LF_NCLS; c++)
+        for (int32_t k = 0; k < f->cls_ndesc[c]; k++)
+            dimg[nd++] = c; /* class c's descriptors came from image c */
+    nimg[0] = LF_NIMG;
+    ndesc[0] = nd;
+    m.image_nentries = nent;
+    m.nclasses = 1;
+    m.class_bits = (int32_t)mmm_map_class_bits(1);
+    m.nentries = LF_NIMG;
+    m.packed_bytes = (int32_t)mmm_map_packed_bytes(LF_NIMG, (uint32_t)m.class_bits);
+    mmm_map_pack(codes, LF_NIMG, (uint32_t)m.class_bits, packed);
+    m.packed_classes = packed;
+    m.entry_box_px = rows;
+    m.class_nimages = nimg;
+    m.class_ntrajectories = ntraj;
+    m.ninv = LF_NIMG;
+    m.inv_images = inv;
+    m.class_ndesc = ndesc;
+    m.ndesc = nd;
+    m.ndesc_image = nd;
+    m.desc_image = dimg;
+    char path[4300], err[512];
+    snprintf(path, sizeof path, "%s.span", s->path);
+    assert_int_equal(mmm_map_write(path, &m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.ndesc_image, nd);
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
+    static uint8_t desc[500 * 32];
+    float sc[LF_NIMG];
+    for (int pass = 0; pass < 2; pass++) {
+        mmm_vpc_config_t cfg = mmm_vpc_config_default();
+        cfg.src_sigma_m = pass == 0 ? 0.0f : 1.0f; /* before: evenly; after: located */
+        mmm_vpc_t v;
+        size_t need = mmm_vpc_mem_size(ops, map, &cfg);
+        assert_true(need > 0 && need <= sizeof g_mem);
+        assert_int_equal(mmm_vpc_init(&v, ops, map, &cfg, g_mem, need), MMM_OK);
+        for (int i = 0; i < LF_NCLS; i++) {
+            uint32_t n = crop_desc(s, i, desc, 500);
+            mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n};
+            assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
+            if (pass == 0) {
+                for (int k = 1; k < LF_NIMG; k++)
+                    MMM_ASSERT_NEAR(sc[k], sc[0], 1e-6); /* the class's images alike */
+                assert_true(sc[0] > 0);
+            } else {
+                assert_int_equal(argmax(sc, LF_NIMG), i);
+                assert_true(sc[i] > 2.0f * sc[(i + 2) % LF_NIMG]);
+            }
+        }
+        mmm_vpc_fini(&v);
+    }
+    mmm_map_free(map);
+    /* a descriptor image out of range, or a count that is neither 0 nor ndesc, is refused */
+    dimg[3] = LF_NIMG;
+    assert_int_equal(mmm_map_check(&m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "descriptor 3"));
+    dimg[3] = 0;
+    m.ndesc_image = nd - 1;
+    assert_int_equal(mmm_map_check(&m, err, sizeof err), MMM_E_DECODE);
+    m.ndesc_image = 0; /* unknown: accepted, mmm-bow then spreads evenly */
+    assert_int_equal(mmm_map_check(&m, err, sizeof err), MMM_OK);
+}
+
 static void test_vpc_registry_and_invalid_config(void **state)
 {
     st_t *s = *state;
@@ -215,6 +299,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_vpc_registry_and_invalid_config),
         cmocka_unit_test(test_vpc_mmmbow_crop_ranks_its_class_first),
+        cmocka_unit_test(test_vpc_mmmbow_descriptor_image_locates_within_class),
         cmocka_unit_test(test_vpc_index_crop_ranks_its_class_first),
         cmocka_unit_test(test_vpc_bow_crop_ranks_its_image_first),
         cmocka_unit_test(test_vpc_vocab_file_round_trip_and_corruption),

@@ -272,6 +272,15 @@ int main(int argc, char **argv)
             cfg.work_width_px = (uint32_t)w;
         }
     }
+    /* the query log is checked whole before any work: garbage or nothing but foreign types on
+     * the camera channel is refused (exit 1, offset named); a cut tail is used up to its last
+     * complete event, with a warning naming the offset */
+    mmm_lt_logscan_t qscan;
+    if (mmm_lt_scan_log(query_log, cam_ch, pose_ch, logq, NULL, &qscan, err, sizeof err) !=
+        MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        goto done;
+    }
     /* BOW baseline vocabulary */
     for (uint32_t k = 0; k < nrun; k++) {
         if (strcmp(runs[k].name, "bow") != 0)
@@ -287,6 +296,12 @@ int main(int argc, char **argv)
                 goto done;
             }
         } else if (map_log) {
+            /* the map run's log, checked as the query log is */
+            if (mmm_lt_scan_log(map_log, cam_ch, NULL, logq, NULL, NULL, err, sizeof err) !=
+                MMM_OK) {
+                fprintf(stderr, PROG ": error: %s\n", err);
+                goto done;
+            }
             mmm_lt_vocab_opts_t vo = mmm_lt_vocab_opts_default();
             vo.cam_ch = cam_ch;
             vo.equalize = cfg.equalize;
@@ -319,8 +334,9 @@ int main(int argc, char **argv)
         goto done;
     }
     if (ncam == 0 || pose.n == 0) {
-        fprintf(stderr, PROG ": error: %s: %zu %s frames, %zu %s poses: nothing to evaluate\n",
-                query_log, ncam, cam_ch, pose.n, pose_ch);
+        fprintf(stderr, PROG ": error: %s: %zu %s frames, %zu %s poses: nothing to evaluate "
+                "(%llu events up to offset %lld)\n", query_log, ncam, cam_ch, pose.n, pose_ch,
+                (unsigned long long)qscan.events, (long long)qscan.end_offset);
         goto done;
     }
     int use_gt = gt.n > 0;
@@ -476,9 +492,10 @@ int main(int argc, char **argv)
     for (uint32_t x = 0; x < prm.ntopx; x++)
         printf("%s%u", x ? "," : "", prm.topx[x]);
     printf(" (MCL: %u hypotheses, D_o %g m, route %g m; work width %u, equalize %d, ORB %u, "
-           "ratio %.2f, class_norm_pow %.2f%s)\n", nh, mc.spacing_m, mc.route_length_m,
-           cfg.work_width_px, cfg.equalize, cfg.orb_max_features, (double)cfg.vpc_cfg.ratio,
-           (double)cfg.vpc_cfg.class_norm_pow, vocab_path ? "; vocab from file" : "");
+           "ratio %.2f, class_norm_pow %.2f, src_sigma_m %.2f%s)\n", nh, mc.spacing_m,
+           mc.route_length_m, cfg.work_width_px, cfg.equalize, cfg.orb_max_features,
+           (double)cfg.vpc_cfg.ratio, (double)cfg.vpc_cfg.class_norm_pow,
+           (double)cfg.vpc_cfg.src_sigma_m, vocab_path ? "; vocab from file" : "");
     printf("# runs: %u on the traversal, %u used, left out %u (map viewpoint overlap < %.0f %%) + "
            "%u (segment overlap < %.0f %%)\n", any->runs_total, any->runs_used, any->left_out_seen,
            100 * prm.min_seen_share, any->left_out_segment, 100 * prm.min_segment_share);

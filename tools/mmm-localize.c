@@ -180,6 +180,20 @@ static int parse_u32(const char *s, uint32_t *out)
     return 1;
 }
 
+/* The file of a file:// input URL opened for reading ("file://PATH?opts"), else 0. */
+static int file_url_path(const char *url, char *path, size_t cap)
+{
+    if (!url || strncmp(url, "file://", 7) != 0)
+        return 0;
+    const char *p = url + 7, *q = strchr(p, '?');
+    size_t n = q ? (size_t)(q - p) : strlen(p);
+    if (n == 0 || n >= cap || (q && (strstr(q, "mode=w") || strstr(q, "mode=a"))))
+        return 0;
+    memcpy(path, p, n);
+    path[n] = 0;
+    return 1;
+}
+
 int main(int argc, char **argv)
 {
     const char *map_path = NULL, *url = NULL, *out_url = NULL, *vpc_name = "mmm-bow",
@@ -295,6 +309,18 @@ int main(int argc, char **argv)
             return 1;
         }
         cfg.vpc_cfg.vocab = voc;
+    }
+    /* a log input is checked whole before any output exists: garbage or nothing but foreign
+     * types on the camera channel is refused (exit 1, offset named); a cut tail is used up to
+     * its last complete event, with a warning naming the offset */
+    char in_path[4096];
+    if (file_url_path(url, in_path, sizeof in_path) &&
+        mmm_lt_scan_log(in_path, cam_ch, pose_ch, logq, &quiet, NULL, err, sizeof err) !=
+            MMM_OK) {
+        fprintf(stderr, PROG ": error: %s\n", err);
+        mmm_vocab_free(voc);
+        mmm_map_free(map);
+        return 1;
     }
     int rc = 1;
     lcm_t *in = NULL, *out = NULL;

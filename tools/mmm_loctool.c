@@ -107,7 +107,10 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
             cfg->vpc_cfg.ratio = (float)d;
         } else if (!strcmp(k, "index_top_k")) ok = lt_u32(v, &cfg->vpc_cfg.index_top_k);
         else if (!strcmp(k, "index_min_votes")) ok = lt_u32(v, &cfg->vpc_cfg.index_min_votes);
-        else if (!strcmp(k, "class_norm_pow")) {
+        else if (!strcmp(k, "src_sigma_m")) {
+            ok = lt_dbl(v, &d) && d >= 0 && d < 1e6;
+            cfg->vpc_cfg.src_sigma_m = (float)d;
+        } else if (!strcmp(k, "class_norm_pow")) {
             ok = lt_dbl(v, &d) && d >= 0 && d <= 2;
             cfg->vpc_cfg.class_norm_pow = (float)d;
         } else if (!strcmp(k, "equalize")) {
@@ -190,6 +193,95 @@ mmm_status_t mmm_lt_read_poses(const char *path, const char *cam_ch, const char 
     if (gt && gt->n)
         qsort(gt->p, gt->n, sizeof *gt->p, lt_cmp_pose);
     return st;
+}
+
+/* Bytes of an LCM log event header on disk: sync word, event number, timestamp, lengths. */
+#define LT_EVENT_HEADER_BYTES 28
+
+mmm_status_t mmm_lt_scan_log(const char *path, const char *cam_ch, const char *pose_ch,
+                             mmm_log_fn log, void *log_user, mmm_lt_logscan_t *out, char *err,
+                             size_t errlen)
+{
+    mmm_lt_logscan_t S;
+    memset(&S, 0, sizeof S);
+    S.first_camera_bad = -1;
+    struct stat sb;
+    if (!path || stat(path, &sb) != 0 || !S_ISREG(sb.st_mode)) {
+        lt_err(err, errlen, "%s: cannot open: %s (offset 0)", path ? path : "(null)",
+               path ? strerror(errno) : "no path");
+        return MMM_E_IO;
+    }
+    S.file_bytes = (int64_t)sb.st_size;
+    lcm_eventlog_t *ev = lcm_eventlog_create(path, "r");
+    if (!ev) {
+        lt_err(err, errlen, "%s: cannot open as an LCM log (offset 0)", path);
+        return MMM_E_IO;
+    }
+    lcm_eventlog_event_t *e;
+    while ((e = lcm_eventlog_read_next_event(ev)) != NULL) {
+        off_t pos = ftello(ev->f);
+        int64_t end = pos >= 0 ? (int64_t)pos : S.end_offset;
+        int64_t start = end - LT_EVENT_HEADER_BYTES - e->channellen - e->datalen;
+        if (start > S.end_offset) {
+            /* LCM resynchronised over bytes that are not an event */
+            if (S.skipped_bytes == 0)
+                mmm_logf(log, log_user, MMM_LOG_WARN,
+                         "%s: corrupt data at offset %lld: %lld bytes skipped to the next event",
+                         path, (long long)S.end_offset, (long long)(start - S.end_offset));
+            S.skipped_bytes += (uint64_t)(start - S.end_offset);
+        }
+        if (start < S.end_offset)
+            start = S.end_offset;
+        S.end_offset = end;
+        S.events++;
+        if (cam_ch && e->channel && !strcmp(e->channel, cam_ch)) {
+            S.camera++;
+            mmm_camview_t cv;
+            if (mmm_camview_parse(e->data, e->datalen > 0 ? (size_t)e->datalen : 0, &cv) !=
+                MMM_OK) {
+                if (S.camera_bad++ == 0) {
+                    S.first_camera_bad = start;
+                    mmm_logf(log, log_user, MMM_LOG_WARN,
+                             "%s: event at offset %lld on %s is not a camera image (foreign "
+                             "type or malformed; skipped, counted)",
+                             path, (long long)start, cam_ch);
+                }
+            }
+        } else if (pose_ch && e->channel && !strcmp(e->channel, pose_ch)) {
+            S.pose++;
+            mmm_msg_pose_t m;
+            if (mmm_msg_pose_t_decode(e->data, 0, (int)e->datalen, &m) < 0 &&
+                S.pose_bad++ == 0)
+                mmm_logf(log, log_user, MMM_LOG_WARN,
+                         "%s: event at offset %lld on %s is not a pose_t (skipped, counted)",
+                         path, (long long)start, pose_ch);
+        }
+        lcm_eventlog_free_event(e);
+    }
+    lcm_eventlog_destroy(ev);
+    S.truncated = S.end_offset < S.file_bytes;
+    if (out)
+        *out = S;
+    if (S.events == 0) {
+        lt_err(err, errlen, "%s: not an LCM log: no complete event (offset %lld of %lld bytes)",
+               path, (long long)S.end_offset, (long long)S.file_bytes);
+        return MMM_E_DECODE;
+    }
+    if (S.truncated) {
+        mmm_logf(log, log_user, MMM_LOG_WARN,
+                 "%s: log cut at offset %lld (after %llu complete events; %lld trailing bytes "
+                 "ignored)",
+                 path, (long long)S.end_offset, (unsigned long long)S.events,
+                 (long long)(S.file_bytes - S.end_offset));
+    }
+    if (S.camera > 0 && S.camera_bad == S.camera) {
+        lt_err(err, errlen,
+               "%s: none of the %llu events on %s is a camera image (foreign type or malformed; "
+               "first at offset %lld)",
+               path, (unsigned long long)S.camera, cam_ch, (long long)S.first_camera_bad);
+        return MMM_E_DECODE;
+    }
+    return MMM_OK;
 }
 
 const mmm_lt_pose_t *mmm_lt_pose_at(const mmm_lt_poses_t *p, int64_t utime)

@@ -47,6 +47,35 @@ MMM_NODISCARD mmm_status_t mmm_lt_read_poses(const char *path, const char *cam_c
                                              mmm_lt_poses_t *pose, mmm_lt_poses_t *gt,
                                              size_t *ncamera, char *err, size_t errlen);
 
+/** Figures of a whole-log check (mmm_lt_scan_log). Offsets are bytes from the file start. */
+typedef struct mmm_lt_logscan {
+    uint64_t events;            /**< complete events LCM reads */
+    uint64_t camera;            /**< events on the camera channel */
+    uint64_t camera_bad;        /**< of them not a valid CAMERA image (foreign type, malformed) */
+    int64_t first_camera_bad;   /**< offset of the first such event; -1 = none */
+    uint64_t pose;              /**< events on the pose channel */
+    uint64_t pose_bad;          /**< of them not a pose_t */
+    uint64_t skipped_bytes;     /**< bytes between events that LCM skipped over */
+    int truncated;              /**< 1: the log ends inside an event (or LCM stops at a corrupt
+                                     one): events after end_offset are not used */
+    int64_t end_offset;         /**< offset just after the last complete event */
+    int64_t file_bytes;         /**< size of the file */
+} mmm_lt_logscan_t;
+
+/** Check a whole LCM log before an offline tool uses it: what LCM will read (it stops at the
+ *  first event that is cut or corrupt), what lies on the camera and pose channels.
+ *  Warnings (through log): a cut tail (used up to its last complete event; names the offset),
+ *  bytes skipped between events, CAMERA/POSE events that do not decode (first offset).
+ *  @param[in]  cam_ch, pose_ch  channels (pose_ch may be NULL)
+ *  @param[out] out      figures (may be NULL)
+ *  @param[out] err      "FILE: reason (offset N)" on failure
+ *  @return MMM_OK (usable); MMM_E_IO (cannot open); MMM_E_DECODE (no complete LCM event at
+ *          all, or events on cam_ch but none of them a valid CAMERA image).
+ *  Allocates: LCM's event buffers (freed). */
+MMM_NODISCARD mmm_status_t mmm_lt_scan_log(const char *path, const char *cam_ch,
+                                           const char *pose_ch, mmm_log_fn log, void *log_user,
+                                           mmm_lt_logscan_t *out, char *err, size_t errlen);
+
 /** Pose with exactly this utime, else the latest before it, else the first; NULL if empty. */
 const mmm_lt_pose_t *mmm_lt_pose_at(const mmm_lt_poses_t *p, int64_t utime);
 
