@@ -142,15 +142,17 @@ static void usage(FILE *f, const char *prog)
             "  --method M          multicut (default), equal or spectral\n"
             "  --bias-quantile Q   c_o = Q-quantile of the edge weights (default 0.8)\n"
             "  --config FILE       key = value lines (min_traj, min_boxes, min_frames, max_span_frames,\n"
-            "                      train_only, max_ri, train_min_box_px, min_train,\n"
+            "                      presence, max_ri, train_min_box_px, min_train,\n"
             "                      bias_quantile, orb_per_class,\n"
             "                      orb_per_box, orb_features, orb_fast_threshold,\n"
             "                      camera_tol_us, spacing_m, k_baseline, threads, seed);\n"
             "                      flags override it\n"
             "  --min-traj/--min-boxes/--min-frames N   class thresholds (default 5/2/2)\n"
             "  --max-span-frames N a class may span at most N map images (0 = no limit)\n"
-            "  --train-only        a class is held only where its box has training size\n"
-            "  --max-ri R          keep the strongest classes while R_i <= R (0..1; 0 = all)\n"
+            "  --presence train|all  an image holds a class where its box has training size\n"
+            "                      (train, default) or wherever its points are (all)\n"
+            "  --max-ri R          keep the strongest classes while R_i <= R (default 0.3;\n"
+            "                      0 = keep every class that passes the thresholds)\n"
             "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
             "  --min-train N       a class also needs N training-size boxes (default 0)\n"
             "  --k N               clusters of the baselines (default: the multicut's C)\n"
@@ -216,11 +218,11 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
             return -1;
         if (!o->max_span_set)
             o->seg.max_span_frames = u;
-    } else if (!strcmp(key, "train_only")) {
-        if (parse_u32(val, &u) || u > 1)
+    } else if (!strcmp(key, "presence")) {
+        if (strcmp(val, "train") && strcmp(val, "all"))
             return -1;
         if (!o->train_only_set)
-            o->seg.train_only = u;
+            o->seg.train_only = strcmp(val, "train") == 0;
     } else if (!strcmp(key, "max_ri")) {
         if (parse_double(val, &d) || d < 0 || d > 1)
             return -1;
@@ -363,7 +365,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"min-boxes", required_argument, 0, OPT_MIN_BOXES},
         {"min-frames", required_argument, 0, OPT_MIN_FRAMES},
         {"max-span-frames", required_argument, 0, OPT_MAX_SPAN},
-        {"train-only", no_argument, 0, OPT_TRAIN_ONLY},
+        {"presence", required_argument, 0, OPT_TRAIN_ONLY},
         {"max-ri", required_argument, 0, OPT_MAX_RI},
         {"train-min-px", required_argument, 0, OPT_TRAIN_PX},
         {"min-train", required_argument, 0, OPT_MIN_TRAIN},
@@ -435,7 +437,9 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
             o->max_span_set = 1;
             break;
         case OPT_TRAIN_ONLY:
-            o->seg.train_only = 1;
+            if (strcmp(optarg, "train") && strcmp(optarg, "all"))
+                return usage_error(ui, "--presence: expected train or all, got '%s'", optarg);
+            o->seg.train_only = strcmp(optarg, "train") == 0;
             o->train_only_set = 1;
             break;
         case OPT_MAX_RI:
@@ -812,8 +816,9 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
     if (ps->n_classes == 0)
         mmm_logf(ui_log, ui, MMM_LOG_WARN,
                  "no segment passes the class thresholds (min %u trajectories, %u boxes, %u "
-                 "images): the map has no classes",
-                 o->seg.min_traj, o->seg.min_boxes, o->seg.min_frames);
+                 "images, presence %s, R_i budget %.2f): the map has no classes",
+                 o->seg.min_traj, o->seg.min_boxes, o->seg.min_frames,
+                 o->seg.train_only ? "train" : "all", o->seg.max_ri);
 
     /* 3. the map (with ORB models from the camera log) */
     mmm_mapwrite_config_t mwc = o->mw;

@@ -12,8 +12,8 @@ void mmm_seg_config_default(mmm_seg_config_t *c)
     c->train_min_box_px = MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT;
     c->min_train = 0;
     c->max_span_frames = 0;
-    c->train_only = 0;
-    c->max_ri = 0.0;
+    c->train_only = MMM_SEG_TRAIN_ONLY_DEFAULT;
+    c->max_ri = MMM_SEG_MAX_RI_DEFAULT;
 }
 
 mmm_status_t mmm_seg_config_check(const mmm_seg_config_t *c)

@@ -36,6 +36,10 @@ extern "C" {
 #define MMM_SEG_MIN_BOXES_DEFAULT 2u
 #define MMM_SEG_MIN_FRAMES_DEFAULT 2u
 #define MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT 100u
+/** Default presence rule (1: training-size boxes only) and R_i budget (the paper's minimal
+ *  maps hold classes in 21-29 % of the images). */
+#define MMM_SEG_TRAIN_ONLY_DEFAULT 1u
+#define MMM_SEG_MAX_RI_DEFAULT 0.3
 
 /** Selection thresholds. */
 typedef struct mmm_seg_config {
@@ -107,7 +111,8 @@ typedef struct mmm_segments {
     mmm_seg_stats_t stats;    /**< figures */
 } mmm_segments_t;
 
-/** Defaults: 5 trajectories, 2 boxes, 2 images, 100 px training boxes, min_train 0.
+/** Defaults: 5 trajectories, 2 boxes, 2 images, 100 px training boxes, min_train 0,
+ *  presence from training-size boxes only, R_i budget 0.3.
  *  Allocates: never. */
 void mmm_seg_config_default(mmm_seg_config_t *c);
 

@@ -58,6 +58,8 @@ static void test_mapwrite_map_round_trips_through_the_file(void **state)
     object_labels(g, lab);
     mmm_seg_config_t sc;
     mmm_seg_config_default(&sc);
+    sc.train_only = 0; /* every image its points are in, no R_i budget: the tiny graph */
+    sc.max_ri = 0.0;
     sc.train_min_box_px = 50;
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
@@ -119,6 +121,8 @@ static void test_mapwrite_corrupt_and_truncated_maps_are_rejected(void **state)
     object_labels(g, lab);
     mmm_seg_config_t sc;
     mmm_seg_config_default(&sc);
+    sc.train_only = 0; /* every image its points are in, no R_i budget: the tiny graph */
+    sc.max_ri = 0.0;
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
     mmm_mapwrite_config_t c;
@@ -187,6 +191,8 @@ static void test_mapwrite_orb_descriptors_are_capped_per_class(void **state)
     object_labels(g, lab);
     mmm_seg_config_t sc;
     mmm_seg_config_default(&sc);
+    sc.train_only = 0; /* every image its points are in, no R_i budget: the tiny graph */
+    sc.max_ri = 0.0;
     sc.train_min_box_px = 50; /* the fixture's point boxes are about 125 x 95 px */
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
@@ -320,7 +326,7 @@ static void test_mapwrite_segment_tool_end_to_end(void **state)
     tmp_path(cam, sizeof cam, "e2e_cam.lcmlog");
     assert_int_equal(seg_fix_write(&f, log), 0);
     write_camera_log(&f, cam);
-    assert_int_equal(mmm_test_sh("%s --edges %s --camera %s -o %s/e2e.mmmmap --report %s/rep "
+    assert_int_equal(mmm_test_sh("%s --edges %s --camera %s -o %s/e2e.mmmmap --presence all --max-ri 0 --report %s/rep "
                                  "--bias-quantile 0.3 --sweep 0.2,0.5 -q > %s/e2e.json",
                                  tool, log, cam, d, d, d),
                      0);
@@ -342,7 +348,7 @@ static void test_mapwrite_segment_tool_end_to_end(void **state)
     assert_int_equal(mmm_test_sh("grep -q '\"C\":6' %s/e2e.json", d), 0);
     /* a truncated log: still works, says where it stopped */
     assert_int_equal(mmm_test_sh("head -c 9000 %s > %s/cut.lcmlog", log, d), 0);
-    assert_int_equal(mmm_test_sh("%s --edges %s/cut.lcmlog -o %s/cut.mmmmap --bias-quantile 0.3 "
+    assert_int_equal(mmm_test_sh("%s --edges %s/cut.lcmlog -o %s/cut.mmmmap --presence all --max-ri 0 --bias-quantile 0.3 "
                                  "2> %s/cut.err > %s/cut.json",
                                  tool, d, d, d, d),
                      0);
@@ -354,7 +360,7 @@ static void test_mapwrite_segment_tool_end_to_end(void **state)
     char gap[512];
     tmp_path(gap, sizeof gap, "gap.lcmlog");
     assert_int_equal(seg_fix_write(&fg, gap), 0);
-    assert_int_equal(mmm_test_sh("%s --edges %s -o %s/gap.mmmmap --report %s/gaprep --no-baselines "
+    assert_int_equal(mmm_test_sh("%s --edges %s -o %s/gap.mmmmap --presence all --max-ri 0 --report %s/gaprep --no-baselines "
                                  "--bias-quantile 0.3 2> %s/gap.err > /dev/null",
                                  tool, gap, d, d, d),
                      0);
@@ -398,6 +404,8 @@ static void test_mapwrite_invalid_config_is_rejected(void **state)
     object_labels(g, lab);
     mmm_seg_config_t sc;
     mmm_seg_config_default(&sc);
+    sc.train_only = 0; /* every image its points are in, no R_i budget: the tiny graph */
+    sc.max_ri = 0.0;
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
     mmm_mapwrite_config_t c;

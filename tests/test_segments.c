@@ -83,6 +83,11 @@ static void test_segments_default_thresholds_keep_only_the_landmark(void **state
     mmm_seg_config_t c;
     mmm_seg_config_default(&c); /* 5 trajectories, 2 boxes, 2 images, 100 px */
     mmm_segments_t *s = NULL;
+    /* the default R_i budget (0.3 of 4 images: 1) has no room for A's 3 images */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 0);
+    mmm_segments_destroy(s);
+    c.max_ri = 0.0;
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
     assert_int_equal(s->n_labels, 3);
     assert_int_equal(s->n_classes, 1); /* B: 4 trajectories; C: 1 image, 1 box */
@@ -123,6 +128,8 @@ static void test_segments_lower_thresholds_admit_more_classes_in_route_order(voi
     mmm_bgraph_t *g = abc_graph(lab);
     mmm_seg_config_t c;
     mmm_seg_config_default(&c);
+    c.train_only = 0;
+    c.max_ri = 0.0;
     c.min_traj = 4; /* before: {A}; after: {A, B} */
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
@@ -193,6 +200,7 @@ static void test_segments_train_only_keeps_training_size_presence(void **state)
     mmm_seg_config_t c;
     mmm_seg_config_default(&c);
     c.min_traj = c.min_boxes = c.min_frames = 1; /* before: A, B, C all kept */
+    c.max_ri = 0.0;
     c.train_only = 1; /* after: B (30 x 15 px) and C (one row of points) hold no image */
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
@@ -215,6 +223,7 @@ static void test_segments_ri_budget_keeps_strongest_within_budget(void **state)
     mmm_seg_config_t c;
     mmm_seg_config_default(&c);
     c.min_traj = c.min_boxes = c.min_frames = 1;
+    c.train_only = 0;
     /* A: 3 images, B: 2 (both shared with A), C: 1; one box per held image each, so the
      * order is C, B, A (fewer images first). */
     mmm_segments_t *s = NULL;
@@ -248,11 +257,15 @@ static void test_segments_invalid_config_is_rejected(void **state)
     mmm_bgraph_t *g = abc_graph(lab);
     mmm_seg_config_t c;
     mmm_seg_config_default(&c);
+    c.train_only = 0;
+    c.max_ri = 0.0;
     c.min_traj = 0;
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_E_INVAL);
     assert_null(s);
     mmm_seg_config_default(&c);
+    c.train_only = 0;
+    c.max_ri = 0.0;
     c.min_frames = 0;
     assert_int_equal(mmm_seg_config_check(&c), MMM_E_INVAL);
     assert_int_equal(mmm_segments_build(g, NULL, &c, &s), MMM_E_INVAL);
