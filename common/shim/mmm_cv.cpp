@@ -598,7 +598,12 @@ enum { KLT_MAX_LEVELS = 9 };
 struct mmm_cv_klt {
     mmm_cv_klt_params_t p;
     cv::Mat back[2][KLT_MAX_LEVELS]; // bordered level storage at max size, per pyramid
-    std::vector<cv::Mat> pyr[2];     // level views (ROIs of back) for the current size
+    cv::Mat dback[2][KLT_MAX_LEVELS];// bordered Scharr derivatives (CV_16SC2), per pyramid
+    cv::Mat dx, dy;                  // derivative scratch (CV_16S) at max size
+    // OpenCV's pyramid-with-derivatives layout: image, derivatives, image, derivatives, ...
+    // (ROIs of back and dback) for the current size. calcOpticalFlowPyrLK then reads the
+    // derivatives instead of computing (and allocating) them on every call.
+    std::vector<cv::Mat> pyr[2];
     int cur;                         // index of the current pyramid
     int have[2];                     // pyramid holds a frame
     int w[2], h[2];                  // frame size in each pyramid
@@ -631,7 +636,7 @@ static void klt_build(mmm_cv_klt_t *k, int slot, const cv::Mat &img)
     const int win = (int)k->p.win_px;
     const int n = klt_nlevels(&k->p, img.cols, img.rows);
     std::vector<cv::Mat> &pyr = k->pyr[slot];
-    pyr.resize((size_t)n); // capacity reserved at create
+    pyr.resize(2 * (size_t)n); // capacity reserved at create
     int lw = img.cols, lh = img.rows;
     for (int l = 0; l < n; l++) {
         cv::Mat temp = k->back[slot][l](cv::Rect(0, 0, lw + 2 * win, lh + 2 * win));
@@ -639,11 +644,23 @@ static void klt_build(mmm_cv_klt_t *k, int slot, const cv::Mat &img)
         if (l == 0) {
             cv::copyMakeBorder(img, temp, win, win, win, win, cv::BORDER_REFLECT_101);
         } else {
-            cv::pyrDown(pyr[(size_t)l - 1], lvl, cv::Size(lw, lh));
+            cv::pyrDown(pyr[2 * ((size_t)l - 1)], lvl, cv::Size(lw, lh));
             cv::copyMakeBorder(lvl, temp, win, win, win, win,
                                cv::BORDER_REFLECT_101 | cv::BORDER_ISOLATED);
         }
-        pyr[(size_t)l] = lvl;
+        // Scharr derivatives as OpenCV's LK computes them (3-10-3, unscaled, 16-bit), the
+        // level's reflected border standing in for BORDER_REFLECT_101; zero border around.
+        cv::Mat dtemp = k->dback[slot][l](cv::Rect(0, 0, lw + 2 * win, lh + 2 * win));
+        cv::Mat dlvl = dtemp(cv::Rect(win, win, lw, lh));
+        cv::Mat dx = k->dx(cv::Rect(0, 0, lw, lh)), dy = k->dy(cv::Rect(0, 0, lw, lh));
+        cv::Scharr(lvl, dx, CV_16S, 1, 0);
+        cv::Scharr(lvl, dy, CV_16S, 0, 1);
+        const cv::Mat dxy[2] = {dx, dy};
+        cv::merge(dxy, 2, dlvl);
+        cv::copyMakeBorder(dlvl, dtemp, win, win, win, win,
+                           cv::BORDER_CONSTANT | cv::BORDER_ISOLATED, cv::Scalar::all(0));
+        pyr[2 * (size_t)l] = lvl;
+        pyr[2 * (size_t)l + 1] = dlvl;
         lw = (lw + 1) / 2;
         lh = (lh + 1) / 2;
     }
@@ -667,15 +684,19 @@ mmm_status_t mmm_cv_klt_create(const mmm_cv_klt_params_t *p, mmm_cv_klt_t **out)
             for (int l = 0; l <= (int)p->levels; l++) {
                 k->back[s][l].create(lh + 2 * win, lw + 2 * win, CV_8UC1);
                 k->back[s][l].setTo(0);
+                k->dback[s][l].create(lh + 2 * win, lw + 2 * win, CV_16SC2);
+                k->dback[s][l].setTo(cv::Scalar::all(0));
                 lw = (lw + 1) / 2;
                 lh = (lh + 1) / 2;
             }
-            k->pyr[s].reserve(KLT_MAX_LEVELS);
+            k->pyr[s].reserve(2 * KLT_MAX_LEVELS);
             k->have[s] = 0;
             k->w[s] = k->h[s] = 0;
         }
         k->cur = 0;
         k->mask_back.create((int)p->max_height_px, (int)p->max_width_px, CV_8UC1);
+        k->dx.create((int)p->max_height_px, (int)p->max_width_px, CV_16S);
+        k->dy.create((int)p->max_height_px, (int)p->max_width_px, CV_16S);
         k->pin.reserve(p->max_points);
         k->pout.reserve(p->max_points);
         k->pback.reserve(p->max_points);
@@ -765,7 +786,7 @@ mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, uint32_t levels, const float *pre
             return MMM_OK;
         const int c = k->cur, pv = 1 - k->cur;
         const cv::Size win((int)k->p.win_px, (int)k->p.win_px);
-        const int maxlvl = std::min((int)k->pyr[c].size() - 1, (int)levels);
+        const int maxlvl = std::min((int)k->pyr[c].size() / 2 - 1, (int)levels);
         k->pin.resize(n);
         for (uint32_t i = 0; i < n; i++)
             k->pin[i] = cv::Point2f(prev_xy[2 * i], prev_xy[2 * i + 1]);
@@ -862,7 +883,7 @@ mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
         const int64 t0 = cv::getTickCount();
         for (uint32_t f = 0; f < n; f++) {
             cv::Mat img = wrap(&frames[f]);
-            cv::buildOpticalFlowPyramid(img, next, win, (int)p->levels, false);
+            cv::buildOpticalFlowPyramid(img, next, win, (int)p->levels, true);
             if (!prev.empty() && !pts.empty()) {
                 const int lv = adaptive ? (int)mmm_cv_klt_levels_for(p->win_px, p->levels,
                                                                      min_levels, level_margin,
