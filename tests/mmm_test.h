@@ -37,4 +37,12 @@ int mmm_test_sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
  *  and *why names the reason. */
 int mmm_test_netns_ok(const char **why);
 
+/** 1 when the folder exists and holds no entry (besides . and ..); fails the test when it
+ *  cannot be opened. */
+int mmm_test_dir_empty(const char *dir);
+
+/** 1 when the text file (its first 64 KiB) contains needle; fails the test when it cannot be
+ *  opened. */
+int mmm_test_file_has(const char *path, const char *needle);
+
 #endif

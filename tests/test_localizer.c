@@ -11,6 +11,7 @@
  * printed (those allocations are OpenCV's inside the shim). Under ASan (which owns malloc)
  * the counting tests are skipped. */
 #include "mmm_test.h"
+#include "mmm_test_log.h"
 
 #include <string.h>
 
@@ -338,19 +339,6 @@ static void test_localizer_corrupt_map_refused(void **state)
                                  mmm_test_bin_dir()), 2);
 }
 
-static void log_write(lcm_eventlog_t *log, const char *ch, int64_t utime, const void *buf,
-                      int len)
-{
-    lcm_eventlog_event_t ev;
-    memset(&ev, 0, sizeof ev);
-    ev.timestamp = utime;
-    ev.channellen = (int32_t)strlen(ch);
-    ev.channel = (char *)ch;
-    ev.datalen = len;
-    ev.data = (void *)buf;
-    assert_int_equal(lcm_eventlog_write_event(log, &ev), 0);
-}
-
 /* mmm-localize on a file:// log of the map's own frames (GRAY) with POSE: one MMM_LOC per
  * frame, the top hypothesis at the frame's route position, MMM_STATUS present, and a
  * malformed CAMERA message counted without stopping the stream. */
@@ -368,7 +356,7 @@ static void test_localizer_replay_publishes_ranked_hypotheses(void **state)
         int64_t ut = 2000000 + i * 100000;
         mmm_msg_pose_t p = {ut, i, (double)i, (double)i, 0, 0};
         int n = mmm_msg_pose_t_encode(buf, 0, sizeof buf, &p);
-        log_write(log, "POSE", ut, buf, n);
+        mmm_test_log_event(log, ut, "POSE", buf, n);
         mmm_msg_image_t im;
         memset(&im, 0, sizeof im);
         im.utime = ut;
@@ -380,9 +368,9 @@ static void test_localizer_replay_publishes_ranked_hypotheses(void **state)
         im.data = s->f.img[i];
         n = mmm_msg_image_t_encode(buf, 0, sizeof buf, &im);
         assert_true(n > 0);
-        log_write(log, "CAMERA", ut, buf, n);
+        mmm_test_log_event(log, ut, "CAMERA", buf, n);
         if (i == 1)
-            log_write(log, "CAMERA", ut, buf, 40); /* truncated message */
+            mmm_test_log_event(log, ut, "CAMERA", buf, 40); /* truncated message */
     }
     lcm_eventlog_destroy(log);
     int rc = mmm_test_sh("'%s/mmm-localize' -q --map '%s' --lcm-url 'file://%s?speed=0' "

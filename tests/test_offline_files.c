@@ -3,7 +3,6 @@
  * offset in the error and leaves no output (nor temp) file; a log whose tail is cut
  * mid-event is used up to its last complete event with a warning naming the offset; a
  * truncated map file is refused (exit 1). Logs are written here with lcm_eventlog. */
-#include <dirent.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -81,35 +80,11 @@ static void of_edges_log(const char *path, int n)
     lcm_eventlog_destroy(ev);
 }
 
-static int of_dir_empty(const char *dir)
-{
-    DIR *d = opendir(dir);
-    assert_non_null(d);
-    int n = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL)
-        if (strcmp(e->d_name, ".") && strcmp(e->d_name, ".."))
-            n++;
-    closedir(d);
-    return n == 0;
-}
-
 /* Run mmm-segment --edges log -o outdir/map; returns its exit code; stderr into errf. */
 static int of_segment(const char *log, const char *outdir, const char *errf)
 {
     return mmm_test_sh("'%s/mmm-segment' --edges '%s' -o '%s/map.bin' --no-baselines -q "
                        ">/dev/null 2>'%s'", mmm_test_bin_dir(), log, outdir, errf);
-}
-
-static int of_file_has(const char *path, const char *needle)
-{
-    FILE *f = fopen(path, "r");
-    assert_non_null(f);
-    static char text[65536];
-    size_t n = fread(text, 1, sizeof text - 1, f);
-    fclose(f);
-    text[n] = 0;
-    return strstr(text, needle) != NULL;
 }
 
 static void of_paths(const char *name, char *log, char *dir, char *err, size_t cap)
@@ -126,10 +101,10 @@ static void of_expect_refused(const char *name, const char *log, const char *dir
 {
     int rc = of_segment(log, dir, err);
     printf("%-24s exit %d, offset named: %s, output left: %s\n", name, rc,
-           of_file_has(err, "offset") ? "yes" : "no", of_dir_empty(dir) ? "no" : "YES");
+           mmm_test_file_has(err, "offset") ? "yes" : "no", mmm_test_dir_empty(dir) ? "no" : "YES");
     assert_int_equal(rc, 1);
-    assert_true(of_file_has(err, "offset"));
-    assert_true(of_dir_empty(dir));
+    assert_true(mmm_test_file_has(err, "offset"));
+    assert_true(mmm_test_dir_empty(dir));
 }
 
 static void test_offline_files_garbage_log_refused_with_offset(void **state)
@@ -204,10 +179,10 @@ static void test_offline_files_cut_tail_used_with_warning(void **state)
     assert_int_equal(truncate(log, sb.st_size - 100), 0); /* the last event loses its tail */
     int rc = of_segment(log, dir, err);
     printf("%-24s exit %d, warning names offset: %s\n", "cut tail", rc,
-           of_file_has(err, "cut at offset") ? "yes" : "no");
+           mmm_test_file_has(err, "cut at offset") ? "yes" : "no");
     assert_int_equal(rc, 0);
-    assert_true(of_file_has(err, "cut at offset"));
-    assert_true(of_file_has(err, "after 5 complete events"));
+    assert_true(mmm_test_file_has(err, "cut at offset"));
+    assert_true(mmm_test_file_has(err, "after 5 complete events"));
 }
 
 static void test_offline_files_truncated_map_refused(void **state)

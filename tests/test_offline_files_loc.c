@@ -7,7 +7,6 @@
  * cut mid-event is used up to its last complete event, with a warning naming the offset.
  * Map: the hand-made map of tests/mmm_loc_fixture.h; logs are written here with lcm_eventlog.
  * Prints a table case -> program -> exit -> first error/warning line. */
-#include <dirent.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -27,6 +26,7 @@
 #include "mmm_msg_map_t.h"
 #include "mmm_msg_pose_t.h"
 #include "mmm_test.h"
+#include "mmm_test_log.h"
 
 #define OL_PATH 1200
 
@@ -35,18 +35,6 @@ typedef struct ol_state {
     char map[OL_PATH];   /* a valid map */
     char query[OL_PATH]; /* a valid query log: the map's frames with POSE and POSE_GT */
 } ol_state_t;
-
-static void ol_event(lcm_eventlog_t *ev, int64_t t, const char *ch, const void *b, int n)
-{
-    lcm_eventlog_event_t e;
-    memset(&e, 0, sizeof e);
-    e.timestamp = t;
-    e.channellen = (int32_t)strlen(ch);
-    e.channel = (char *)ch;
-    e.datalen = n;
-    e.data = (void *)b;
-    assert_int_equal(lcm_eventlog_write_event(ev, &e), 0);
-}
 
 /* Query log: per map image i, POSE and POSE_GT at s = i m, then the image as GRAY on CAMERA.
  * With foreign_camera, CAMERA carries pose_t messages instead. */
@@ -60,8 +48,8 @@ static void ol_query_log(const ol_state_t *s, const char *path, int foreign_came
         mmm_msg_pose_t p = {ut, i, (double)i, (double)i, 0, 0};
         int n = mmm_msg_pose_t_encode(buf, 0, sizeof buf, &p);
         assert_true(n > 0);
-        ol_event(ev, ut, "POSE", buf, n);
-        ol_event(ev, ut, "POSE_GT", buf, n);
+        mmm_test_log_event(ev, ut, "POSE", buf, n);
+        mmm_test_log_event(ev, ut, "POSE_GT", buf, n);
         if (!foreign_camera) {
             mmm_msg_image_t im;
             memset(&im, 0, sizeof im);
@@ -75,7 +63,7 @@ static void ol_query_log(const ol_state_t *s, const char *path, int foreign_came
             n = mmm_msg_image_t_encode(buf, 0, sizeof buf, &im);
             assert_true(n > 0);
         }
-        ol_event(ev, ut, "CAMERA", buf, n);
+        mmm_test_log_event(ev, ut, "CAMERA", buf, n);
     }
     lcm_eventlog_destroy(ev);
 }
@@ -120,30 +108,6 @@ static int ol_setup(void **state)
     ol_query_log(&s, s.query, 0);
     *state = &s;
     return 0;
-}
-
-static int ol_dir_empty(const char *dir)
-{
-    DIR *d = opendir(dir);
-    assert_non_null(d);
-    int n = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL)
-        if (strcmp(e->d_name, ".") && strcmp(e->d_name, ".."))
-            n++;
-    closedir(d);
-    return n == 0;
-}
-
-static int ol_file_has(const char *path, const char *needle)
-{
-    FILE *f = fopen(path, "r");
-    assert_non_null(f);
-    static char text[65536];
-    size_t n = fread(text, 1, sizeof text - 1, f);
-    fclose(f);
-    text[n] = 0;
-    return strstr(text, needle) != NULL;
 }
 
 /* the first "error:" line of a file, else its first "warning:" line (for the table) */
@@ -200,8 +164,8 @@ static void ol_expect_refused_vpc(ol_prog_t prog, const char *name, const char *
     char dir[OL_PATH], err[OL_PATH], js[OL_PATH], diag[1024];
     int rc = ol_run(prog, name, map, log, eval_vpc, dir, err, js);
     ol_first_diag(err, diag, sizeof diag);
-    int names_file = ol_file_has(err, bad_file), names_off = ol_file_has(err, "offset");
-    int empty = ol_dir_empty(dir);
+    int names_file = mmm_test_file_has(err, bad_file), names_off = mmm_test_file_has(err, "offset");
+    int empty = mmm_test_dir_empty(dir);
     printf("%-26s %-13s exit %d  %s%s\n", name, ol_pname(prog), rc, diag,
            empty ? "" : "  [OUTPUT LEFT]");
     assert_int_equal(rc, 1);
@@ -341,14 +305,14 @@ static void test_offline_files_loc_cut_tail_used_with_warning(void **state)
         ol_first_diag(err, diag, sizeof diag);
         printf("%-26s %-13s exit %d  %s\n", "log cut mid-event", ol_pname(prog), rc, diag);
         assert_int_equal(rc, 0);
-        assert_true(ol_file_has(err, cut));
-        assert_true(ol_file_has(err, "log cut at offset"));
+        assert_true(mmm_test_file_has(err, cut));
+        assert_true(mmm_test_file_has(err, "log cut at offset"));
         /* 4 complete frames of 5, each with POSE and POSE_GT, plus the last POSE, POSE_GT */
-        assert_true(ol_file_has(err, "after 14 complete events"));
+        assert_true(mmm_test_file_has(err, "after 14 complete events"));
         if (prog == OL_LOCALIZE) {
-            assert_true(ol_file_has(js, "\"frames_processed\":4,"));
+            assert_true(mmm_test_file_has(js, "\"frames_processed\":4,"));
         } else {
-            assert_true(ol_file_has(js, "4 frames, 0 unscored"));
+            assert_true(mmm_test_file_has(js, "4 frames, 0 unscored"));
             char p[OL_PATH + 32];
             snprintf(p, sizeof p, "%s/report/eval.json", dir);
             assert_int_equal(access(p, R_OK), 0);

@@ -21,6 +21,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "mmm_fuzz_records.h"
 #include "mmm_camview.h"
 #include "mmm_loc_fixture.h"
 #include "mmm_localizer.h"
@@ -120,18 +121,16 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint64_t ncam = 0, npose = 0, bad_msgs = 0;
     int64_t seq = 0;
     size_t i = 1;
-    while (i + 3 <= size) {
-        uint8_t kind = data[i];
-        size_t len = (size_t)data[i + 1] | (size_t)data[i + 2] << 8;
-        i += 3;
-        if (len > size - i)
-            len = size - i;
+    uint8_t kind;
+    const uint8_t *body;
+    size_t len;
+    while (mmm_fuzz_next_record(data, size, &i, &kind, &body, &len)) {
         int is_pose = kind & 1;
         /* an exact-size heap copy, so ASan sees any over-read of the message */
         uint8_t *buf = malloc(len ? len : 1);
         if (!buf)
             break;
-        memcpy(buf, data + i, len);
+        memcpy(buf, body, len);
         if (kind & 0x80)
             fl_put_fp(buf, len,
                       is_pose ? (uint64_t)__mmm_msg_pose_t_get_hash() : MMM_CAMVIEW_FINGERPRINT);
@@ -166,7 +165,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
         }
         free(buf);
-        i += len;
     }
     const mmm_localizer_stats_t *st = mmm_localizer_stats(&loc);
     const mmm_mcl_t *mcl = mmm_localizer_mcl(&loc);

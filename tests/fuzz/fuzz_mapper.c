@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "mmm_fuzz_records.h"
 #include "mmm_camview.h"
 #include "mmm_mapper.h"
 #include "mmm_msg_boxes_t.h"
@@ -50,32 +51,28 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     const char *chan[3] = {"CAMERA", "POSE", "BOXES"};
     size_t i = 0;
     uint64_t ncam = 0;
-    while (i + 3 <= size) {
-        uint8_t kind = data[i];
-        size_t len = (size_t)data[i + 1] | (size_t)data[i + 2] << 8;
-        i += 3;
-        if (len > size - i)
-            len = size - i;
+    uint8_t kind;
+    const uint8_t *body;
+    size_t len;
+    while (mmm_fuzz_next_record(data, size, &i, &kind, &body, &len)) {
         int k = kind & 3;
         if (k == 3) {
             int done = 0;
             if (mmm_mapper_step(m, kind & 4, &done) != MMM_OK)
                 abort();
-            i += len;
             continue;
         }
         /* an exact-size heap copy, so ASan sees any over-read of the message */
         uint8_t *buf = malloc(len ? len : 1);
         if (!buf)
             break;
-        memcpy(buf, data + i, len);
+        memcpy(buf, body, len);
         if (kind & 0x80)
             put_fp(buf, len, fps[k]);
         if (mmm_mapper_on_message(m, chan[k], buf, len) != MMM_OK)
             abort();
         free(buf);
         ncam += k == 0;
-        i += len;
         if (mmm_mapper_queued(m) > cfg.queue_len)
             abort();
     }
