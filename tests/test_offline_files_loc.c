@@ -288,6 +288,29 @@ static void test_offline_files_loc_foreign_type_on_camera_refused(void **state)
     ol_expect_refused(OL_EVAL, "pose_t on CAMERA", s->map, bad, bad);
 }
 
+/* A FIFO as file:// input: LCM 1.3.1's reader would silently drop every second event there,
+ * so mmm-localize and mmm-mapper refuse it at start (exit 1, naming the path). */
+static void test_offline_files_loc_fifo_input_refused(void **state)
+{
+    ol_state_t *s = *state;
+    char fifo[OL_PATH], dir[OL_PATH], err[OL_PATH], js[OL_PATH];
+    snprintf(fifo, sizeof fifo, "%s/ol_in.fifo", mmm_test_tmp_dir());
+    assert_int_equal(mmm_test_sh("rm -f '%s' && mkfifo '%s'", fifo, fifo), 0);
+    int rc = ol_run(OL_LOCALIZE, "fifo", s->map, fifo, NULL, dir, err, js);
+    assert_int_equal(rc, 1);
+    assert_true(mmm_test_file_has(err, "not a regular file"));
+    assert_true(mmm_test_file_has(err, fifo));
+    assert_true(mmm_test_dir_empty(dir));
+    assert_int_equal(mmm_test_sh("'%s/mmm-mapper' --detector none --lcm-url 'file://%s?speed=0' "
+                                 "--out-url 'file://%s/edges.lcmlog?mode=w' 2> '%s'",
+                                 mmm_test_bin_dir(), fifo, dir, err),
+                     1);
+    assert_true(mmm_test_file_has(err, "not a regular file"));
+    assert_true(mmm_test_dir_empty(dir));
+    printf("%-26s %-13s exit 1  refused: not a regular file\n", "FIFO as file:// input",
+           "both");
+}
+
 static void test_offline_files_loc_cut_tail_used_with_warning(void **state)
 {
     ol_state_t *s = *state;
@@ -330,6 +353,7 @@ int main(void)
         cmocka_unit_test(test_offline_files_loc_garbage_log_refused),
         cmocka_unit_test(test_offline_files_loc_foreign_type_on_camera_refused),
         cmocka_unit_test(test_offline_files_loc_cut_tail_used_with_warning),
+        cmocka_unit_test(test_offline_files_loc_fifo_input_refused),
     };
     return cmocka_run_group_tests(tests, ol_setup, NULL);
 }

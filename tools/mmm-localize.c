@@ -13,6 +13,7 @@
 #include <lcm/lcm.h>
 
 #include "mmm_camview.h"
+#include "mmm_fileurl.h"
 #include "mmm_localizer.h"
 #include "mmm_loctool.h"
 #include "mmm_map.h"
@@ -181,19 +182,6 @@ static int parse_u32(const char *s, uint32_t *out)
 }
 
 /* The file of a file:// input URL opened for reading ("file://PATH?opts"), else 0. */
-static int file_url_path(const char *url, char *path, size_t cap)
-{
-    if (!url || strncmp(url, "file://", 7) != 0)
-        return 0;
-    const char *p = url + 7, *q = strchr(p, '?');
-    size_t n = q ? (size_t)(q - p) : strlen(p);
-    if (n == 0 || n >= cap || (q && (strstr(q, "mode=w") || strstr(q, "mode=a"))))
-        return 0;
-    memcpy(path, p, n);
-    path[n] = 0;
-    return 1;
-}
-
 int main(int argc, char **argv)
 {
     const char *map_path = NULL, *url = NULL, *out_url = NULL, *vpc_name = "mmm-bow",
@@ -314,7 +302,13 @@ int main(int argc, char **argv)
      * types on the camera channel is refused (exit 1, offset named); a cut tail is used up to
      * its last complete event, with a warning naming the offset */
     char in_path[4096];
-    if (file_url_path(url, in_path, sizeof in_path) &&
+    if (mmm_file_url_unseekable(url, err, sizeof err)) {
+        fprintf(stderr, PROG ": error: --lcm-url: %s\n", err);
+        mmm_vocab_free(voc);
+        mmm_map_free(map);
+        return 1;
+    }
+    if (mmm_file_url_path(url, in_path, sizeof in_path) &&
         mmm_lt_scan_log(in_path, cam_ch, pose_ch, logq, &quiet, NULL, err, sizeof err) !=
             MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);

@@ -19,6 +19,7 @@
 #include <lcm/lcm.h>
 
 #include "mmm_cv.h"
+#include "mmm_fileurl.h"
 #include "mmm_log.h"
 #include "mmm_mapper.h"
 
@@ -327,6 +328,12 @@ int main(int argc, char **argv)
         return 1;
     }
     int exit_code = 0;
+    char uerr[1024];
+    if (mmm_file_url_unseekable(in_url, uerr, sizeof uerr)) {
+        fprintf(stderr, PROG ": error: --lcm-url: %s\n", uerr);
+        free(mem);
+        return 1;
+    }
     mmm_status_t st = mmm_mapper_init(&app.m, &cfg, mem, need);
     if (st != MMM_OK) {
         fprintf(stderr, PROG ": error: mapper init failed: %s\n", mmm_status_str(st));

@@ -22,7 +22,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 frames=100000; rate=30; every=10000; chunk=2000; build="$here/build"; w=320; h=240; jpeg=70
 sets=()
-usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; }
 args=("$@"); transport=file
 die() { echo "mmm-soak: error: $*" >&2; exit 1; }
 while [ $# -gt 0 ]; do
