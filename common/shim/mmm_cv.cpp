@@ -599,7 +599,6 @@ struct mmm_cv_klt {
     mmm_cv_klt_params_t p;
     cv::Mat back[2][KLT_MAX_LEVELS]; // bordered level storage at max size, per pyramid
     cv::Mat dback[2][KLT_MAX_LEVELS];// bordered Scharr derivatives (CV_16SC2), per pyramid
-    cv::Mat dx, dy;                  // derivative scratch (CV_16S) at max size
     // OpenCV's pyramid-with-derivatives layout: image, derivatives, image, derivatives, ...
     // (ROIs of back and dback) for the current size. calcOpticalFlowPyrLK then reads the
     // derivatives instead of computing (and allocating) them on every call.
@@ -631,7 +630,12 @@ static int klt_nlevels(const mmm_cv_klt_params_t *p, int w, int h)
     return n;
 }
 
-static void klt_build(mmm_cv_klt_t *k, int slot, const cv::Mat &img)
+// Build the pyramid of img (with Scharr derivatives, OpenCV's layout) into slot's
+// preallocated storage: the level views are set to the frame's sizes first, so
+// cv::buildOpticalFlowPyramid finds buffers of the right size and type and fills them in
+// place. Returns false when OpenCV did not write into our storage (it would have
+// allocated), which never happens for sizes within the capacity.
+static bool klt_build(mmm_cv_klt_t *k, int slot, const cv::Mat &img)
 {
     const int win = (int)k->p.win_px;
     const int n = klt_nlevels(&k->p, img.cols, img.rows);
@@ -639,31 +643,22 @@ static void klt_build(mmm_cv_klt_t *k, int slot, const cv::Mat &img)
     pyr.resize(2 * (size_t)n); // capacity reserved at create
     int lw = img.cols, lh = img.rows;
     for (int l = 0; l < n; l++) {
-        cv::Mat temp = k->back[slot][l](cv::Rect(0, 0, lw + 2 * win, lh + 2 * win));
-        cv::Mat lvl = temp(cv::Rect(win, win, lw, lh));
-        if (l == 0) {
-            cv::copyMakeBorder(img, temp, win, win, win, win, cv::BORDER_REFLECT_101);
-        } else {
-            cv::pyrDown(pyr[2 * ((size_t)l - 1)], lvl, cv::Size(lw, lh));
-            cv::copyMakeBorder(lvl, temp, win, win, win, win,
-                               cv::BORDER_REFLECT_101 | cv::BORDER_ISOLATED);
-        }
-        // Scharr derivatives as OpenCV's LK computes them (3-10-3, unscaled, 16-bit), the
-        // level's reflected border standing in for BORDER_REFLECT_101; zero border around.
-        cv::Mat dtemp = k->dback[slot][l](cv::Rect(0, 0, lw + 2 * win, lh + 2 * win));
-        cv::Mat dlvl = dtemp(cv::Rect(win, win, lw, lh));
-        cv::Mat dx = k->dx(cv::Rect(0, 0, lw, lh)), dy = k->dy(cv::Rect(0, 0, lw, lh));
-        cv::Scharr(lvl, dx, CV_16S, 1, 0);
-        cv::Scharr(lvl, dy, CV_16S, 0, 1);
-        const cv::Mat dxy[2] = {dx, dy};
-        cv::merge(dxy, 2, dlvl);
-        cv::copyMakeBorder(dlvl, dtemp, win, win, win, win,
-                           cv::BORDER_CONSTANT | cv::BORDER_ISOLATED, cv::Scalar::all(0));
-        pyr[2 * (size_t)l] = lvl;
-        pyr[2 * (size_t)l + 1] = dlvl;
+        const cv::Rect inner(win, win, lw, lh), outer(0, 0, lw + 2 * win, lh + 2 * win);
+        pyr[2 * (size_t)l] = k->back[slot][l](outer)(inner);
+        pyr[2 * (size_t)l + 1] = k->dback[slot][l](outer)(inner);
         lw = (lw + 1) / 2;
         lh = (lh + 1) / 2;
     }
+    const int got = cv::buildOpticalFlowPyramid(img, pyr, cv::Size(win, win), n - 1, true,
+                                                cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT,
+                                                false);
+    if (got != n - 1 || pyr.size() != 2 * (size_t)n)
+        return false;
+    for (int l = 0; l < n; l++)
+        if (pyr[2 * (size_t)l].datastart != k->back[slot][l].datastart ||
+            pyr[2 * (size_t)l + 1].datastart != k->dback[slot][l].datastart)
+            return false;
+    return true;
 }
 
 mmm_status_t mmm_cv_klt_create(const mmm_cv_klt_params_t *p, mmm_cv_klt_t **out)
@@ -695,8 +690,6 @@ mmm_status_t mmm_cv_klt_create(const mmm_cv_klt_params_t *p, mmm_cv_klt_t **out)
         }
         k->cur = 0;
         k->mask_back.create((int)p->max_height_px, (int)p->max_width_px, CV_8UC1);
-        k->dx.create((int)p->max_height_px, (int)p->max_width_px, CV_16S);
-        k->dy.create((int)p->max_height_px, (int)p->max_width_px, CV_16S);
         k->pin.reserve(p->max_points);
         k->pout.reserve(p->max_points);
         k->pback.reserve(p->max_points);
@@ -741,7 +734,10 @@ mmm_status_t mmm_cv_klt_push(mmm_cv_klt_t *k, const mmm_img_u8_t *gray)
         if (gray->width > k->p.max_width_px || gray->height > k->p.max_height_px)
             return MMM_E_FULL;
         int next = 1 - k->cur;
-        klt_build(k, next, wrap(gray));
+        if (!klt_build(k, next, wrap(gray))) {
+            k->have[next] = 0;
+            return MMM_E_BACKEND;
+        }
         k->have[next] = 1;
         k->w[next] = (int)gray->width;
         k->h[next] = (int)gray->height;
