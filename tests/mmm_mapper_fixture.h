@@ -10,6 +10,7 @@
 
 #include <lcm/eventlog.h>
 
+#include "mmm_test_log.h"
 #include "mmm_img.h"
 #include "mmm_msg_boxes_t.h"
 #include "mmm_msg_image_t.h"
@@ -124,17 +125,7 @@ static inline int fx_boxes(int64_t utime, int64_t seq, const float *xywhs, int n
     return mmm_msg_boxes_t_encode(buf, 0, cap, &b);
 }
 
-static inline void fx_log_write(lcm_eventlog_t *log, int64_t utime, const char *channel,
-                                const void *buf, int len)
-{
-    lcm_eventlog_event_t ev;
-    memset(&ev, 0, sizeof ev);
-    ev.timestamp = utime;
-    ev.channellen = (int32_t)strlen(channel);
-    ev.channel = (char *)channel;
-    ev.datalen = len;
-    ev.data = (void *)buf;
-    lcm_eventlog_write_event(log, &ev);
-}
+/* one event into a crafted log (tests/mmm_test_log.h) */
+#define fx_log_write mmm_test_log_event
 
 #endif

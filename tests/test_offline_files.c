@@ -19,18 +19,7 @@
 #include "mmm_msg_edges_t.h"
 #include "mmm_msg_pose_t.h"
 #include "mmm_test.h"
-
-static void of_event(lcm_eventlog_t *ev, int64_t t, const char *ch, const void *b, int n)
-{
-    lcm_eventlog_event_t e;
-    memset(&e, 0, sizeof e);
-    e.timestamp = t;
-    e.channellen = (int32_t)strlen(ch);
-    e.channel = (char *)ch;
-    e.datalen = n;
-    e.data = (void *)b;
-    assert_int_equal(lcm_eventlog_write_event(ev, &e), 0);
-}
+#include "mmm_test_log.h"
 
 /* n edges_t messages: 3 boxes, 6 edges each, moving along x */
 static void of_edges_log(const char *path, int n)
@@ -75,7 +64,7 @@ static void of_edges_log(const char *path, int n)
         m.edges = edges;
         int len = mmm_msg_edges_t_encode(buf, 0, sizeof buf, &m);
         assert_true(len > 0);
-        of_event(ev, m.utime, "MMM_EDGES", buf, len);
+        mmm_test_log_event(ev, m.utime, "MMM_EDGES", buf, len);
     }
     lcm_eventlog_destroy(ev);
 }
@@ -136,7 +125,7 @@ static void test_offline_files_foreign_type_refused_with_offset(void **state)
     for (int i = 0; i < 5; i++) {
         mmm_msg_pose_t p = {1000 + i, i, 0, 0, 0, 0};
         int n = mmm_msg_pose_t_encode(buf, 0, sizeof buf, &p);
-        of_event(ev, 1000 + i, "MMM_EDGES", buf, n); /* a pose where edges belong */
+        mmm_test_log_event(ev, 1000 + i, "MMM_EDGES", buf, n); /* a pose where edges belong */
     }
     lcm_eventlog_destroy(ev);
     of_expect_refused("foreign type", log, dir, err);
@@ -160,7 +149,7 @@ static void test_offline_files_inconsistent_counts_refused_with_offset(void **st
         int32_t v = k++ % 2 ? -5 : 1000000;
         for (int b = 3; b >= 0; b--, v = (int32_t)((uint32_t)v >> 8))
             d[77 + b] = (uint8_t)v;
-        of_event(out, e->timestamp, e->channel, e->data, e->datalen);
+        mmm_test_log_event(out, e->timestamp, e->channel, e->data, e->datalen);
         lcm_eventlog_free_event(e);
     }
     lcm_eventlog_destroy(in);
