@@ -77,13 +77,24 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
 
 typedef struct vpc_mmmbow {
     mmm_vpc_votes_t vt;
+    float *dscale;   /**< ndesc, or NULL (spread evenly): a match on descriptor d adds
+                          dscale[d] * exp(-ds^2 / 2 sigma^2) to each of its class's images, so
+                          that the class's total stays norm_c * nimages_c; fixed per map */
+    double inv2s2;   /**< 1 / (2 sigma^2) */
 } vpc_mmmbow_t;
+
+static int mmmbow_located(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
+{
+    return cfg->src_sigma_m > 0 && map->m.ndesc_image == map->m.ndesc && map->m.ndesc > 0;
+}
 
 static size_t mmmbow_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {
     if (map->m.nclasses <= 0 || map->m.ndesc <= 0)
         return 0;
-    return mmm_arena_need(sizeof(vpc_mmmbow_t)) + mmm_vpc_votes_mem_size(map, cfg);
+    return mmm_arena_need(sizeof(vpc_mmmbow_t)) + mmm_vpc_votes_mem_size(map, cfg) +
+           (mmmbow_located(map, cfg) ? mmm_arena_need((size_t)map->m.ndesc * sizeof(float))
+                                     : 0);
 }
 
 static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
@@ -95,6 +106,26 @@ static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc
     mmm_status_t st = mmm_vpc_votes_init(&s->vt, map, cfg, a);
     if (st != MMM_OK)
         return st;
+    s->dscale = NULL;
+    if (mmmbow_located(map, cfg)) {
+        const mmm_msg_map_t *m = &map->m;
+        s->dscale = mmm_arena_alloc(a, (size_t)m->ndesc * sizeof(float));
+        if (!s->dscale)
+            return MMM_E_NOMEM;
+        s->inv2s2 = 1.0 / (2.0 * (double)cfg->src_sigma_m * (double)cfg->src_sigma_m);
+        for (uint32_t d = 0; d < (uint32_t)m->ndesc; d++) {
+            uint32_t c = s->vt.desc_class[d];
+            double s0 = m->image_s_m[m->desc_image[d]], sum = 0;
+            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
+                double ds = m->image_s_m[m->inv_images[k]] - s0;
+                sum += exp(-ds * ds * s->inv2s2);
+            }
+            s->dscale[d] = sum > 0 ? (float)((double)s->vt.norm[c] *
+                                             (double)(map->inv_begin[c + 1] - map->inv_begin[c]) /
+                                             sum)
+                                   : 0.0f;
+        }
+    }
     *self = s;
     return MMM_OK;
 }
@@ -106,24 +137,15 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
     mmm_vpc_votes_compute(&s->vt, q);
     memset(image_scores, 0, (size_t)map->m.nimages * sizeof(float));
     const mmm_msg_map_t *m = &map->m;
-    const float sigma = s->vt.cfg.src_sigma_m;
-    if (sigma > 0 && m->ndesc_image == m->ndesc && m->ndesc > 0) {
+    if (s->dscale) {
         /* Each match spreads its class vote over the class's images by their route distance
          * to the image the matched descriptor came from; the class's total is unchanged. */
-        const double inv2s2 = 1.0 / (2.0 * (double)sigma * (double)sigma);
         for (uint32_t j = 0; j < s->vt.nmatch; j++) {
             uint32_t d = s->vt.match[j], c = s->vt.desc_class[d];
-            double s0 = m->image_s_m[m->desc_image[d]], sum = 0;
+            double s0 = m->image_s_m[m->desc_image[d]], v = s->dscale[d];
             for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
                 double ds = m->image_s_m[m->inv_images[k]] - s0;
-                sum += exp(-ds * ds * inv2s2);
-            }
-            if (!(sum > 0))
-                continue;
-            double v = (double)s->vt.norm[c] * (double)(map->inv_begin[c + 1] - map->inv_begin[c]) / sum;
-            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
-                double ds = m->image_s_m[m->inv_images[k]] - s0;
-                image_scores[m->inv_images[k]] += (float)(v * exp(-ds * ds * inv2s2));
+                image_scores[m->inv_images[k]] += (float)(v * exp(-ds * ds * s->inv2s2));
             }
         }
         return MMM_OK;
@@ -144,8 +166,7 @@ static size_t mmmbow_model_bytes(const void *self)
     const mmm_msg_map_t *m = &s->vt.map->m;
     /* class descriptors + inverted file + per-class counts, and where the descriptors'
      * images are used, one image index per descriptor (ceil(log2 nimages) bits) */
-    size_t img_bits = s->vt.cfg.src_sigma_m > 0 && m->ndesc_image == m->ndesc && m->ndesc > 0
-                          ? mmm_map_packed_bytes((uint32_t)m->ndesc,
+    size_t img_bits = s->dscale ? mmm_map_packed_bytes((uint32_t)m->ndesc,
                                                  mmm_map_class_bits((uint32_t)m->nimages))
                           : 0;
     return (size_t)m->ndesc * MMM_VPC_DESC_BYTES + (size_t)m->ninv * 4 +

@@ -16,5 +16,6 @@ add_dependencies(test_mapper_replay mmm-mapper)
 # CI check: the fixed-memory libraries never call the heap (STYLE 3).
 add_test(NAME test_mapper_nm_no_heap
          COMMAND ${PROJECT_SOURCE_DIR}/tools/check_nm.sh
-                 $<TARGET_FILE:mmm_mapper> $<TARGET_FILE:mmm_core>)
+                 $<TARGET_FILE:mmm_mapper> $<TARGET_FILE:mmm_core>
+                 $<TARGET_FILE:mmm_localizer>)
 set_tests_properties(test_mapper_nm_no_heap PROPERTIES LABELS unit)
