@@ -20,14 +20,16 @@ void mmm_klt_config_default(mmm_klt_config_t *cfg, uint32_t max_width_px, uint32
     cfg->refill_min_free = 20;
     cfg->win_px = 21;
     cfg->levels = 4;
-    cfg->lk_max_iters = 30;
-    cfg->lk_eps_px = 0.01f;
+    cfg->lk_max_iters = 20;
+    cfg->lk_eps_px = 0.03f;
     cfg->lk_min_eig = 1e-4f;
     cfg->fb_max_px = 1.0f;
     cfg->adaptive_levels = 1;
     cfg->min_levels = 1;
     cfg->level_margin = 2.0f;
     cfg->retry_ratio = 1.25f;
+    cfg->fb_levels = 1;
+    cfg->predict = 0;
 }
 
 static int klt_config_ok(const mmm_klt_config_t *c)
@@ -40,7 +42,8 @@ static int klt_config_ok(const mmm_klt_config_t *c)
            c->win_px % 2 == 1 && c->levels <= 8 && c->lk_max_iters > 0 && c->lk_eps_px > 0.0f &&
            c->lk_min_eig >= 0.0f && c->fb_max_px > 0.0f && isfinite(c->fb_max_px) &&
            c->adaptive_levels <= 1 && c->min_levels <= c->levels && c->level_margin > 0.0f &&
-           isfinite(c->level_margin) && c->retry_ratio >= 0.0f && isfinite(c->retry_ratio);
+           isfinite(c->level_margin) && c->retry_ratio >= 0.0f && isfinite(c->retry_ratio) &&
+           c->fb_levels >= -1 && c->fb_levels <= 8 && c->predict <= 1;
 }
 
 size_t mmm_klt_mem_size(const mmm_klt_config_t *cfg)
@@ -54,7 +57,9 @@ size_t mmm_klt_mem_size(const mmm_klt_config_t *cfg)
            mmm_arena_need(2 * (size_t)cfg->max_corners * sizeof(float)) +
            /* adaptive depth: retry and motion scratch */
            mmm_arena_need(n * sizeof(uint32_t)) + 2 * mmm_arena_need(2 * n * sizeof(float)) +
-           2 * mmm_arena_need(n * sizeof(float)) + mmm_arena_need(n);
+           2 * mmm_arena_need(n * sizeof(float)) + mmm_arena_need(n) +
+           /* prediction: velocities, guesses, median scratch */
+           4 * mmm_arena_need(n * sizeof(float)) + mmm_arena_need(2 * n * sizeof(float));
 }
 
 static void klt_clear_slots(mmm_klt_t *k)
@@ -97,6 +102,13 @@ mmm_status_t mmm_klt_init(mmm_klt_t *k, const mmm_klt_config_t *cfg, void *mem, 
     k->rfb = mmm_arena_alloc(&a, n * sizeof(float));
     k->mot = mmm_arena_alloc(&a, n * sizeof(float));
     k->rok = mmm_arena_alloc(&a, n);
+    k->vx_px = mmm_arena_alloc(&a, n * sizeof(float));
+    k->vy_px = mmm_arena_alloc(&a, n * sizeof(float));
+    k->mvx = mmm_arena_alloc(&a, n * sizeof(float));
+    k->mvy = mmm_arena_alloc(&a, n * sizeof(float));
+    k->gxy = mmm_arena_alloc(&a, 2 * n * sizeof(float));
+    if (!k->vx_px || !k->vy_px || !k->mvx || !k->mvy || !k->gxy)
+        return MMM_E_NOMEM;
     if (!k->id || !k->x_px || !k->y_px || !k->age || !k->free_list || !k->gather || !k->pxy ||
         !k->nxy || !k->fb || !k->ok || !k->cxy || !k->ridx || !k->rpxy || !k->rnxy || !k->rfb ||
         !k->mot || !k->rok)
@@ -115,6 +127,7 @@ mmm_status_t mmm_klt_init(mmm_klt_t *k, const mmm_klt_config_t *cfg, void *mem, 
         .quality = cfg->quality,
         .min_distance_px = cfg->min_distance_px,
         .block_px = cfg->block_px,
+        .fb_levels = cfg->fb_levels,
     };
     mmm_status_t st = mmm_cv_klt_create(&p, &k->cv);
     if (st != MMM_OK) {
@@ -142,6 +155,7 @@ void mmm_klt_reset(mmm_klt_t *k)
     k->width_px = k->height_px = 0;
     k->motion_px = INFINITY;
     k->fail_share = 0.0f;
+    k->vmed_x_px = k->vmed_y_px = 0.0f;
 }
 
 /* The k-th smallest of a[0..n-1] (0-based, k < n); reorders a. Hoare quickselect. */
@@ -192,7 +206,7 @@ static mmm_status_t klt_retry_full(mmm_klt_t *k, uint32_t n)
     if (m == 0 || (float)m <= k->cfg.retry_ratio * k->fail_share * (float)n + 8.0f)
         return MMM_OK;
     mmm_status_t st =
-        mmm_cv_klt_track(k->cv, k->cfg.levels, k->rpxy, m, k->rnxy, k->rfb, k->rok);
+        mmm_cv_klt_track(k->cv, k->cfg.levels, k->rpxy, NULL, m, k->rnxy, k->rfb, k->rok);
     if (st != MMM_OK)
         return st;
     k->stats.retried += m;
@@ -227,7 +241,19 @@ static mmm_status_t klt_track_live(mmm_klt_t *k)
         k->cfg.adaptive_levels ? mmm_cv_klt_levels_for(k->cfg.win_px, full, k->cfg.min_levels,
                                                        k->cfg.level_margin, k->motion_px)
                                : full;
-    mmm_status_t st = mmm_cv_klt_track(k->cv, lv, k->pxy, n, k->nxy, k->fb, k->ok);
+    /* Prediction: the track's last displacement (new tracks: the last frame's median).
+     * Not on the first tracked frame of a sequence, whose motion is unknown. */
+    const int pred = k->cfg.predict && isfinite(k->motion_px);
+    if (pred) {
+        for (uint32_t i = 0; i < n; i++) {
+            uint32_t s = k->gather[i];
+            int hv = k->age[s] >= 2;
+            k->gxy[2 * i] = k->pxy[2 * i] + (hv ? k->vx_px[s] : k->vmed_x_px);
+            k->gxy[2 * i + 1] = k->pxy[2 * i + 1] + (hv ? k->vy_px[s] : k->vmed_y_px);
+        }
+    }
+    mmm_status_t st =
+        mmm_cv_klt_track(k->cv, lv, k->pxy, pred ? k->gxy : NULL, n, k->nxy, k->fb, k->ok);
     if (st != MMM_OK)
         return st;
     k->stats.tracked_frames++;
@@ -253,14 +279,27 @@ static mmm_status_t klt_track_live(mmm_klt_t *k)
             klt_kill(k, s);
         } else {
             float dx = x - k->x_px[s], dy = y - k->y_px[s];
-            k->mot[nmot++] = sqrtf(dx * dx + dy * dy);
+            float ex = pred ? x - k->gxy[2 * i] : dx, ey = pred ? y - k->gxy[2 * i + 1] : dy;
+            k->mot[nmot] = sqrtf(ex * ex + ey * ey);
+            k->mvx[nmot] = dx;
+            k->mvy[nmot] = dy;
+            nmot++;
+            k->vx_px[s] = dx;
+            k->vy_px[s] = dy;
             k->x_px[s] = x;
             k->y_px[s] = y;
             k->age[s]++;
         }
     }
     k->fail_share = (float)(n - nmot) / (float)n;
-    k->motion_px = nmot >= 8 ? klt_select(k->mot, nmot, (nmot * 9u) / 10u) : INFINITY;
+    if (nmot >= 8) {
+        k->motion_px = klt_select(k->mot, nmot, (nmot * 9u) / 10u);
+        k->vmed_x_px = klt_select(k->mvx, nmot, nmot / 2u);
+        k->vmed_y_px = klt_select(k->mvy, nmot, nmot / 2u);
+    } else {
+        k->motion_px = INFINITY;
+        k->vmed_x_px = k->vmed_y_px = 0.0f;
+    }
     return MMM_OK;
 }
 

@@ -59,6 +59,12 @@ typedef struct mmm_klt_config {
     float retry_ratio;         /**< adaptive: the failed points are tracked again at full depth
                                     when there are more than retry_ratio x the previous frame's
                                     final failure share x n + 8 of them (>= 0) */
+    int32_t fb_levels;         /**< backward LK pass: -1 = independent (from the forward result,
+                                    forward depth); 0..8 = started at the original point
+                                    with at most this many levels (VINS-style, cheaper) */
+    uint32_t predict;          /**< 1: the forward pass starts at point + the track's last
+                                    displacement (new tracks: the last frame's median one);
+                                    adaptive depth then covers the prediction's error */
 } mmm_klt_config_t;
 
 /** Cumulative counters (since init or the last reset of the counters). */
@@ -101,7 +107,15 @@ typedef struct mmm_klt {
     float *rnxy;           /**< [2*max_tracks] scratch: retried points, current frame */
     float *rfb;            /**< [max_tracks] scratch: retried points' forward-backward error */
     uint8_t *rok;          /**< [max_tracks] scratch: retried points' LK status */
-    float *mot;            /**< [max_tracks] scratch: displacement of each surviving track */
+    float *mot;            /**< [max_tracks] scratch: displacement of each surviving track
+                                (from its prediction when predicting) */
+    float *vx_px;          /**< [max_tracks] last displacement per slot, px (age >= 2) */
+    float *vy_px;          /**< [max_tracks] */
+    float *gxy;            /**< [2*max_tracks] scratch: predicted points in the current frame */
+    float *mvx;            /**< [max_tracks] scratch: displacements for the median */
+    float *mvy;            /**< [max_tracks] */
+    float vmed_x_px;       /**< last frame's median displacement (prediction for new tracks) */
+    float vmed_y_px;       /**< px */
     float motion_px;       /**< last frame's 90th-percentile displacement (inf: unknown) */
     float fail_share;      /**< last frame's final share of tracked points lost (0..1) */
     mmm_klt_stats_t stats; /**< counters */

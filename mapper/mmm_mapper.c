@@ -184,6 +184,13 @@ mmm_status_t mmm_mapper_config_set(mmm_mapper_config_t *c, const char *key, cons
     U32("klt_min_levels", c->klt.min_levels);
     FLT("klt_level_margin", c->klt.level_margin);
     FLT("klt_retry_ratio", c->klt.retry_ratio);
+    else if (!strcmp(key, "klt_fb_levels")) {
+        int64_t l = 0;
+        ok = parse_i64(v, &l) && l >= -1 && l <= 8;
+        if (ok)
+            c->klt.fb_levels = (int32_t)l;
+    }
+    U32("klt_predict", c->klt.predict);
     U32("yolo_input_px", c->box.input_px);
     FLT("yolo_obj_thresh", c->box.obj_thresh);
     FLT("yolo_nms_iou", c->box.nms_iou);

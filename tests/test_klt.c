@@ -89,6 +89,15 @@ static void test_klt_rejects_invalid_config(void **state)
     bad.retry_ratio = NAN;
     assert_int_equal(mmm_klt_mem_size(&bad), 0);
     bad = c;
+    bad.fb_levels = -2;
+    assert_int_equal(mmm_klt_mem_size(&bad), 0);
+    bad = c;
+    bad.fb_levels = 9;
+    assert_int_equal(mmm_klt_mem_size(&bad), 0);
+    bad = c;
+    bad.predict = 2;
+    assert_int_equal(mmm_klt_mem_size(&bad), 0);
+    bad = c;
     bad.levels = 9;
     mmm_klt_t k;
     char small[64];
@@ -236,6 +245,124 @@ static void test_klt_adaptive_depth_survives_jump(void **state)
     assert_true(fixed.live_after_jump > 100);
     assert_true(ad.retried > 0 && ad.rescued > 0);
     assert_true((double)ad.live_after_jump >= 0.95 * (double)fixed.live_after_jump);
+}
+
+/* The forward-backward check must still kill tracks whose patch is gone when the backward
+ * pass is seeded at the original point (fb_levels >= 0): a 33 px step where a 90 x 70 block
+ * of the next frame shows other texture (an occluder). Tracks outside the block survive. */
+typedef struct occl_run {
+    uint32_t in_block, in_block_kept, outside, outside_kept, outside_off;
+} occl_run_t;
+
+static occl_run_t run_occlusion(int32_t fb_levels)
+{
+    mmm_klt_config_t c;
+    mmm_klt_config_default(&c, W, H);
+    c.fb_levels = fb_levels;
+    c.adaptive_levels = 0;
+    c.max_corners = 1000;
+    void *st;
+    setup_cfg(&st, &c);
+    fx_t *f = st;
+    push_at(f, 60, 60);
+    uint32_t cap = mmm_klt_capacity(&f->k);
+    uint64_t *id0 = calloc(cap, sizeof *id0);
+    float *x0 = calloc(cap, sizeof *x0), *y0 = calloc(cap, sizeof *y0);
+    for (uint32_t s = 0; s < cap; s++) {
+        id0[s] = f->k.id[s];
+        x0[s] = f->k.x_px[s];
+        y0[s] = f->k.y_px[s];
+    }
+    const uint32_t bx = 120, by = 80, bw = 90, bh = 70; /* block in the next frame */
+    fx_crop(f->tex, TW, 60 + 33, 60 + 11, W, H, 1, f->frame);
+    for (uint32_t y = 0; y < bh; y++) /* occluder: texture from far away */
+        memcpy(f->frame + (size_t)(by + y) * W + bx, f->tex + (size_t)(700 + y) * TW + 900, bw);
+    mmm_img_u8_t v = {W, H, W, 1, f->frame};
+    assert_int_equal(mmm_klt_step(&f->k, &v), MMM_OK);
+    occl_run_t r = {0, 0, 0, 0, 0};
+    for (uint32_t s = 0; s < cap; s++) {
+        if (!id0[s])
+            continue;
+        float ex = x0[s] - 33.0f, ey = y0[s] - 11.0f; /* where the point should be */
+        if (ex < 12 || ey < 12 || ex > W - 13 || ey > H - 13)
+            continue; /* near the border: may leave the image */
+        /* a window that overlaps the block's edge is ambiguous: count clear cases only */
+        int inside = ex >= bx + 12 && ex <= bx + bw - 12 && ey >= by + 12 && ey <= by + bh - 12;
+        int outside = ex < bx - 12 || ex > bx + bw + 12 || ey < by - 12 || ey > by + bh + 12;
+        int kept = f->k.id[s] == id0[s];
+        if (inside) {
+            r.in_block++;
+            r.in_block_kept += (uint32_t)kept;
+        } else if (outside) {
+            r.outside++;
+            r.outside_kept += (uint32_t)kept;
+            if (kept) /* kept tracks outside should be where the motion says */
+                r.outside_off += (uint32_t)(fabsf(f->k.x_px[s] - ex) > 1.0f ||
+                                            fabsf(f->k.y_px[s] - ey) > 1.0f);
+        }
+    }
+    print_message("fb_levels %d: occluded %u kept %u; clear %u kept %u (%u more than 1 px off)\n",
+                  fb_levels, r.in_block, r.in_block_kept, r.outside, r.outside_kept,
+                  r.outside_off);
+    free(id0);
+    free(x0);
+    free(y0);
+    teardown(&st);
+    return r;
+}
+
+static void test_klt_seeded_backward_kills_occluded(void **state)
+{
+    (void)state;
+    /* Measured (320 x 240, 1000 corners): occluded 44, kept 2 / 14 / 5 / 4 / 2 for
+     * fb_levels -1 / 0 / 1 / 2 / 3; clear 615, kept 586-596, with 2 false accepts (far off)
+     * at fb_levels 0, 1 at 1 and none otherwise. The seeded check with 0 levels is
+     * too weak; 1 (the default) keeps a little more of both than the independent one. */
+    const int32_t modes[] = {-1, 1, 2};
+    for (size_t i = 0; i < sizeof modes / sizeof modes[0]; i++) {
+        occl_run_t r = run_occlusion(modes[i]);
+        assert_true(r.in_block >= 30 && r.outside >= 500);
+        assert_true(r.in_block_kept * 100u <= 15u * r.in_block); /* occluded points die */
+        assert_true(r.outside_kept >= (r.outside * 9u) / 10u);  /* visible ones live */
+        assert_true(r.outside_off * 100u <= r.outside_kept);     /* <= 1 % false accepts */
+    }
+}
+
+/* Prediction: at a steady 20 px a frame, starting each point at its last displacement leaves
+ * a near-zero error, so the adaptive depth drops to the minimum (1); without it, 20 px needs
+ * 2 levels (reach 30 px < margin 2 x 20 px <= 70 px, see mmm_cv_klt_levels_for). */
+static void run_steady(uint32_t predict, uint64_t *levels_sum, uint64_t *frames, uint32_t *live)
+{
+    mmm_klt_config_t c;
+    mmm_klt_config_default(&c, W, H);
+    c.predict = predict;
+    void *st;
+    setup_cfg(&st, &c);
+    fx_t *f = st;
+    for (uint32_t t = 0; t < 12; t++)
+        push_at(f, 20 + 20 * t, 40 + 6 * t);
+    *levels_sum = f->k.stats.levels_sum;
+    *frames = f->k.stats.tracked_frames;
+    *live = (uint32_t)(f->k.stats.born - f->k.stats.died_lk - f->k.stats.died_fb -
+                       f->k.stats.died_border);
+    print_message("predict %u: levels mean %.2f, live %u, died lk %llu fb %llu\n", predict,
+                  (double)*levels_sum / (double)*frames, *live,
+                  (unsigned long long)f->k.stats.died_lk, (unsigned long long)f->k.stats.died_fb);
+    teardown(&st);
+}
+
+static void test_klt_prediction_tracks_shallow(void **state)
+{
+    (void)state;
+    uint64_t l0, f0, l1, f1;
+    uint32_t live0, live1;
+    run_steady(0, &l0, &f0, &live0);
+    run_steady(1, &l1, &f1, &live1);
+    assert_int_equal(f0, 11);
+    assert_int_equal(f1, 11);
+    assert_true(l0 >= 2 * f0);     /* 20 px: 2 levels after the first full-depth frame */
+    assert_true(l1 <= f1 + 4);     /* predicted: 1 level (min) after the first two frames */
+    assert_true((double)live1 >= 0.97 * (double)live0);
 }
 
 static void test_klt_ids_never_reused(void **state)
@@ -398,6 +525,8 @@ int main(void)
         cmocka_unit_test(test_klt_rejects_invalid_config),
         cmocka_unit_test_setup_teardown(test_klt_tracks_translation, setup, teardown),
         cmocka_unit_test(test_klt_pyramid_handles_33px_motion),
+        cmocka_unit_test(test_klt_seeded_backward_kills_occluded),
+        cmocka_unit_test(test_klt_prediction_tracks_shallow),
         cmocka_unit_test(test_klt_levels_for_covers_motion),
         cmocka_unit_test(test_klt_adaptive_depth_survives_jump),
         cmocka_unit_test_setup_teardown(test_klt_ids_never_reused, setup, teardown),

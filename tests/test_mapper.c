@@ -95,9 +95,9 @@ void free(void *p)
     }
 SHIM_WRAP(mmm_status_t, mmm_cv_klt_push, (mmm_cv_klt_t * k, const mmm_img_u8_t *g), (k, g))
 SHIM_WRAP(mmm_status_t, mmm_cv_klt_track,
-          (mmm_cv_klt_t * k, uint32_t l, const float *p, uint32_t n, float *q, float *fb,
-           uint8_t *ok),
-          (k, l, p, n, q, fb, ok))
+          (mmm_cv_klt_t * k, uint32_t l, const float *p, const float *g, uint32_t n, float *q,
+           float *fb, uint8_t *ok),
+          (k, l, p, g, n, q, fb, ok))
 SHIM_WRAP(mmm_status_t, mmm_cv_klt_detect,
           (mmm_cv_klt_t * k, const float *a, uint32_t na, uint32_t mx, float *o, uint32_t *on),
           (k, a, na, mx, o, on))

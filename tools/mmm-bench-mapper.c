@@ -379,7 +379,10 @@ int main(int argc, char **argv)
         const mmm_klt_config_t *k = &mmm_mapper_klt(m)->cfg;
         mmm_cv_klt_params_t p = {W, H, k->win_px, k->levels, k->lk_max_iters, k->lk_eps_px,
                                  k->lk_min_eig, k->max_tracks, k->max_corners, k->quality,
-                                 k->min_distance_px, k->block_px};
+                                 k->min_distance_px, k->block_px, k->fb_levels};
+        const mmm_cv_klt_scheme_t sc = {k->max_tracks,   k->refill_min_free, k->fb_max_px,
+                                        k->adaptive_levels, k->min_levels, k->level_margin,
+                                        k->retry_ratio,  k->predict};
         /* CPU time (robust on a loaded machine), best of 2 alternating runs each: the
          * mapper's tracker module (mmm_klt: shim + slots + ids) vs bare OpenCV. */
         mmm_klt_config_t kc = *k;
@@ -404,9 +407,7 @@ int main(int argc, char **argv)
             mmm_klt_fini(&kl);
             double ms = 0;
             a = cpu_s();
-            if (mmm_cv_klt_bench_bare(views, fr.n, &p, k->max_tracks, k->refill_min_free,
-                                      k->fb_max_px, k->adaptive_levels, k->min_levels,
-                                      k->level_margin, k->retry_ratio, &ms, &tm) != MMM_OK)
+            if (mmm_cv_klt_bench_bare(views, fr.n, &p, &sc, &ms, &tm) != MMM_OK)
                 return 1;
             double bare_cpu = (cpu_s() - a) * 1e3 / fr.n;
             if (ours < best_ours)

@@ -669,7 +669,8 @@ mmm_status_t mmm_cv_klt_create(const mmm_cv_klt_params_t *p, mmm_cv_klt_t **out)
             p->max_width_px > 16384 || p->max_height_px > 16384 || p->win_px < 5 ||
             p->win_px % 2 == 0 || p->levels >= KLT_MAX_LEVELS || p->max_iters == 0 ||
             !(p->eps > 0) || !(p->min_eig >= 0) || p->max_points == 0 || p->max_corners == 0 ||
-            !(p->quality > 0 && p->quality < 1) || !(p->min_distance_px >= 0) || p->block_px < 3)
+            !(p->quality > 0 && p->quality < 1) || !(p->min_distance_px >= 0) || p->block_px < 3 ||
+            p->fb_levels < -1 || p->fb_levels >= KLT_MAX_LEVELS)
             return MMM_E_INVAL;
         k = new mmm_cv_klt_t();
         k->p = *p;
@@ -771,8 +772,9 @@ uint32_t mmm_cv_klt_levels_for(uint32_t win_px, uint32_t max_levels, uint32_t mi
     return max_levels;
 }
 
-mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, uint32_t levels, const float *prev_xy, uint32_t n,
-                              float *next_xy, float *fb_px, uint8_t *ok)
+mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, uint32_t levels, const float *prev_xy,
+                              const float *guess_xy, uint32_t n, float *next_xy, float *fb_px,
+                              uint8_t *ok)
 {
     try {
         if (!k || (n && (!prev_xy || !next_xy || !fb_px || !ok)) || n > k->p.max_points ||
@@ -786,11 +788,23 @@ mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, uint32_t levels, const float *pre
         k->pin.resize(n);
         for (uint32_t i = 0; i < n; i++)
             k->pin[i] = cv::Point2f(prev_xy[2 * i], prev_xy[2 * i + 1]);
+        int fflags = 0;
+        if (guess_xy) { // forward pass starts at the caller's prediction
+            k->pout.resize(n);
+            for (uint32_t i = 0; i < n; i++)
+                k->pout[i] = cv::Point2f(guess_xy[2 * i], guess_xy[2 * i + 1]);
+            fflags = cv::OPTFLOW_USE_INITIAL_FLOW;
+        }
         cv::calcOpticalFlowPyrLK(k->pyr[pv], k->pyr[c], k->pin, k->pout, k->st, k->err, win,
-                                 maxlvl, k->crit, 0, (double)k->p.min_eig);
-        k->pback.resize(n);
+                                 maxlvl, k->crit, fflags, (double)k->p.min_eig);
+        int blvl = maxlvl, bflags = 0;
+        if (k->p.fb_levels >= 0) { // backward pass starts at the original point
+            k->pback.assign(k->pin.begin(), k->pin.end());
+            blvl = std::min(maxlvl, (int)k->p.fb_levels);
+            bflags = cv::OPTFLOW_USE_INITIAL_FLOW;
+        }
         cv::calcOpticalFlowPyrLK(k->pyr[c], k->pyr[pv], k->pout, k->pback, k->stb, k->errb, win,
-                                 maxlvl, k->crit, 0, (double)k->p.min_eig);
+                                 blvl, k->crit, bflags, (double)k->p.min_eig);
         for (uint32_t i = 0; i < n; i++) {
             next_xy[2 * i] = k->pout[i].x;
             next_xy[2 * i + 1] = k->pout[i].y;
@@ -855,55 +869,78 @@ void mmm_cv_set_threads(int n)
 }
 
 mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
-                                   const mmm_cv_klt_params_t *p, uint32_t max_tracks,
-                                   uint32_t refill_min_free, float fb_max_px, uint32_t adaptive,
-                                   uint32_t min_levels, float level_margin, float retry_ratio,
-                                   double *out_ms, double *out_tracks_mean)
+                                   const mmm_cv_klt_params_t *p,
+                                   const mmm_cv_klt_scheme_t *sc, double *out_ms,
+                                   double *out_tracks_mean)
 {
     try {
-        if (!frames || !p || !out_ms || !out_tracks_mean || n == 0 || max_tracks == 0)
+        if (!frames || !p || !sc || !out_ms || !out_tracks_mean || n == 0 || sc->max_tracks == 0)
             return MMM_E_INVAL;
         const cv::Size win((int)p->win_px, (int)p->win_px);
         const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                     (int)p->max_iters, (double)p->eps);
         std::vector<cv::Mat> prev, next;
-        std::vector<cv::Point2f> pts, fwd, bwd, corners, keep;
+        std::vector<cv::Point2f> pts, vel, fwd, bwd, corners, keep, keepv;
         std::vector<cv::Point2f> rpts, rfwd, rbwd;
-        std::vector<uchar> st, stb, rst, rstb;
-        std::vector<float> err, errb, rerr, rerrb, mot;
+        std::vector<uchar> st, stb, rst, rstb, hasv, keeph;
+        std::vector<float> err, errb, rerr, rerrb, mot, vxs, vys;
         std::vector<size_t> ridx;
         cv::Mat mask;
         double live_sum = 0;
         float motion = INFINITY, fail_share = 0.0f;
+        cv::Point2f vmed(0, 0);
         const int full = (int)p->levels;
+        // one LK pass pair as the mapper's tracker does it (seeded or plain backward)
+        auto lk = [&](const std::vector<cv::Point2f> &in, const std::vector<cv::Point2f> *guess,
+                      std::vector<cv::Point2f> &f, std::vector<cv::Point2f> &b,
+                      std::vector<uchar> &s1, std::vector<uchar> &s2, std::vector<float> &e1,
+                      std::vector<float> &e2, int lv) {
+            int ff = 0;
+            if (guess) {
+                f = *guess;
+                ff = cv::OPTFLOW_USE_INITIAL_FLOW;
+            }
+            cv::calcOpticalFlowPyrLK(prev, next, in, f, s1, e1, win, lv, crit, ff,
+                                     (double)p->min_eig);
+            int bl = lv, bf = 0;
+            if (p->fb_levels >= 0) {
+                b = in;
+                bl = std::min(lv, (int)p->fb_levels);
+                bf = cv::OPTFLOW_USE_INITIAL_FLOW;
+            }
+            cv::calcOpticalFlowPyrLK(next, prev, f, b, s2, e2, win, bl, crit, bf,
+                                     (double)p->min_eig);
+        };
+        std::vector<cv::Point2f> guess;
         const int64 t0 = cv::getTickCount();
         for (uint32_t f = 0; f < n; f++) {
             cv::Mat img = wrap(&frames[f]);
             cv::buildOpticalFlowPyramid(img, next, win, (int)p->levels, true);
             if (!prev.empty() && !pts.empty()) {
-                const int lv = adaptive ? (int)mmm_cv_klt_levels_for(p->win_px, p->levels,
-                                                                     min_levels, level_margin,
-                                                                     motion)
-                                        : full;
-                cv::calcOpticalFlowPyrLK(prev, next, pts, fwd, st, err, win, lv, crit, 0,
-                                         (double)p->min_eig);
-                cv::calcOpticalFlowPyrLK(next, prev, fwd, bwd, stb, errb, win, lv, crit, 0,
-                                         (double)p->min_eig);
-                if (lv < full) { // failed points again at full depth
+                const int lv = sc->adaptive ? (int)mmm_cv_klt_levels_for(p->win_px, p->levels,
+                                                                         sc->min_levels,
+                                                                         sc->level_margin,
+                                                                         motion)
+                                            : full;
+                const bool pred = sc->predict && std::isfinite(motion);
+                if (pred) {
+                    guess.resize(pts.size());
+                    for (size_t i = 0; i < pts.size(); i++)
+                        guess[i] = pts[i] + (hasv[i] ? vel[i] : vmed);
+                }
+                lk(pts, pred ? &guess : nullptr, fwd, bwd, st, stb, err, errb, lv);
+                if (lv < full) { // failed points again at full depth, unpredicted
                     ridx.clear();
                     rpts.clear();
                     for (size_t i = 0; i < pts.size(); i++)
-                        if (!st[i] || !stb[i] || cv::norm(bwd[i] - pts[i]) > fb_max_px) {
+                        if (!st[i] || !stb[i] || cv::norm(bwd[i] - pts[i]) > sc->fb_max_px) {
                             ridx.push_back(i);
                             rpts.push_back(pts[i]);
                         }
                     if (!rpts.empty() &&
                         (float)rpts.size() >
-                            retry_ratio * fail_share * (float)pts.size() + 8.0f) {
-                        cv::calcOpticalFlowPyrLK(prev, next, rpts, rfwd, rst, rerr, win, full,
-                                                 crit, 0, (double)p->min_eig);
-                        cv::calcOpticalFlowPyrLK(next, prev, rfwd, rbwd, rstb, rerrb, win, full,
-                                                 crit, 0, (double)p->min_eig);
+                            sc->retry_ratio * fail_share * (float)pts.size() + 8.0f) {
+                        lk(rpts, nullptr, rfwd, rbwd, rst, rstb, rerr, rerrb, full);
                         for (size_t j = 0; j < ridx.size(); j++) {
                             fwd[ridx[j]] = rfwd[j];
                             bwd[ridx[j]] = rbwd[j];
@@ -913,27 +950,42 @@ mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                     }
                 }
                 keep.clear();
+                keepv.clear();
+                keeph.clear();
                 mot.clear();
+                vxs.clear();
+                vys.clear();
                 for (size_t i = 0; i < pts.size(); i++) {
                     const cv::Point2f &q = fwd[i];
                     if (!st[i] || !stb[i] || q.x < 0 || q.y < 0 || q.x > img.cols - 1 ||
-                        q.y > img.rows - 1 || cv::norm(bwd[i] - pts[i]) > fb_max_px)
+                        q.y > img.rows - 1 || cv::norm(bwd[i] - pts[i]) > sc->fb_max_px)
                         continue;
+                    const cv::Point2f d = q - pts[i];
                     keep.push_back(q);
-                    mot.push_back((float)cv::norm(q - pts[i]));
+                    keepv.push_back(d);
+                    keeph.push_back(1);
+                    mot.push_back((float)cv::norm(pred ? q - guess[i] : d));
+                    vxs.push_back(d.x);
+                    vys.push_back(d.y);
                 }
                 fail_share = (float)(pts.size() - keep.size()) / (float)pts.size();
                 pts.swap(keep);
+                vel.swap(keepv);
+                hasv.swap(keeph);
                 if (mot.size() >= 8) {
-                    size_t k90 = (mot.size() * 9) / 10;
+                    size_t k90 = (mot.size() * 9) / 10, k50 = mot.size() / 2;
                     std::nth_element(mot.begin(), mot.begin() + (long)k90, mot.end());
                     motion = mot[k90];
+                    std::nth_element(vxs.begin(), vxs.begin() + (long)k50, vxs.end());
+                    std::nth_element(vys.begin(), vys.begin() + (long)k50, vys.end());
+                    vmed = cv::Point2f(vxs[k50], vys[k50]);
                 } else {
                     motion = INFINITY;
+                    vmed = cv::Point2f(0, 0);
                 }
             }
-            size_t nfree = max_tracks - pts.size();
-            if (nfree >= refill_min_free) {
+            size_t nfree = sc->max_tracks - pts.size();
+            if (nfree >= sc->refill_min_free) {
                 mask.create(img.size(), CV_8UC1);
                 mask.setTo(cv::Scalar(255));
                 for (const cv::Point2f &q : pts)
@@ -944,6 +996,8 @@ mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                                         (double)p->min_distance_px, mask, (int)p->block_px,
                                         false, 0.04);
                 pts.insert(pts.end(), corners.begin(), corners.end());
+                vel.resize(pts.size(), cv::Point2f(0, 0));
+                hasv.resize(pts.size(), 0);
             }
             live_sum += (double)pts.size();
             std::swap(prev, next);

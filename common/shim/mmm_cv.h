@@ -147,6 +147,10 @@ typedef struct mmm_cv_klt_params {
     float quality;           /**< Shi-Tomasi qualityLevel, (0, 1) */
     float min_distance_px;   /**< Shi-Tomasi minDistance and mask radius around live points, px */
     uint32_t block_px;       /**< Shi-Tomasi block size, px (>= 3) */
+    int32_t fb_levels;       /**< backward LK pass: -1 = from the forward result with the
+                                  forward depth (independent of it); 0..8 = started at the
+                                  original point with at most this many levels (cheap: a
+                                  correct track needs only a small correction) */
 } mmm_cv_klt_params_t;
 
 /** Build the KLT backend with every buffer sized for the params.
@@ -174,10 +178,13 @@ MMM_NODISCARD mmm_status_t mmm_cv_klt_push(mmm_cv_klt_t *k, const mmm_img_u8_t *
 /** 1 when a previous and a current frame of equal size are held (tracking is possible). */
 int mmm_cv_klt_can_track(const mmm_cv_klt_t *k);
 
-/** Track n points from the previous to the current frame (pyramidal LK), then back again.
+/** Track n points from the previous to the current frame (pyramidal LK), then back again
+ *  (the backward pass as params.fb_levels says).
  *  @param[in]  levels   pyramid levels above the base to use (clipped to the built ones;
  *                       fewer levels = less work per point, shorter reach)
  *  @param[in]  prev_xy  2n floats (x, y) in the previous frame, px; borrowed
+ *  @param[in]  guess_xy 2n floats, predicted points in the current frame where the forward
+ *                       pass starts, px; borrowed; NULL = start at prev_xy
  *  @param[in]  n        points, <= max_points
  *  @param[out] next_xy  2n floats, the points in the current frame, px
  *  @param[out] fb_px    n floats, forward-backward error, px (inf where LK failed)
@@ -185,8 +192,9 @@ int mmm_cv_klt_can_track(const mmm_cv_klt_t *k);
  *  @return MMM_OK, MMM_E_INVAL (n > max_points, no frame pair, NULL), MMM_E_BACKEND.
  *  Allocates: never in our code (point vectors reserved at create); OpenCV scratch inside. */
 MMM_NODISCARD mmm_status_t mmm_cv_klt_track(mmm_cv_klt_t *k, uint32_t levels,
-                                            const float *prev_xy, uint32_t n, float *next_xy,
-                                            float *fb_px, uint8_t *ok);
+                                            const float *prev_xy, const float *guess_xy,
+                                            uint32_t n, float *next_xy, float *fb_px,
+                                            uint8_t *ok);
 
 /** Pyramid depth for a motion: the fewest levels L in [min_levels, max_levels] whose LK reach,
  *  (win_px / 2) * (2^(L+1) - 1) px, is at least margin * motion_px (max_levels when none is,
@@ -210,23 +218,31 @@ MMM_NODISCARD mmm_status_t mmm_cv_klt_detect(mmm_cv_klt_t *k, const float *avoid
  *  Process-wide OpenCV setting: tools call it once at start. Allocates: never. */
 void mmm_cv_set_threads(int n);
 
+/** The tracker's scheme around the LK calls (fields as in mmm_klt_config_t). */
+typedef struct mmm_cv_klt_scheme {
+    uint32_t max_tracks;
+    uint32_t refill_min_free;
+    float fb_max_px;
+    uint32_t adaptive;   /**< motion-adaptive pyramid depth with a full-depth retry */
+    uint32_t min_levels;
+    float level_margin;
+    float retry_ratio;
+    uint32_t predict;    /**< forward pass starts at point + its last displacement */
+} mmm_cv_klt_scheme_t;
+
 /** Benchmark reference: the mapper's KLT work (pyramid, forward + backward LK, FB check,
- *  border check, masked Shi-Tomasi refill up to max_tracks, and, when adaptive, the same
- *  motion-adaptive pyramid depth with a full-depth retry of failed points) done with bare
+ *  border check, masked Shi-Tomasi refill up to max_tracks, and the same motion prediction,
+ *  adaptive depth and full-depth retry of failed points as the scheme says) done with bare
  *  OpenCV calls and std::vector, no ids or slots, on n gray frames.
  *  @param[in]  frames       n 1-channel views; borrowed
  *  @param[in]  p            the same params as the mapper's tracker
- *  @param[in]  max_tracks, refill_min_free, fb_max_px, adaptive, min_levels, level_margin,
- *              retry_ratio  as mmm_klt_config_t
+ *  @param[in]  sc           the same scheme as the mapper's tracker
  *  @param[out] out_ms       total wall time, ms
  *  @param[out] out_tracks_mean  live tracks per frame (mean)
  *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: freely (benchmarks only). */
 MMM_NODISCARD mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                                                  const mmm_cv_klt_params_t *p,
-                                                 uint32_t max_tracks, uint32_t refill_min_free,
-                                                 float fb_max_px, uint32_t adaptive,
-                                                 uint32_t min_levels, float level_margin,
-                                                 float retry_ratio, double *out_ms,
+                                                 const mmm_cv_klt_scheme_t *sc, double *out_ms,
                                                  double *out_tracks_mean);
 
 /* ---- end klt ------------------------------------------------------------------------- */
