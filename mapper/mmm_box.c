@@ -12,6 +12,7 @@ void mmm_box_config_default(mmm_box_config_t *cfg)
     memset(cfg, 0, sizeof *cfg);
     cfg->kind = MMM_BOX_YOLO;
     cfg->input_px = 256;
+    cfg->keep_aspect = 1;
     cfg->obj_thresh = 0.01f;
     cfg->nms_iou = 0.45f;
     cfg->every_k = 1;
@@ -37,7 +38,7 @@ static int box_config_ok(const mmm_box_config_t *c)
         return c->cfg_path && c->weights_path && c->input_px >= 32 && c->input_px <= 4096 &&
                c->input_px % 32 == 0 && c->obj_thresh >= 0.0f && c->obj_thresh <= 1.0f &&
                c->nms_iou > 0.0f && c->nms_iou <= 1.0f && c->every_k >= 1 &&
-               c->max_candidates >= 1;
+               c->max_candidates >= 1 && c->keep_aspect <= 1;
     case MMM_BOX_LCM:
         return is_pow2(c->ring_len) && c->ring_len <= 4096 && c->match_tol_us >= 0;
     }
@@ -80,6 +81,7 @@ mmm_status_t mmm_box_init(mmm_box_t *b, const mmm_box_config_t *cfg, void *mem, 
             b->dnn = NULL;
             return st;
         }
+        mmm_cv_dnn_keep_aspect(b->dnn, (int)cfg->keep_aspect);
     }
     b->cfg.cfg_path = b->cfg.weights_path = NULL; /* borrowed during init only */
     return MMM_OK;

@@ -56,6 +56,8 @@ typedef struct mmm_box_config {
     const char *cfg_path;     /**< YOLO: Darknet cfg file; borrowed during init */
     const char *weights_path; /**< YOLO: Darknet weights file; borrowed during init */
     uint32_t input_px;        /**< YOLO input side, px (paper: 256), multiple of 32 */
+    uint32_t keep_aspect;     /**< YOLO: 1 = input_px on the frame's longer side, the other
+                                   scaled alike (up to a multiple of 32); 0 = square input */
     float obj_thresh;         /**< YOLO objectness threshold, [0, 1] */
     float nms_iou;            /**< YOLO NMS IoU, (0, 1] */
     uint32_t every_k;         /**< YOLO runs on frames with index % every_k == 0 (>= 1) */

@@ -192,6 +192,7 @@ mmm_status_t mmm_mapper_config_set(mmm_mapper_config_t *c, const char *key, cons
     }
     U32("klt_predict", c->klt.predict);
     U32("yolo_input_px", c->box.input_px);
+    U32("yolo_keep_aspect", c->box.keep_aspect);
     FLT("yolo_obj_thresh", c->box.obj_thresh);
     FLT("yolo_nms_iou", c->box.nms_iou);
     U32("yolo_every_k", c->box.every_k);

@@ -2,6 +2,8 @@
  * matching by utime. */
 #include "mmm_test.h"
 
+#include <math.h>
+
 #include <string.h>
 
 #include "mmm_box.h"
@@ -139,6 +141,75 @@ static void test_box_yolo_finds_objects_in_dashcam(void **state)
     free(img.data);
 }
 
+static void test_box_input_keeps_aspect(void **state)
+{
+    (void)state;
+    uint32_t w = 0, h = 0;
+    mmm_cv_dnn_input_size(256, 1, 640, 480, &w, &h);
+    assert_true(w == 256 && h == 192);
+    mmm_cv_dnn_input_size(256, 1, 960, 540, &w, &h); /* 144 up to a multiple of 32 */
+    assert_true(w == 256 && h == 160);
+    mmm_cv_dnn_input_size(256, 1, 480, 640, &w, &h);
+    assert_true(w == 192 && h == 256);
+    mmm_cv_dnn_input_size(256, 1, 4000, 10, &w, &h); /* at least 32 */
+    assert_true(w == 256 && h == 32);
+    mmm_cv_dnn_input_size(256, 1, 300, 300, &w, &h);
+    assert_true(w == 256 && h == 256);
+    mmm_cv_dnn_input_size(256, 0, 640, 480, &w, &h);
+    assert_true(w == 256 && h == 256);
+}
+
+static float box_iou(const mmm_box_det_t *a, const mmm_box_det_t *b)
+{
+    float x0 = fmaxf(a->x_px, b->x_px), y0 = fmaxf(a->y_px, b->y_px);
+    float x1 = fminf(a->x_px + a->w_px, b->x_px + b->w_px);
+    float y1 = fminf(a->y_px + a->h_px, b->y_px + b->h_px);
+    float in = fmaxf(0.0f, x1 - x0) * fmaxf(0.0f, y1 - y0);
+    return in / (a->w_px * a->h_px + b->w_px * b->h_px - in);
+}
+
+/* The aspect-keeping input (the default) finds the same strongest object as the square one. */
+static void test_box_yolo_aspect_finds_same_object(void **state)
+{
+    (void)state;
+    const char *data = mmm_test_data_dir();
+    if (!have_model() || !data) {
+        print_message("skip: model or ../shared/data absent\n");
+        skip();
+    }
+    char path[1200];
+    snprintf(path, sizeof path, "%s/udacity_dashcam/frames/000100.jpg", data);
+    mmm_img_u8_mut_t img;
+    if (mmm_cv_imread(path, 3, &img) != MMM_OK) {
+        print_message("skip: %s absent\n", path);
+        skip();
+    }
+    mmm_img_u8_t v = {img.width, img.height, img.stride, 3, img.data};
+    mmm_box_det_t det[2][MMM_BOX_MAX_PER_FRAME];
+    uint32_t n[2] = {0, 0};
+    for (uint32_t keep = 0; keep <= 1; keep++) {
+        mmm_box_config_t c;
+        mmm_box_config_default(&c);
+        c.cfg_path = g_cfg;
+        c.weights_path = g_weights;
+        c.keep_aspect = keep;
+        mmm_box_t b;
+        void *mem = NULL;
+        assert_int_equal(init_box(&b, &c, &mem), MMM_OK);
+        assert_int_equal(mmm_box_detect(&b, &v, det[keep], &n[keep]), MMM_OK);
+        mmm_box_fini(&b);
+        free(mem);
+    }
+    assert_true(n[0] >= 1 && n[1] >= 1);
+    float best = 0.0f; /* the square input's strongest box, matched among the others */
+    for (uint32_t i = 0; i < n[1]; i++)
+        best = fmaxf(best, box_iou(&det[0][0], &det[1][i]));
+    print_message("dashcam %ux%u: %u boxes square, %u keeping aspect; strongest IoU %.2f\n",
+                  img.width, img.height, n[0], n[1], best);
+    assert_true(best >= 0.5f);
+    free(img.data);
+}
+
 static void offer(mmm_box_t *b, int64_t utime, int n)
 {
     mmm_msg_boxes_t m;
@@ -209,6 +280,8 @@ int main(void)
         cmocka_unit_test(test_box_rejects_invalid_config),
         cmocka_unit_test(test_box_missing_or_corrupt_model_is_clear_error),
         cmocka_unit_test(test_box_yolo_finds_objects_in_dashcam),
+        cmocka_unit_test(test_box_input_keeps_aspect),
+        cmocka_unit_test(test_box_yolo_aspect_finds_same_object),
         cmocka_unit_test(test_box_lcm_matches_by_utime),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1020,6 +1020,7 @@ struct mmm_cv_dnn {
     std::vector<cv::Mat> outs;
     cv::Mat blob;
     int input_px;
+    int keep_aspect; // see mmm_cv_dnn_keep_aspect
     size_t max_dets;
     std::vector<cv::Rect2d> cand;
     std::vector<float> cand_score;
@@ -1123,6 +1124,42 @@ mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path, u
     }
 }
 
+void mmm_cv_dnn_keep_aspect(mmm_cv_dnn_t *d, int keep)
+{
+    if (d)
+        d->keep_aspect = keep ? 1 : 0;
+}
+
+void mmm_cv_dnn_input_size(uint32_t input_px, int keep_aspect, uint32_t w, uint32_t h,
+                           uint32_t *out_w, uint32_t *out_h)
+{
+    uint32_t a = input_px, b = input_px;
+    if (keep_aspect && w && h && w != h) {
+        const uint32_t lo = w < h ? w : h, hi = w < h ? h : w;
+        uint64_t sh = ((uint64_t)input_px * lo + hi - 1) / hi;
+        sh = (sh + 31) / 32 * 32;
+        if (sh < 32)
+            sh = 32;
+        if (sh > input_px)
+            sh = input_px;
+        if (w > h)
+            b = (uint32_t)sh;
+        else
+            a = (uint32_t)sh;
+    }
+    if (out_w)
+        *out_w = a;
+    if (out_h)
+        *out_h = b;
+}
+
+static cv::Size dnn_input_size(const mmm_cv_dnn_t *d, uint32_t w, uint32_t h)
+{
+    uint32_t a = 0, b = 0;
+    mmm_cv_dnn_input_size((uint32_t)d->input_px, d->keep_aspect, w, h, &a, &b);
+    return cv::Size((int)a, (int)b);
+}
+
 void mmm_cv_dnn_destroy(mmm_cv_dnn_t *d)
 {
     try {
@@ -1142,8 +1179,8 @@ mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float o
         *out_n = 0;
         *out_over = 0;
         cv::dnn::blobFromImage(wrap(bgr), d->blob, 1.0 / 255.0,
-                               cv::Size(d->input_px, d->input_px), cv::Scalar(), true, false,
-                               CV_32F);
+                               dnn_input_size(d, bgr->width, bgr->height), cv::Scalar(), true,
+                               false, CV_32F);
         d->net.setInput(d->blob);
         d->net.forward(d->outs, d->out_names);
         const double W = bgr->width, H = bgr->height;

@@ -277,6 +277,18 @@ MMM_NODISCARD mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *w
 /** Release the network (NULL is a no-op). Allocates: never. */
 void mmm_cv_dnn_destroy(mmm_cv_dnn_t *d);
 
+/** Network input shape for later mmm_cv_dnn_detect calls: keep = 0 (as created): a square of
+ *  input_px (the frame is stretched); keep = 1: input_px on the frame's longer side and the
+ *  shorter side scaled alike, rounded up to a multiple of 32 (a 4:3 frame at 256 gives
+ *  256 x 192: less work, no stretching). The network reshapes when the shape changes (OpenCV
+ *  scratch, once per frame size). Allocates: never in our code. */
+void mmm_cv_dnn_keep_aspect(mmm_cv_dnn_t *d, int keep);
+
+/** The network input size mmm_cv_dnn_detect uses for a w x h frame (see
+ *  mmm_cv_dnn_keep_aspect); input_px a multiple of 32. Allocates: never. */
+void mmm_cv_dnn_input_size(uint32_t input_px, int keep_aspect, uint32_t w, uint32_t h,
+                           uint32_t *out_w, uint32_t *out_h);
+
 /** Detect class-agnostic boxes: score = objectness (YOLO column 4) >= obj_thresh, then NMS
  *  at nms_iou, strongest first, at most cap kept.
  *  @param[in]  bgr        3-channel BGR view; borrowed
