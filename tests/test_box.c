@@ -87,21 +87,29 @@ static void test_box_missing_or_corrupt_model_is_clear_error(void **state)
     free(mem);
 }
 
-static void test_box_yolo_finds_objects_in_dashcam(void **state)
+/* The model and udacity_dashcam frame 100 as BGR; 0 (after saying why) when either is absent. */
+static int dashcam_frame(mmm_img_u8_mut_t *img)
 {
-    (void)state;
     const char *data = mmm_test_data_dir();
     if (!have_model() || !data) {
         print_message("skip: model or ../shared/data absent\n");
-        skip();
+        return 0;
     }
     char path[1200];
     snprintf(path, sizeof path, "%s/udacity_dashcam/frames/000100.jpg", data);
-    mmm_img_u8_mut_t img;
-    if (mmm_cv_imread(path, 3, &img) != MMM_OK) {
+    if (mmm_cv_imread(path, 3, img) != MMM_OK) {
         print_message("skip: %s absent\n", path);
-        skip();
+        return 0;
     }
+    return 1;
+}
+
+static void test_box_yolo_finds_objects_in_dashcam(void **state)
+{
+    (void)state;
+    mmm_img_u8_mut_t img;
+    if (!dashcam_frame(&img))
+        skip();
     mmm_box_config_t c;
     mmm_box_config_default(&c);
     c.cfg_path = g_cfg;
@@ -172,18 +180,9 @@ static float box_iou(const mmm_box_det_t *a, const mmm_box_det_t *b)
 static void test_box_yolo_aspect_finds_same_object(void **state)
 {
     (void)state;
-    const char *data = mmm_test_data_dir();
-    if (!have_model() || !data) {
-        print_message("skip: model or ../shared/data absent\n");
-        skip();
-    }
-    char path[1200];
-    snprintf(path, sizeof path, "%s/udacity_dashcam/frames/000100.jpg", data);
     mmm_img_u8_mut_t img;
-    if (mmm_cv_imread(path, 3, &img) != MMM_OK) {
-        print_message("skip: %s absent\n", path);
+    if (!dashcam_frame(&img))
         skip();
-    }
     mmm_img_u8_t v = {img.width, img.height, img.stride, 3, img.data};
     mmm_box_det_t det[2][MMM_BOX_MAX_PER_FRAME];
     uint32_t n[2] = {0, 0};

@@ -59,6 +59,33 @@ static void push_at(fx_t *f, uint32_t x0, uint32_t y0)
     assert_int_equal(mmm_klt_step(&f->k, &v), MMM_OK);
 }
 
+/* Track ids and points of every slot, copied (free with snap_free). */
+typedef struct snap {
+    uint64_t *id;
+    float *x, *y;
+} snap_t;
+
+static snap_t snapshot(const fx_t *f)
+{
+    uint32_t cap = mmm_klt_capacity(&f->k);
+    snap_t r = {calloc(cap, sizeof(uint64_t)), calloc(cap, sizeof(float)),
+                calloc(cap, sizeof(float))};
+    assert_true(r.id && r.x && r.y);
+    for (uint32_t s = 0; s < cap; s++) {
+        r.id[s] = f->k.id[s];
+        r.x[s] = f->k.x_px[s];
+        r.y[s] = f->k.y_px[s];
+    }
+    return r;
+}
+
+static void snap_free(snap_t *s)
+{
+    free(s->id);
+    free(s->x);
+    free(s->y);
+}
+
 static void test_klt_rejects_invalid_config(void **state)
 {
     (void)state;
@@ -112,13 +139,9 @@ static void test_klt_tracks_translation(void **state)
     push_at(f, 100, 100);
     uint32_t cap = mmm_klt_capacity(&f->k);
     assert_true(mmm_klt_track_count(&f->k) >= 150); /* 200 corners asked for */
-    uint64_t *id0 = calloc(cap, sizeof *id0);
-    float *x0 = calloc(cap, sizeof *x0), *y0 = calloc(cap, sizeof *y0);
-    for (uint32_t s = 0; s < cap; s++) {
-        id0[s] = f->k.id[s];
-        x0[s] = f->k.x_px[s];
-        y0[s] = f->k.y_px[s];
-    }
+    snap_t s0 = snapshot(f);
+    uint64_t *id0 = s0.id;
+    float *x0 = s0.x, *y0 = s0.y;
     for (int t = 1; t <= 10; t++) /* the scene moves left/up: points move by (-3, -2) */
         push_at(f, 100 + 3u * (uint32_t)t, 100 + 2u * (uint32_t)t);
     int checked = 0;
@@ -139,9 +162,7 @@ static void test_klt_tracks_translation(void **state)
     assert_true(checked >= 100);
     assert_true(meanerr < 0.1);  /* accumulated over 10 frames */
     assert_true(maxerr < 1.0);
-    free(id0);
-    free(x0);
-    free(y0);
+    snap_free(&s0);
 }
 
 /* gardens_point-like motion (33 px a frame) needs the pyramid: survival with the default
@@ -266,13 +287,9 @@ static occl_run_t run_occlusion(int32_t fb_levels)
     fx_t *f = st;
     push_at(f, 60, 60);
     uint32_t cap = mmm_klt_capacity(&f->k);
-    uint64_t *id0 = calloc(cap, sizeof *id0);
-    float *x0 = calloc(cap, sizeof *x0), *y0 = calloc(cap, sizeof *y0);
-    for (uint32_t s = 0; s < cap; s++) {
-        id0[s] = f->k.id[s];
-        x0[s] = f->k.x_px[s];
-        y0[s] = f->k.y_px[s];
-    }
+    snap_t s0 = snapshot(f);
+    uint64_t *id0 = s0.id;
+    float *x0 = s0.x, *y0 = s0.y;
     const uint32_t bx = 120, by = 80, bw = 90, bh = 70; /* block in the next frame */
     fx_crop(f->tex, TW, 60 + 33, 60 + 11, W, H, 1, f->frame);
     for (uint32_t y = 0; y < bh; y++) /* occluder: texture from far away */
@@ -304,9 +321,7 @@ static occl_run_t run_occlusion(int32_t fb_levels)
     print_message("fb_levels %d: occluded %u kept %u; clear %u kept %u (%u more than 1 px off)\n",
                   fb_levels, r.in_block, r.in_block_kept, r.outside, r.outside_kept,
                   r.outside_off);
-    free(id0);
-    free(x0);
-    free(y0);
+    snap_free(&s0);
     teardown(&st);
     return r;
 }
