@@ -17,6 +17,10 @@ mmm_localizer_config_t mmm_localizer_config_default(void)
     c.work_width_px = 0;
     c.orb_max_features = 1000;
     c.orb_fast_threshold = 20;
+    c.orb_pre = MMM_CV_ORBPRE_NONE;
+    c.orb_clahe_clip = 2.0;
+    c.orb_clahe_tiles = 8;
+    c.orb_gamma = 1.0;
     c.vpc = mmm_vpc_find("mmm-bow");
     c.vpc_cfg = mmm_vpc_config_default();
     c.hyp_spacing_m = MMM_MCL_DEFAULT_SPACING_M;
@@ -44,11 +48,29 @@ static mmm_mcl_config_t loc_mcl_cfg(const mmm_localizer_config_t *cfg, const mmm
     return m;
 }
 
+static mmm_cv_orbpre_params_t loc_orbpre_params(const mmm_localizer_config_t *c)
+{
+    mmm_cv_orbpre_params_t p = mmm_cv_orbpre_params_default();
+    p.max_features = c->orb_max_features;
+    p.fast_threshold = c->orb_fast_threshold;
+    p.mode = c->orb_pre;
+    p.clahe_clip = c->orb_clahe_clip;
+    if (c->orb_clahe_tiles)
+        p.clahe_tiles = c->orb_clahe_tiles;
+    if (c->orb_gamma != 0)
+        p.gamma = c->orb_gamma;
+    return p;
+}
+
 static int loc_cfg_ok(const mmm_localizer_config_t *c, const mmm_map_t *map)
 {
     if (!c || !map || !c->vpc || c->max_width_px == 0 || c->max_height_px == 0 ||
         c->max_width_px > 16384 || c->max_height_px > 16384 || c->orb_max_features == 0 ||
-        c->orb_fast_threshold <= 0 || c->top_k == 0 || !(c->nms_m >= 0) ||
+        c->orb_fast_threshold <= 0 || c->orb_fast_threshold > 255 || c->orb_pre < 0 ||
+        c->orb_pre > MMM_CV_ORBPRE_CLAHE || !(c->orb_clahe_clip >= 0) ||
+        c->orb_clahe_clip > 1000 || c->orb_clahe_tiles > 64 ||
+        (c->orb_gamma != 0 && !(c->orb_gamma >= 0.05 && c->orb_gamma <= 20)) ||
+        c->top_k == 0 || !(c->nms_m >= 0) ||
         c->work_width_px > 2 * c->max_width_px || map->m.nimages <= 0 ||
         c->vpc_cfg.max_query_desc < c->orb_max_features)
         return 0;
@@ -128,8 +150,9 @@ mmm_status_t mmm_localizer_init(mmm_localizer_t *loc, const mmm_localizer_config
         return st;
     for (size_t i = 0; i < ni; i++)
         loc->image_hyp[i] = mmm_mcl_index_of(&loc->mcl, map->m.image_s_m[i]);
-    mmm_cv_orb_t *orb = NULL;
-    st = mmm_cv_orb_create(cfg->orb_max_features, cfg->orb_fast_threshold, &orb);
+    mmm_cv_orbpre_t *orb = NULL;
+    mmm_cv_orbpre_params_t op = loc_orbpre_params(cfg);
+    st = mmm_cv_orbpre_create(&op, &orb);
     if (st != MMM_OK) {
         mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR, "localizer: ORB extractor: %s",
                  mmm_status_str(st));
@@ -143,7 +166,7 @@ void mmm_localizer_fini(mmm_localizer_t *loc)
 {
     if (!loc)
         return;
-    mmm_cv_orb_destroy((mmm_cv_orb_t *)loc->orb);
+    mmm_cv_orbpre_destroy((mmm_cv_orbpre_t *)loc->orb);
     mmm_vpc_fini(&loc->vpc);
     mmm_mcl_fini(&loc->mcl);
     memset(loc, 0, sizeof *loc);
@@ -265,8 +288,8 @@ mmm_status_t mmm_localizer_score(mmm_localizer_t *loc, const mmm_camview_t *cam,
     double t1 = loc_now_ms();
     uint32_t n = 0;
     if (loc->cfg.vpc->needs_orb) {
-        st = mmm_cv_orb_compute((mmm_cv_orb_t *)loc->orb, &img, NULL, loc->desc, NULL,
-                                loc->cfg.orb_max_features, &n);
+        st = mmm_cv_orbpre_compute((mmm_cv_orbpre_t *)loc->orb, &img, NULL, loc->desc, NULL,
+                                   loc->cfg.orb_max_features, &n);
         if (st != MMM_OK) {
             loc->stats.frames_bad++;
             return st;

@@ -24,7 +24,7 @@ struct mmm_mapwrite {
     const mmm_bgraph_t *g;
     const mmm_segments_t *s;
     mmm_mapwrite_config_t cfg;
-    mmm_cv_orb_t *orb;
+    mmm_cv_orbpre_t *orb;
     uint32_t *frame_entry; /* [n_frames+1] offsets into s->entries */
     mw_desc_t *desc;       /* [C] */
     uint32_t *class_train; /* [C] training boxes of each class */
@@ -49,6 +49,10 @@ void mmm_mapwrite_config_default(mmm_mapwrite_config_t *c)
     c->orb_per_box = MMM_MAPWRITE_ORB_PER_BOX_DEFAULT;
     c->orb_features = MMM_MAPWRITE_ORB_FEATURES_DEFAULT;
     c->orb_fast_threshold = MMM_MAPWRITE_ORB_FAST_DEFAULT;
+    c->orb_pre = MMM_CV_ORBPRE_NONE;
+    c->orb_clahe_clip = 2.0;
+    c->orb_clahe_tiles = 8;
+    c->orb_gamma = 1.0;
     c->camera_tol_us = MMM_MAPWRITE_CAMERA_TOL_US_DEFAULT;
     c->spacing_m = MMM_MAPWRITE_SPACING_M_DEFAULT;
 }
@@ -63,7 +67,7 @@ void mmm_mapwrite_destroy(mmm_mapwrite_t *w)
             free(w->desc[c].img);
         }
     free(w->desc);
-    mmm_cv_orb_destroy(w->orb);
+    mmm_cv_orbpre_destroy(w->orb);
     free(w->frame_entry);
     free(w->class_train);
     free(w->class_done);
@@ -123,7 +127,16 @@ mmm_status_t mmm_mapwrite_create(const mmm_bgraph_t *g, const mmm_segments_t *s,
     }
     for (uint32_t f = 0; f < g->n_frames; f++)
         w->frame_entry[f + 1] += w->frame_entry[f];
-    mmm_status_t st = mmm_cv_orb_create(cfg->orb_features, cfg->orb_fast_threshold, &w->orb);
+    mmm_cv_orbpre_params_t op = mmm_cv_orbpre_params_default();
+    op.max_features = cfg->orb_features;
+    op.fast_threshold = cfg->orb_fast_threshold;
+    op.mode = cfg->orb_pre;
+    op.clahe_clip = cfg->orb_clahe_clip;
+    if (cfg->orb_clahe_tiles)
+        op.clahe_tiles = cfg->orb_clahe_tiles;
+    if (cfg->orb_gamma != 0)
+        op.gamma = cfg->orb_gamma;
+    mmm_status_t st = mmm_cv_orbpre_create(&op, &w->orb);
     if (st != MMM_OK) {
         mmm_mapwrite_destroy(w);
         return st;
@@ -170,7 +183,7 @@ mmm_status_t mmm_mapwrite_add_image(mmm_mapwrite_t *w, uint32_t frame, const mmm
         int32_t roi[4] = {(int32_t)floorf(e->x_px), (int32_t)floorf(e->y_px),
                           (int32_t)ceilf(e->w_px) + 1, (int32_t)ceilf(e->h_px) + 1};
         uint32_t got = 0;
-        mmm_status_t st = mmm_cv_orb_compute(w->orb, img, roi, w->tmp, NULL, cap, &got);
+        mmm_status_t st = mmm_cv_orbpre_compute(w->orb, img, roi, w->tmp, NULL, cap, &got);
         if (st != MMM_OK)
             return st;
         if (got == 0)

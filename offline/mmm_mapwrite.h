@@ -44,6 +44,12 @@ typedef struct mmm_mapwrite_config {
     uint32_t orb_per_box;     /**< descriptor cap per training box (>= 1) */
     uint32_t orb_features;    /**< ORB keypoints per box detection (cv::ORB nfeatures) */
     int orb_fast_threshold;   /**< FAST threshold */
+    int orb_pre;              /**< photometric normalisation of the map image before ORB
+                                   (mmm_cv.h orbpre: 0 none, 1 equalize, 2 clahe); the map
+                                   does not record it: the localizer's orb_pre must match */
+    double orb_clahe_clip;    /**< CLAHE clip limit (orb_pre 2; 0 = no limit) */
+    uint32_t orb_clahe_tiles; /**< CLAHE tiles per side (0 = 8) */
+    double orb_gamma;         /**< gamma before ORB (0 or 1 = none) */
     int64_t camera_tol_us;    /**< camera frame matches a map image within this, us */
     double spacing_m;         /**< route spacing of images without a valid pose, m (> 0) */
     mmm_log_fn log;           /**< optional */
@@ -82,7 +88,8 @@ typedef int (*mmm_campass_fn)(void *user, uint32_t frame, const mmm_img_u8_t *bg
 /** Opaque builder. */
 typedef struct mmm_mapwrite mmm_mapwrite_t;
 
-/** Defaults (500 descriptors a class, 100 a box, 500 ORB features, FAST 20, 1 ms, 1 m). */
+/** Defaults (500 descriptors a class, 100 a box, 500 ORB features, FAST 20, orb_pre 0 with
+ *  clip 2, 8 tiles, gamma 1, 1 ms, 1 m). */
 void mmm_mapwrite_config_default(mmm_mapwrite_config_t *c);
 
 /** Create a builder over a graph and its classes (both kept: the caller keeps them alive).

@@ -13,6 +13,7 @@
 
 #include "mmm_baselines.h"
 #include "mmm_bgraph.h"
+#include "mmm_cv.h"
 #include "mmm_edgelog.h"
 #include "mmm_invariance.h"
 #include "mmm_map.h"
@@ -118,6 +119,7 @@ typedef struct seg_opts {
     const char *cmp_a, *cmp_b;
     double cell_m;
     int spacing_set;
+    int orb_pre_set;
 } seg_opts_t;
 
 static void usage(FILE *f, const char *prog)
@@ -126,7 +128,7 @@ static void usage(FILE *f, const char *prog)
             "Usage: %s --edges LOG [--edges LOG2 ...] [--camera LOG] -o MAP [--report DIR]\n"
             "          [--method multicut|equal|spectral] [--bias-quantile Q] [--config FILE]\n"
             "          [--min-traj N] [--min-boxes N] [--min-frames N] [--train-min-px N]\n"
-            "          [--min-train N]\n"
+            "          [--min-train N] [--orb-pre none|equalize|clahe]\n"
             "          [--edges-channel NAME] [--camera-channel NAME] [--k N] [--sweep Q,Q,...]\n"
             "          [--no-baselines] [--threads N] [--seed S] [--spacing-m M] [-q] [-v]\n"
             "       %s --compare MAP_A MAP_B [--cell-m M]\n"
@@ -144,7 +146,8 @@ static void usage(FILE *f, const char *prog)
             "  --config FILE       key = value lines (min_traj, min_boxes, min_frames, max_span_frames,\n"
             "                      presence, max_ri, train_min_box_px, min_train,\n"
             "                      bias_quantile, orb_per_class,\n"
-            "                      orb_per_box, orb_features, orb_fast_threshold,\n"
+            "                      orb_per_box, orb_features, orb_fast_threshold, orb_pre,\n"
+            "                      orb_clahe_clip, orb_clahe_tiles, orb_gamma,\n"
             "                      camera_tol_us, spacing_m, k_baseline, threads, seed);\n"
             "                      flags override it\n"
             "  --min-traj/--min-boxes/--min-frames N   class thresholds (default 5/2/2)\n"
@@ -154,6 +157,9 @@ static void usage(FILE *f, const char *prog)
             "  --max-ri R          keep the strongest classes while R_i <= R (default 0.3;\n"
             "                      0 = keep every class that passes the thresholds)\n"
             "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
+            "  --orb-pre MODE      none (default), equalize or clahe: photometric normalisation\n"
+            "                      of map images before ORB (mmm-eval/mmm-localize --orb-pre\n"
+            "                      must match: the map does not record it)\n"
             "  --min-train N       a class also needs N training-size boxes (default 0)\n"
             "  --k N               clusters of the baselines (default: the multicut's C)\n"
             "  --sweep Q,...       also solve at these bias quantiles (report table)\n"
@@ -254,6 +260,24 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
         if (parse_u32(val, &u) || u > 255)
             return -1;
         o->mw.orb_fast_threshold = (int)u;
+    } else if (!strcmp(key, "orb_pre")) {
+        int m;
+        if (!mmm_cv_orbpre_mode_parse(val, &m))
+            return -1;
+        if (!o->orb_pre_set)
+            o->mw.orb_pre = m;
+    } else if (!strcmp(key, "orb_clahe_clip")) {
+        if (parse_double(val, &d) || d < 0 || d > 1000)
+            return -1;
+        o->mw.orb_clahe_clip = d;
+    } else if (!strcmp(key, "orb_clahe_tiles")) {
+        if (parse_u32(val, &u) || u < 1 || u > 64)
+            return -1;
+        o->mw.orb_clahe_tiles = u;
+    } else if (!strcmp(key, "orb_gamma")) {
+        if (parse_double(val, &d) || d < 0.05 || d > 20)
+            return -1;
+        o->mw.orb_gamma = d;
     } else if (!strcmp(key, "camera_tol_us")) {
         if (parse_u32(val, &u))
             return -1;
@@ -334,7 +358,8 @@ static int config_load(seg_opts_t *o, const char *path, seg_ui_t *ui)
 enum {
     OPT_EDGES = 256, OPT_CAMERA, OPT_REPORT, OPT_METHOD, OPT_Q, OPT_CONFIG, OPT_MIN_TRAJ,
     OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_MAX_SPAN, OPT_TRAIN_ONLY, OPT_MAX_RI, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
-    OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION
+    OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION,
+    OPT_ORB_PRE
 };
 
 static int usage_error(seg_ui_t *ui, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -377,6 +402,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"threads", required_argument, 0, OPT_THREADS},
         {"seed", required_argument, 0, OPT_SEED},
         {"spacing-m", required_argument, 0, OPT_SPACING},
+        {"orb-pre", required_argument, 0, OPT_ORB_PRE},
         {"compare", required_argument, 0, OPT_COMPARE},
         {"cell-m", required_argument, 0, OPT_CELL},
         {"quiet", no_argument, 0, 'q'},
@@ -495,6 +521,12 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
                 return usage_error(ui, "--spacing-m: expected metres > 0, got '%s'", optarg);
             o->mw.spacing_m = d;
             o->spacing_set = 1;
+            break;
+        case OPT_ORB_PRE:
+            if (!mmm_cv_orbpre_mode_parse(optarg, &o->mw.orb_pre))
+                return usage_error(ui, "--orb-pre: expected none, equalize or clahe, got '%s'",
+                                   optarg);
+            o->orb_pre_set = 1;
             break;
         case OPT_COMPARE:
             o->cmp_a = optarg;

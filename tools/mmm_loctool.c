@@ -85,8 +85,8 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
         e = v + strlen(v);
         while (e > v && isspace((unsigned char)e[-1]))
             *--e = 0;
-        double d;
-        uint32_t u;
+        double d = 0;
+        uint32_t u = 0;
         int ok = 1;
         if (!strcmp(k, "max_width_px")) ok = lt_u32(v, &cfg->max_width_px);
         else if (!strcmp(k, "max_height_px")) ok = lt_u32(v, &cfg->max_height_px);
@@ -116,6 +116,18 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
         } else if (!strcmp(k, "equalize")) {
             ok = lt_u32(v, &u) && u <= 1;
             cfg->equalize = (int)u;
+        } else if (!strcmp(k, "orb_pre")) {
+            int m = 0;
+            ok = mmm_cv_orbpre_mode_parse(v, &m);
+            cfg->orb_pre = m;
+        } else if (!strcmp(k, "orb_clahe_clip")) {
+            ok = lt_dbl(v, &cfg->orb_clahe_clip) && cfg->orb_clahe_clip >= 0 &&
+                 cfg->orb_clahe_clip <= 1000;
+        } else if (!strcmp(k, "orb_clahe_tiles")) {
+            ok = lt_u32(v, &cfg->orb_clahe_tiles) && cfg->orb_clahe_tiles >= 1 &&
+                 cfg->orb_clahe_tiles <= 64;
+        } else if (!strcmp(k, "orb_gamma")) {
+            ok = lt_dbl(v, &cfg->orb_gamma) && cfg->orb_gamma >= 0.05 && cfg->orb_gamma <= 20;
         }
         else {
             lt_err(err, errlen, "%s:%d: unknown key '%s'", path, ln, k);
@@ -386,6 +398,10 @@ mmm_lt_vocab_opts_t mmm_lt_vocab_opts_default(void)
     o.iters = 10;
     o.orb_max_features = 1000;
     o.orb_fast_threshold = 20;
+    o.orb_pre = MMM_CV_ORBPRE_NONE;
+    o.orb_clahe_clip = 2.0;
+    o.orb_clahe_tiles = 8;
+    o.orb_gamma = 1.0;
     o.max_train_desc = 400000;
     o.seed = 1;
     o.cam_ch = "CAMERA";
@@ -423,13 +439,22 @@ mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
     uint8_t *gray = NULL, *all = NULL;
     uint32_t *counts = NULL;
     size_t gcap = 0;
-    mmm_cv_orb_t *orb = NULL;
+    mmm_cv_orbpre_t *orb = NULL;
     mmm_vocab_t *v = NULL;
     lcm_eventlog_t *log = NULL;
     mmm_status_t st = MMM_E_NOMEM;
     if (!desc || !ndesc)
         goto fail;
-    st = mmm_cv_orb_create(o->orb_max_features, o->orb_fast_threshold, &orb);
+    mmm_cv_orbpre_params_t op = mmm_cv_orbpre_params_default();
+    op.max_features = o->orb_max_features;
+    op.fast_threshold = o->orb_fast_threshold;
+    op.mode = o->orb_pre;
+    op.clahe_clip = o->orb_clahe_clip;
+    if (o->orb_clahe_tiles)
+        op.clahe_tiles = o->orb_clahe_tiles;
+    if (o->orb_gamma != 0)
+        op.gamma = o->orb_gamma;
+    st = mmm_cv_orbpre_create(&op, &orb);
     if (st != MMM_OK)
         goto fail;
     log = lcm_eventlog_create(map_log, "r");
@@ -485,7 +510,8 @@ mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
             mmm_localizer_equalize(&img, gray, img.width);
             img = (mmm_img_u8_t){img.width, img.height, img.width, 1, gray};
         }
-        st = mmm_cv_orb_compute(orb, &img, NULL, desc[idx], NULL, o->orb_max_features, &ndesc[idx]);
+        st = mmm_cv_orbpre_compute(orb, &img, NULL, desc[idx], NULL, o->orb_max_features,
+                                   &ndesc[idx]);
         lcm_eventlog_free_event(ev);
         if (st != MMM_OK)
             goto fail;
@@ -557,7 +583,7 @@ fail:
     free(counts);
     free(all);
     free(gray);
-    mmm_cv_orb_destroy(orb);
+    mmm_cv_orbpre_destroy(orb);
     if (desc)
         for (uint32_t i = 0; i < ni; i++)
             free(desc[i]);

@@ -1557,4 +1557,145 @@ mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
 
 /* ---- end cnn ------------------------------------------------------------------------- */
 
+/* ---- orbpre -------------------------------------------------------------------------- */
+
+struct mmm_cv_orbpre {
+    mmm_cv_orbpre_params_t p;
+    mmm_cv_orb_t *orb;
+    cv::Ptr<cv::CLAHE> clahe;
+    cv::Mat lut;  // gamma table (CV_8U 1x256), empty when gamma == 1
+    cv::Mat gray; // BGR -> gray
+    cv::Mat tmp;  // after gamma
+    cv::Mat out;  // after the mode
+};
+
+mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void)
+{
+    mmm_cv_orbpre_params_t p;
+    p.max_features = 1000;
+    p.fast_threshold = 20;
+    p.mode = MMM_CV_ORBPRE_NONE;
+    p.clahe_clip = 2.0;
+    p.clahe_tiles = 8;
+    p.gamma = 1.0;
+    return p;
+}
+
+int mmm_cv_orbpre_mode_parse(const char *name, int *mode)
+{
+    if (!name || !mode)
+        return 0;
+    static const char *names[] = {"none", "equalize", "clahe"};
+    for (int i = 0; i < 3; i++)
+        if (!std::strcmp(name, names[i])) {
+            *mode = i;
+            return 1;
+        }
+    return 0;
+}
+
+const char *mmm_cv_orbpre_mode_name(int mode)
+{
+    return mode == MMM_CV_ORBPRE_NONE       ? "none"
+           : mode == MMM_CV_ORBPRE_EQUALIZE ? "equalize"
+           : mode == MMM_CV_ORBPRE_CLAHE    ? "clahe"
+                                            : "?";
+}
+
+void mmm_cv_orbpre_destroy(mmm_cv_orbpre_t *o)
+{
+    try {
+        if (o)
+            mmm_cv_orb_destroy(o->orb);
+        delete o;
+    } catch (...) {
+    }
+}
+
+mmm_status_t mmm_cv_orbpre_create(const mmm_cv_orbpre_params_t *p, mmm_cv_orbpre_t **out)
+{
+    mmm_cv_orbpre_t *o = nullptr;
+    try {
+        if (!out || !p || p->max_features == 0 || p->fast_threshold <= 0 ||
+            p->fast_threshold > 255 || p->mode < MMM_CV_ORBPRE_NONE ||
+            p->mode > MMM_CV_ORBPRE_CLAHE || !(p->clahe_clip >= 0 && p->clahe_clip <= 1000) ||
+            p->clahe_tiles < 1 || p->clahe_tiles > 64 || !(p->gamma >= 0.05 && p->gamma <= 20))
+            return MMM_E_INVAL;
+        *out = nullptr;
+        o = new mmm_cv_orbpre_t();
+        o->p = *p;
+        mmm_status_t st = mmm_cv_orb_create(p->max_features, p->fast_threshold, &o->orb);
+        if (st != MMM_OK) {
+            delete o;
+            return st;
+        }
+        if (p->mode == MMM_CV_ORBPRE_CLAHE)
+            o->clahe = cv::createCLAHE(p->clahe_clip,
+                                       cv::Size((int)p->clahe_tiles, (int)p->clahe_tiles));
+        if (p->gamma != 1.0) {
+            o->lut.create(1, 256, CV_8U);
+            for (int v = 0; v < 256; v++)
+                o->lut.at<uint8_t>(v) =
+                    cv::saturate_cast<uint8_t>(255.0 * std::pow(v / 255.0, p->gamma));
+        }
+        *out = o;
+        return MMM_OK;
+    } catch (...) {
+        mmm_cv_orbpre_destroy(o);
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_orbpre_apply(mmm_cv_orbpre_t *o, const mmm_img_u8_t *img, mmm_img_u8_t *out)
+{
+    try {
+        if (!o || !out || !view_ok(img) || (img->channels != 1 && img->channels != 3))
+            return MMM_E_INVAL;
+        cv::Mat src = wrap(img);
+        if (img->channels == 3) {
+            cv::cvtColor(src, o->gray, cv::COLOR_BGR2GRAY);
+            src = o->gray;
+        }
+        if (!o->lut.empty()) {
+            cv::LUT(src, o->lut, o->tmp);
+            src = o->tmp;
+        }
+        if (o->p.mode == MMM_CV_ORBPRE_EQUALIZE) {
+            cv::equalizeHist(src, o->out);
+            src = o->out;
+        } else if (o->p.mode == MMM_CV_ORBPRE_CLAHE) {
+            o->clahe->apply(src, o->out);
+            src = o->out;
+        }
+        if (src.data == img->data) {
+            *out = *img;
+        } else {
+            *out = mmm_img_u8_t{(uint32_t)src.cols, (uint32_t)src.rows, (uint32_t)src.step[0], 1,
+                                src.data};
+        }
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_orbpre_compute(mmm_cv_orbpre_t *o, const mmm_img_u8_t *img,
+                                   const int32_t *roi_xywh, uint8_t *desc, float *xy_px,
+                                   uint32_t cap, uint32_t *out_n)
+{
+    try {
+        if (!o || !desc || !out_n)
+            return MMM_E_INVAL;
+        mmm_img_u8_t pre;
+        mmm_status_t st = mmm_cv_orbpre_apply(o, img, &pre);
+        if (st != MMM_OK)
+            return st;
+        return mmm_cv_orb_compute(o->orb, &pre, roi_xywh, desc, xy_px, cap, out_n);
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end orbpre ---------------------------------------------------------------------- */
+
 } // extern "C"

@@ -496,6 +496,69 @@ MMM_NODISCARD mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8
 
 /* ---- end cnn ------------------------------------------------------------------------- */
 
+/* ---- orbpre: ORB with photometric preprocessing, the same code on the map and query sides -- */
+
+/** Photometric normalisation of the gray image before ORB (mmm_cv_orbpre_params_t.mode). */
+enum {
+    MMM_CV_ORBPRE_NONE = 0,     /**< as is: identical to mmm_cv_orb_compute */
+    MMM_CV_ORBPRE_EQUALIZE = 1, /**< global histogram equalisation (cv::equalizeHist) */
+    MMM_CV_ORBPRE_CLAHE = 2     /**< contrast-limited adaptive equalisation (cv::CLAHE) */
+};
+
+/** Settings of an ORB extractor with preprocessing. Order of operations on the gray image:
+ *  gamma (when != 1) -> mode -> ORB. */
+typedef struct mmm_cv_orbpre_params {
+    uint32_t max_features; /**< cv::ORB nfeatures (> 0) */
+    int fast_threshold;    /**< FAST threshold (1..255; OpenCV default 20) */
+    int mode;              /**< MMM_CV_ORBPRE_* */
+    double clahe_clip;     /**< CLAHE clip limit (>= 0; 0 = no limit; default 2) */
+    uint32_t clahe_tiles;  /**< CLAHE grid: tiles per image side (1..64; default 8) */
+    double gamma;          /**< out = 255 (in / 255)^gamma; 1 = none (0.05..20; default 1) */
+} mmm_cv_orbpre_params_t;
+
+/** Defaults: 1000 features, FAST 20, mode NONE, clip 2, 8 tiles, gamma 1. */
+mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void);
+
+/** Parse a mode name: "none", "equalize", "clahe".
+ *  @return 1 and *mode set, or 0 for an unknown name. Allocates: never. */
+int mmm_cv_orbpre_mode_parse(const char *name, int *mode);
+
+/** Name of a mode ("none", "equalize", "clahe", "?"). */
+const char *mmm_cv_orbpre_mode_name(int mode);
+
+/** Opaque extractor: an mmm_cv_orb_t, the CLAHE object, the gamma table and an image buffer,
+ *  all made once here. */
+typedef struct mmm_cv_orbpre mmm_cv_orbpre_t;
+
+/** Create an extractor.
+ *  @param[in]  p    settings; copied
+ *  @param[out] out  new extractor; destroy with mmm_cv_orbpre_destroy
+ *  @return MMM_OK, MMM_E_INVAL (NULL or a setting out of range), MMM_E_BACKEND.
+ *  Allocates: the extractor, its ORB and CLAHE objects (at init only). */
+MMM_NODISCARD mmm_status_t mmm_cv_orbpre_create(const mmm_cv_orbpre_params_t *p,
+                                                mmm_cv_orbpre_t **out);
+
+/** Destroy an extractor (NULL is fine). */
+void mmm_cv_orbpre_destroy(mmm_cv_orbpre_t *o);
+
+/** The preprocessed gray image of img (BGR is converted to gray first).
+ *  @param[in]  img  gray or BGR view; borrowed
+ *  @param[out] out  gray view into the extractor's buffer (or img itself for mode NONE with
+ *                   gamma 1 and a gray input), valid until the next call on o
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: the buffer grows to the largest
+ *          image seen (OpenCV). */
+MMM_NODISCARD mmm_status_t mmm_cv_orbpre_apply(mmm_cv_orbpre_t *o, const mmm_img_u8_t *img,
+                                               mmm_img_u8_t *out);
+
+/** Preprocess the whole image (mmm_cv_orbpre_apply), then ORB as mmm_cv_orb_compute (same
+ *  arguments and contract; the preprocessing never depends on roi_xywh).
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: OpenCV scratch inside the call. */
+MMM_NODISCARD mmm_status_t mmm_cv_orbpre_compute(mmm_cv_orbpre_t *o, const mmm_img_u8_t *img,
+                                                 const int32_t *roi_xywh, uint8_t *desc,
+                                                 float *xy_px, uint32_t cap, uint32_t *out_n);
+
+/* ---- end orbpre ---------------------------------------------------------------------- */
+
 #ifdef __cplusplus
 }
 #endif
