@@ -61,7 +61,8 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
     if (!m)
         return MMM_E_INVAL;
     if (m->nimages < 0 || m->nclasses < 0 || m->nentries < 0 || m->ninv < 0 || m->ndesc < 0 ||
-        m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0 || m->ndesc_image < 0) {
+        m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0 || m->ndesc_image < 0 ||
+        m->nproto_image < 0) {
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
@@ -134,6 +135,15 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
     for (int32_t k = 0; k < m->nproto; k++)
         if (m->proto_class[k] < 0 || m->proto_class[k] >= m->nclasses) {
             seterr(err, errlen, "prototype %d: class %d out of range", k, m->proto_class[k]);
+            return MMM_E_DECODE;
+        }
+    if (m->nproto_image != 0 && m->nproto_image != m->nproto) {
+        seterr(err, errlen, "%d prototype images for %d prototypes", m->nproto_image, m->nproto);
+        return MMM_E_DECODE;
+    }
+    for (int32_t k = 0; k < m->nproto_image; k++)
+        if (m->proto_image[k] < 0 || m->proto_image[k] >= m->nimages) {
+            seterr(err, errlen, "prototype %d: image %d out of range", k, m->proto_image[k]);
             return MMM_E_DECODE;
         }
     return MMM_OK;
@@ -351,6 +361,8 @@ static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts
     int64_t np = sc_count(&s);
     sc_skip(&s, (uint64_t)np * 4);
     sc_skip(&s, (uint64_t)np * (uint64_t)dim * 4);
+    int64_t npi = sc_count(&s);
+    sc_skip(&s, (uint64_t)npi * 4);
     *bad_off = s.off;
     return s.ok && s.off == len;
 }
@@ -393,8 +405,19 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
         return MMM_E_DECODE;
     }
     if (n >= 8 && get_be(buf, 8) != (uint64_t)__mmm_msg_map_t_get_hash()) {
-        seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t (foreign LCM type, "
-               "fingerprint %016llx)", MMM_MAP_HEADER_BYTES, (unsigned long long)get_be(buf, 8));
+        /* every format so far starts fingerprint, utime_created, format_version: name an
+         * older map's version, so the user knows to rebuild it rather than suspect the file */
+        int64_t v = n >= 20 ? (int32_t)get_be(buf + 16, 4) : 0;
+        if (v >= 1 && v < MMM_MAP_FORMAT_VERSION)
+            seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t of this build "
+                   "(fingerprint %016llx; the version field reads %d: a map of an older format? "
+                   "this build reads format %d: rebuild the map with mmm-segment)",
+                   MMM_MAP_HEADER_BYTES, (unsigned long long)get_be(buf, 8), (int)v,
+                   MMM_MAP_FORMAT_VERSION);
+        else
+            seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t (foreign LCM type, "
+                   "fingerprint %016llx)", MMM_MAP_HEADER_BYTES,
+                   (unsigned long long)get_be(buf, 8));
         return MMM_E_DECODE;
     }
     size_t bad_off = 0;

@@ -27,7 +27,9 @@
 extern "C" {
 #endif
 
-#define MMM_MAP_FORMAT_VERSION 2
+/* 1: first; 2: desc_image (each class descriptor's map image); 3: proto_image (each
+ * prototype's map image) */
+#define MMM_MAP_FORMAT_VERSION 3
 #define MMM_MAP_HEADER_BYTES 24
 #define MMM_MAP_DESC_BYTES 32
 

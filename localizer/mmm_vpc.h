@@ -58,7 +58,9 @@ typedef struct mmm_vpc_config {
     float src_sigma_m;        /**< mmm-bow: a matched class descriptor spreads its vote over
                                    the class's map images with a Gaussian of this sd (m, or the
                                    map's spacing unit) around the image it was computed in,
-                                   where the map records it; 0 = evenly over the class's images */
+                                   where the map records it; 0 = evenly over the class's images;
+                                   mmm-cnn: the same around the image of a class's
+                                   best-matching prototype (map proto_image) */
     const mmm_vocab_t *vocab; /**< bow: vocabulary + database for this map; kept */
     const void *extra;        /**< plug-in data (other classifiers); kept */
 } mmm_vpc_config_t;

@@ -40,7 +40,7 @@ int mmm_vpc_cnn_extra_ok(const mmm_vpc_cnn_extra_t *e)
 {
     return e && e->net && e->dim > 0 && e->dim == mmm_cv_cnn_dim(e->net) &&
            e->temperature > 0 && isfinite(e->temperature) &&
-           e->crop_grid <= MMM_VPC_CNN_MAX_CROP_GRID;
+           e->crop_grid <= MMM_VPC_CNN_MAX_CROP_GRID && e->class_sim <= MMM_VPC_CNN_CLASS_MEAN;
 }
 
 float mmm_vpc_cnn_dot(const float *a, const float *b, uint32_t n)

@@ -10,9 +10,16 @@
  *              class's training crops, boxes >= 100 px, stored in the map's proto fields);
  *              the live image's crops (the whole image, plus a crop_grid x crop_grid grid of
  *              half-overlapping crops when crop_grid >= 2) are described; class similarity =
- *              max over crops and the class's prototypes of the cosine; class weight =
+ *              max over crops and the class's prototypes of the cosine (class_sim MAX) or
+ *              max over crops of the cosine with the normalised mean of the class's
+ *              prototypes (class_sim MEAN); class weight =
  *              exp((sim_c - max_k sim_k) / temperature); image score = sum of the weights of
- *              the classes the image holds (inverted file), as mmm-bow.
+ *              the classes the image holds (inverted file), as mmm-bow. Where each
+ *              prototype records the map image its crop came from (map proto_image, format
+ *              3, or the extra's proto_image) and src_sigma_m > 0, a class's weight is not
+ *              spread evenly over its images but with a Gaussian of sd src_sigma_m (route
+ *              metres) around the image of its best-matching prototype, scaled so that the
+ *              class's total over its images stays weight * class_nimages (as mmm-bow).
  *
  * Both read their data from mmm_vpc_config_t.extra, which must point to an
  * mmm_vpc_cnn_extra_t (the tools fill it: tools/mmm_cnntool.h). The descriptor network is a
@@ -35,6 +42,12 @@ extern "C" {
 
 #define MMM_VPC_CNN_MAX_CROP_GRID 4u /**< largest crop grid side of mmm-cnn */
 
+/** mmm-cnn class similarity (mmm_vpc_cnn_extra_t.class_sim). */
+#define MMM_VPC_CNN_CLASS_MAX 0u  /**< max over crops and the class's prototypes */
+#define MMM_VPC_CNN_CLASS_MEAN 1u /**< max over crops of the cosine with the normalised mean
+                                       of the class's prototypes (computed at init); the
+                                       best single prototype still names the image */
+
 /** Data and settings of the CNN classifiers (mmm_vpc_config_t.extra). */
 typedef struct mmm_vpc_cnn_extra {
     mmm_cv_cnn_t *net;        /**< descriptor network; kept; used by score() */
@@ -50,7 +63,11 @@ typedef struct mmm_vpc_cnn_extra {
     const float *proto;       /**< nproto * dim prototypes overriding the map's (NULL = use
                                    map->m.proto); kept */
     const int32_t *proto_class; /**< nproto class codes of proto; kept */
+    const int32_t *proto_image; /**< nproto map image indices (the image each prototype's
+                                     crop came from) of proto, or NULL = unknown (spread
+                                     evenly); kept; read only when proto is set */
     uint32_t nproto;          /**< rows of proto */
+    uint32_t class_sim;       /**< MMM_VPC_CNN_CLASS_MAX (default) or _MEAN */
 } mmm_vpc_cnn_extra_t;
 
 /** Defaults: temperature 0.02, crop_grid 0, everything else zero / NULL. */

@@ -1,5 +1,6 @@
 /* mmm_vpc_mmmcnn.c - the PartCNN-style classifier "mmm-cnn": live image crops against the
- * segment classes' CNN prototypes (see mmm_vpc_cnn.h). */
+ * segment classes' CNN prototypes (see mmm_vpc_cnn.h); where the prototypes record their map
+ * image, a class's weight is spread around the image of its best-matching prototype. */
 #include <math.h>
 #include <string.h>
 
@@ -16,6 +17,16 @@ typedef struct vpc_mmmcnn {
     float *proto;          /**< nproto * dim, contiguous */
     uint32_t *proto_class; /**< nproto */
     float *class_sim;      /**< nclasses */
+    float *class_mean;     /**< nclasses * dim normalised prototype means (class_sim MEAN), or
+                                NULL */
+    float *proto_sim;      /**< nclasses: best single-prototype similarity (picks the image) */
+    uint32_t *class_best;  /**< nclasses: prototype of the best similarity */
+    uint32_t *proto_image; /**< nproto map images of the prototypes, or NULL (spread evenly) */
+    float *pscale;         /**< nproto, with proto_image: a class whose best prototype is p adds
+                                weight * pscale[p] * exp(-ds^2 / 2 sigma^2) to each of its
+                                images, so that its total stays weight * class_nimages
+                                (-1: spread evenly) */
+    double inv2s2;         /**< 1 / (2 src_sigma_m^2) */
     float *qdesc;          /**< MMMCNN_MAX_CROPS * dim */
     int32_t crops[4 * MMMCNN_MAX_CROPS];
 } vpc_mmmcnn_t;
@@ -35,6 +46,20 @@ static int32_t mmmcnn_class_of(const mmm_map_t *map, const mmm_vpc_cnn_extra_t *
     return e->proto ? e->proto_class[p] : map->m.proto_class[p];
 }
 
+/* the prototypes' map images (extra's or map's), or NULL when not recorded */
+static const int32_t *mmmcnn_images(const mmm_map_t *map, const mmm_vpc_cnn_extra_t *e)
+{
+    if (e->proto)
+        return e->proto_image;
+    return map->m.nproto_image == map->m.nproto ? map->m.proto_image : NULL;
+}
+
+/* 1 when a class's weight is spread around its best prototype's image */
+static int mmmcnn_located(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
+{
+    return cfg->src_sigma_m > 0 && mmmcnn_images(map, cfg->extra) != NULL;
+}
+
 static size_t mmmcnn_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {
     const mmm_vpc_cnn_extra_t *e = cfg->extra;
@@ -43,15 +68,27 @@ static size_t mmmcnn_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
     uint32_t np = mmmcnn_nproto(map, e);
     if (np == 0)
         return 0;
+    const int32_t *pimg = mmmcnn_images(map, e);
     for (uint32_t p = 0; p < np; p++) {
         int32_t c = mmmcnn_class_of(map, e, p);
         if (c < 0 || c >= map->m.nclasses)
             return 0;
+        if (pimg && (pimg[p] < 0 || pimg[p] >= map->m.nimages))
+            return 0; /* the extra's images are not checked by the map parser */
     }
+    const int located = mmmcnn_located(map, cfg);
+    const size_t nc = (size_t)map->m.nclasses;
     return mmm_arena_need(sizeof(vpc_mmmcnn_t)) +
+           (e->class_sim == MMM_VPC_CNN_CLASS_MEAN ? mmm_arena_need(nc * e->dim * sizeof(float))
+                                                   : 0) +
+           mmm_arena_need(nc * sizeof(float)) +
            mmm_arena_need((size_t)np * e->dim * sizeof(float)) +
            mmm_arena_need((size_t)np * sizeof(uint32_t)) +
            mmm_arena_need((size_t)map->m.nclasses * sizeof(float)) +
+           mmm_arena_need((size_t)map->m.nclasses * sizeof(uint32_t)) +
+           (located ? mmm_arena_need((size_t)np * sizeof(uint32_t)) +
+                          mmm_arena_need((size_t)np * sizeof(float))
+                    : 0) +
            mmm_arena_need((size_t)MMMCNN_MAX_CROPS * e->dim * sizeof(float));
 }
 
@@ -71,13 +108,65 @@ static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc
     s->proto = mmm_arena_alloc(a, (size_t)s->nproto * s->dim * sizeof(float));
     s->proto_class = mmm_arena_alloc(a, (size_t)s->nproto * sizeof(uint32_t));
     s->class_sim = mmm_arena_alloc(a, (size_t)s->nclasses * sizeof(float));
+    s->class_best = mmm_arena_alloc(a, (size_t)s->nclasses * sizeof(uint32_t));
+    s->proto_sim = mmm_arena_alloc(a, (size_t)s->nclasses * sizeof(float));
     s->qdesc = mmm_arena_alloc(a, (size_t)MMMCNN_MAX_CROPS * s->dim * sizeof(float));
-    if (!s->proto || !s->proto_class || !s->class_sim || !s->qdesc)
+    if (!s->proto || !s->proto_class || !s->class_sim || !s->class_best || !s->proto_sim ||
+        !s->qdesc)
         return MMM_E_NOMEM;
     for (uint32_t p = 0; p < s->nproto; p++) {
         const float *src = e->proto ? e->proto + (size_t)p * s->dim : map->m.proto[p];
         memcpy(s->proto + (size_t)p * s->dim, src, (size_t)s->dim * sizeof(float));
         s->proto_class[p] = (uint32_t)mmmcnn_class_of(map, e, p);
+    }
+    s->class_mean = NULL;
+    if (e->class_sim == MMM_VPC_CNN_CLASS_MEAN) {
+        s->class_mean = mmm_arena_alloc(a, (size_t)s->nclasses * s->dim * sizeof(float));
+        if (!s->class_mean)
+            return MMM_E_NOMEM;
+        memset(s->class_mean, 0, (size_t)s->nclasses * s->dim * sizeof(float));
+        for (uint32_t p = 0; p < s->nproto; p++) {
+            float *d = s->class_mean + (size_t)s->proto_class[p] * s->dim;
+            const float *src = s->proto + (size_t)p * s->dim;
+            for (uint32_t j = 0; j < s->dim; j++)
+                d[j] += src[j];
+        }
+        for (uint32_t c = 0; c < s->nclasses; c++) {
+            float *d = s->class_mean + (size_t)c * s->dim;
+            double n2 = 0;
+            for (uint32_t j = 0; j < s->dim; j++)
+                n2 += (double)d[j] * d[j];
+            if (n2 > 0) {
+                float inv = (float)(1.0 / sqrt(n2));
+                for (uint32_t j = 0; j < s->dim; j++)
+                    d[j] *= inv;
+            }
+        }
+    }
+    s->proto_image = NULL;
+    s->pscale = NULL;
+    if (mmmcnn_located(map, cfg)) {
+        const mmm_msg_map_t *m = &map->m;
+        const int32_t *pimg = mmmcnn_images(map, e);
+        s->proto_image = mmm_arena_alloc(a, (size_t)s->nproto * sizeof(uint32_t));
+        s->pscale = mmm_arena_alloc(a, (size_t)s->nproto * sizeof(float));
+        if (!s->proto_image || !s->pscale)
+            return MMM_E_NOMEM;
+        s->inv2s2 = 1.0 / (2.0 * (double)cfg->src_sigma_m * (double)cfg->src_sigma_m);
+        for (uint32_t p = 0; p < s->nproto; p++) {
+            uint32_t c = s->proto_class[p];
+            s->proto_image[p] = (uint32_t)pimg[p];
+            double s0 = m->image_s_m[pimg[p]], sum = 0;
+            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
+                double ds = m->image_s_m[m->inv_images[k]] - s0;
+                sum += exp(-ds * ds * s->inv2s2);
+            }
+            /* sum == 0 (a prototype far from every image of its class: not one that
+             * mmm-cnnproto writes) falls back to spreading evenly (-1) */
+            s->pscale[p] = sum > 0 ? (float)((double)(map->inv_begin[c + 1] - map->inv_begin[c]) /
+                                             sum)
+                                   : -1.0f;
+        }
     }
     *self = s;
     return MMM_OK;
@@ -87,7 +176,6 @@ static mmm_status_t mmmcnn_score(void *self, const mmm_vpc_query_t *q, float *im
 {
     vpc_mmmcnn_t *s = self;
     const mmm_vpc_cnn_extra_t *e = s->e;
-    const mmm_map_t *map = s->map;
     uint32_t nc = mmm_vpc_cnn_crops(q->gray.width, q->gray.height, e->crop_grid, s->crops);
     for (uint32_t k = 0; k < nc; k++) {
         mmm_status_t st = mmm_cv_cnn_describe(e->net, &q->gray, s->crops + 4 * k,
@@ -95,28 +183,68 @@ static mmm_status_t mmmcnn_score(void *self, const mmm_vpc_query_t *q, float *im
         if (st != MMM_OK)
             return st;
     }
-    for (uint32_t c = 0; c < s->nclasses; c++)
-        s->class_sim[c] = -2.0f;
-    float best = -2.0f;
+    return mmm_vpc_mmmcnn_score_desc(s, s->qdesc, nc, image_scores);
+}
+
+mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t nq,
+                                       float *image_scores)
+{
+    vpc_mmmcnn_t *s = self;
+    if (!s || !qdesc || !image_scores || nq == 0 || nq > MMMCNN_MAX_CROPS)
+        return MMM_E_INVAL;
+    const mmm_map_t *map = s->map;
+    const mmm_msg_map_t *m = &map->m;
+    for (uint32_t c = 0; c < s->nclasses; c++) {
+        s->proto_sim[c] = -2.0f;
+        s->class_best[c] = 0;
+    }
+    /* the best single prototype per class (its image locates the class's score) */
     for (uint32_t p = 0; p < s->nproto; p++) {
         const float *pd = s->proto + (size_t)p * s->dim;
         uint32_t c = s->proto_class[p];
-        for (uint32_t k = 0; k < nc; k++) {
-            float v = mmm_vpc_cnn_dot(pd, s->qdesc + (size_t)k * s->dim, s->dim);
-            if (v > s->class_sim[c])
-                s->class_sim[c] = v;
+        for (uint32_t k = 0; k < nq; k++) {
+            float v = mmm_vpc_cnn_dot(pd, qdesc + (size_t)k * s->dim, s->dim);
+            if (v > s->proto_sim[c]) {
+                s->proto_sim[c] = v;
+                s->class_best[c] = p;
+            }
+        }
+    }
+    /* the class similarity: that prototype's, or the class mean's (classes without
+     * prototypes stay at -2) */
+    float best = -2.0f;
+    for (uint32_t c = 0; c < s->nclasses; c++) {
+        s->class_sim[c] = s->proto_sim[c];
+        if (s->class_mean && s->proto_sim[c] > -1.5f) {
+            s->class_sim[c] = -2.0f;
+            for (uint32_t k = 0; k < nq; k++) {
+                float v = mmm_vpc_cnn_dot(s->class_mean + (size_t)c * s->dim,
+                                          qdesc + (size_t)k * s->dim, s->dim);
+                if (v > s->class_sim[c])
+                    s->class_sim[c] = v;
+            }
         }
         if (s->class_sim[c] > best)
             best = s->class_sim[c];
     }
-    const float inv_t = 1.0f / e->temperature;
-    memset(image_scores, 0, (size_t)map->m.nimages * sizeof(float));
+    const float inv_t = 1.0f / s->e->temperature;
+    memset(image_scores, 0, (size_t)m->nimages * sizeof(float));
     for (uint32_t c = 0; c < s->nclasses; c++) {
         if (s->class_sim[c] < -1.5f)
             continue; /* a class without prototypes */
         float w = expf((s->class_sim[c] - best) * inv_t);
+        if (s->proto_image && s->pscale[s->class_best[c]] >= 0) {
+            /* around the image of the best-matching prototype; the class total is unchanged */
+            uint32_t p = s->class_best[c];
+            double s0 = m->image_s_m[s->proto_image[p]], v = (double)w * s->pscale[p];
+            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
+                double ds = m->image_s_m[m->inv_images[k]] - s0;
+                image_scores[m->inv_images[k]] += (float)(v * exp(-ds * ds * s->inv2s2));
+            }
+            continue;
+        }
         for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++)
-            image_scores[map->m.inv_images[k]] += w;
+            image_scores[m->inv_images[k]] += w;
     }
     return MMM_OK;
 }
@@ -125,9 +253,13 @@ static size_t mmmcnn_model_bytes(const void *self)
 {
     const vpc_mmmcnn_t *s = self;
     const mmm_msg_map_t *m = &s->map->m;
-    /* prototypes + their class codes + inverted file + per-class counts */
+    /* prototypes + their class codes + inverted file + per-class counts, and where the
+     * prototypes' images are used, one image index per prototype (ceil(log2 nimages) bits) */
+    size_t img_bytes = s->proto_image ? mmm_map_packed_bytes(s->nproto,
+                                                             mmm_map_class_bits((uint32_t)m->nimages))
+                                      : 0;
     return (size_t)s->nproto * s->dim * sizeof(float) + (size_t)s->nproto * 4 +
-           (size_t)m->ninv * 4 + (size_t)m->nclasses * 4;
+           (size_t)m->ninv * 4 + (size_t)m->nclasses * 4 + img_bytes;
 }
 
 const mmm_vpc_ops_t mmm_vpc_ops_mmmcnn = {"mmm-cnn", 0, mmmcnn_mem_size, mmmcnn_init,

@@ -10,12 +10,18 @@
 
 #include <cmocka.h>
 
+#include <lcm/eventlog.h>
+
+#include "mmm_cnntool.h"
 #include "mmm_loc_fixture.h"
+#include "mmm_msg_image_t.h"
+#include "mmm_test_log.h"
 #include "mmm_test.h"
 #include "mmm_cv.h"
 #include "mmm_map.h"
 #include "mmm_vpc.h"
 #include "mmm_vpc_cnn.h"
+#include "mmm_vpc_cnn_internal.h"
 
 static char g_cfg[1024], g_weights[1024];
 
@@ -471,6 +477,330 @@ static void test_cnn_mmmcnn_uses_prototypes_from_the_map_file(void **state)
     mmm_map_free(map);
 }
 
+/* One class held by all 5 fixture images, one prototype per image (that image's whole-image
+ * descriptor, tagged with the image: map format 3). A query whose descriptor equals image
+ * i's prototype ranks image i first with sigma 1 m (images 1 m apart); with sigma 0 the
+ * class's score is flat over its images; either way the class's total is the same. */
+static void test_cnn_mmmcnn_prototype_image_locates_within_class(void **state)
+{
+    cnn_fix_t *x = *state;
+    if (!x) {
+        print_message("skip: models/yolov3-tiny.* absent\n");
+        skip();
+    }
+    mmm_msg_map_t m = x->f.m; /* the fixture's images (s = 0..4 m) and ORB descriptors */
+    int32_t nent[LF_NIMG], inv[LF_NIMG], nimg[1] = {LF_NIMG}, ntraj[1] = {10};
+    int32_t ndesc[1] = {m.ndesc};
+    int16_t boxes[LF_NIMG][4];
+    int16_t *brows[LF_NIMG];
+    uint32_t codes[LF_NIMG] = {0};
+    uint8_t packed[8] = {0};
+    int32_t pclass[LF_NIMG], pimg[LF_NIMG];
+    float *prow[LF_NIMG];
+    for (int i = 0; i < LF_NIMG; i++) {
+        nent[i] = 1;
+        inv[i] = i;
+        boxes[i][0] = 20;
+        boxes[i][1] = 20;
+        boxes[i][2] = LF_W - 40;
+        boxes[i][3] = LF_H - 40;
+        brows[i] = boxes[i];
+        pclass[i] = 0;
+        pimg[i] = i;
+        prow[i] = x->img_desc + (size_t)i * x->dim;
+    }
+    /* the per-image prototypes are distinct (so the best match names one image) */
+    for (int i = 0; i + 1 < LF_NIMG; i++)
+        assert_true(dot(prow[i], prow[i + 1], x->dim) < 0.999f);
+    m.image_nentries = nent;
+    m.nclasses = 1;
+    m.class_bits = (int32_t)mmm_map_class_bits(1);
+    m.nentries = LF_NIMG;
+    m.packed_bytes = (int32_t)mmm_map_packed_bytes(LF_NIMG, (uint32_t)m.class_bits);
+    mmm_map_pack(codes, LF_NIMG, (uint32_t)m.class_bits, packed);
+    m.packed_classes = packed;
+    m.entry_box_px = brows;
+    m.class_nimages = nimg;
+    m.class_ntrajectories = ntraj;
+    m.ninv = LF_NIMG;
+    m.inv_images = inv;
+    m.class_ndesc = ndesc;
+    m.proto_dim = (int32_t)x->dim;
+    m.nproto = LF_NIMG;
+    m.proto_class = pclass;
+    m.proto = prow;
+    m.nproto_image = LF_NIMG;
+    m.proto_image = pimg;
+    char path[1024], err[512];
+    snprintf(path, sizeof path, "%s/test_cnn_span.mmmmap", mmm_test_tmp_dir());
+    assert_int_equal(mmm_map_write(path, &m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    remove(path);
+    assert_int_equal(map->m.nproto_image, LF_NIMG);
+    assert_int_equal(map->m.proto_image[3], 3);
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-cnn");
+    mmm_vpc_cnn_extra_t e = mmm_vpc_cnn_extra_default();
+    e.net = x->net;
+    e.dim = x->dim;
+    e.crop_grid = 0; /* the whole live image only: its descriptor = that image's prototype */
+    const size_t img_bits = mmm_map_packed_bytes(LF_NIMG, mmm_map_class_bits(LF_NIMG));
+    const size_t base = (size_t)LF_NIMG * x->dim * 4 + LF_NIMG * 4 + LF_NIMG * 4 + 1 * 4;
+    float sc[LF_NIMG];
+    /* passes 0, 1: class similarity = best prototype; 2, 3: the prototypes' mean (the
+     * best prototype still names the image) */
+    for (int pass = 0; pass < 4; pass++) {
+        mmm_vpc_config_t cfg = mmm_vpc_config_default();
+        e.class_sim = pass < 2 ? MMM_VPC_CNN_CLASS_MAX : MMM_VPC_CNN_CLASS_MEAN;
+        cfg.src_sigma_m = pass % 2 == 0 ? 0.0f : 1.0f; /* before: evenly; after: located */
+        cfg.extra = &e;
+        size_t need = mmm_vpc_mem_size(ops, map, &cfg);
+        assert_true(need > 0);
+        void *mem = malloc(need);
+        mmm_vpc_t v;
+        assert_int_equal(mmm_vpc_init(&v, ops, map, &cfg, mem, need), MMM_OK);
+        /* the map bytes count the extra prototypes and, when used, their image indices */
+        assert_int_equal(mmm_vpc_model_bytes(&v), base + (pass % 2 == 0 ? 0 : img_bits));
+        for (int i = 0; i < LF_NIMG; i++) {
+            /* the descriptor of image i's prototype itself */
+            assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, prow[i], 1, sc), MMM_OK);
+            double sum = 0;
+            for (int k = 0; k < LF_NIMG; k++) {
+                assert_true(sc[k] >= 0);
+                sum += sc[k];
+            }
+            /* the class contributes its weight (1: it is the best class) once per image */
+            MMM_ASSERT_NEAR(sum, (double)LF_NIMG, 1e-4);
+            if (pass % 2 == 0) {
+                for (int k = 1; k < LF_NIMG; k++)
+                    MMM_ASSERT_NEAR(sc[k], sc[0], 1e-6); /* flat over the class */
+            } else {
+                assert_int_equal(argmax(sc, LF_NIMG), (uint32_t)i);
+                for (int k = 0; k < LF_NIMG; k++) /* falls off with the route distance */
+                    if (k != i && abs(k - i) >= 2)
+                        assert_true(sc[i] > 5.0f * sc[k]);
+            }
+        }
+        /* the real path: the live image 3, whose descriptor equals image 3's prototype */
+        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[3]}, NULL, 0};
+        assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
+        if (pass % 2 == 0) {
+            for (int k = 1; k < LF_NIMG; k++)
+                MMM_ASSERT_NEAR(sc[k], sc[0], 1e-6);
+        } else {
+            assert_int_equal(argmax(sc, LF_NIMG), 3);
+            assert_true(sc[3] > sc[2] && sc[3] > sc[4] && sc[2] > sc[1] && sc[4] > 0);
+        }
+        assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, prow[0], 0, sc), MMM_E_INVAL);
+        mmm_vpc_fini(&v);
+        free(mem);
+    }
+    /* an unknown class-similarity mode cannot serve */
+    {
+        mmm_vpc_config_t cfg = mmm_vpc_config_default();
+        cfg.extra = &e;
+        e.class_sim = 2;
+        assert_int_equal(mmm_vpc_mem_size(ops, map, &cfg), 0);
+        e.class_sim = MMM_VPC_CNN_CLASS_MAX;
+    }
+    /* the same prototypes through the extra (as mmm-eval computes them from the log): the
+     * images are checked there, since no map parser saw them */
+    e.proto = x->img_desc;
+    e.proto_class = pclass;
+    e.proto_image = pimg;
+    e.nproto = LF_NIMG;
+    mmm_vpc_config_t cfg = mmm_vpc_config_default();
+    cfg.src_sigma_m = 1.0f;
+    cfg.extra = &e;
+    assert_true(mmm_vpc_mem_size(ops, map, &cfg) > 0);
+    pimg[2] = LF_NIMG;
+    assert_int_equal(mmm_vpc_mem_size(ops, map, &cfg), 0);
+    pimg[2] = 2;
+    mmm_map_free(map);
+}
+
+/* mmm_ct_protos / mmm-cnnproto: per-image prototypes of the class boxes in the map run's
+ * frames, each tagged with its map image, capped per class (protos=) and in total
+ * (maxprotos=). Map: class 0 in images 0..4, class 1 in images 1 and 2. */
+typedef struct pt_map {
+    mmm_msg_map_t m;
+    int32_t nent[LF_NIMG], inv[7], nimg[2], ntraj[2], ndesc[2];
+    uint32_t codes[7];
+    uint8_t packed[4];
+    int16_t boxes[7][4];
+    int16_t *rows[7];
+} pt_map_t;
+
+static void pt_make(pt_map_t *t, const lf_map_t *f)
+{
+    memset(t, 0, sizeof *t);
+    t->m = f->m;
+    /* entries image after image: 0:{0} 1:{0,1} 2:{0,1} 3:{0} 4:{0} */
+    const uint32_t codes[7] = {0, 0, 1, 0, 1, 0, 0};
+    int k = 0;
+    for (int i = 0; i < LF_NIMG; i++) {
+        t->nent[i] = (i == 1 || i == 2) ? 2 : 1;
+        for (int j = 0; j < t->nent[i]; j++, k++) {
+            t->codes[k] = codes[k];
+            int16_t b0[4] = {20, 20, LF_W - 40, LF_H - 40}, b1[4] = {0, 0, 160, 120};
+            memcpy(t->boxes[k], codes[k] == 0 ? b0 : b1, sizeof b0);
+            t->rows[k] = t->boxes[k];
+        }
+    }
+    const int32_t inv[7] = {0, 1, 2, 3, 4, 1, 2};
+    memcpy(t->inv, inv, sizeof inv);
+    t->nimg[0] = 5;
+    t->nimg[1] = 2;
+    t->ntraj[0] = t->ntraj[1] = 10;
+    t->ndesc[0] = f->m.ndesc;
+    t->ndesc[1] = 0;
+    mmm_map_pack(t->codes, 7, 1, t->packed);
+    t->m.image_nentries = t->nent;
+    t->m.nclasses = 2;
+    t->m.class_bits = 1;
+    t->m.nentries = 7;
+    t->m.packed_bytes = (int32_t)mmm_map_packed_bytes(7, 1);
+    t->m.packed_classes = t->packed;
+    t->m.entry_box_px = t->rows;
+    t->m.class_nimages = t->nimg;
+    t->m.class_ntrajectories = t->ntraj;
+    t->m.ninv = 7;
+    t->m.inv_images = t->inv;
+    t->m.class_ndesc = t->ndesc;
+}
+
+static void pt_expect(const mmm_map_t *map, mmm_cv_cnn_t *net, const char *opts,
+                      uint32_t want_n, const int32_t *want_class, const int32_t *want_image,
+                      const char *log_path)
+{
+    mmm_ct_opts_t o = mmm_ct_opts_default();
+    char err[512];
+    assert_int_equal(mmm_ct_opts_parse(opts, &o, err, sizeof err), MMM_OK);
+    float *P = NULL;
+    int32_t *PC = NULL, *PI = NULL;
+    uint32_t np = 0, cw = 0;
+    assert_int_equal(mmm_ct_protos(map, log_path, net, &o, &P, &PC, &PI, &np, &cw, err,
+                                   sizeof err), MMM_OK);
+    assert_int_equal(np, want_n);
+    assert_int_equal(cw, 2);
+    for (uint32_t p = 0; p < np; p++) {
+        assert_int_equal(PC[p], want_class[p]);
+        if (want_image) {
+            assert_non_null(PI);
+            assert_int_equal(PI[p], want_image[p]);
+        }
+        MMM_ASSERT_NEAR(dot(P + (size_t)p * mmm_cv_cnn_dim(net), P + (size_t)p * mmm_cv_cnn_dim(net),
+                            mmm_cv_cnn_dim(net)), 1.0, 1e-4);
+    }
+    if (!want_image)
+        assert_null(PI); /* class means: no image */
+    free(P);
+    free(PC);
+    free(PI);
+}
+
+static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
+{
+    cnn_fix_t *x = *state;
+    if (!x) {
+        print_message("skip: models/yolov3-tiny.* absent\n");
+        skip();
+    }
+    pt_map_t t;
+    pt_make(&t, &x->f);
+    char mpath[1024], lpath[1024], opath[1024], js[1024], err[512];
+    snprintf(mpath, sizeof mpath, "%s/test_cnn_pt.mmmmap", mmm_test_tmp_dir());
+    snprintf(lpath, sizeof lpath, "%s/test_cnn_pt.lcmlog", mmm_test_tmp_dir());
+    snprintf(opath, sizeof opath, "%s/test_cnn_pt_out.mmmmap", mmm_test_tmp_dir());
+    snprintf(js, sizeof js, "%s/test_cnn_pt.json", mmm_test_tmp_dir());
+    assert_int_equal(mmm_map_write(mpath, &t.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(mpath, &map, err, sizeof err), MMM_OK);
+    /* the map run: the 5 fixture images as CAMERA (GRAY) at the map images' utimes */
+    lcm_eventlog_t *log = lcm_eventlog_create(lpath, "w");
+    assert_non_null(log);
+    static uint8_t buf[LF_W * LF_H + 1024];
+    for (int i = LF_NIMG - 1; i >= 0; i--) { /* out of route order on purpose */
+        mmm_msg_image_t im;
+        memset(&im, 0, sizeof im);
+        im.utime = x->f.utime[i];
+        im.width = LF_W;
+        im.height = LF_H;
+        im.row_stride = LF_W;
+        im.pixelformat = MMM_PIXFMT_GRAY;
+        im.size = LF_W * LF_H;
+        im.data = x->f.img[i];
+        int n = mmm_msg_image_t_encode(buf, 0, sizeof buf, &im);
+        assert_true(n > 0);
+        mmm_test_log_event(log, im.utime, "CAMERA", buf, n);
+    }
+    lcm_eventlog_destroy(log);
+    /* protos=0: every training crop, class after class, each class's in route order */
+    const int32_t c_all[7] = {0, 0, 0, 0, 0, 1, 1}, i_all[7] = {0, 1, 2, 3, 4, 1, 2};
+    pt_expect(map, x->net, "protos=0", 7, c_all, i_all, lpath);
+    /* protos=2: the centres of 2 equal parts of each class (images 1, 3 of 0..4) */
+    const int32_t c_2[4] = {0, 0, 1, 1}, i_2[4] = {1, 3, 1, 2};
+    pt_expect(map, x->net, "protos=2", 4, c_2, i_2, lpath);
+    /* protos=4: class 0 gets 4 of its 5 images */
+    const int32_t c_4[6] = {0, 0, 0, 0, 1, 1}, i_4[6] = {0, 1, 3, 4, 1, 2};
+    pt_expect(map, x->net, "protos=4", 6, c_4, i_4, lpath);
+    /* a total budget: one common per-class cap, the largest that fits (2 + 2 <= 4; 3 + 2
+     * <= 5, whose 3 of class 0 sit at the centres of thirds: images 0, 2, 4) */
+    pt_expect(map, x->net, "protos=0,maxprotos=4", 4, c_2, i_2, lpath);
+    const int32_t c_3[5] = {0, 0, 0, 1, 1}, i_3[5] = {0, 2, 4, 1, 2};
+    pt_expect(map, x->net, "protos=0,maxprotos=5", 5, c_3, i_3, lpath);
+    /* a budget below the class count still leaves every class one prototype */
+    const int32_t c_1[2] = {0, 1}, i_1[2] = {2, 2};
+    pt_expect(map, x->net, "protos=0,maxprotos=1", 2, c_1, i_1, lpath);
+    /* protos=1 (the default): the class means, untagged */
+    pt_expect(map, x->net, "protos=1", 2, c_1, NULL, lpath);
+    pt_expect(map, x->net, "model=models", 2, c_1, NULL, lpath);
+    /* class 0's prototype from image 2 is that image's class-box crop */
+    {
+        mmm_ct_opts_t o = mmm_ct_opts_default();
+        assert_int_equal(mmm_ct_opts_parse("protos=4", &o, err, sizeof err), MMM_OK);
+        float *P = NULL;
+        int32_t *PC = NULL, *PI = NULL;
+        uint32_t np = 0, cw = 0;
+        assert_int_equal(mmm_ct_protos(map, lpath, x->net, &o, &P, &PC, &PI, &np, &cw, err,
+                                       sizeof err), MMM_OK);
+        MMM_ASSERT_NEAR(dot(P + (size_t)1 * x->dim, x->proto + (size_t)1 * x->dim, x->dim), 1.0,
+                        1e-4); /* prototype 1 = class 0 in image 1 = the fixture's crop 1 */
+        free(P);
+        free(PC);
+        free(PI);
+        /* no box of training size: a clear error */
+        assert_int_equal(mmm_ct_opts_parse("minbox=1000", &o, err, sizeof err), MMM_OK);
+        assert_int_equal(mmm_ct_protos(map, lpath, x->net, &o, &P, &PC, &PI, &np, &cw, err,
+                                       sizeof err), MMM_E_DECODE);
+        assert_non_null(strstr(err, "no class box"));
+    }
+    /* the program: a format-3 map whose prototypes carry their images */
+    int rc = mmm_test_sh("'%s/mmm-cnnproto' -q --map '%s' --map-log '%s' -o '%s' "
+                         "--cnn model='%s/models',protos=2 > '%s'", mmm_test_bin_dir(), mpath,
+                         lpath, opath, MMM_SOURCE_DIR, js);
+    assert_int_equal(rc, 0);
+    assert_int_equal(mmm_test_sh("grep -q '\"prototypes\":4,\"tagged\":true' '%s'", js), 0);
+    mmm_map_t *out = NULL;
+    assert_int_equal(mmm_map_read(opath, &out, err, sizeof err), MMM_OK);
+    assert_int_equal(out->m.format_version, MMM_MAP_FORMAT_VERSION);
+    assert_int_equal(out->m.nproto, 4);
+    assert_int_equal(out->m.nproto_image, 4);
+    for (int p = 0; p < 4; p++) {
+        assert_int_equal(out->m.proto_class[p], c_2[p]);
+        assert_int_equal(out->m.proto_image[p], i_2[p]);
+    }
+    mmm_map_free(out);
+    assert_int_equal(mmm_test_sh("'%s/mmm-cnnproto' --map '%s' --map-log '%s' -o '%s' "
+                                 "--cnn protos=x 2>/dev/null", mmm_test_bin_dir(), mpath, lpath,
+                                 opath), 2);
+    mmm_map_free(map);
+    remove(mpath);
+    remove(lpath);
+    remove(opath);
+    remove(js);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -485,6 +815,10 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_cnn_mmmcnn_scores_the_class_images, fix_setup,
                                         fix_teardown),
         cmocka_unit_test_setup_teardown(test_cnn_mmmcnn_uses_prototypes_from_the_map_file,
+                                        fix_setup, fix_teardown),
+        cmocka_unit_test_setup_teardown(test_cnn_mmmcnn_prototype_image_locates_within_class,
+                                        fix_setup, fix_teardown),
+        cmocka_unit_test_setup_teardown(test_cnn_cnnproto_prototypes_tagged_and_capped,
                                         fix_setup, fix_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

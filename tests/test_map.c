@@ -3,6 +3,7 @@
 
 #include <string.h>
 
+#include "mmm_crc32.h"
 #include "mmm_map.h"
 
 /* A tiny hand-made map: 3 images, 3 classes.
@@ -20,6 +21,7 @@ typedef struct fixture {
     int32_t proto_class[1];
     float proto_row[4];
     float *proto[1];
+    int32_t proto_image[1];
 } fixture_t;
 
 static void make(fixture_t *f)
@@ -199,6 +201,105 @@ static void test_map_check_refuses_inconsistent(void **state)
     assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
 }
 
+/* rewrite the header of a file image of n bytes: payload length and CRC */
+static void fix_header(uint8_t *buf, size_t n)
+{
+    uint64_t len = n - MMM_MAP_HEADER_BYTES;
+    for (int i = 15; i >= 8; i--, len >>= 8)
+        buf[i] = (uint8_t)len;
+    uint32_t crc = mmm_crc32(0, buf + MMM_MAP_HEADER_BYTES, n - MMM_MAP_HEADER_BYTES);
+    for (int i = 19; i >= 16; i--, crc >>= 8)
+        buf[i] = (uint8_t)crc;
+}
+
+/* format 3: each prototype may name the map image its crop came from; 0 entries = unknown */
+static void test_map_proto_image_round_trip_and_range(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "p.mmmmap");
+    assert_int_equal(f.m.format_version, 3);
+    /* unknown (0): accepted, as a v2-style map */
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_OK);
+    f.proto_image[0] = 2; /* the prototype of class 2 from image 2 (which holds class 2) */
+    f.m.nproto_image = 1;
+    f.m.proto_image = f.proto_image;
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.nproto_image, 1);
+    assert_int_equal(map->m.proto_image[0], 2);
+    assert_int_equal(map->m.proto_class[0], 2);
+    mmm_map_free(map);
+    /* an image index out of range, either way */
+    f.proto_image[0] = 3;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "prototype 0: image 3 out of range"));
+    f.proto_image[0] = -1;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    /* a count that is neither 0 nor nproto */
+    f.proto_image[0] = 0;
+    f.m.nproto_image = 2;
+    static int32_t two[2] = {0, 0};
+    f.m.proto_image = two;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "2 prototype images for 1 prototypes"));
+    /* the parser refuses a bad index in a file too (checked after the decode) */
+    f.m.nproto_image = 1;
+    f.m.proto_image = f.proto_image;
+    f.proto_image[0] = 2;
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    FILE *fp = fopen(path, "rb");
+    assert_non_null(fp);
+    uint8_t buf[8192];
+    size_t n = fread(buf, 1, sizeof buf, fp);
+    fclose(fp);
+    assert_true(n > 40 && n < sizeof buf);
+    /* proto_image[0] is the payload's last 4 bytes (big-endian): make it 7, fix the CRC */
+    buf[n - 1] = 7;
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "prototype 0: image 7 out of range"));
+    /* a payload cut inside proto_image (valid header) is refused by the prescan */
+    fix_header(buf, n - 2);
+    assert_int_equal(mmm_map_parse(buf, n - 2, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "count exceeds"));
+    remove(path);
+}
+
+/* a map of an older format (another fingerprint, version field 2) is named as such */
+static void test_map_older_format_named(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "old.mmmmap");
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    FILE *fp = fopen(path, "rb");
+    assert_non_null(fp);
+    uint8_t buf[8192];
+    size_t n = fread(buf, 1, sizeof buf, fp);
+    fclose(fp);
+    const size_t h = MMM_MAP_HEADER_BYTES;
+    buf[h + 0] ^= 0x5a;    /* another fingerprint */
+    buf[h + 19] = 2;        /* format_version (payload offset 16, big-endian) = 2 */
+    fix_header(buf, n);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "older format"));
+    assert_non_null(strstr(err, "reads 2"));
+    buf[h + 19] = 77; /* not a version of ours: a foreign type */
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "foreign LCM type"));
+    remove(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -206,6 +307,8 @@ int main(void)
         cmocka_unit_test(test_map_write_read_round_trip),
         cmocka_unit_test(test_map_rejects_corrupt_truncated_foreign),
         cmocka_unit_test(test_map_check_refuses_inconsistent),
+        cmocka_unit_test(test_map_proto_image_round_trip_and_range),
+        cmocka_unit_test(test_map_older_format_named),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,7 +1,9 @@
 /* mmm-cnnproto: add CNN class prototypes (the mmm-cnn classifier's appearance models, issue 8)
  * to a segment map: descriptors of each class's training crops (boxes >= 100 px) in the map
- * run's frames, one or a few per class, written into the map's proto fields as a new map
- * file (atomic). */
+ * run's frames, one per map image that holds the class at training size, each tagged with
+ * that image (map proto_image, format 3), capped per class (protos=, evenly spaced along the
+ * class; default 1 = the untagged class mean) and optionally in total (maxprotos=); written into the map's proto fields
+ * as a new map file (atomic). */
 #include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,12 +33,18 @@ static void usage(FILE *f)
                "  --map-log FILE    LCM log of the map run (CAMERA)\n"
                "  -o, --out FILE    new map file (written atomically; may equal --map)\n"
                "  --cnn OPTS        descriptor / prototype settings, key=value,...: model=DIR\n"
-               "                    layer=leaky_11 input=256 pool=max|sum grid=2 protos=1\n"
-               "                    minbox=100\n"
+               "                    layer=leaky_11 input=256 pool=max|sum grid=2 minbox=100\n"
+               "                    protos=P: per class, up to P map images' crops evenly\n"
+               "                    spaced along the class; 0 = one per map image holding\n"
+               "                    the class; 1 (default) = the class mean (no image: mmm-cnn\n"
+               "                    spreads it evenly over the class)\n"
+               "                    maxprotos=N: at most N prototypes in all (default 0 = no\n"
+               "                    budget; every class keeps one)\n"
                "  --equalize 0|1    histogram-equalise frames (must match the localizer)\n"
                "  --camera-channel NAME (CAMERA)\n"
                "  -q, --quiet   -h, --help   --version\n"
-               "stdout: one JSON line {classes, covered, prototypes, dim, bytes}.\n");
+               "stdout: one JSON line {classes, covered, prototypes, tagged, dim, proto_bytes,\n"
+               "map_bytes}.\n");
 }
 
 int main(int argc, char **argv)
@@ -90,7 +98,7 @@ int main(int argc, char **argv)
     }
     int rc = 1;
     float *P = NULL, **rows = NULL;
-    int32_t *PC = NULL;
+    int32_t *PC = NULL, *PI = NULL;
     uint32_t np = 0, covered = 0;
     mmm_ct_t *ct = NULL;
     o.map_protos = 0;
@@ -102,6 +110,7 @@ int main(int argc, char **argv)
     }
     P = ct->proto;
     PC = ct->proto_class;
+    PI = ct->proto_image;
     np = ct->nproto;
     covered = ct->classes_with_proto;
     uint32_t dim = ct->extra.dim;
@@ -118,14 +127,22 @@ int main(int argc, char **argv)
     m.nproto = (int32_t)np;
     m.proto_class = PC;
     m.proto = rows;
+    m.nproto_image = PI ? (int32_t)np : 0;
+    m.proto_image = PI;
+    m.format_version = MMM_MAP_FORMAT_VERSION;
     if (mmm_map_write(out_path, &m, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         goto done;
     }
+    /* proto_bytes: the float prototypes, their class codes and (tagged) image indices as
+     * stored in the map file */
     printf("{\"map\":\"%s\",\"out\":\"%s\",\"classes\":%d,\"covered\":%u,\"prototypes\":%u,"
-           "\"dim\":%u,\"layer\":\"%s\",\"proto_bytes\":%zu,\"map_bytes\":%zu}\n",
-           map_path, out_path, map->m.nclasses, covered, np, dim, o.net.layer,
-           (size_t)np * dim * 4, mmm_map_file_bytes(&m));
+           "\"tagged\":%s,\"protos_per_class\":%u,\"max_protos\":%u,\"dim\":%u,"
+           "\"layer\":\"%s\",\"proto_bytes\":%zu,\"map_bytes\":%zu}\n",
+           map_path, out_path, map->m.nclasses, covered, np, PI ? "true" : "false",
+           o.protos_per_class, o.max_protos, dim, o.net.layer,
+           (size_t)np * dim * 4 + (size_t)np * 4 + (PI ? (size_t)np * 4 : 0),
+           mmm_map_file_bytes(&m));
     rc = 0;
 done:
     free(rows);

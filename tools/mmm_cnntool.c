@@ -47,6 +47,8 @@ mmm_ct_opts_t mmm_ct_opts_default(void)
     o.temperature = 0.02f;
     o.crop_grid = 0;
     o.protos_per_class = 1;
+    o.max_protos = 0;
+    o.class_sim = MMM_VPC_CNN_CLASS_MAX;
     o.min_box_px = 100;
     o.equalize = 0;
     o.use_cache = 1;
@@ -107,7 +109,12 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
         } else if (!strcmp(k, "crops"))
             ok = ct_u32(v, 0, MMM_VPC_CNN_MAX_CROP_GRID, &o->crop_grid);
         else if (!strcmp(k, "protos"))
-            ok = ct_u32(v, 1, 1000, &o->protos_per_class);
+            ok = ct_u32(v, 0, 1000, &o->protos_per_class);
+        else if (!strcmp(k, "classsim")) {
+            ok = !strcmp(v, "max") || !strcmp(v, "mean");
+            o->class_sim = !strcmp(v, "mean") ? MMM_VPC_CNN_CLASS_MEAN : MMM_VPC_CNN_CLASS_MAX;
+        } else if (!strcmp(k, "maxprotos"))
+            ok = ct_u32(v, 0, 1000000, &o->max_protos);
         else if (!strcmp(k, "minbox"))
             ok = ct_u32(v, 1, 100000, &o->min_box_px);
         else if (!strcmp(k, "cache"))
@@ -116,7 +123,7 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = ct_u32(v, 0, 1, &u), o->map_protos = (int)u;
         else {
             ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
-                   "crops protos minbox cache mapprotos)", k);
+                   "crops protos maxprotos classsim minbox cache mapprotos)", k);
             return MMM_E_INVAL;
         }
         if (!ok) {
@@ -288,6 +295,7 @@ typedef struct ct_protos {
     uint32_t dim, min_box;
     float *crop_desc;     /* ncrop_cap * dim */
     int32_t *crop_class;  /* ncrop_cap */
+    int32_t *crop_image;  /* ncrop_cap: map image of the crop */
     uint32_t ncrop, ncrop_cap;
 } ct_protos_t;
 
@@ -308,6 +316,7 @@ static mmm_status_t ct_protos_fn(void *user, uint32_t image, const mmm_img_u8_t 
             continue; /* box outside this frame */
         if (st != MMM_OK)
             return st;
+        u->crop_image[u->ncrop] = (int32_t)image;
         u->crop_class[u->ncrop++] = (int32_t)map->entry_class[k];
     }
     return MMM_OK;
@@ -325,24 +334,65 @@ static void ct_normalise(float *v, uint32_t n)
     }
 }
 
+/* the per-class prototype counts for the tagged rule: protos_per_class (0 = every crop),
+ * then, over a budget, one common cap q (the largest that fits; at least 1) */
+static uint32_t ct_proto_caps(const uint32_t *ncls, uint32_t nc, const mmm_ct_opts_t *o,
+                              uint32_t *cap, uint32_t *q_used)
+{
+    uint32_t total = 0, qmax = 0;
+    for (uint32_t c = 0; c < nc; c++) {
+        cap[c] = o->protos_per_class == 0 || ncls[c] < o->protos_per_class ? ncls[c]
+                                                                           : o->protos_per_class;
+        total += cap[c];
+        if (cap[c] > qmax)
+            qmax = cap[c];
+    }
+    *q_used = 0;
+    if (o->max_protos == 0 || total <= o->max_protos)
+        return total;
+    uint32_t q = 1;
+    for (uint32_t t = qmax; t >= 1; t--) {
+        uint32_t sum = 0;
+        for (uint32_t c = 0; c < nc; c++)
+            sum += cap[c] < t ? cap[c] : t;
+        if (sum <= o->max_protos) {
+            q = t;
+            break;
+        }
+    }
+    total = 0;
+    for (uint32_t c = 0; c < nc; c++) {
+        if (cap[c] > q)
+            cap[c] = q;
+        total += cap[c];
+    }
+    *q_used = q;
+    return total;
+}
+
 mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn_t *net,
                            const mmm_ct_opts_t *o, float **proto, int32_t **proto_class,
-                           uint32_t *nproto, uint32_t *classes_with_proto, char *err,
-                           size_t errlen)
+                           int32_t **proto_image, uint32_t *nproto,
+                           uint32_t *classes_with_proto, char *err, size_t errlen)
 {
-    if (!map || !map_log || !net || !o || !proto || !proto_class || !nproto ||
-        !classes_with_proto || map->m.nclasses <= 0 || o->protos_per_class == 0)
+    if (!map || !map_log || !net || !o || !proto || !proto_class || !proto_image || !nproto ||
+        !classes_with_proto || map->m.nclasses <= 0)
         return MMM_E_INVAL;
     const uint32_t dim = mmm_cv_cnn_dim(net), nc = (uint32_t)map->m.nclasses;
     uint32_t ne = (uint32_t)map->m.nentries;
-    ct_protos_t u = {map, net, dim, o->min_box_px, NULL, NULL, 0, ne};
+    const int tagged = o->protos_per_class != 1;
+    ct_protos_t u = {map, net, dim, o->min_box_px, NULL, NULL, NULL, 0, ne};
     u.crop_desc = malloc(((size_t)ne + 1) * dim * sizeof(float));
     u.crop_class = malloc(((size_t)ne + 1) * sizeof(int32_t));
-    uint32_t *ncls = calloc(nc, sizeof *ncls);
+    u.crop_image = malloc(((size_t)ne + 1) * sizeof(int32_t));
+    uint32_t *ncls = calloc((size_t)nc + 1, sizeof *ncls);
+    uint32_t *cap = calloc((size_t)nc + 1, sizeof *cap);
+    uint32_t *order = malloc(((size_t)ne + 1) * sizeof *order);
+    uint32_t *first = calloc((size_t)nc + 2, sizeof *first);
     float *P = NULL;
-    int32_t *PC = NULL;
+    int32_t *PC = NULL, *PI = NULL;
     mmm_status_t st = MMM_E_NOMEM;
-    if (!u.crop_desc || !u.crop_class || !ncls)
+    if (!u.crop_desc || !u.crop_class || !u.crop_image || !ncls || !cap || !order || !first)
         goto fail;
     uint32_t found = 0;
     st = ct_for_map_frames(map, map_log, o, ct_protos_fn, &u, &found, err, errlen);
@@ -354,64 +404,87 @@ mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn
         st = MMM_E_DECODE;
         goto fail;
     }
+    /* the crops class after class, each class's in route order (map image index) */
     for (uint32_t k = 0; k < u.ncrop; k++)
         ncls[u.crop_class[k]]++;
-    uint32_t np = 0, cw = 0;
-    for (uint32_t c = 0; c < nc; c++) {
-        uint32_t m = ncls[c] < o->protos_per_class ? ncls[c] : o->protos_per_class;
-        np += (o->protos_per_class == 1 && ncls[c] > 0) ? 1 : m;
-        cw += ncls[c] > 0;
+    for (uint32_t c = 0; c < nc; c++)
+        first[c + 1] = first[c] + ncls[c];
+    memcpy(cap, first, (size_t)nc * sizeof *cap); /* fill positions */
+    for (uint32_t k = 0; k < u.ncrop; k++) {
+        uint32_t c = (uint32_t)u.crop_class[k], at = cap[c]++;
+        while (at > first[c] && u.crop_image[order[at - 1]] > u.crop_image[k]) {
+            order[at] = order[at - 1];
+            at--;
+        }
+        order[at] = k;
     }
-    P = calloc((size_t)np * dim, sizeof(float));
-    PC = malloc((size_t)np * sizeof(int32_t));
+    uint32_t np = 0, cw = 0, q = 0;
+    for (uint32_t c = 0; c < nc; c++)
+        cw += ncls[c] > 0;
+    if (tagged) {
+        np = ct_proto_caps(ncls, nc, o, cap, &q);
+        if (q > 0 && np > o->max_protos)
+            mmm_logf(o->log, o->log_user, MMM_LOG_WARN,
+                     "CNN prototypes: %u classes need at least one prototype each, over the "
+                     "budget maxprotos=%u", cw, o->max_protos);
+    } else {
+        np = cw;
+    }
+    P = calloc((size_t)np * dim + 1, sizeof(float));
+    PC = malloc(((size_t)np + 1) * sizeof(int32_t));
+    PI = tagged ? malloc(((size_t)np + 1) * sizeof(int32_t)) : NULL;
     st = MMM_E_NOMEM;
-    if (!P || !PC)
+    if (!P || !PC || (tagged && !PI))
         goto fail;
     uint32_t w = 0;
     for (uint32_t c = 0; c < nc; c++) {
-        if (ncls[c] == 0)
+        const uint32_t n = ncls[c];
+        if (n == 0)
             continue;
-        if (o->protos_per_class == 1) {
+        if (!tagged) {
             /* the normalised mean of the class's crops */
             float *d = P + (size_t)w * dim;
-            for (uint32_t k = 0; k < u.ncrop; k++)
-                if (u.crop_class[k] == (int32_t)c)
-                    for (uint32_t j = 0; j < dim; j++)
-                        d[j] += u.crop_desc[(size_t)k * dim + j];
+            for (uint32_t j = first[c]; j < first[c + 1]; j++)
+                for (uint32_t i = 0; i < dim; i++)
+                    d[i] += u.crop_desc[(size_t)order[j] * dim + i];
             ct_normalise(d, dim);
             PC[w++] = (int32_t)c;
             continue;
         }
-        /* up to P crops, evenly spaced over the class's crops in route order */
-        uint32_t m = ncls[c] < o->protos_per_class ? ncls[c] : o->protos_per_class;
-        for (uint32_t t = 0; t < m; t++) {
-            uint32_t want = (uint32_t)(((uint64_t)t * ncls[c]) / m), seen = 0;
-            for (uint32_t k = 0; k < u.ncrop; k++) {
-                if (u.crop_class[k] != (int32_t)c)
-                    continue;
-                if (seen++ == want) {
-                    memcpy(P + (size_t)w * dim, u.crop_desc + (size_t)k * dim,
-                           (size_t)dim * sizeof(float));
-                    PC[w++] = (int32_t)c;
-                    break;
-                }
-            }
+        /* cap[c] crops, at the centres of cap[c] equal parts of the class's route order */
+        for (uint32_t t = 0; t < cap[c]; t++) {
+            uint32_t k = order[first[c] + (uint32_t)(((2ull * t + 1) * n) / (2ull * cap[c]))];
+            memcpy(P + (size_t)w * dim, u.crop_desc + (size_t)k * dim,
+                   (size_t)dim * sizeof(float));
+            PC[w] = (int32_t)c;
+            PI[w++] = u.crop_image[k];
         }
     }
+    if (q > 0)
+        mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
+                 "CNN prototypes: budget maxprotos=%u caps every class at %u", o->max_protos, q);
     mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
-             "CNN prototypes: %u crops >= %u px from %u map frames, %u prototypes, %u of %u "
-             "classes covered", u.ncrop, o->min_box_px, found, w, cw, nc);
+             "CNN prototypes: %u crops >= %u px from %u map frames, %u prototypes (%s), %u of "
+             "%u classes covered", u.ncrop, o->min_box_px, found, w,
+             tagged ? "one crop each, tagged with its map image" : "class means", cw, nc);
     *proto = P;
     *proto_class = PC;
+    *proto_image = PI;
     *nproto = w;
     *classes_with_proto = cw;
     P = NULL;
     PC = NULL;
+    PI = NULL;
     st = MMM_OK;
 fail:
     free(P);
     free(PC);
+    free(PI);
+    free(first);
+    free(order);
+    free(cap);
     free(ncls);
+    free(u.crop_image);
     free(u.crop_class);
     free(u.crop_desc);
     return st;
@@ -565,6 +638,7 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     ct->extra.dim = dim;
     ct->extra.temperature = o->temperature;
     ct->extra.crop_grid = o->crop_grid;
+    ct->extra.class_sim = o->class_sim;
     if (!strcmp(vpc_name, "cnn")) {
         char cpath[4200];
         uint32_t crc = 0;
@@ -623,8 +697,10 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
             }
             ct->nproto = (uint32_t)map->m.nproto;
             mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
-                     "CNN: %d prototypes (dim %d) from the map file", map->m.nproto,
-                     map->m.proto_dim);
+                     "CNN: %d prototypes (dim %d) from the map file, %s", map->m.nproto,
+                     map->m.proto_dim, map->m.nproto_image == map->m.nproto
+                                           ? "each tagged with its map image"
+                                           : "without map images (spread evenly)");
         } else {
             if (map->m.nproto > 0)
                 mmm_logf(o->log, o->log_user, MMM_LOG_WARN,
@@ -637,11 +713,13 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
                 goto fail;
             }
             st = mmm_ct_protos(map, map_log, ct->net, o, &ct->proto, &ct->proto_class,
-                               &ct->nproto, &ct->classes_with_proto, err, errlen);
+                               &ct->proto_image, &ct->nproto, &ct->classes_with_proto, err,
+                               errlen);
             if (st != MMM_OK)
                 goto fail;
             ct->extra.proto = ct->proto;
             ct->extra.proto_class = ct->proto_class;
+            ct->extra.proto_image = ct->proto_image;
             ct->extra.nproto = ct->nproto;
         }
     }
@@ -663,5 +741,6 @@ void mmm_ct_destroy(mmm_ct_t *ct)
     free(ct->image_desc);
     free(ct->proto);
     free(ct->proto_class);
+    free(ct->proto_image);
     free(ct);
 }

@@ -36,7 +36,19 @@ typedef struct mmm_ct_opts {
     mmm_cv_cnn_params_t net;    /**< descriptor (mmm_cv_cnn_params_default) */
     float temperature;          /**< classifier score sharpness (0.02) */
     uint32_t crop_grid;         /**< mmm-cnn live crops (0 = whole image) */
-    uint32_t protos_per_class;  /**< 1 = mean of the class crops; P > 1 = up to P crops */
+    uint32_t protos_per_class;  /**< 0 = one prototype per training crop (one per map image
+                                     holding the class at training size), each tagged with
+                                     its map image; 1 = the class's mean crop descriptor
+                                     (untagged: mmm-cnn spreads it evenly); P > 1 = up to P
+                                     tagged crops, evenly spaced over the class's crops in
+                                     route order (default 1: the class mean) */
+    uint32_t max_protos;        /**< budget of tagged prototypes over all classes (0 = none):
+                                     when the per-class rule gives more, one common per-class
+                                     cap q (the largest that fits) is applied, but every
+                                     class keeps at least one (default 0; each prototype
+                                     takes dim * 4 + 8 bytes, 8200 at dim 2048) */
+    uint32_t class_sim;         /**< mmm-cnn class similarity: MMM_VPC_CNN_CLASS_MAX (max
+                                     over the class's prototypes) or _MEAN (their mean) */
     uint32_t min_box_px;        /**< training crops need w and h >= this (100) */
     int equalize;               /**< histogram-equalise map frames (as the localizer) */
     int use_cache;              /**< read/write MAP.cnn (1) */
@@ -50,7 +62,8 @@ typedef struct mmm_ct_opts {
 mmm_ct_opts_t mmm_ct_opts_default(void);
 
 /** Apply "key=value,key=value" settings: model, layer, input, pool (max|sum), grid, temp,
- *  crops, protos, minbox, cache (0|1), mapprotos (0|1).
+ *  crops, protos (per class), maxprotos (total budget), classsim (max|mean), minbox,
+ *  cache (0|1), mapprotos (0|1).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */
 MMM_NODISCARD mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err,
@@ -66,6 +79,7 @@ typedef struct mmm_ct {
     float *image_desc;          /**< cnn: nimages * dim, or NULL */
     float *proto;               /**< mmm-cnn: prototypes computed here, or NULL (map's) */
     int32_t *proto_class;
+    int32_t *proto_image;       /**< map image of each computed prototype, or NULL (means) */
     uint32_t nproto;
     uint32_t images_found;      /**< map images found in the log */
     uint32_t classes_with_proto;/**< classes that have at least one prototype */
@@ -94,15 +108,19 @@ const mmm_vpc_cnn_extra_t *mmm_ct_extra(const mmm_ct_t *ct);
 /** Release (NULL is fine). */
 void mmm_ct_destroy(mmm_ct_t *ct);
 
-/** Class prototypes from the map's class boxes in the map run's frames.
+/** Class prototypes from the map's class boxes in the map run's frames (o->protos_per_class,
+ *  o->max_protos say how many).
  *  @param[in]  net   descriptor; borrowed
  *  @param[out] proto, proto_class, nproto  malloc'ed (free()); nproto * dim floats
+ *  @param[out] proto_image  malloc'ed nproto map image indices (the image of each
+ *                    prototype's crop), or NULL for class means (protos=1)
  *  @param[out] classes_with_proto  classes that got at least one prototype
  *  @return MMM_OK, MMM_E_IO, MMM_E_DECODE (no crop big enough), MMM_E_NOMEM, MMM_E_BACKEND.
  *  Allocates: the outputs and frame buffers. */
 MMM_NODISCARD mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log,
                                          mmm_cv_cnn_t *net, const mmm_ct_opts_t *o,
-                                         float **proto, int32_t **proto_class, uint32_t *nproto,
+                                         float **proto, int32_t **proto_class,
+                                         int32_t **proto_image, uint32_t *nproto,
                                          uint32_t *classes_with_proto, char *err, size_t errlen);
 
 /** Whole-image descriptors of every map image from the map run's frames.

@@ -1,5 +1,8 @@
-/* fuzz_map: the map file parser. The harness fixes up magic, length and CRC on half the
- * inputs so the fuzzer reaches the LCM decoder and the consistency checks behind them. */
+/* fuzz_map: the map file parser. An input that does not begin with 'M' (the magic's first
+ * byte) is taken as a payload and gets a valid header (magic, length, CRC), so the fuzzer
+ * reaches the LCM decoder and the consistency checks behind them; an input that begins with
+ * 'M' is a whole file (header included). (Until map format 3 the choice was bit 0 of the
+ * first byte, which the v1/v2 fingerprints had set; the v3 fingerprint begins 0xac.) */
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -16,7 +19,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (!buf)
         return 0;
     size_t len = size;
-    if (size > 0 && (data[0] & 1)) {
+    if (size > 0 && data[0] != 'M') {
         /* treat the input as a payload: add a valid header */
         static const uint8_t magic[8] = {'M', 'M', 'M', 'M', 'A', 'P', 0, 1};
         memcpy(buf, magic, 8);
