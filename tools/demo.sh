@@ -48,5 +48,5 @@ say "5/5 mmm-eval: Top-X table (map season 0 -> query season $qseason)"
 # Distances sized for a 200 m route (the paper's 100 m / 10 m / 10 m fit km-long routes).
 "$bin/mmm-eval" --map "$out/map.mmmmap" --map-log "$out/map_run.lcmlog" \
     --query-log "$out/query_run.lcmlog" "${vflags[@]}" --report "$out/eval" -q \
-    --start-every-m 10 --run-length-m 20 --nms-m 5 --correct-m 5 --topx 1,2,5,10,20
+    --start-every-m 5 --run-length-m 20 --nms-m 5 --correct-m 5 --topx 1,2,5,10,20
 say "done: outputs in $out"
