@@ -50,16 +50,8 @@ static mmm_mcl_config_t loc_mcl_cfg(const mmm_localizer_config_t *cfg, const mmm
 
 static mmm_cv_orbpre_params_t loc_orbpre_params(const mmm_localizer_config_t *c)
 {
-    mmm_cv_orbpre_params_t p = mmm_cv_orbpre_params_default();
-    p.max_features = c->orb_max_features;
-    p.fast_threshold = c->orb_fast_threshold;
-    p.mode = c->orb_pre;
-    p.clahe_clip = c->orb_clahe_clip;
-    if (c->orb_clahe_tiles)
-        p.clahe_tiles = c->orb_clahe_tiles;
-    if (c->orb_gamma != 0)
-        p.gamma = c->orb_gamma;
-    return p;
+    return mmm_cv_orbpre_params_make(c->orb_max_features, c->orb_fast_threshold, c->orb_pre,
+                                     c->orb_clahe_clip, c->orb_clahe_tiles, c->orb_gamma);
 }
 
 static int loc_cfg_ok(const mmm_localizer_config_t *c, const mmm_map_t *map)

@@ -127,15 +127,9 @@ mmm_status_t mmm_mapwrite_create(const mmm_bgraph_t *g, const mmm_segments_t *s,
     }
     for (uint32_t f = 0; f < g->n_frames; f++)
         w->frame_entry[f + 1] += w->frame_entry[f];
-    mmm_cv_orbpre_params_t op = mmm_cv_orbpre_params_default();
-    op.max_features = cfg->orb_features;
-    op.fast_threshold = cfg->orb_fast_threshold;
-    op.mode = cfg->orb_pre;
-    op.clahe_clip = cfg->orb_clahe_clip;
-    if (cfg->orb_clahe_tiles)
-        op.clahe_tiles = cfg->orb_clahe_tiles;
-    if (cfg->orb_gamma != 0)
-        op.gamma = cfg->orb_gamma;
+    mmm_cv_orbpre_params_t op =
+        mmm_cv_orbpre_params_make(cfg->orb_features, cfg->orb_fast_threshold, cfg->orb_pre,
+                                  cfg->orb_clahe_clip, cfg->orb_clahe_tiles, cfg->orb_gamma);
     mmm_status_t st = mmm_cv_orbpre_create(&op, &w->orb);
     if (st != MMM_OK) {
         mmm_mapwrite_destroy(w);

@@ -445,15 +445,9 @@ mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
     mmm_status_t st = MMM_E_NOMEM;
     if (!desc || !ndesc)
         goto fail;
-    mmm_cv_orbpre_params_t op = mmm_cv_orbpre_params_default();
-    op.max_features = o->orb_max_features;
-    op.fast_threshold = o->orb_fast_threshold;
-    op.mode = o->orb_pre;
-    op.clahe_clip = o->orb_clahe_clip;
-    if (o->orb_clahe_tiles)
-        op.clahe_tiles = o->orb_clahe_tiles;
-    if (o->orb_gamma != 0)
-        op.gamma = o->orb_gamma;
+    mmm_cv_orbpre_params_t op =
+        mmm_cv_orbpre_params_make(o->orb_max_features, o->orb_fast_threshold, o->orb_pre,
+                                  o->orb_clahe_clip, o->orb_clahe_tiles, o->orb_gamma);
     st = mmm_cv_orbpre_create(&op, &orb);
     if (st != MMM_OK)
         goto fail;

@@ -1581,6 +1581,22 @@ mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void)
     return p;
 }
 
+mmm_cv_orbpre_params_t mmm_cv_orbpre_params_make(uint32_t max_features, int fast_threshold,
+                                                 int mode, double clahe_clip,
+                                                 uint32_t clahe_tiles, double gamma)
+{
+    mmm_cv_orbpre_params_t p = mmm_cv_orbpre_params_default();
+    p.max_features = max_features;
+    p.fast_threshold = fast_threshold;
+    p.mode = mode;
+    p.clahe_clip = clahe_clip;
+    if (clahe_tiles)
+        p.clahe_tiles = clahe_tiles;
+    if (gamma != 0)
+        p.gamma = gamma;
+    return p;
+}
+
 int mmm_cv_orbpre_mode_parse(const char *name, int *mode)
 {
     if (!name || !mode)

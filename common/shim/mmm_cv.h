@@ -519,6 +519,13 @@ typedef struct mmm_cv_orbpre_params {
 /** Defaults: 1000 features, FAST 20, mode NONE, clip 2, 8 tiles, gamma 1. */
 mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void);
 
+/** Params from the tools' config fields (orb features, FAST, orb_pre, orb_clahe_clip,
+ *  orb_clahe_tiles, orb_gamma), where clahe_tiles 0 and gamma 0 mean the default. Not
+ *  checked here (mmm_cv_orbpre_create does). Allocates: never. */
+mmm_cv_orbpre_params_t mmm_cv_orbpre_params_make(uint32_t max_features, int fast_threshold,
+                                                 int mode, double clahe_clip,
+                                                 uint32_t clahe_tiles, double gamma);
+
 /** Parse a mode name: "none", "equalize", "clahe".
  *  @return 1 and *mode set, or 0 for an unknown name. Allocates: never. */
 int mmm_cv_orbpre_mode_parse(const char *name, int *mode);
