@@ -47,7 +47,7 @@ gp_log() {
 }
 day=$(gp_log day_left); night=$(gp_log night_right)
 
-B="$bin/mmm-bench-mapper --threads 1 --width 640 --height 480"
+B="$bin/mmm-bench-mapper --threads 1 --width 640 --height 480 --reps 5"
 T1500="--set klt_max_corners=1500"   # refill up to the 1500-track capacity at once
 echo "## synthetic 640x480 (multi-scale texture, 2 px/frame), up to 1500 tracks"
 $B --synthetic "$frames" $T1500 --bare --label synth_none

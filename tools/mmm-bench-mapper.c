@@ -7,7 +7,8 @@
  * synthetic multi-scale texture moving 2 px a frame, JPEG or --raw gray) are prepared first,
  * then fed to the mapper (on_camera + step) in one thread: frames/s and per-stage ms. With
  * --bare, the same KLT work on the same gray frames by bare OpenCV calls
- * (mmm_cv_klt_bench_bare) gives the overhead ratio. --rss-at prints the peak RSS after those
+ * (mmm_cv_klt_bench_bare) gives the overhead ratio (--reps pairs, alternating order: best of each
+ * and the median pair ratio). --rss-at prints the peak RSS after those
  * frame counts (synthetic frames are made on the fly, so the input costs no memory).
  * stdout: one JSON line. */
 #include <getopt.h>
@@ -18,6 +19,8 @@
 #include <time.h>
 
 #include <lcm/eventlog.h>
+
+enum { BENCH_MAX_REPS = 15 }; /* --reps: tracker-vs-bare pairs (default 3) */
 
 #include "mmm_camview.h"
 #include "mmm_cv.h"
@@ -206,11 +209,12 @@ int main(int argc, char **argv)
         {"raw", no_argument, 0, 'r'},             {"rss-at", required_argument, 0, 'R'},
         {"set", required_argument, 0, 'S'},       {"threads", required_argument, 0, 't'},
         {"label", required_argument, 0, 'L'},     {"help", no_argument, 0, 'h'},
+        {"reps", required_argument, 0, 'P'},
         {"version", no_argument, 0, 'V'},         {0, 0, 0, 0},
     };
     const char *logpath = NULL, *label = "run";
     uint32_t W = 640, H = 480, synth = 0, maxn = 100000;
-    int bare = 0, raw = 0, threads = -1000;
+    int bare = 0, raw = 0, threads = -1000, reps = 3;
     long rss_at[8];
     int nrss = 0;
     mmm_mapper_config_t cfg;
@@ -229,6 +233,13 @@ int main(int argc, char **argv)
         case 'r': raw = 1; break;
         case 't': threads = atoi(optarg); break;
         case 'L': label = optarg; break;
+        case 'P':
+            reps = atoi(optarg);
+            if (reps < 1 || reps > BENCH_MAX_REPS) {
+                fprintf(stderr, "mmm-bench-mapper: error: --reps must be 1..%d\n", BENCH_MAX_REPS);
+                return 2;
+            }
+            break;
         case 'R': {
             char *p = optarg;
             while (*p && nrss < 8) {
@@ -266,7 +277,7 @@ int main(int argc, char **argv)
         case 'h':
             printf("usage: " PROG " (--log FILE | --synthetic N) [--width W --height H] "
                    "[--detector none|yolo] [--model DIR] [--frames N] [--bare] [--raw] "
-                   "[--rss-at N,M] [--set KEY=VALUE] [--threads N] [--label S]\n");
+                   "[--rss-at N,M] [--set KEY=VALUE] [--threads N] [--label S] [--reps N]\n");
             return 0;
         case 'V': printf(PROG " 0.1.0\n"); return 0;
         default: return 2;
@@ -383,44 +394,59 @@ int main(int argc, char **argv)
         const mmm_cv_klt_scheme_t sc = {k->max_tracks,   k->refill_min_free, k->fb_max_px,
                                         k->adaptive_levels, k->min_levels, k->level_margin,
                                         k->retry_ratio,  k->predict};
-        /* CPU time (robust on a loaded machine), best of 2 alternating runs each: the
-         * mapper's tracker module (mmm_klt: shim + slots + ids) vs bare OpenCV. */
+        /* CPU time (robust on a loaded machine), `reps` runs of each, alternating which goes
+         * first: the mapper's tracker module (mmm_klt: shim + slots + ids) vs bare OpenCV.
+         * Reported: best of each, and the median of the per-pair ratios. */
         mmm_klt_config_t kc = *k;
         size_t kn = mmm_klt_mem_size(&kc);
         void *kmem = malloc(kn);
-        double best_ours = 1e30, best_bare = 1e30, tm = 0, tours = 0;
+        double best_ours = 1e30, best_bare = 1e30, tm = 0, tours = 0, ratio[BENCH_MAX_REPS];
         mmm_klt_stats_t kst;
         memset(&kst, 0, sizeof kst);
-        for (int rep = 0; rep < 2; rep++) {
-            mmm_klt_t kl;
-            if (!kmem || mmm_klt_init(&kl, &kc, kmem, kn) != MMM_OK)
-                return 1;
-            double live = 0, a = cpu_s();
-            for (uint32_t i = 0; i < fr.n; i++) {
-                if (mmm_klt_step(&kl, &views[i]) != MMM_OK)
-                    return 1;
-                live += mmm_klt_track_count(&kl);
+        for (int rep = 0; rep < reps; rep++) {
+            double ours = 0, bare_cpu = 0;
+            for (int half = 0; half < 2; half++) {
+                if ((half == 0) == (rep % 2 == 0)) { /* ours */
+                    mmm_klt_t kl;
+                    if (!kmem || mmm_klt_init(&kl, &kc, kmem, kn) != MMM_OK)
+                        return 1;
+                    double live = 0, a = cpu_s();
+                    for (uint32_t i = 0; i < fr.n; i++) {
+                        if (mmm_klt_step(&kl, &views[i]) != MMM_OK)
+                            return 1;
+                        live += mmm_klt_track_count(&kl);
+                    }
+                    ours = (cpu_s() - a) * 1e3 / fr.n;
+                    tours = live / fr.n;
+                    kst = *mmm_klt_stats(&kl);
+                    mmm_klt_fini(&kl);
+                } else {
+                    double ms = 0, a = cpu_s();
+                    if (mmm_cv_klt_bench_bare(views, fr.n, &p, &sc, &ms, &tm) != MMM_OK)
+                        return 1;
+                    bare_cpu = (cpu_s() - a) * 1e3 / fr.n;
+                }
             }
-            double ours = (cpu_s() - a) * 1e3 / fr.n;
-            tours = live / fr.n;
-            kst = *mmm_klt_stats(&kl);
-            mmm_klt_fini(&kl);
-            double ms = 0;
-            a = cpu_s();
-            if (mmm_cv_klt_bench_bare(views, fr.n, &p, &sc, &ms, &tm) != MMM_OK)
-                return 1;
-            double bare_cpu = (cpu_s() - a) * 1e3 / fr.n;
+            ratio[rep] = ours / bare_cpu;
             if (ours < best_ours)
                 best_ours = ours;
             if (bare_cpu < best_bare)
                 best_bare = bare_cpu;
         }
+        for (int i = 1; i < reps; i++) /* insertion sort: reps <= BENCH_MAX_REPS */
+            for (int j = i; j > 0 && ratio[j] < ratio[j - 1]; j--) {
+                double t = ratio[j];
+                ratio[j] = ratio[j - 1];
+                ratio[j - 1] = t;
+            }
+        double med = reps % 2 ? ratio[reps / 2] : 0.5 * (ratio[reps / 2 - 1] + ratio[reps / 2]);
         free(kmem);
         printf(",\"klt_vs_bare_opencv\":{\"mmm_klt_cpu_ms\":%.3f,\"mmm_klt_tracks_mean\":%.1f,"
                "\"bare_cpu_ms\":%.3f,\"bare_tracks_mean\":%.1f,\"overhead\":%.3f,"
+               "\"overhead_median\":%.3f,\"reps\":%d,"
                "\"adaptive_levels\":%u,\"levels_mean\":%.2f,\"retried_per_frame\":%.1f,"
                "\"rescued_per_frame\":%.1f}",
-               best_ours, tours, best_bare, tm, best_ours / best_bare - 1.0,
+               best_ours, tours, best_bare, tm, best_ours / best_bare - 1.0, med - 1.0, reps,
                (unsigned)k->adaptive_levels,
                kst.tracked_frames ? (double)kst.levels_sum / (double)kst.tracked_frames : 0.0,
                (double)kst.retried / fr.n, (double)kst.rescued / fr.n);

@@ -643,9 +643,13 @@ static bool klt_build(mmm_cv_klt_t *k, int slot, const cv::Mat &img)
     pyr.resize(2 * (size_t)n); // capacity reserved at create
     int lw = img.cols, lh = img.rows;
     for (int l = 0; l < n; l++) {
-        const cv::Rect inner(win, win, lw, lh), outer(0, 0, lw + 2 * win, lh + 2 * win);
-        pyr[2 * (size_t)l] = k->back[slot][l](outer)(inner);
-        pyr[2 * (size_t)l + 1] = k->dback[slot][l](outer)(inner);
+        // Compact views: the bordered level laid out with this frame's own row stride at the
+        // start of the storage (sized for the largest frame), so a frame smaller than the
+        // capacity keeps its rows close together (fewer pages per LK window).
+        const cv::Rect inner(win, win, lw, lh);
+        const int bw = lw + 2 * win, bh = lh + 2 * win;
+        pyr[2 * (size_t)l] = cv::Mat(bh, bw, CV_8UC1, k->back[slot][l].data)(inner);
+        pyr[2 * (size_t)l + 1] = cv::Mat(bh, bw, CV_16SC2, k->dback[slot][l].data)(inner);
         lw = (lw + 1) / 2;
         lh = (lh + 1) / 2;
     }
