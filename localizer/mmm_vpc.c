@@ -98,3 +98,24 @@ void mmm_vpc_fini(mmm_vpc_t *v)
     if (v)
         memset(v, 0, sizeof *v);
 }
+
+double mmm_vpc_spread_sum(const mmm_map_t *map, uint32_t c, double s0_m, double inv2s2)
+{
+    const mmm_msg_map_t *m = &map->m;
+    double sum = 0;
+    for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
+        double ds = m->image_s_m[m->inv_images[k]] - s0_m;
+        sum += exp(-ds * ds * inv2s2);
+    }
+    return sum;
+}
+
+void mmm_vpc_spread_add(const mmm_map_t *map, uint32_t c, double s0_m, double inv2s2, double v,
+                        float *image_scores)
+{
+    const mmm_msg_map_t *m = &map->m;
+    for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
+        double ds = m->image_s_m[m->inv_images[k]] - s0_m;
+        image_scores[m->inv_images[k]] += (float)(v * exp(-ds * ds * inv2s2));
+    }
+}

@@ -22,6 +22,14 @@ static inline uint32_t mmm_vpc_hamming(const uint8_t *a, const uint8_t *b)
                       __builtin_popcountll(x[2] ^ y[2]) + __builtin_popcountll(x[3] ^ y[3]));
 }
 
+/** Within-class localisation shared by mmm-bow and mmm-cnn: a score located at route position
+ *  s0_m is spread over class c's map images with weights exp(-(s_k - s0_m)^2 * inv2s2).
+ *  mmm_vpc_spread_sum is the weights' sum (computed at init, to keep each class's total
+ *  fixed); mmm_vpc_spread_add adds v times the weights to image_scores. Allocates: never. */
+double mmm_vpc_spread_sum(const mmm_map_t *map, uint32_t c, double s0_m, double inv2s2);
+void mmm_vpc_spread_add(const mmm_map_t *map, uint32_t c, double s0_m, double inv2s2, double v,
+                        float *image_scores);
+
 /** The class-vote core shared by mmm-bow and index. */
 typedef struct mmm_vpc_votes {
     const mmm_map_t *map;

@@ -115,11 +115,7 @@ static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc
         s->inv2s2 = 1.0 / (2.0 * (double)cfg->src_sigma_m * (double)cfg->src_sigma_m);
         for (uint32_t d = 0; d < (uint32_t)m->ndesc; d++) {
             uint32_t c = s->vt.desc_class[d];
-            double s0 = m->image_s_m[m->desc_image[d]], sum = 0;
-            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
-                double ds = m->image_s_m[m->inv_images[k]] - s0;
-                sum += exp(-ds * ds * s->inv2s2);
-            }
+            double sum = mmm_vpc_spread_sum(map, c, m->image_s_m[m->desc_image[d]], s->inv2s2);
             s->dscale[d] = sum > 0 ? (float)((double)s->vt.norm[c] *
                                              (double)(map->inv_begin[c + 1] - map->inv_begin[c]) /
                                              sum)
@@ -141,12 +137,9 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
         /* Each match spreads its class vote over the class's images by their route distance
          * to the image the matched descriptor came from; the class's total is unchanged. */
         for (uint32_t j = 0; j < s->vt.nmatch; j++) {
-            uint32_t d = s->vt.match[j], c = s->vt.desc_class[d];
-            double s0 = m->image_s_m[m->desc_image[d]], v = s->dscale[d];
-            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
-                double ds = m->image_s_m[m->inv_images[k]] - s0;
-                image_scores[m->inv_images[k]] += (float)(v * exp(-ds * ds * s->inv2s2));
-            }
+            uint32_t d = s->vt.match[j];
+            mmm_vpc_spread_add(map, s->vt.desc_class[d], m->image_s_m[m->desc_image[d]],
+                               s->inv2s2, s->dscale[d], image_scores);
         }
         return MMM_OK;
     }

@@ -156,11 +156,7 @@ static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc
         for (uint32_t p = 0; p < s->nproto; p++) {
             uint32_t c = s->proto_class[p];
             s->proto_image[p] = (uint32_t)pimg[p];
-            double s0 = m->image_s_m[pimg[p]], sum = 0;
-            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
-                double ds = m->image_s_m[m->inv_images[k]] - s0;
-                sum += exp(-ds * ds * s->inv2s2);
-            }
+            double sum = mmm_vpc_spread_sum(map, c, m->image_s_m[pimg[p]], s->inv2s2);
             /* sum == 0 (a prototype far from every image of its class: not one that
              * mmm-cnnproto writes) falls back to spreading evenly (-1) */
             s->pscale[p] = sum > 0 ? (float)((double)(map->inv_begin[c + 1] - map->inv_begin[c]) /
@@ -236,11 +232,8 @@ mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t 
         if (s->proto_image && s->pscale[s->class_best[c]] >= 0) {
             /* around the image of the best-matching prototype; the class total is unchanged */
             uint32_t p = s->class_best[c];
-            double s0 = m->image_s_m[s->proto_image[p]], v = (double)w * s->pscale[p];
-            for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++) {
-                double ds = m->image_s_m[m->inv_images[k]] - s0;
-                image_scores[m->inv_images[k]] += (float)(v * exp(-ds * ds * s->inv2s2));
-            }
+            mmm_vpc_spread_add(map, c, m->image_s_m[s->proto_image[p]], s->inv2s2,
+                               (double)w * s->pscale[p], image_scores);
             continue;
         }
         for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++)
