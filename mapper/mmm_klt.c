@@ -107,11 +107,9 @@ mmm_status_t mmm_klt_init(mmm_klt_t *k, const mmm_klt_config_t *cfg, void *mem, 
     k->mvx = mmm_arena_alloc(&a, n * sizeof(float));
     k->mvy = mmm_arena_alloc(&a, n * sizeof(float));
     k->gxy = mmm_arena_alloc(&a, 2 * n * sizeof(float));
-    if (!k->vx_px || !k->vy_px || !k->mvx || !k->mvy || !k->gxy)
-        return MMM_E_NOMEM;
     if (!k->id || !k->x_px || !k->y_px || !k->age || !k->free_list || !k->gather || !k->pxy ||
         !k->nxy || !k->fb || !k->ok || !k->cxy || !k->ridx || !k->rpxy || !k->rnxy || !k->rfb ||
-        !k->mot || !k->rok)
+        !k->mot || !k->rok || !k->vx_px || !k->vy_px || !k->mvx || !k->mvy || !k->gxy)
         return MMM_E_NOMEM;
     k->motion_px = INFINITY;
     mmm_cv_klt_params_t p = {
@@ -280,25 +278,24 @@ static mmm_status_t klt_track_live(mmm_klt_t *k)
         } else {
             float dx = x - k->x_px[s], dy = y - k->y_px[s];
             float ex = pred ? x - k->gxy[2 * i] : dx, ey = pred ? y - k->gxy[2 * i + 1] : dy;
-            k->mot[nmot] = sqrtf(ex * ex + ey * ey);
-            k->mvx[nmot] = dx;
-            k->mvy[nmot] = dy;
-            nmot++;
-            k->vx_px[s] = dx;
-            k->vy_px[s] = dy;
+            if (k->cfg.predict) { /* velocities for the next frame's prediction */
+                k->mvx[nmot] = dx;
+                k->mvy[nmot] = dy;
+                k->vx_px[s] = dx;
+                k->vy_px[s] = dy;
+            }
+            k->mot[nmot++] = sqrtf(ex * ex + ey * ey);
             k->x_px[s] = x;
             k->y_px[s] = y;
             k->age[s]++;
         }
     }
     k->fail_share = (float)(n - nmot) / (float)n;
-    if (nmot >= 8) {
-        k->motion_px = klt_select(k->mot, nmot, (nmot * 9u) / 10u);
+    k->motion_px = nmot >= 8 ? klt_select(k->mot, nmot, (nmot * 9u) / 10u) : INFINITY;
+    k->vmed_x_px = k->vmed_y_px = 0.0f;
+    if (k->cfg.predict && nmot >= 8) {
         k->vmed_x_px = klt_select(k->mvx, nmot, nmot / 2u);
         k->vmed_y_px = klt_select(k->mvy, nmot, nmot / 2u);
-    } else {
-        k->motion_px = INFINITY;
-        k->vmed_x_px = k->vmed_y_px = 0.0f;
     }
     return MMM_OK;
 }

@@ -109,7 +109,7 @@ typedef struct mmm_klt {
     uint8_t *rok;          /**< [max_tracks] scratch: retried points' LK status */
     float *mot;            /**< [max_tracks] scratch: displacement of each surviving track
                                 (from its prediction when predicting) */
-    float *vx_px;          /**< [max_tracks] last displacement per slot, px (age >= 2) */
+    float *vx_px;          /**< [max_tracks] last displacement per slot, px (predict, age >= 2) */
     float *vy_px;          /**< [max_tracks] */
     float *gxy;            /**< [2*max_tracks] scratch: predicted points in the current frame */
     float *mvx;            /**< [max_tracks] scratch: displacements for the median */
