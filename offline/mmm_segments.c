@@ -109,17 +109,19 @@ static int cmp_rank(const void *a, const void *b)
  * label). */
 static uint32_t seg_budget(const seg_pt_t *pts, uint32_t npts, const seg_lab_t *L, uint32_t nl,
                            uint32_t n_frames, const mmm_seg_config_t *cfg, uint32_t *order,
-                           uint32_t C, int32_t *tmp_cls)
+                           uint32_t C)
 {
     uint32_t limit = (uint32_t)floor(cfg->max_ri * (double)n_frames + 1e-9);
     seg_rank_t *rk = malloc(((size_t)C + 1) * sizeof *rk);
     uint32_t *beg = calloc((size_t)nl + 2, sizeof *beg);
     uint32_t *frames = NULL;
     uint8_t *used = calloc((size_t)n_frames + 1, 1);
-    if (!rk || !beg || !used) {
+    int32_t *tmp_cls = malloc(((size_t)nl + 1) * sizeof *tmp_cls); /* candidate rank per label */
+    if (!rk || !beg || !used || !tmp_cls) {
         free(rk);
         free(beg);
         free(used);
+        free(tmp_cls);
         return UINT32_MAX;
     }
     for (uint32_t l = 0; l < nl; l++)
@@ -180,6 +182,7 @@ out:
     free(used);
     free(frames);
     free(fill);
+    free(tmp_cls);
     return kept;
 }
 
@@ -345,12 +348,7 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
             (cfg->max_span_frames == 0 || lab_span(&L[l], cfg) <= cfg->max_span_frames))
             order[C++] = l;
     if (cfg->max_ri > 0.0) {
-        /* L[].cls is scratch here (reset below) */
-        int32_t *tmp = malloc(((size_t)nl + 1) * sizeof *tmp);
-        if (!tmp)
-            goto fail;
-        uint32_t kept = seg_budget(pts, g->n_edges, L, nl, g->n_frames, cfg, order, C, tmp);
-        free(tmp);
+        uint32_t kept = seg_budget(pts, g->n_edges, L, nl, g->n_frames, cfg, order, C);
         if (kept == UINT32_MAX)
             goto fail;
         C = kept;
