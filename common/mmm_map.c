@@ -66,6 +66,17 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
+    /* the ORB front end: the ranges mmm_cv_orbpre_create accepts (0 = default where noted) */
+    if (m->orb_pre_mode < 0 || m->orb_pre_mode > 3 ||
+        !(m->orb_clahe_clip >= 0 && m->orb_clahe_clip <= 1000) || m->orb_clahe_tiles < 0 ||
+        m->orb_clahe_tiles > 64 || !(m->orb_gamma == 0 || (m->orb_gamma >= 0.05 && m->orb_gamma <= 20)) ||
+        (m->orb_grid_width_px != 0 && (m->orb_grid_width_px < 48 || m->orb_grid_width_px > 4096)) ||
+        m->orb_grid_step_px < 0 || m->orb_grid_step_px > 64) {
+        seterr(err, errlen, "ORB front end out of range (mode %d, clip %g, tiles %d, gamma %g, "
+               "grid width %d, step %d)", m->orb_pre_mode, m->orb_clahe_clip,
+               m->orb_clahe_tiles, m->orb_gamma, m->orb_grid_width_px, m->orb_grid_step_px);
+        return MMM_E_DECODE;
+    }
     if (m->nentries > 0 && m->nclasses == 0) {
         /* else class_bits is unchecked and unpacking the codes reads past packed_classes */
         seterr(err, errlen, "%d entries but no classes", m->nentries);
@@ -363,6 +374,7 @@ static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts
     sc_skip(&s, (uint64_t)np * (uint64_t)dim * 4);
     int64_t npi = sc_count(&s);
     sc_skip(&s, (uint64_t)npi * 4);
+    sc_skip(&s, 4 + 8 + 4 + 8 + 4 + 4); /* orb_pre_mode .. orb_grid_step_px */
     *bad_off = s.off;
     return s.ok && s.off == len;
 }

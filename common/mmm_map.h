@@ -28,8 +28,8 @@ extern "C" {
 #endif
 
 /* 1: first; 2: desc_image (each class descriptor's map image); 3: proto_image (each
- * prototype's map image) */
-#define MMM_MAP_FORMAT_VERSION 3
+ * prototype's map image); 4: the ORB front end (orb_pre_mode .. orb_grid_step_px) */
+#define MMM_MAP_FORMAT_VERSION 4
 #define MMM_MAP_HEADER_BYTES 24
 #define MMM_MAP_DESC_BYTES 32
 

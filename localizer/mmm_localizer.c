@@ -3,6 +3,7 @@
 
 #include <assert.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 #include <time.h>
 
@@ -17,10 +18,6 @@ mmm_localizer_config_t mmm_localizer_config_default(void)
     c.work_width_px = 0;
     c.orb_max_features = 1000;
     c.orb_fast_threshold = 20;
-    c.orb_pre = MMM_CV_ORBPRE_NONE;
-    c.orb_clahe_clip = 2.0;
-    c.orb_clahe_tiles = 8;
-    c.orb_gamma = 1.0;
     c.vpc = mmm_vpc_find("mmm-bow");
     c.vpc_cfg = mmm_vpc_config_default();
     c.hyp_spacing_m = MMM_MCL_DEFAULT_SPACING_M;
@@ -48,20 +45,34 @@ static mmm_mcl_config_t loc_mcl_cfg(const mmm_localizer_config_t *cfg, const mmm
     return m;
 }
 
-static mmm_cv_orbpre_params_t loc_orbpre_params(const mmm_localizer_config_t *c)
+mmm_cv_orbpre_params_t mmm_localizer_orbpre_params(const mmm_map_t *map, uint32_t max_features,
+                                                   int fast_threshold)
 {
-    return mmm_cv_orbpre_params_make(c->orb_max_features, c->orb_fast_threshold, c->orb_pre,
-                                     c->orb_clahe_clip, c->orb_clahe_tiles, c->orb_gamma);
+    const mmm_msg_map_t *m = &map->m;
+    return mmm_cv_orbpre_params_make(max_features, fast_threshold, m->orb_pre_mode,
+                                     m->orb_clahe_clip, (uint32_t)m->orb_clahe_tiles,
+                                     m->orb_gamma, (uint32_t)m->orb_grid_width_px,
+                                     (uint32_t)m->orb_grid_step_px);
+}
+
+const char *mmm_localizer_orbpre_describe(const mmm_map_t *map, char *buf, size_t len)
+{
+    mmm_cv_orbpre_params_t p = mmm_localizer_orbpre_params(map, 1, 20);
+    if (p.grid_width)
+        snprintf(buf, len, "pre %s clip %g tiles %u gamma %g grid %u/%u",
+                 mmm_cv_orbpre_mode_name(p.mode), p.clahe_clip, p.clahe_tiles, p.gamma,
+                 p.grid_width, p.grid_step);
+    else
+        snprintf(buf, len, "pre %s clip %g tiles %u gamma %g grid off (FAST)",
+                 mmm_cv_orbpre_mode_name(p.mode), p.clahe_clip, p.clahe_tiles, p.gamma);
+    return buf;
 }
 
 static int loc_cfg_ok(const mmm_localizer_config_t *c, const mmm_map_t *map)
 {
     if (!c || !map || !c->vpc || c->max_width_px == 0 || c->max_height_px == 0 ||
         c->max_width_px > 16384 || c->max_height_px > 16384 || c->orb_max_features == 0 ||
-        c->orb_fast_threshold <= 0 || c->orb_fast_threshold > 255 || c->orb_pre < 0 ||
-        c->orb_pre > MMM_CV_ORBPRE_CLAHE || !(c->orb_clahe_clip >= 0) ||
-        c->orb_clahe_clip > 1000 || c->orb_clahe_tiles > 64 ||
-        (c->orb_gamma != 0 && !(c->orb_gamma >= 0.05 && c->orb_gamma <= 20)) ||
+        c->orb_fast_threshold <= 0 || c->orb_fast_threshold > 255 ||
         c->top_k == 0 || !(c->nms_m >= 0) ||
         c->work_width_px > 2 * c->max_width_px || map->m.nimages <= 0 ||
         c->vpc_cfg.max_query_desc < c->orb_max_features)
@@ -143,7 +154,8 @@ mmm_status_t mmm_localizer_init(mmm_localizer_t *loc, const mmm_localizer_config
     for (size_t i = 0; i < ni; i++)
         loc->image_hyp[i] = mmm_mcl_index_of(&loc->mcl, map->m.image_s_m[i]);
     mmm_cv_orbpre_t *orb = NULL;
-    mmm_cv_orbpre_params_t op = loc_orbpre_params(cfg);
+    mmm_cv_orbpre_params_t op =
+        mmm_localizer_orbpre_params(map, cfg->orb_max_features, cfg->orb_fast_threshold);
     st = mmm_cv_orbpre_create(&op, &orb);
     if (st != MMM_OK) {
         mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR, "localizer: ORB extractor: %s",

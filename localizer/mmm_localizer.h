@@ -2,8 +2,8 @@
  * route hypotheses out (DESIGN §4.6-4.7).
  *
  * Per frame: decode (JPEG/PNG/raw) into a gray buffer sized at init -> optional resize to a
- * working width -> optional histogram equalisation -> ORB (shim orbpre: its own optional
- * preprocessing, orb_pre) -> place classifier (mmm_vpc.h): a score per map image ->
+ * working width -> optional histogram equalisation -> ORB (shim orbpre, with the front end the
+ * map records: mmm_localizer_orbpre_params) -> place classifier (mmm_vpc.h): a score per map image ->
  * per hypothesis v(p) = max score of the map images whose route position is nearest to s_p
  * -> MCL perception (mmm_mcl.h). Each POSE moves every hypothesis by the route distance
  * travelled since the previous POSE (s_m difference; drift-free).
@@ -26,6 +26,7 @@
 #include <stdint.h>
 
 #include "mmm_camview.h"
+#include "mmm_cv.h"
 #include "mmm_log.h"
 #include "mmm_map.h"
 #include "mmm_mcl.h"
@@ -47,13 +48,6 @@ typedef struct mmm_localizer_config {
     uint32_t orb_max_features; /**< ORB keypoints per frame (= vpc.max_query_desc cap) */
     int equalize;              /**< 1 = histogram-equalise the gray frame before ORB */
     int orb_fast_threshold;    /**< FAST threshold */
-    int orb_pre;               /**< photometric normalisation inside the ORB extractor
-                                    (mmm_cv.h orbpre: 0 none, 1 equalize, 2 clahe); the map's
-                                    class descriptors and the BOW vocabulary must have been
-                                    made with the same setting (the map does not record it) */
-    double orb_clahe_clip;     /**< CLAHE clip limit (orb_pre 2; 0 = no limit) */
-    uint32_t orb_clahe_tiles;  /**< CLAHE tiles per side (0 = 8) */
-    double orb_gamma;          /**< gamma before ORB (0 or 1 = none) */
     const mmm_vpc_ops_t *vpc;  /**< classifier (mmm_vpc_find); kept */
     mmm_vpc_config_t vpc_cfg;  /**< classifier settings; copied */
     double hyp_spacing_m;      /**< MCL hypothesis spacing D_o, m */
@@ -95,9 +89,20 @@ typedef struct mmm_localizer {
     mmm_localizer_stats_t stats;
 } mmm_localizer_t;
 
-/** Defaults: 1920 x 1080 max, work width 0, 1000 ORB features, FAST 20, orb_pre 0 (clip 2,
- *  8 tiles, gamma 1), vpc "mmm-bow", D_o 1 m, top_k 200, nms 0. */
+/** Defaults: 1920 x 1080 max, work width 0, 1000 ORB features, FAST 20, vpc "mmm-bow",
+ *  D_o 1 m, top_k 200, nms 0. (The ORB front end is the map's.) */
 mmm_localizer_config_t mmm_localizer_config_default(void);
+
+/** The ORB extractor settings for a map: its recorded front end (mode, CLAHE, gamma, grid)
+ *  with the given feature cap and FAST threshold. The localizer uses it for query frames and
+ *  mmm-vocab / mmm-eval for the BOW vocabulary, so every side describes images alike.
+ *  @return the params (checked by mmm_cv_orbpre_create). Allocates: never. */
+mmm_cv_orbpre_params_t mmm_localizer_orbpre_params(const mmm_map_t *map, uint32_t max_features,
+                                                   int fast_threshold);
+
+/** "mode clahe clip 2 tiles 8 gamma 1 grid 200/4" (or "... grid off") for a map's front end,
+ *  into buf (NUL-terminated, truncated to len). @return buf. Allocates: never. */
+const char *mmm_localizer_orbpre_describe(const mmm_map_t *map, char *buf, size_t len);
 
 /** Bytes of the block for this config and map (0 when invalid). Allocates: never. */
 size_t mmm_localizer_mem_size(const mmm_localizer_config_t *cfg, const mmm_map_t *map);

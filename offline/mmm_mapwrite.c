@@ -53,6 +53,8 @@ void mmm_mapwrite_config_default(mmm_mapwrite_config_t *c)
     c->orb_clahe_clip = 2.0;
     c->orb_clahe_tiles = 8;
     c->orb_gamma = 1.0;
+    c->orb_grid_width = 0;
+    c->orb_grid_step = 4;
     c->camera_tol_us = MMM_MAPWRITE_CAMERA_TOL_US_DEFAULT;
     c->spacing_m = MMM_MAPWRITE_SPACING_M_DEFAULT;
 }
@@ -129,7 +131,8 @@ mmm_status_t mmm_mapwrite_create(const mmm_bgraph_t *g, const mmm_segments_t *s,
         w->frame_entry[f + 1] += w->frame_entry[f];
     mmm_cv_orbpre_params_t op =
         mmm_cv_orbpre_params_make(cfg->orb_features, cfg->orb_fast_threshold, cfg->orb_pre,
-                                  cfg->orb_clahe_clip, cfg->orb_clahe_tiles, cfg->orb_gamma);
+                                  cfg->orb_clahe_clip, cfg->orb_clahe_tiles, cfg->orb_gamma,
+                                  cfg->orb_grid_width, cfg->orb_grid_step);
     mmm_status_t st = mmm_cv_orbpre_create(&op, &w->orb);
     if (st != MMM_OK) {
         mmm_mapwrite_destroy(w);
@@ -230,6 +233,12 @@ mmm_status_t mmm_mapwrite_finish(mmm_mapwrite_t *w, const mmm_msg_map_t **out_ma
     gettimeofday(&tv, NULL);
     m->utime_created = (int64_t)tv.tv_sec * 1000000 + tv.tv_usec;
     m->format_version = MMM_MAP_FORMAT_VERSION;
+    m->orb_pre_mode = w->cfg.orb_pre;
+    m->orb_clahe_clip = w->cfg.orb_clahe_clip;
+    m->orb_clahe_tiles = (int32_t)w->cfg.orb_clahe_tiles;
+    m->orb_gamma = w->cfg.orb_gamma;
+    m->orb_grid_width_px = (int32_t)w->cfg.orb_grid_width;
+    m->orb_grid_step_px = (int32_t)w->cfg.orb_grid_step;
     int32_t wmax = 0, hmax = 0;
     int all_pose = n > 0;
     for (uint32_t f = 0; f < n; f++) {

@@ -45,11 +45,15 @@ typedef struct mmm_mapwrite_config {
     uint32_t orb_features;    /**< ORB keypoints per box detection (cv::ORB nfeatures) */
     int orb_fast_threshold;   /**< FAST threshold */
     int orb_pre;              /**< photometric normalisation of the map image before ORB
-                                   (mmm_cv.h orbpre: 0 none, 1 equalize, 2 clahe); the map
-                                   does not record it: the localizer's orb_pre must match */
+                                   (mmm_cv.h orbpre: 0 none, 1 equalize, 2 clahe, 3 patchnorm); the map
+                                   records it (format 4): the localizer, mmm-vocab and
+                                   mmm-eval take it from there */
     double orb_clahe_clip;    /**< CLAHE clip limit (orb_pre 2; 0 = no limit) */
     uint32_t orb_clahe_tiles; /**< CLAHE tiles per side (0 = 8) */
     double orb_gamma;         /**< gamma before ORB (0 or 1 = none) */
+    uint32_t orb_grid_width;  /**< 0 = FAST keypoints; else dense ORB on a grid of the image
+                                   resized to this width (mmm_cv.h orbpre) */
+    uint32_t orb_grid_step;   /**< dense grid spacing, px of the resized image (0 = 4) */
     int64_t camera_tol_us;    /**< camera frame matches a map image within this, us */
     double spacing_m;         /**< route spacing of images without a valid pose, m (> 0) */
     mmm_log_fn log;           /**< optional */

@@ -120,6 +120,7 @@ typedef struct seg_opts {
     double cell_m;
     int spacing_set;
     int orb_pre_set;
+    int orb_grid_set;
 } seg_opts_t;
 
 static void usage(FILE *f, const char *prog)
@@ -148,6 +149,7 @@ static void usage(FILE *f, const char *prog)
             "                      bias_quantile, orb_per_class,\n"
             "                      orb_per_box, orb_features, orb_fast_threshold, orb_pre,\n"
             "                      orb_clahe_clip, orb_clahe_tiles, orb_gamma,\n"
+            "                      orb_grid_width, orb_grid_step,\n"
             "                      camera_tol_us, spacing_m, k_baseline, threads, seed);\n"
             "                      flags override it\n"
             "  --min-traj/--min-boxes/--min-frames N   class thresholds (default 5/2/2)\n"
@@ -157,9 +159,13 @@ static void usage(FILE *f, const char *prog)
             "  --max-ri R          keep the strongest classes while R_i <= R (default 0.3;\n"
             "                      0 = keep every class that passes the thresholds)\n"
             "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
-            "  --orb-pre MODE      none (default), equalize or clahe: photometric normalisation\n"
-            "                      of map images before ORB (mmm-eval/mmm-localize --orb-pre\n"
-            "                      must match: the map does not record it)\n"
+            "  --orb-pre MODE      none (default), equalize, clahe or patchnorm (local mean and\n"
+            "                      contrast): photometric normalisation before ORB\n"
+            "  --orb-grid W[,S]    dense ORB: upright keypoints every S px (default 4) in the\n"
+            "                      image resized to W px wide (0 = FAST corners, default);\n"
+            "                      --orb-grid 200 --orb-pre patchnorm is the day/night setting\n"
+            "                      The map records this ORB front end; mmm-localize, mmm-vocab\n"
+            "                      and mmm-eval describe query frames and the vocabulary with it\n"
             "  --min-train N       a class also needs N training-size boxes (default 0)\n"
             "  --k N               clusters of the baselines (default: the multicut's C)\n"
             "  --sweep Q,...       also solve at these bias quantiles (report table)\n"
@@ -274,6 +280,16 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
         if (parse_u32(val, &u) || u < 1 || u > 64)
             return -1;
         o->mw.orb_clahe_tiles = u;
+    } else if (!strcmp(key, "orb_grid_width")) {
+        if (parse_u32(val, &u) || (u != 0 && (u < 48 || u > 4096)))
+            return -1;
+        if (!o->orb_grid_set)
+            o->mw.orb_grid_width = u;
+    } else if (!strcmp(key, "orb_grid_step")) {
+        if (parse_u32(val, &u) || u < 1 || u > 64)
+            return -1;
+        if (!o->orb_grid_set)
+            o->mw.orb_grid_step = u;
     } else if (!strcmp(key, "orb_gamma")) {
         if (parse_double(val, &d) || d < 0.05 || d > 20)
             return -1;
@@ -359,7 +375,8 @@ enum {
     OPT_EDGES = 256, OPT_CAMERA, OPT_REPORT, OPT_METHOD, OPT_Q, OPT_CONFIG, OPT_MIN_TRAJ,
     OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_MAX_SPAN, OPT_TRAIN_ONLY, OPT_MAX_RI, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
     OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION,
-    OPT_ORB_PRE
+    OPT_ORB_PRE,
+    OPT_ORB_GRID
 };
 
 static int usage_error(seg_ui_t *ui, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -403,6 +420,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"seed", required_argument, 0, OPT_SEED},
         {"spacing-m", required_argument, 0, OPT_SPACING},
         {"orb-pre", required_argument, 0, OPT_ORB_PRE},
+        {"orb-grid", required_argument, 0, OPT_ORB_GRID},
         {"compare", required_argument, 0, OPT_COMPARE},
         {"cell-m", required_argument, 0, OPT_CELL},
         {"quiet", no_argument, 0, 'q'},
@@ -524,10 +542,32 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
             break;
         case OPT_ORB_PRE:
             if (!mmm_cv_orbpre_mode_parse(optarg, &o->mw.orb_pre))
-                return usage_error(ui, "--orb-pre: expected none, equalize or clahe, got '%s'",
-                                   optarg);
+                return usage_error(ui, "--orb-pre: expected none, equalize, clahe or patchnorm, "
+                                   "got '%s'", optarg);
             o->orb_pre_set = 1;
             break;
+        case OPT_ORB_GRID: {
+            /* WIDTH[,STEP]: 0 = FAST keypoints */
+            char wbuf[32];
+            const char *comma = strchr(optarg, ',');
+            size_t wl = comma ? (size_t)(comma - optarg) : strlen(optarg);
+            uint32_t gw = 0, gs = o->mw.orb_grid_step;
+            int bad = wl == 0 || wl >= sizeof wbuf;
+            if (!bad) {
+                memcpy(wbuf, optarg, wl);
+                wbuf[wl] = 0;
+                bad = parse_u32(wbuf, &gw) != 0 || (gw != 0 && (gw < 48 || gw > 4096));
+            }
+            if (!bad && comma)
+                bad = parse_u32(comma + 1, &gs) != 0 || gs < 1 || gs > 64;
+            if (bad)
+                return usage_error(ui, "--orb-grid: expected WIDTH[,STEP] with WIDTH 0 or "
+                                   "48..4096 px and STEP 1..64 px, got '%s'", optarg);
+            o->mw.orb_grid_width = gw;
+            o->mw.orb_grid_step = gs;
+            o->orb_grid_set = 1;
+            break;
+        }
         case OPT_COMPARE:
             o->cmp_a = optarg;
             if (optind >= argc || argv[optind][0] == '-')

@@ -220,7 +220,7 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     make(&f);
     char path[4200], err[512];
     path_in_tmp(path, sizeof path, "p.mmmmap");
-    assert_int_equal(f.m.format_version, 3);
+    assert_int_equal(f.m.format_version, 4);
     /* unknown (0): accepted, as a v2-style map */
     assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_OK);
     f.proto_image[0] = 2; /* the prototype of class 2 from image 2 (which holds class 2) */
@@ -257,17 +257,66 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     size_t n = fread(buf, 1, sizeof buf, fp);
     fclose(fp);
     assert_true(n > 40 && n < sizeof buf);
-    /* proto_image[0] is the payload's last 4 bytes (big-endian): make it 7, fix the CRC */
-    buf[n - 1] = 7;
+    /* proto_image[0] is the 4 bytes (big-endian) before the 32-byte ORB front end: make it 7,
+     * fix the CRC */
+    buf[n - 1 - 32] = 7;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
     assert_non_null(strstr(err, "prototype 0: image 7 out of range"));
     /* a payload cut inside proto_image (valid header) is refused by the prescan */
-    fix_header(buf, n - 2);
-    assert_int_equal(mmm_map_parse(buf, n - 2, &map, err, sizeof err), MMM_E_DECODE);
+    fix_header(buf, n - 34);
+    assert_int_equal(mmm_map_parse(buf, n - 34, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
     assert_non_null(strstr(err, "count exceeds"));
+    remove(path);
+}
+
+/* format 4: the ORB front end round-trips; zeros are the defaults; out of range is refused */
+static void test_map_orb_front_end_round_trip_and_range(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "fe.mmmmap");
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_OK); /* zeros: FAST, none */
+    f.m.orb_pre_mode = 3;
+    f.m.orb_clahe_clip = 2.5;
+    f.m.orb_clahe_tiles = 6;
+    f.m.orb_gamma = 0.7;
+    f.m.orb_grid_width_px = 200;
+    f.m.orb_grid_step_px = 4;
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.orb_pre_mode, 3);
+    MMM_ASSERT_NEAR(map->m.orb_clahe_clip, 2.5, 0);
+    assert_int_equal(map->m.orb_clahe_tiles, 6);
+    MMM_ASSERT_NEAR(map->m.orb_gamma, 0.7, 0);
+    assert_int_equal(map->m.orb_grid_width_px, 200);
+    assert_int_equal(map->m.orb_grid_step_px, 4);
+    mmm_map_free(map);
+    struct { int32_t *i; double *d; double bad; } cases[] = {
+        {&f.m.orb_pre_mode, NULL, 4},        {&f.m.orb_pre_mode, NULL, -1},
+        {NULL, &f.m.orb_clahe_clip, -0.5},   {&f.m.orb_clahe_tiles, NULL, 65},
+        {NULL, &f.m.orb_gamma, 0.01},        {NULL, &f.m.orb_gamma, INFINITY},
+        {&f.m.orb_grid_width_px, NULL, 47},  {&f.m.orb_grid_width_px, NULL, 5000},
+        {&f.m.orb_grid_step_px, NULL, 65},   {&f.m.orb_grid_step_px, NULL, -4},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        fixture_t g;
+        make(&g);
+        g.m.orb_grid_width_px = 200;
+        /* the same field in g's copy of the message */
+        if (cases[k].i)
+            *(int32_t *)((char *)&g.m + ((char *)cases[k].i - (char *)&f.m)) = (int32_t)cases[k].bad;
+        else
+            *(double *)((char *)&g.m + ((char *)cases[k].d - (char *)&f.m)) = cases[k].bad;
+        err[0] = 0;
+        assert_int_equal(mmm_map_check(&g.m, err, sizeof err), MMM_E_DECODE);
+        assert_non_null(strstr(err, "ORB front end out of range"));
+    }
     remove(path);
 }
 
@@ -309,6 +358,7 @@ int main(void)
         cmocka_unit_test(test_map_check_refuses_inconsistent),
         cmocka_unit_test(test_map_proto_image_round_trip_and_range),
         cmocka_unit_test(test_map_older_format_named),
+        cmocka_unit_test(test_map_orb_front_end_round_trip_and_range),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

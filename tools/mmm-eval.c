@@ -49,10 +49,8 @@ static void usage(FILE *f)
             "  --config FILE        localizer settings (key = value; see mmm-localize)\n"
             "  --work-width N|map   resize query frames before ORB (0 = as is)\n"
             "  --equalize 0|1       histogram-equalise frames before ORB (config equalize)\n"
-            "  --orb-pre MODE       none|equalize|clahe: the ORB extractor's photometric\n"
-            "                       normalisation (config orb_pre); must be the setting the map\n"
-            "                       was made with (mmm-segment --orb-pre; the map does not\n"
-            "                       record it); also used for the BOW vocabulary built here\n"
+            "  The ORB front end (normalisation, dense grid) is the one the map records; the\n"
+            "  BOW vocabulary built here uses it too.\n"
             "  --vocab-levels N     depth of the BOW tree built from --map-log (auto)\n"
             "  --camera-channel NAME (CAMERA) --pose-channel NAME (POSE) --gt-channel NAME (POSE_GT)\n"
             "  -q, --quiet   -v, --verbose   -h, --help   --version\n"
@@ -149,11 +147,11 @@ int main(int argc, char **argv)
                *vocab_path = NULL, *report = NULL, *cfg_path = NULL, *work = NULL,
                *cam_ch = "CAMERA", *pose_ch = "POSE", *gt_ch = "POSE_GT";
     mmm_eval_params_t prm = mmm_eval_params_default();
-    int have_overlap = 0, equalize = -1, orb_pre = -1;
+    int have_overlap = 0, equalize = -1;
     const char *cnn_opts = NULL;
     uint32_t vocab_levels = 0;
     enum { O_MAP = 256, O_MLOG, O_QLOG, O_VPC, O_VOC, O_REP, O_SE, O_RL, O_NMS, O_COR, O_OV,
-           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_CNN, O_VER, O_PRE };
+           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_CNN, O_VER };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},          {"map-log", required_argument, 0, O_MLOG},
         {"query-log", required_argument, 0, O_QLOG},   {"vpc", required_argument, 0, O_VPC},
@@ -165,7 +163,7 @@ int main(int argc, char **argv)
         {"work-width", required_argument, 0, O_WORK},  {"camera-channel", required_argument, 0, O_CAM},
         {"pose-channel", required_argument, 0, O_POSE}, {"gt-channel", required_argument, 0, O_GT},
         {"equalize", required_argument, 0, O_EQ},     {"vocab-levels", required_argument, 0, O_VL},
-        {"cnn", required_argument, 0, O_CNN},         {"orb-pre", required_argument, 0, O_PRE},
+        {"cnn", required_argument, 0, O_CNN}, 
         {"quiet", no_argument, 0, 'q'},                {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},                 {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
@@ -209,7 +207,6 @@ int main(int argc, char **argv)
         case O_VL: ok = parse_dbl(optarg, &d) && d >= 1 && d <= 8 && d == floor(d);
                    vocab_levels = (uint32_t)d; break;
         case O_CNN: cnn_opts = optarg; break;
-        case O_PRE: ok = mmm_cv_orbpre_mode_parse(optarg, &orb_pre); break;
         case 'q': quiet_flag = 1; break;
         case 'v': break;
         case 'h': usage(stdout); return 0;
@@ -265,8 +262,6 @@ int main(int argc, char **argv)
     }
     if (equalize >= 0)
         cfg.equalize = equalize;
-    if (orb_pre >= 0)
-        cfg.orb_pre = orb_pre;
     if (work) {
         char *e;
         if (!strcmp(work, "map"))
@@ -316,10 +311,6 @@ int main(int argc, char **argv)
             vo.equalize = cfg.equalize;
             vo.orb_max_features = cfg.orb_max_features;
             vo.orb_fast_threshold = cfg.orb_fast_threshold;
-            vo.orb_pre = cfg.orb_pre;
-            vo.orb_clahe_clip = cfg.orb_clahe_clip;
-            vo.orb_clahe_tiles = cfg.orb_clahe_tiles;
-            vo.orb_gamma = cfg.orb_gamma;
             if (vocab_levels)
                 vo.levels = vocab_levels;
             vo.log = logq;
@@ -504,12 +495,12 @@ int main(int argc, char **argv)
            "--topx ", prm.start_every_m, prm.run_length_m, prm.nms_m, prm.correct_m, prm.overlap_m);
     for (uint32_t x = 0; x < prm.ntopx; x++)
         printf("%s%u", x ? "," : "", prm.topx[x]);
+    char fe[160];
     printf(" (MCL: %u hypotheses, D_o %g m, route %g m; work width %u, equalize %d, ORB %u "
-           "FAST %d pre %s clip %g tiles %u gamma %g, "
+           "FAST %d %s, "
            "ratio %.2f, class_norm_pow %.2f, src_sigma_m %.2f%s)\n", nh, mc.spacing_m,
            mc.route_length_m, cfg.work_width_px, cfg.equalize, cfg.orb_max_features,
-           cfg.orb_fast_threshold, mmm_cv_orbpre_mode_name(cfg.orb_pre), cfg.orb_clahe_clip,
-           cfg.orb_clahe_tiles, cfg.orb_gamma,
+           cfg.orb_fast_threshold, mmm_localizer_orbpre_describe(map, fe, sizeof fe),
            (double)cfg.vpc_cfg.ratio, (double)cfg.vpc_cfg.class_norm_pow,
            (double)cfg.vpc_cfg.src_sigma_m, vocab_path ? "; vocab from file" : "");
     printf("# runs: %u on the traversal, %u used, left out %u (map viewpoint overlap < %.0f %%) + "

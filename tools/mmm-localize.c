@@ -47,9 +47,7 @@ static void usage(FILE *f)
             "  --nms-m M                NMS radius of the published list (0)\n"
             "  --work-width N|map       resize frames to this width before ORB (0 = as is;\n"
             "                           'map' = the map's image width)\n"
-            "  --orb-pre MODE           none|equalize|clahe: the ORB extractor's photometric\n"
-            "                           normalisation (config orb_pre); must be the setting the\n"
-            "                           map (mmm-segment --orb-pre) and vocabulary were made with\n"
+            "  The ORB front end (normalisation, dense grid) is the one the map records.\n"
             "  -q, --quiet   -v, --verbose   -h, --help   --version\n"
             "stdout at the end: one JSON line with counters, mean ms per frame and peak RSS.\n");
 }
@@ -194,12 +192,12 @@ int main(int argc, char **argv)
     static app_t a;
     a.loc_ch = "MMM_LOC";
     a.status_ch = "MMM_STATUS";
-    int quiet = 0, have_topk = 0, have_nms = 0, orb_pre = -1;
+    int quiet = 0, have_topk = 0, have_nms = 0;
     const char *cnn_opts = NULL;
     uint32_t top_k = 0;
     double nms = 0;
     enum { O_MAP = 256, O_URL, O_OUT, O_VPC, O_VOC, O_CAM, O_POSE, O_LOC, O_STAT, O_CFG, O_TOPK,
-           O_NMS, O_WORK, O_CNN, O_VER, O_PRE };
+           O_NMS, O_WORK, O_CNN, O_VER };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},        {"lcm-url", required_argument, 0, O_URL},
         {"out-url", required_argument, 0, O_OUT},    {"vpc", required_argument, 0, O_VPC},
@@ -209,7 +207,7 @@ int main(int argc, char **argv)
         {"status-channel", required_argument, 0, O_STAT},
         {"config", required_argument, 0, O_CFG},     {"top-k", required_argument, 0, O_TOPK},
         {"nms-m", required_argument, 0, O_NMS},      {"work-width", required_argument, 0, O_WORK},
-        {"cnn", required_argument, 0, O_CNN},        {"orb-pre", required_argument, 0, O_PRE},
+        {"cnn", required_argument, 0, O_CNN},
         {"quiet", no_argument, 0, 'q'},              {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},               {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
@@ -232,7 +230,6 @@ int main(int argc, char **argv)
         case O_NMS: nms = strtod(optarg, &e); ok = *e == 0 && e != optarg && nms >= 0; have_nms = 1; break;
         case O_WORK: work = optarg; break;
         case O_CNN: cnn_opts = optarg; break;
-        case O_PRE: ok = mmm_cv_orbpre_mode_parse(optarg, &orb_pre); break;
         case 'q': quiet = 1; break;
         case 'v': break;
         case 'h': usage(stdout); return 0;
@@ -277,8 +274,6 @@ int main(int argc, char **argv)
         cfg.top_k = top_k;
     if (have_nms)
         cfg.nms_m = nms;
-    if (orb_pre >= 0)
-        cfg.orb_pre = orb_pre;
     if (work) {
         uint32_t w = 0;
         if (!strcmp(work, "map"))

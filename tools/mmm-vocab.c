@@ -28,13 +28,10 @@ static void usage(FILE *f)
             "  --orb-features N       ORB features per map image (1000)\n"
             "  --fast-threshold N     FAST threshold (20)\n"
             "  --equalize 0|1         histogram-equalise frames before ORB (0)\n"
-            "  --orb-pre MODE         none|equalize|clahe: the ORB extractor's photometric\n"
-            "                         normalisation (none)\n"
             "  --config FILE          localizer config (mmm-localize --config): its ORB keys\n"
-            "                         (orb_max_features, orb_fast_threshold, equalize, orb_pre,\n"
-            "                         orb_clahe_clip, orb_clahe_tiles, orb_gamma) are used\n"
-            "  The ORB settings must be the localizer's (mmm-localize/mmm-eval); the vocabulary\n"
-            "  file does not record them.\n"
+            "                         (orb_max_features, orb_fast_threshold, equalize) are used\n"
+            "  The ORB front end (normalisation, dense grid) is the one the map records\n"
+            "  (set when mmm-segment made it), as in mmm-localize and mmm-eval.\n"
             "  --camera-channel NAME  (CAMERA)\n"
             "  --seed N               training seed (1)\n"
             "  -q, --quiet            no progress   -v, --verbose  more detail\n"
@@ -67,10 +64,10 @@ int main(int argc, char **argv)
     mmm_lt_vocab_opts_t o = mmm_lt_vocab_opts_default();
     int quiet = 0;
     uint32_t seed = 1;
-    enum { O_MAP = 256, O_LOG, O_K, O_L, O_IT, O_ORB, O_CAM, O_SEED, O_VER, O_FAST, O_EQ, O_PRE,
+    enum { O_MAP = 256, O_LOG, O_K, O_L, O_IT, O_ORB, O_CAM, O_SEED, O_VER, O_FAST, O_EQ,
            O_CFG };
     const char *cfg_path = NULL;
-    int have_orb = 0, have_fast = 0, have_eq = 0, have_pre = 0;
+    int have_orb = 0, have_fast = 0, have_eq = 0;
     uint32_t fast = 0;
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},       {"map-log", required_argument, 0, O_LOG},
@@ -78,7 +75,7 @@ int main(int argc, char **argv)
         {"levels", required_argument, 0, O_L},      {"iters", required_argument, 0, O_IT},
         {"orb-features", required_argument, 0, O_ORB},
         {"fast-threshold", required_argument, 0, O_FAST},
-        {"equalize", required_argument, 0, O_EQ},    {"orb-pre", required_argument, 0, O_PRE},
+        {"equalize", required_argument, 0, O_EQ},
         {"config", required_argument, 0, O_CFG},
         {"camera-channel", required_argument, 0, O_CAM},
         {"seed", required_argument, 0, O_SEED},     {"quiet", no_argument, 0, 'q'},
@@ -100,7 +97,6 @@ int main(int argc, char **argv)
                      o.orb_fast_threshold = (int)fast; have_fast = 1; break;
         case O_EQ: ok = (!strcmp(optarg, "0") || !strcmp(optarg, "1"));
                    o.equalize = optarg[0] == '1'; have_eq = 1; break;
-        case O_PRE: ok = mmm_cv_orbpre_mode_parse(optarg, &o.orb_pre); have_pre = 1; break;
         case O_CFG: cfg_path = optarg; break;
         case O_CAM: o.cam_ch = optarg; break;
         case O_SEED: ok = parse_u32(optarg, &seed); o.seed = seed; break;
@@ -137,11 +133,6 @@ int main(int argc, char **argv)
             o.orb_fast_threshold = lc.orb_fast_threshold;
         if (!have_eq)
             o.equalize = lc.equalize;
-        if (!have_pre)
-            o.orb_pre = lc.orb_pre;
-        o.orb_clahe_clip = lc.orb_clahe_clip;
-        o.orb_clahe_tiles = lc.orb_clahe_tiles;
-        o.orb_gamma = lc.orb_gamma;
     }
     mmm_map_t *map = NULL;
     if (mmm_map_read(map_path, &map, err, sizeof err) != MMM_OK) {

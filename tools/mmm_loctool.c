@@ -116,18 +116,12 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
         } else if (!strcmp(k, "equalize")) {
             ok = lt_u32(v, &u) && u <= 1;
             cfg->equalize = (int)u;
-        } else if (!strcmp(k, "orb_pre")) {
-            int m = 0;
-            ok = mmm_cv_orbpre_mode_parse(v, &m);
-            cfg->orb_pre = m;
-        } else if (!strcmp(k, "orb_clahe_clip")) {
-            ok = lt_dbl(v, &cfg->orb_clahe_clip) && cfg->orb_clahe_clip >= 0 &&
-                 cfg->orb_clahe_clip <= 1000;
-        } else if (!strcmp(k, "orb_clahe_tiles")) {
-            ok = lt_u32(v, &cfg->orb_clahe_tiles) && cfg->orb_clahe_tiles >= 1 &&
-                 cfg->orb_clahe_tiles <= 64;
-        } else if (!strcmp(k, "orb_gamma")) {
-            ok = lt_dbl(v, &cfg->orb_gamma) && cfg->orb_gamma >= 0.05 && cfg->orb_gamma <= 20;
+        } else if (!strcmp(k, "orb_pre") || !strncmp(k, "orb_clahe_", 10) ||
+                   !strcmp(k, "orb_gamma") || !strncmp(k, "orb_grid_", 9)) {
+            lt_err(err, errlen, "%s:%d: '%s' is part of the ORB front end, which the map "
+                   "records: set it when making the map (mmm-segment --config)", path, ln, k);
+            st = MMM_E_DECODE;
+            break;
         }
         else {
             lt_err(err, errlen, "%s:%d: unknown key '%s'", path, ln, k);
@@ -398,10 +392,6 @@ mmm_lt_vocab_opts_t mmm_lt_vocab_opts_default(void)
     o.iters = 10;
     o.orb_max_features = 1000;
     o.orb_fast_threshold = 20;
-    o.orb_pre = MMM_CV_ORBPRE_NONE;
-    o.orb_clahe_clip = 2.0;
-    o.orb_clahe_tiles = 8;
-    o.orb_gamma = 1.0;
     o.max_train_desc = 400000;
     o.seed = 1;
     o.cam_ch = "CAMERA";
@@ -446,8 +436,7 @@ mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
     if (!desc || !ndesc)
         goto fail;
     mmm_cv_orbpre_params_t op =
-        mmm_cv_orbpre_params_make(o->orb_max_features, o->orb_fast_threshold, o->orb_pre,
-                                  o->orb_clahe_clip, o->orb_clahe_tiles, o->orb_gamma);
+        mmm_localizer_orbpre_params(map, o->orb_max_features, o->orb_fast_threshold);
     st = mmm_cv_orbpre_create(&op, &orb);
     if (st != MMM_OK)
         goto fail;

@@ -21,7 +21,8 @@ extern "C" {
 /** Apply a config file ("key = value" lines, '#' comments) to a localizer config. Keys:
  *  max_width_px max_height_px work_width_px orb_max_features orb_fast_threshold top_k nms_m
  *  hyp_spacing_m max_hamming ratio index_top_k index_min_votes class_norm_pow equalize
- *  orb_pre (none|equalize|clahe) orb_clahe_clip orb_clahe_tiles orb_gamma.
+ *  (The ORB front end keys orb_pre, orb_clahe_*, orb_gamma,
+ *  orb_grid_* belong to mmm-segment: the map records them; here they are an error that says so.)
  *  @param[out] err  "FILE:LINE: reason" on failure
  *  @return MMM_OK, MMM_E_IO, MMM_E_DECODE (unknown key / bad value). */
 MMM_NODISCARD mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg,
@@ -101,11 +102,6 @@ typedef struct mmm_lt_vocab_opts {
     uint32_t max_train_desc;     /**< descriptors used to train the tree (subsampled; 400000) */
     uint64_t seed;               /**< 1 */
     int equalize;                /**< histogram-equalise frames before ORB (as the localizer) */
-    int orb_pre;                 /**< ORB extractor preprocessing (mmm_cv.h orbpre; as the
-                                      localizer's orb_pre; 0 none) */
-    double orb_clahe_clip;       /**< 2 */
-    uint32_t orb_clahe_tiles;    /**< 8 (0 = 8) */
-    double orb_gamma;            /**< 1 (0 or 1 = none) */
     const char *cam_ch;          /**< "CAMERA" */
     mmm_log_fn log;              /**< progress / warnings */
     void *log_user;

@@ -1570,8 +1570,37 @@ struct mmm_cv_orbpre {
     cv::Mat lut;  // gamma table (CV_8U 1x256), empty when gamma == 1
     cv::Mat gray; // BGR -> gray
     cv::Mat tmp;  // after gamma
+    cv::Mat small; // dense mode: resized to grid_width
     cv::Mat out;  // after the mode
+    cv::Mat f32, mu, mu2; // patchnorm scratch
+    cv::Ptr<cv::ORB> dense; // dense mode: descriptors at given keypoints
+    std::vector<cv::KeyPoint> grid; // dense mode: the grid of the last image size
+    std::vector<cv::KeyPoint> kps;  // dense mode: the grid points inside the roi
+    cv::Mat desc;
+    int grid_w = 0, grid_h = 0;
 };
+
+static const int ORBPRE_DENSE_EDGE = 16; // px clear of the border; ORB pads its own image
+
+static void orbpre_patchnorm(mmm_cv_orbpre_t *o, const cv::Mat &src, cv::Mat &dst)
+{
+    int k = (src.cols / 8) | 1;
+    src.convertTo(o->f32, CV_32F);
+    cv::GaussianBlur(o->f32, o->mu, cv::Size(k, k), 0, 0, cv::BORDER_REFLECT_101);
+    cv::multiply(o->f32, o->f32, o->mu2);
+    cv::GaussianBlur(o->mu2, o->mu2, cv::Size(k, k), 0, 0, cv::BORDER_REFLECT_101);
+    dst.create(src.rows, src.cols, CV_8UC1);
+    for (int y = 0; y < src.rows; y++) {
+        const float *v = o->f32.ptr<float>(y), *m = o->mu.ptr<float>(y),
+                    *m2 = o->mu2.ptr<float>(y);
+        uint8_t *d = dst.ptr<uint8_t>(y);
+        for (int x = 0; x < src.cols; x++) {
+            float var = m2[x] - m[x] * m[x];
+            float sd = std::sqrt(var > 1.0f ? var : 1.0f);
+            d[x] = cv::saturate_cast<uint8_t>(128.0f + 40.0f * (v[x] - m[x]) / sd);
+        }
+    }
+}
 
 mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void)
 {
@@ -1582,12 +1611,15 @@ mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void)
     p.clahe_clip = 2.0;
     p.clahe_tiles = 8;
     p.gamma = 1.0;
+    p.grid_width = 0;
+    p.grid_step = 4;
     return p;
 }
 
 mmm_cv_orbpre_params_t mmm_cv_orbpre_params_make(uint32_t max_features, int fast_threshold,
                                                  int mode, double clahe_clip,
-                                                 uint32_t clahe_tiles, double gamma)
+                                                 uint32_t clahe_tiles, double gamma,
+                                                 uint32_t grid_width, uint32_t grid_step)
 {
     mmm_cv_orbpre_params_t p = mmm_cv_orbpre_params_default();
     p.max_features = max_features;
@@ -1598,6 +1630,9 @@ mmm_cv_orbpre_params_t mmm_cv_orbpre_params_make(uint32_t max_features, int fast
         p.clahe_tiles = clahe_tiles;
     if (gamma != 0)
         p.gamma = gamma;
+    p.grid_width = grid_width;
+    if (grid_step)
+        p.grid_step = grid_step;
     return p;
 }
 
@@ -1605,8 +1640,8 @@ int mmm_cv_orbpre_mode_parse(const char *name, int *mode)
 {
     if (!name || !mode)
         return 0;
-    static const char *names[] = {"none", "equalize", "clahe"};
-    for (int i = 0; i < 3; i++)
+    static const char *names[] = {"none", "equalize", "clahe", "patchnorm"};
+    for (int i = 0; i < 4; i++)
         if (!std::strcmp(name, names[i])) {
             *mode = i;
             return 1;
@@ -1618,8 +1653,9 @@ const char *mmm_cv_orbpre_mode_name(int mode)
 {
     return mode == MMM_CV_ORBPRE_NONE       ? "none"
            : mode == MMM_CV_ORBPRE_EQUALIZE ? "equalize"
-           : mode == MMM_CV_ORBPRE_CLAHE    ? "clahe"
-                                            : "?";
+           : mode == MMM_CV_ORBPRE_CLAHE     ? "clahe"
+           : mode == MMM_CV_ORBPRE_PATCHNORM ? "patchnorm"
+                                             : "?";
 }
 
 void mmm_cv_orbpre_destroy(mmm_cv_orbpre_t *o)
@@ -1638,8 +1674,11 @@ mmm_status_t mmm_cv_orbpre_create(const mmm_cv_orbpre_params_t *p, mmm_cv_orbpre
     try {
         if (!out || !p || p->max_features == 0 || p->fast_threshold <= 0 ||
             p->fast_threshold > 255 || p->mode < MMM_CV_ORBPRE_NONE ||
-            p->mode > MMM_CV_ORBPRE_CLAHE || !(p->clahe_clip >= 0 && p->clahe_clip <= 1000) ||
-            p->clahe_tiles < 1 || p->clahe_tiles > 64 || !(p->gamma >= 0.05 && p->gamma <= 20))
+            p->mode > MMM_CV_ORBPRE_PATCHNORM ||
+            !(p->clahe_clip >= 0 && p->clahe_clip <= 1000) || p->clahe_tiles < 1 ||
+            p->clahe_tiles > 64 || !(p->gamma >= 0.05 && p->gamma <= 20) ||
+            (p->grid_width != 0 && (p->grid_width < 48 || p->grid_width > 4096)) ||
+            p->grid_step < 1 || p->grid_step > 64)
             return MMM_E_INVAL;
         *out = nullptr;
         o = new mmm_cv_orbpre_t();
@@ -1652,6 +1691,9 @@ mmm_status_t mmm_cv_orbpre_create(const mmm_cv_orbpre_params_t *p, mmm_cv_orbpre
         if (p->mode == MMM_CV_ORBPRE_CLAHE)
             o->clahe = cv::createCLAHE(p->clahe_clip,
                                        cv::Size((int)p->clahe_tiles, (int)p->clahe_tiles));
+        if (p->grid_width) // one level, patch 31, no detection: descriptors at our keypoints
+            o->dense = cv::ORB::create((int)p->max_features, 1.2f, 1, ORBPRE_DENSE_EDGE, 0, 2,
+                                       cv::ORB::HARRIS_SCORE, 31, p->fast_threshold);
         if (p->gamma != 1.0) {
             o->lut.create(1, 256, CV_8U);
             for (int v = 0; v < 256; v++)
@@ -1680,7 +1722,16 @@ mmm_status_t mmm_cv_orbpre_apply(mmm_cv_orbpre_t *o, const mmm_img_u8_t *img, mm
             cv::LUT(src, o->lut, o->tmp);
             src = o->tmp;
         }
-        if (o->p.mode == MMM_CV_ORBPRE_EQUALIZE) {
+        if (o->p.grid_width && (uint32_t)src.cols != o->p.grid_width) {
+            int h = (int)(((int64_t)src.rows * o->p.grid_width + src.cols / 2) / src.cols);
+            cv::resize(src, o->small, cv::Size((int)o->p.grid_width, h > 0 ? h : 1), 0, 0,
+                       cv::INTER_AREA);
+            src = o->small;
+        }
+        if (o->p.mode == MMM_CV_ORBPRE_PATCHNORM) {
+            orbpre_patchnorm(o, src, o->out);
+            src = o->out;
+        } else if (o->p.mode == MMM_CV_ORBPRE_EQUALIZE) {
             cv::equalizeHist(src, o->out);
             src = o->out;
         } else if (o->p.mode == MMM_CV_ORBPRE_CLAHE) {
@@ -1710,7 +1761,43 @@ mmm_status_t mmm_cv_orbpre_compute(mmm_cv_orbpre_t *o, const mmm_img_u8_t *img,
         mmm_status_t st = mmm_cv_orbpre_apply(o, img, &pre);
         if (st != MMM_OK)
             return st;
-        return mmm_cv_orb_compute(o->orb, &pre, roi_xywh, desc, xy_px, cap, out_n);
+        if (!o->p.grid_width)
+            return mmm_cv_orb_compute(o->orb, &pre, roi_xywh, desc, xy_px, cap, out_n);
+        *out_n = 0;
+        const int gw = (int)pre.width, gh = (int)pre.height, e = ORBPRE_DENSE_EDGE;
+        if (gw != o->grid_w || gh != o->grid_h) { // the grid of this image size, made once
+            o->grid.clear();
+            for (int y = e; y < gh - e; y += (int)o->p.grid_step)
+                for (int x = e; x < gw - e; x += (int)o->p.grid_step)
+                    o->grid.emplace_back((float)x, (float)y, 31.0f, 0.0f, 0.0f, 0, -1);
+            o->grid_w = gw;
+            o->grid_h = gh;
+        }
+        const double sx = (double)img->width / gw, sy = (double)img->height / gh;
+        o->kps.clear();
+        for (const cv::KeyPoint &k : o->grid) {
+            double x = (k.pt.x + 0.5) * sx - 0.5, y = (k.pt.y + 0.5) * sy - 0.5;
+            if (roi_xywh && (x < roi_xywh[0] || y < roi_xywh[1] ||
+                             x >= (double)roi_xywh[0] + roi_xywh[2] ||
+                             y >= (double)roi_xywh[1] + roi_xywh[3]))
+                continue;
+            o->kps.push_back(k);
+        }
+        if (o->kps.empty())
+            return MMM_OK;
+        o->dense->compute(wrap(&pre), o->kps, o->desc);
+        size_t n = std::min(o->kps.size(), (size_t)o->desc.rows);
+        uint32_t m = (uint32_t)std::min<size_t>(n, cap);
+        for (uint32_t j = 0; j < m; j++) {
+            size_t i = n > cap ? (size_t)((uint64_t)j * n / cap) : j; // even subsample
+            std::memcpy(desc + (size_t)j * 32, o->desc.ptr<uint8_t>((int)i), 32);
+            if (xy_px) {
+                xy_px[2 * j] = (float)((o->kps[i].pt.x + 0.5) * sx - 0.5);
+                xy_px[2 * j + 1] = (float)((o->kps[i].pt.y + 0.5) * sy - 0.5);
+            }
+        }
+        *out_n = m;
+        return MMM_OK;
     } catch (...) {
         return MMM_E_BACKEND;
     }

@@ -502,11 +502,18 @@ MMM_NODISCARD mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8
 enum {
     MMM_CV_ORBPRE_NONE = 0,     /**< as is: identical to mmm_cv_orb_compute */
     MMM_CV_ORBPRE_EQUALIZE = 1, /**< global histogram equalisation (cv::equalizeHist) */
-    MMM_CV_ORBPRE_CLAHE = 2     /**< contrast-limited adaptive equalisation (cv::CLAHE) */
+    MMM_CV_ORBPRE_CLAHE = 2,    /**< contrast-limited adaptive equalisation (cv::CLAHE) */
+    MMM_CV_ORBPRE_PATCHNORM = 3 /**< local normalisation: each pixel's offset from the Gaussian
+                                     mean of a window 1/8 of the image width, over the local
+                                     standard deviation (SeqSLAM-style patch normalisation) */
 };
 
 /** Settings of an ORB extractor with preprocessing. Order of operations on the gray image:
- *  gamma (when != 1) -> mode -> ORB. */
+ *  gamma (when != 1) -> [dense: resize to grid_width] -> mode -> ORB.
+ *  Keypoints: grid_width 0 = FAST corners on the image as is (cv::ORB detect, 8 levels);
+ *  grid_width > 0 = dense: upright keypoints (angle 0, one level, patch 31) on a regular grid of
+ *  grid_step px in the image resized to grid_width px wide, 16 px clear of its border; the
+ *  same places in every image, so day and night images describe the same patches. */
 typedef struct mmm_cv_orbpre_params {
     uint32_t max_features; /**< cv::ORB nfeatures (> 0) */
     int fast_threshold;    /**< FAST threshold (1..255; OpenCV default 20) */
@@ -514,23 +521,29 @@ typedef struct mmm_cv_orbpre_params {
     double clahe_clip;     /**< CLAHE clip limit (>= 0; 0 = no limit; default 2) */
     uint32_t clahe_tiles;  /**< CLAHE grid: tiles per image side (1..64; default 8) */
     double gamma;          /**< out = 255 (in / 255)^gamma; 1 = none (0.05..20; default 1) */
+    uint32_t grid_width;   /**< 0 = FAST keypoints; else dense grid in an image this wide
+                                (48..4096 px) */
+    uint32_t grid_step;    /**< dense grid spacing in px of the resized image (1..64; default 4) */
 } mmm_cv_orbpre_params_t;
 
-/** Defaults: 1000 features, FAST 20, mode NONE, clip 2, 8 tiles, gamma 1. */
+/** Defaults: 1000 features, FAST 20, mode NONE, clip 2, 8 tiles, gamma 1, FAST keypoints
+ *  (grid_width 0, grid_step 4). */
 mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void);
 
 /** Params from the tools' config fields (orb features, FAST, orb_pre, orb_clahe_clip,
- *  orb_clahe_tiles, orb_gamma), where clahe_tiles 0 and gamma 0 mean the default. Not
- *  checked here (mmm_cv_orbpre_create does). Allocates: never. */
+ *  orb_clahe_tiles, orb_gamma, orb_grid_width, orb_grid_step), where clahe_tiles 0, gamma 0
+ *  and grid_step 0 mean the default. Not checked here (mmm_cv_orbpre_create does).
+ *  Allocates: never. */
 mmm_cv_orbpre_params_t mmm_cv_orbpre_params_make(uint32_t max_features, int fast_threshold,
                                                  int mode, double clahe_clip,
-                                                 uint32_t clahe_tiles, double gamma);
+                                                 uint32_t clahe_tiles, double gamma,
+                                                 uint32_t grid_width, uint32_t grid_step);
 
-/** Parse a mode name: "none", "equalize", "clahe".
+/** Parse a mode name: "none", "equalize", "clahe", "patchnorm".
  *  @return 1 and *mode set, or 0 for an unknown name. Allocates: never. */
 int mmm_cv_orbpre_mode_parse(const char *name, int *mode);
 
-/** Name of a mode ("none", "equalize", "clahe", "?"). */
+/** Name of a mode ("none", "equalize", "clahe", "patchnorm", "?"). */
 const char *mmm_cv_orbpre_mode_name(int mode);
 
 /** Opaque extractor: an mmm_cv_orb_t, the CLAHE object, the gamma table and an image buffer,
@@ -548,7 +561,8 @@ MMM_NODISCARD mmm_status_t mmm_cv_orbpre_create(const mmm_cv_orbpre_params_t *p,
 /** Destroy an extractor (NULL is fine). */
 void mmm_cv_orbpre_destroy(mmm_cv_orbpre_t *o);
 
-/** The preprocessed gray image of img (BGR is converted to gray first).
+/** The preprocessed gray image of img (BGR is converted to gray first; dense mode: resized to
+ *  grid_width px wide, keeping the aspect, before the mode).
  *  @param[in]  img  gray or BGR view; borrowed
  *  @param[out] out  gray view into the extractor's buffer (or img itself for mode NONE with
  *                   gamma 1 and a gray input), valid until the next call on o
@@ -558,7 +572,9 @@ MMM_NODISCARD mmm_status_t mmm_cv_orbpre_apply(mmm_cv_orbpre_t *o, const mmm_img
                                                mmm_img_u8_t *out);
 
 /** Preprocess the whole image (mmm_cv_orbpre_apply), then ORB as mmm_cv_orb_compute (same
- *  arguments and contract; the preprocessing never depends on roi_xywh).
+ *  arguments and contract; the preprocessing never depends on roi_xywh). Dense mode: the grid
+ *  points whose place in img falls inside roi_xywh; xy_px in img's pixels; beyond cap, an
+ *  even subsample of the grid points in raster order is kept.
  *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND. Allocates: OpenCV scratch inside the call. */
 MMM_NODISCARD mmm_status_t mmm_cv_orbpre_compute(mmm_cv_orbpre_t *o, const mmm_img_u8_t *img,
                                                  const int32_t *roi_xywh, uint8_t *desc,
