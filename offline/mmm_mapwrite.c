@@ -362,6 +362,9 @@ mmm_status_t mmm_mapwrite_finish(mmm_mapwrite_t *w, const mmm_msg_map_t **out_ma
     mmm_mapwrite_stats_t *S = &w->st;
     S->images = n;
     S->ndesc = nd;
+    S->orb_pre = w->cfg.orb_pre;
+    S->orb_grid_width = w->cfg.orb_grid_width;
+    S->orb_grid_step = w->cfg.orb_grid_step;
     S->file_bytes = mmm_map_file_bytes(m);
     /* per image: utime, s, x, y (8 each), nentries (4), a box (8) and a code per entry */
     double img_part = (double)n * (8 * 4 + 4) + (double)ne * 8 + (double)m->packed_bytes;

@@ -72,6 +72,9 @@ typedef struct mmm_mapwrite_stats {
     double bytes_per_image;   /**< per-image part of the payload / images */
     double bytes_per_class;   /**< per-class part (counts, inverted file, descriptors) / C */
     double index_bits_per_entry; /**< class code bits */
+    int orb_pre;              /**< the ORB front end recorded in the map: mode (mmm_cv.h) */
+    uint32_t orb_grid_width;  /**< 0 = FAST keypoints, else the dense grid's image width */
+    uint32_t orb_grid_step;   /**< dense grid spacing */
 } mmm_mapwrite_stats_t;
 
 /** Figures of a camera pass. */

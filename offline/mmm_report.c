@@ -495,9 +495,11 @@ mmm_status_t mmm_report_json(const mmm_report_t *r, int full, FILE *f)
     if (r->map)
         fprintf(f,
                 ",\"map_bytes\":%zu,\"bytes_per_image\":%.2f,\"bytes_per_class\":%.2f,"
-                "\"class_bits\":%.0f,\"descriptors\":%u",
+                "\"class_bits\":%.0f,\"descriptors\":%u,\"orb_pre\":\"%s\",\"orb_grid\":[%u,%u]",
                 r->map->file_bytes, r->map->bytes_per_image, r->map->bytes_per_class,
-                r->map->index_bits_per_entry, r->map->ndesc);
+                r->map->index_bits_per_entry, r->map->ndesc,
+                mmm_cv_orbpre_mode_name(r->map->orb_pre), r->map->orb_grid_width,
+                r->map->orb_grid_step);
     fprintf(f, ",\"images\":%u,\"trajectories\":%u,\"boxes\":%u,\"edges\":%u", g->n_frames,
             g->n_traj, g->n_boxes, g->n_edges);
     int trunc = 0;

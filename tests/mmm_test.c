@@ -27,6 +27,19 @@ const char *mmm_test_data_dir(void)
     return buf;
 }
 
+int mmm_test_data_path(char *out, size_t len, const char *rel)
+{
+    const char *data = mmm_test_data_dir();
+    struct stat st;
+    if (data)
+        snprintf(out, len, "%s/%s", data, rel);
+    if (!data || stat(out, &st) != 0) {
+        print_message("SKIP: %s not found (set MMM_DATA_DIR or provide ../shared/data)\n", rel);
+        return 0;
+    }
+    return 1;
+}
+
 const char *mmm_test_bin_dir(void)
 {
     return MMM_BIN_DIR;

@@ -27,6 +27,11 @@ const char *mmm_test_data_dir(void);
 /** Build tree's bin/ folder (where the mmm-* programs are). */
 const char *mmm_test_bin_dir(void);
 
+/** The path of rel (e.g. "gardens_point/day_left/Image000.jpg") under mmm_test_data_dir().
+ *  @return 1 when it exists; else 0, after printing why the test is skipped (the caller then
+ *          calls skip()). */
+int mmm_test_data_path(char *out, size_t len, const char *rel);
+
 /** Scratch folder unique to this test process (created on first call, under the build tree). */
 const char *mmm_test_tmp_dir(void);
 

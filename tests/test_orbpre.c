@@ -201,16 +201,9 @@ static void test_orbpre_bgr_equals_gray_and_is_deterministic(void **state)
 static void test_orbpre_night_frame_gets_more_keypoints(void **state)
 {
     (void)state;
-    const char *data = mmm_test_data_dir();
     char path[4096];
-    struct stat sb;
-    if (data)
-        snprintf(path, sizeof path, "%s/gardens_point/night_right/Image100.jpg", data);
-    if (!data || stat(path, &sb) != 0) {
-        print_message("SKIP: gardens_point/night_right not found (set MMM_DATA_DIR or provide "
-                      "../shared/data)\n");
+    if (!mmm_test_data_path(path, sizeof path, "gardens_point/night_right/Image100.jpg"))
         skip();
-    }
     mmm_img_u8_mut_t img;
     assert_int_equal(mmm_cv_imread(path, 1, &img), MMM_OK);
     mmm_img_u8_t v = {img.width, img.height, img.stride, 1, img.data};
@@ -256,16 +249,10 @@ static int hamming32(const uint8_t *a, const uint8_t *b)
 static void test_orbpre_dense_patchnorm_recognises_night_frames(void **state)
 {
     (void)state;
-    const char *data = mmm_test_data_dir();
     char path[4096];
-    struct stat sb;
-    if (data)
-        snprintf(path, sizeof path, "%s/gardens_point/day_left/Image000.jpg", data);
-    if (!data || stat(path, &sb) != 0) {
-        print_message("SKIP: gardens_point not found (set MMM_DATA_DIR or provide "
-                      "../shared/data)\n");
+    if (!mmm_test_data_path(path, sizeof path, "gardens_point/day_left/Image000.jpg"))
         skip();
-    }
+    const char *data = mmm_test_data_dir();
     enum { N = 200, PER = 600, QSTEP = 4, DSTEP = 1 };
     mmm_cv_orbpre_params_t p = mmm_cv_orbpre_params_default();
     p.max_features = PER;

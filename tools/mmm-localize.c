@@ -379,10 +379,13 @@ int main(int argc, char **argv)
     }
     lcm_subscription_set_queue_capacity(s1, 4);
     lcm_subscription_set_queue_capacity(s2, 64);
-    if (!quiet)
+    if (!quiet) {
+        char fe[160];
         fprintf(stderr, PROG ": map %s: %d images, %d classes, route %.1f m, %u hypotheses; "
-                "classifier %s\n", map_path, map->m.nimages, map->m.nclasses,
-                map->m.route_length_m, mmm_mcl_size(mmm_localizer_mcl(&a.loc)), vpc_name);
+                "classifier %s; ORB front end %s\n", map_path, map->m.nimages, map->m.nclasses,
+                map->m.route_length_m, mmm_mcl_size(mmm_localizer_mcl(&a.loc)), vpc_name,
+                mmm_localizer_orbpre_describe(map, fe, sizeof fe));
+    }
     int is_file = url && strncmp(url, "file://", 7) == 0;
     double last_status = now_s(), last_prog = last_status;
     for (;;) {
