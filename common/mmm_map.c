@@ -69,8 +69,10 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
     /* the ORB front end: the ranges mmm_cv_orbpre_create accepts (0 = default where noted) */
     if (m->orb_pre_mode < 0 || m->orb_pre_mode > 3 ||
         !(m->orb_clahe_clip >= 0 && m->orb_clahe_clip <= 1000) || m->orb_clahe_tiles < 0 ||
-        m->orb_clahe_tiles > 64 || !(m->orb_gamma == 0 || (m->orb_gamma >= 0.05 && m->orb_gamma <= 20)) ||
-        (m->orb_grid_width_px != 0 && (m->orb_grid_width_px < 48 || m->orb_grid_width_px > 4096)) ||
+        m->orb_clahe_tiles > 64 ||
+        !(m->orb_gamma == 0 || (m->orb_gamma >= 0.05 && m->orb_gamma <= 20)) ||
+        (m->orb_grid_width_px != 0 &&
+         (m->orb_grid_width_px < 48 || m->orb_grid_width_px > 4096)) ||
         m->orb_grid_step_px < 0 || m->orb_grid_step_px > 64) {
         seterr(err, errlen, "ORB front end out of range (mode %d, clip %g, tiles %d, gamma %g, "
                "grid width %d, step %d)", m->orb_pre_mode, m->orb_clahe_clip,

@@ -45,8 +45,9 @@ typedef struct mmm_mapwrite_config {
     uint32_t orb_features;    /**< ORB keypoints per box detection (cv::ORB nfeatures) */
     int orb_fast_threshold;   /**< FAST threshold */
     int orb_pre;              /**< photometric normalisation of the map image before ORB
-                                   (mmm_cv.h orbpre: 0 none, 1 equalize, 2 clahe, 3 patchnorm); the map
-                                   records it (format 4): the localizer, mmm-vocab and
+                                   (mmm_cv.h orbpre: 0 none, 1 equalize, 2 clahe,
+                                   3 patchnorm); the map records it (format 4): the
+                                   localizer, mmm-vocab and
                                    mmm-eval take it from there */
     double orb_clahe_clip;    /**< CLAHE clip limit (orb_pre 2; 0 = no limit) */
     uint32_t orb_clahe_tiles; /**< CLAHE tiles per side (0 = 8) */
