@@ -79,6 +79,21 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
                m->orb_clahe_tiles, m->orb_gamma, m->orb_grid_width_px, m->orb_grid_step_px);
         return MMM_E_DECODE;
     }
+    /* the prototypes' CNN descriptor: unknown ("" and zeros) or a plausible one */
+    int cnn_known = m->cnn_layer && m->cnn_layer[0];
+    if (cnn_known && strlen(m->cnn_layer) >= MMM_MAP_CNN_LAYER_CHARS) {
+        seterr(err, errlen, "CNN layer name longer than %d characters",
+               MMM_MAP_CNN_LAYER_CHARS - 1);
+        return MMM_E_DECODE;
+    }
+    if (cnn_known ? (m->cnn_input_px < 32 || m->cnn_input_px > 1024 || m->cnn_input_px % 32 ||
+                     m->cnn_pool < 0 || m->cnn_pool > 1 || m->cnn_grid < 1 || m->cnn_grid > 64)
+                  : (m->cnn_input_px || m->cnn_pool || m->cnn_grid)) {
+        seterr(err, errlen, "CNN descriptor out of range (layer '%s', input %d, pool %d, "
+               "grid %d)", m->cnn_layer ? m->cnn_layer : "", m->cnn_input_px, m->cnn_pool,
+               m->cnn_grid);
+        return MMM_E_DECODE;
+    }
     if (m->nentries > 0 && m->nclasses == 0) {
         /* else class_bits is unchecked and unpacking the codes reads past packed_classes */
         seterr(err, errlen, "%d entries but no classes", m->nentries);
@@ -176,15 +191,30 @@ static uint64_t get_be(const uint8_t *p, int n)
     return v;
 }
 
-size_t mmm_map_file_bytes(const mmm_msg_map_t *m)
+
+/* A shallow copy whose strings are never NULL (LCM's encoder calls strlen on them): a writer
+ * that left cnn_layer unset (calloc) means "unknown", written as "". */
+static mmm_msg_map_t map_strings_set(const mmm_msg_map_t *m)
 {
-    return MMM_MAP_HEADER_BYTES + (size_t)mmm_msg_map_t_encoded_size(m);
+    static char empty[1] = "";
+    mmm_msg_map_t c = *m;
+    if (!c.cnn_layer)
+        c.cnn_layer = empty;
+    return c;
 }
 
-mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *m, char *err, size_t errlen)
+size_t mmm_map_file_bytes(const mmm_msg_map_t *m)
 {
-    if (!path || !m)
+    const mmm_msg_map_t c = map_strings_set(m);
+    return MMM_MAP_HEADER_BYTES + (size_t)mmm_msg_map_t_encoded_size(&c);
+}
+
+mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *m_in, char *err,
+                           size_t errlen)
+{
+    if (!path || !m_in)
         return MMM_E_INVAL;
+    const mmm_msg_map_t mc = map_strings_set(m_in), *m = &mc;
     char why[256];
     if (mmm_map_check(m, why, sizeof why) != MMM_OK) {
         seterr(err, errlen, "%s: refusing to write an inconsistent map: %s", path, why);
@@ -377,6 +407,14 @@ static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts
     int64_t npi = sc_count(&s);
     sc_skip(&s, (uint64_t)npi * 4);
     sc_skip(&s, 4 + 8 + 4 + 8 + 4 + 4); /* orb_pre_mode .. orb_grid_step_px */
+    /* cnn_layer: LCM writes length (with the NUL), bytes, NUL; its decoder checks none of it */
+    int64_t sl = sc_count(&s);
+    if (s.ok && (sl < 1 || sl > MMM_MAP_CNN_LAYER_CHARS || (uint64_t)sl > s.len - s.off ||
+                 s.p[s.off + (size_t)sl - 1] != 0 || memchr(s.p + s.off, 0, (size_t)sl) !=
+                                                        s.p + s.off + (size_t)sl - 1))
+        s.ok = 0;
+    sc_skip(&s, (uint64_t)sl);
+    sc_skip(&s, 4 + 4 + 4); /* cnn_input_px, cnn_pool, cnn_grid */
     *bad_off = s.off;
     return s.ok && s.off == len;
 }

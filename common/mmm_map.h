@@ -28,10 +28,12 @@ extern "C" {
 #endif
 
 /* 1: first; 2: desc_image (each class descriptor's map image); 3: proto_image (each
- * prototype's map image); 4: the ORB front end (orb_pre_mode .. orb_grid_step_px) */
+ * prototype's map image); 4: the ORB front end (orb_pre_mode .. orb_grid_step_px) and the CNN
+ * descriptor of the prototypes (cnn_layer .. cnn_grid) */
 #define MMM_MAP_FORMAT_VERSION 4
 #define MMM_MAP_HEADER_BYTES 24
 #define MMM_MAP_DESC_BYTES 32
+#define MMM_MAP_CNN_LAYER_CHARS 64 /* longest cnn_layer + NUL (= MMM_CV_CNN_LAYER_CHARS) */
 
 /** A loaded map with derived offset tables. */
 typedef struct mmm_map {

@@ -790,6 +790,37 @@ static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
         assert_int_equal(out->m.proto_class[p], c_2[p]);
         assert_int_equal(out->m.proto_image[p], i_2[p]);
     }
+    /* format 4: the map records the prototypes' descriptor (the defaults here) */
+    assert_string_equal(out->m.cnn_layer, "leaky_11");
+    assert_int_equal(out->m.cnn_input_px, 256);
+    assert_int_equal(out->m.cnn_pool, (int32_t)MMM_CV_CNN_POOL_MAX);
+    assert_int_equal(out->m.cnn_grid, 2);
+    mmm_map_free(out);
+    /* prototypes made at input 160: mmm-cnn then describes live crops at 160 too, whatever
+     * it was asked; with mapprotos=0 it recomputes prototypes with what it was asked */
+    rc = mmm_test_sh("'%s/mmm-cnnproto' -q --map '%s' --map-log '%s' -o '%s' "
+                     "--cnn model='%s/models',input=160 > /dev/null", mmm_test_bin_dir(), mpath,
+                     lpath, opath, MMM_SOURCE_DIR);
+    assert_int_equal(rc, 0);
+    assert_int_equal(mmm_map_read(opath, &out, err, sizeof err), MMM_OK);
+    assert_int_equal(out->m.cnn_input_px, 160);
+    {
+        mmm_ct_opts_t o = mmm_ct_opts_default();
+        snprintf(o.model_dir, sizeof o.model_dir, "%s/models", MMM_SOURCE_DIR);
+        o.use_cache = 0;
+        assert_int_equal(o.net.input_px, 256);
+        mmm_ct_t *ct = NULL;
+        assert_int_equal(mmm_ct_create("mmm-cnn", out, opath, NULL, &o, &ct, err, sizeof err),
+                         MMM_OK);
+        assert_int_equal(mmm_cv_cnn_get_params(ct->net)->input_px, 160);
+        assert_int_equal(ct->nproto, (uint32_t)out->m.nproto);
+        mmm_ct_destroy(ct);
+        o.map_protos = 0;
+        assert_int_equal(mmm_ct_create("mmm-cnn", out, opath, lpath, &o, &ct, err, sizeof err),
+                         MMM_OK);
+        assert_int_equal(mmm_cv_cnn_get_params(ct->net)->input_px, 256);
+        mmm_ct_destroy(ct);
+    }
     mmm_map_free(out);
     assert_int_equal(mmm_test_sh("'%s/mmm-cnnproto' --map '%s' --map-log '%s' -o '%s' "
                                  "--cnn protos=x 2>/dev/null", mmm_test_bin_dir(), mpath, lpath,

@@ -257,16 +257,17 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     size_t n = fread(buf, 1, sizeof buf, fp);
     fclose(fp);
     assert_true(n > 40 && n < sizeof buf);
-    /* proto_image[0] is the 4 bytes (big-endian) before the 32-byte ORB front end: make it 7,
-     * fix the CRC */
-    buf[n - 1 - 32] = 7;
+    /* proto_image[0] is the 4 bytes (big-endian) before the format-4 tail (32 bytes of ORB
+     * front end, 5 of empty cnn_layer, 12 of CNN numbers): make it 7, fix the CRC */
+    enum { TAIL = 32 + 5 + 12 };
+    buf[n - 1 - TAIL] = 7;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
     assert_non_null(strstr(err, "prototype 0: image 7 out of range"));
     /* a payload cut inside proto_image (valid header) is refused by the prescan */
-    fix_header(buf, n - 34);
-    assert_int_equal(mmm_map_parse(buf, n - 34, &map, err, sizeof err), MMM_E_DECODE);
+    fix_header(buf, n - TAIL - 2);
+    assert_int_equal(mmm_map_parse(buf, n - TAIL - 2, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
     assert_non_null(strstr(err, "count exceeds"));
     remove(path);
@@ -296,7 +297,53 @@ static void test_map_orb_front_end_round_trip_and_range(void **state)
     MMM_ASSERT_NEAR(map->m.orb_gamma, 0.7, 0);
     assert_int_equal(map->m.orb_grid_width_px, 200);
     assert_int_equal(map->m.orb_grid_step_px, 4);
+    assert_string_equal(map->m.cnn_layer, ""); /* unset (NULL) is written as "" */
+    assert_int_equal(map->m.cnn_input_px, 0);
     mmm_map_free(map);
+    /* the prototypes' CNN descriptor round-trips too */
+    char layer[] = "leaky_11";
+    f.m.cnn_layer = layer;
+    f.m.cnn_input_px = 160;
+    f.m.cnn_pool = 1;
+    f.m.cnn_grid = 2;
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_string_equal(map->m.cnn_layer, "leaky_11");
+    assert_int_equal(map->m.cnn_input_px, 160);
+    assert_int_equal(map->m.cnn_pool, 1);
+    assert_int_equal(map->m.cnn_grid, 2);
+    mmm_map_free(map);
+    f.m.cnn_input_px = 150; /* not a multiple of 32 */
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "CNN descriptor out of range"));
+    f.m.cnn_input_px = 160;
+    f.m.cnn_grid = 0;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    f.m.cnn_grid = 2;
+    f.m.cnn_layer = NULL; /* unknown layer with numbers set */
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    f.m.cnn_layer = layer;
+    /* in a file: a layer string without its NUL, or longer than the limit, is refused before
+     * LCM decodes it */
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    FILE *fp = fopen(path, "rb");
+    assert_non_null(fp);
+    uint8_t buf[8192];
+    size_t n = fread(buf, 1, sizeof buf, fp);
+    fclose(fp);
+    size_t nul = n - 12 - 1; /* the layer's NUL, before the three CNN numbers */
+    assert_int_equal(buf[nul], 0);
+    assert_int_equal(buf[nul - 1], '1');
+    buf[nul] = 'x';
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "not a well-formed"));
+    buf[nul] = 0;
+    buf[nul - 2] = 0; /* a NUL inside the name: the length field disagrees with the string */
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
     struct { int32_t *i; double *d; double bad; } cases[] = {
         {&f.m.orb_pre_mode, NULL, 4},        {&f.m.orb_pre_mode, NULL, -1},
         {NULL, &f.m.orb_clahe_clip, -0.5},   {&f.m.orb_clahe_tiles, NULL, 65},

@@ -130,6 +130,14 @@ int main(int argc, char **argv)
     m.nproto_image = PI ? (int32_t)np : 0;
     m.proto_image = PI;
     m.format_version = MMM_MAP_FORMAT_VERSION;
+    /* the descriptor the prototypes were made with: mmm-cnn describes live crops alike */
+    const mmm_cv_cnn_params_t *np_ = mmm_cv_cnn_get_params(ct->net);
+    char layer[MMM_CV_CNN_LAYER_CHARS];
+    snprintf(layer, sizeof layer, "%s", np_->layer);
+    m.cnn_layer = layer;
+    m.cnn_input_px = (int32_t)np_->input_px;
+    m.cnn_pool = (int32_t)np_->pool;
+    m.cnn_grid = (int32_t)np_->grid;
     if (mmm_map_write(out_path, &m, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         goto done;

@@ -616,7 +616,27 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     char cfgp[600], wp[600];
     snprintf(cfgp, sizeof cfgp, "%s/yolov3-tiny.cfg", o->model_dir);
     snprintf(wp, sizeof wp, "%s/yolov3-tiny.weights", o->model_dir);
-    mmm_status_t st = mmm_cv_cnn_create(cfgp, wp, &o->net, &ct->net);
+    /* mmm-cnn on the map's prototypes: live crops must be described as the prototypes were
+     * (the map records their descriptor); another input size, say, gives vectors of the same
+     * length that do not compare */
+    mmm_cv_cnn_params_t net = o->net;
+    const mmm_msg_map_t *mm = &map->m;
+    if (!strcmp(vpc_name, "mmm-cnn") && o->map_protos && mm->nproto > 0 && mm->cnn_layer &&
+        mm->cnn_layer[0]) {
+        snprintf(net.layer, sizeof net.layer, "%s", mm->cnn_layer);
+        net.input_px = (uint32_t)mm->cnn_input_px;
+        net.pool = (uint32_t)mm->cnn_pool;
+        net.grid = (uint32_t)mm->cnn_grid;
+        if (strcmp(net.layer, o->net.layer) || net.input_px != o->net.input_px ||
+            net.pool != o->net.pool || net.grid != o->net.grid)
+            mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
+                     "CNN: describing live crops as the map's prototypes were (layer %s, input "
+                     "%u, pool %s, grid %u), not as asked (%s, %u, %s, %u)", net.layer,
+                     net.input_px, net.pool == MMM_CV_CNN_POOL_SUM ? "sum" : "max", net.grid,
+                     o->net.layer, o->net.input_px,
+                     o->net.pool == MMM_CV_CNN_POOL_SUM ? "sum" : "max", o->net.grid);
+    }
+    mmm_status_t st = mmm_cv_cnn_create(cfgp, wp, &net, &ct->net);
     if (st != MMM_OK) {
         if (st == MMM_E_IO)
             ct_err(err, errlen, "%s, %s: model file missing or unreadable (run tools/setup.sh "
@@ -626,8 +646,8 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
                    cfgp, wp);
         else if (st == MMM_E_INVAL)
             ct_err(err, errlen, "CNN layer '%s' (input %u, grid %u): unknown layer or not a "
-                   "feature map of at least the grid size", o->net.layer, o->net.input_px,
-                   o->net.grid);
+                   "feature map of at least the grid size", net.layer, net.input_px,
+                   net.grid);
         else
             ct_err(err, errlen, "CNN network: %s", mmm_status_str(st));
         goto fail;

@@ -90,6 +90,8 @@ typedef struct mmm_ct {
 /** Load the network and prepare the data of classifier vpc_name for this map.
  *  cnn: image descriptors from MAP.cnn when valid, else from map_log (then cached).
  *  mmm-cnn: the map's prototypes when they fit the descriptor, else computed from map_log.
+ *  When the map records its prototypes' descriptor (map format 4), mmm-cnn's network uses
+ *  that layer, input, pool and grid instead of o->net (logged when they differ).
  *  @param[in] map_path  map file (for the cache and its payload CRC); borrowed
  *  @param[in] map_log   map run's LCM log, may be NULL when not needed
  *  @param[out] err      "FILE: reason" on failure
