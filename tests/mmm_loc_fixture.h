@@ -99,6 +99,8 @@ static inline int lf_make_map(lf_map_t *f, const char *path, double spacing_m)
     mmm_msg_map_t *m = &f->m;
     m->utime_created = 1;
     m->format_version = MMM_MAP_FORMAT_VERSION;
+    static char no_cnn_layer[1] = ""; /* LCM's encoder needs a string (mmm_map_write does not) */
+    m->cnn_layer = no_cnn_layer;
     m->image_width_px = LF_W;
     m->image_height_px = LF_H;
     m->route_length_m = spacing_m * (LF_NIMG - 1);
