@@ -546,8 +546,9 @@ int mmm_cv_orbpre_mode_parse(const char *name, int *mode);
 /** Name of a mode ("none", "equalize", "clahe", "patchnorm", "?"). */
 const char *mmm_cv_orbpre_mode_name(int mode);
 
-/** Opaque extractor: an mmm_cv_orb_t, the CLAHE object, the gamma table and an image buffer,
- *  all made once here. */
+/** Opaque extractor: an mmm_cv_orb_t, the CLAHE object, the gamma table, the dense-mode ORB
+ *  and grid, and image buffers, all made once here (the grid and buffers are remade only when
+ *  the image size changes). */
 typedef struct mmm_cv_orbpre mmm_cv_orbpre_t;
 
 /** Create an extractor.
