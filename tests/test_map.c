@@ -91,6 +91,21 @@ static void path_in_tmp(char *out, size_t n, const char *name)
     snprintf(out, n, "%s/%s", mmm_test_tmp_dir(), name);
 }
 
+/* Write m to path with mmm_map_write, then read the file's bytes into buf (fails the test on
+ * any error or a file that does not fit). @return the file's length. */
+static size_t write_and_read_back(const mmm_msg_map_t *m, const char *path, uint8_t *buf,
+                                  size_t cap)
+{
+    char err[512];
+    assert_int_equal(mmm_map_write(path, m, err, sizeof err), MMM_OK);
+    FILE *fp = fopen(path, "rb");
+    assert_non_null(fp);
+    size_t n = fread(buf, 1, cap, fp);
+    fclose(fp);
+    assert_true(n > 0 && n < cap);
+    return n;
+}
+
 static void test_map_class_bits_and_packing(void **state)
 {
     (void)state;
@@ -143,12 +158,9 @@ static void test_map_rejects_corrupt_truncated_foreign(void **state)
     char path[4200], bad[4200], err[512];
     path_in_tmp(path, sizeof path, "b.mmmmap");
     path_in_tmp(bad, sizeof bad, "bad.mmmmap");
-    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
-    FILE *fp = fopen(path, "rb");
-    assert_non_null(fp);
     uint8_t buf[8192];
-    size_t n = fread(buf, 1, sizeof buf, fp);
-    fclose(fp);
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
+    FILE *fp = NULL;
     mmm_map_t *map = (mmm_map_t *)1;
     /* every truncation is refused */
     for (size_t cut = 0; cut < n; cut += (cut < 40 ? 1 : 17)) {
@@ -250,12 +262,8 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     f.m.nproto_image = 1;
     f.m.proto_image = f.proto_image;
     f.proto_image[0] = 2;
-    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
-    FILE *fp = fopen(path, "rb");
-    assert_non_null(fp);
     uint8_t buf[8192];
-    size_t n = fread(buf, 1, sizeof buf, fp);
-    fclose(fp);
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     assert_true(n > 40 && n < sizeof buf);
     /* proto_image[0] is the 4 bytes (big-endian) before the format-4 tail (32 bytes of ORB
      * front end, 5 of empty cnn_layer, 12 of CNN numbers): make it 7, fix the CRC */
@@ -325,12 +333,8 @@ static void test_map_orb_front_end_round_trip_and_range(void **state)
     f.m.cnn_layer = layer;
     /* in a file: a layer string without its NUL, or longer than the limit, is refused before
      * LCM decodes it */
-    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
-    FILE *fp = fopen(path, "rb");
-    assert_non_null(fp);
     uint8_t buf[8192];
-    size_t n = fread(buf, 1, sizeof buf, fp);
-    fclose(fp);
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     size_t nul = n - 12 - 1; /* the layer's NUL, before the three CNN numbers */
     assert_int_equal(buf[nul], 0);
     assert_int_equal(buf[nul - 1], '1');
@@ -375,12 +379,8 @@ static void test_map_older_format_named(void **state)
     make(&f);
     char path[4200], err[512];
     path_in_tmp(path, sizeof path, "old.mmmmap");
-    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
-    FILE *fp = fopen(path, "rb");
-    assert_non_null(fp);
     uint8_t buf[8192];
-    size_t n = fread(buf, 1, sizeof buf, fp);
-    fclose(fp);
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     const size_t h = MMM_MAP_HEADER_BYTES;
     buf[h + 0] ^= 0x5a;    /* another fingerprint */
     buf[h + 19] = 2;        /* format_version (payload offset 16, big-endian) = 2 */
