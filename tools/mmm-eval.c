@@ -583,12 +583,12 @@ int main(int argc, char **argv)
                    "\"start_every_m\":%g,\"run_length_m\":%g,\"nms_m\":%g,\"correct_m\":%g,"
                    "\"overlap_m\":%g,\"min_seen_share\":%g,\"min_segment_share\":%g,"
                    "\"chance_trials\":%u,\"hyp_spacing_m\":%g,\"hypotheses\":%u,"
-                   "\"work_width_px\":%u},\n \"topx\":[",
+                   "\"work_width_px\":%u,\"orb_front_end\":\"%s\"},\n \"topx\":[",
                 map_path, query_log, nf, (unsigned long long)bad, use_gt ? gt_ch : pose_ch,
                 map->m.nimages, map->m.nclasses, map->m.class_bits, map_bytes, r_i, r_p,
                 prm.start_every_m, prm.run_length_m, prm.nms_m, prm.correct_m, prm.overlap_m,
                 prm.min_seen_share, prm.min_segment_share, prm.chance_trials, mc.spacing_m, nh,
-                cfg.work_width_px);
+                cfg.work_width_px, mmm_localizer_orbpre_describe(map, fe, sizeof fe));
         for (uint32_t x = 0; x < prm.ntopx; x++)
             fprintf(f, "%s%u", x ? "," : "", prm.topx[x]);
         fprintf(f, "],\n \"chance\":[");
