@@ -9,7 +9,8 @@
  * ORB descriptors), written once to a temp file at the first input and read back with the map
  * codec (mmm_map_read), as mmm-localize loads it.
  * Input: byte 0 = mode (bit 0: classifier index instead of mmm-bow; bit 1: equalize; bit 2:
- * work width 32 px; bit 3: NMS 1.5 m), then records [kind:1][len:2 LE][bytes:len];
+ * work width 32 px; bit 3: NMS 1.5 m; bit 4: the same map recording the dense ORB front end,
+ * patchnorm on a 64 px wide grid every 4 px, map format 4), then records [kind:1][len:2 LE][bytes:len];
  * kind bit 0 = 0 CAMERA, 1 POSE. When a kind byte has bit 7 set, the record's first 8 bytes are
  * overwritten with the right LCM fingerprint so the fuzzer explores past it.
  * Capacity: frames up to 128 x 96 px (ORB needs more than its 31 px border; larger frames
@@ -34,7 +35,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 #define FL_MAX_W 128
 #define FL_MAX_H 96
 #define FL_TOP_K 16
-#define FL_MODES 16
+#define FL_MODES 32
 
 static void fl_put_fp(uint8_t *b, size_t n, uint64_t fp)
 {
@@ -58,16 +59,17 @@ static mmm_localizer_config_t fl_config(unsigned mode)
     return c;
 }
 
-/* The process-wide fixture: the map and one block big enough for every mode. */
-static const mmm_map_t *fl_map(size_t *block_len, void **block)
+/* The process-wide fixture: the map (dense = 1: its copy with the dense ORB front end) and
+ * one block big enough for every mode. */
+static const mmm_map_t *fl_map(int dense, size_t *block_len, void **block)
 {
-    static mmm_map_t *map;
+    static mmm_map_t *map, *map_dense;
     static void *mem;
     static size_t need;
     if (map) {
         *block_len = need;
         *block = mem;
-        return map;
+        return dense ? map_dense : map;
     }
     static lf_map_t f;
     const char *tmp = getenv("TMPDIR");
@@ -79,10 +81,19 @@ static const mmm_map_t *fl_map(size_t *block_len, void **block)
         fprintf(stderr, "fuzz_localizer: cannot build the map (%s)\n", path);
         abort();
     }
+    mmm_msg_map_t d = map->m;
+    d.orb_pre_mode = 3; /* MMM_CV_ORBPRE_PATCHNORM */
+    d.orb_grid_width_px = 64;
+    d.orb_grid_step_px = 4;
+    if (mmm_map_write(path, &d, err, sizeof err) != MMM_OK ||
+        mmm_map_read(path, &map_dense, err, sizeof err) != MMM_OK) {
+        fprintf(stderr, "fuzz_localizer: cannot build the dense map (%s)\n", err);
+        abort();
+    }
     unlink(path);
     for (unsigned m = 0; m < FL_MODES; m++) {
         mmm_localizer_config_t c = fl_config(m);
-        size_t n = mmm_localizer_mem_size(&c, map);
+        size_t n = mmm_localizer_mem_size(&c, (m & 16) ? map_dense : map);
         if (n == 0)
             abort();
         if (n > need)
@@ -93,17 +104,19 @@ static const mmm_map_t *fl_map(size_t *block_len, void **block)
         abort();
     *block_len = need;
     *block = mem;
-    return map;
+    return dense ? map_dense : map;
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     size_t need = 0;
     void *mem = NULL;
-    const mmm_map_t *map = fl_map(&need, &mem);
-    if (size < 1)
+    if (size < 1) {
+        (void)fl_map(0, &need, &mem);
         return 0;
+    }
     unsigned mode = data[0] % FL_MODES;
+    const mmm_map_t *map = fl_map((mode & 16) != 0, &need, &mem);
     mmm_localizer_config_t cfg = fl_config(mode);
     /* init/fini per input: a restart of the node, so every input runs from the same state */
     static mmm_localizer_t loc;
