@@ -8,6 +8,10 @@
 #include <unistd.h>
 
 #include "mmm_crc32.h"
+#include "shim/mmm_cv.h" /* the ORB front end's and CNN descriptor's limits (macros only) */
+
+_Static_assert(MMM_MAP_CNN_LAYER_CHARS == MMM_CV_CNN_LAYER_CHARS,
+               "the map's CNN layer name limit is the shim's");
 
 static const uint8_t k_magic[8] = {'M', 'M', 'M', 'M', 'A', 'P', 0, 1};
 
@@ -66,14 +70,16 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
-    /* the ORB front end: the ranges mmm_cv_orbpre_create accepts (0 = default where noted) */
-    if (m->orb_pre_mode < 0 || m->orb_pre_mode > 3 ||
+    /* the ORB front end: the ranges mmm_cv_orbpre_create accepts, where 0 means the default
+     * for tiles, gamma and step (mmm_cv_orbpre_params_make) */
+    if (m->orb_pre_mode < 0 || m->orb_pre_mode > MMM_CV_ORBPRE_PATCHNORM ||
         !(m->orb_clahe_clip >= 0 && m->orb_clahe_clip <= 1000) || m->orb_clahe_tiles < 0 ||
         m->orb_clahe_tiles > 64 ||
         !(m->orb_gamma == 0 || (m->orb_gamma >= 0.05 && m->orb_gamma <= 20)) ||
         (m->orb_grid_width_px != 0 &&
-         (m->orb_grid_width_px < 48 || m->orb_grid_width_px > 4096)) ||
-        m->orb_grid_step_px < 0 || m->orb_grid_step_px > 64) {
+         (m->orb_grid_width_px < (int32_t)MMM_CV_ORBPRE_GRID_MIN_PX ||
+          m->orb_grid_width_px > (int32_t)MMM_CV_ORBPRE_GRID_MAX_PX)) ||
+        m->orb_grid_step_px < 0 || m->orb_grid_step_px > (int32_t)MMM_CV_ORBPRE_STEP_MAX_PX) {
         seterr(err, errlen, "ORB front end out of range (mode %d, clip %g, tiles %d, gamma %g, "
                "grid width %d, step %d)", m->orb_pre_mode, m->orb_clahe_clip,
                m->orb_clahe_tiles, m->orb_gamma, m->orb_grid_width_px, m->orb_grid_step_px);
@@ -87,7 +93,8 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         return MMM_E_DECODE;
     }
     if (cnn_known ? (m->cnn_input_px < 32 || m->cnn_input_px > 1024 || m->cnn_input_px % 32 ||
-                     m->cnn_pool < 0 || m->cnn_pool > 1 || m->cnn_grid < 1 || m->cnn_grid > 64)
+                     m->cnn_pool < 0 || m->cnn_pool > (int32_t)MMM_CV_CNN_POOL_MAX ||
+                     m->cnn_grid < 1 || m->cnn_grid > (int32_t)MMM_CV_CNN_MAX_GRID)
                   : (m->cnn_input_px || m->cnn_pool || m->cnn_grid)) {
         seterr(err, errlen, "CNN descriptor out of range (layer '%s', input %d, pool %d, "
                "grid %d)", m->cnn_layer ? m->cnn_layer : "", m->cnn_input_px, m->cnn_pool,

@@ -58,13 +58,11 @@ mmm_cv_orbpre_params_t mmm_localizer_orbpre_params(const mmm_map_t *map, uint32_
 const char *mmm_localizer_orbpre_describe(const mmm_map_t *map, char *buf, size_t len)
 {
     mmm_cv_orbpre_params_t p = mmm_localizer_orbpre_params(map, 1, 20);
+    char grid[32] = "off (FAST)";
     if (p.grid_width)
-        snprintf(buf, len, "pre %s clip %g tiles %u gamma %g grid %u/%u",
-                 mmm_cv_orbpre_mode_name(p.mode), p.clahe_clip, p.clahe_tiles, p.gamma,
-                 p.grid_width, p.grid_step);
-    else
-        snprintf(buf, len, "pre %s clip %g tiles %u gamma %g grid off (FAST)",
-                 mmm_cv_orbpre_mode_name(p.mode), p.clahe_clip, p.clahe_tiles, p.gamma);
+        snprintf(grid, sizeof grid, "%u/%u", p.grid_width, p.grid_step);
+    snprintf(buf, len, "pre %s clip %g tiles %u gamma %g grid %s",
+             mmm_cv_orbpre_mode_name(p.mode), p.clahe_clip, p.clahe_tiles, p.gamma, grid);
     return buf;
 }
 

@@ -281,12 +281,12 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
             return -1;
         o->mw.orb_clahe_tiles = u;
     } else if (!strcmp(key, "orb_grid_width")) {
-        if (parse_u32(val, &u) || (u != 0 && (u < 48 || u > 4096)))
+        if (parse_u32(val, &u) || !mmm_cv_orbpre_grid_ok(u, 1))
             return -1;
         if (!o->orb_grid_set)
             o->mw.orb_grid_width = u;
     } else if (!strcmp(key, "orb_grid_step")) {
-        if (parse_u32(val, &u) || u < 1 || u > 64)
+        if (parse_u32(val, &u) || !mmm_cv_orbpre_grid_ok(0, u))
             return -1;
         if (!o->orb_grid_set)
             o->mw.orb_grid_step = u;
@@ -556,13 +556,15 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
             if (!bad) {
                 memcpy(wbuf, optarg, wl);
                 wbuf[wl] = 0;
-                bad = parse_u32(wbuf, &gw) != 0 || (gw != 0 && (gw < 48 || gw > 4096));
+                bad = parse_u32(wbuf, &gw) != 0;
             }
             if (!bad && comma)
-                bad = parse_u32(comma + 1, &gs) != 0 || gs < 1 || gs > 64;
-            if (bad)
+                bad = parse_u32(comma + 1, &gs) != 0;
+            if (bad || !mmm_cv_orbpre_grid_ok(gw, gs))
                 return usage_error(ui, "--orb-grid: expected WIDTH[,STEP] with WIDTH 0 or "
-                                   "48..4096 px and STEP 1..64 px, got '%s'", optarg);
+                                   "%u..%u px and STEP 1..%u px, got '%s'",
+                                   MMM_CV_ORBPRE_GRID_MIN_PX, MMM_CV_ORBPRE_GRID_MAX_PX,
+                                   MMM_CV_ORBPRE_STEP_MAX_PX, optarg);
             o->mw.orb_grid_width = gw;
             o->mw.orb_grid_step = gs;
             o->orb_grid_set = 1;

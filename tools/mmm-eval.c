@@ -163,7 +163,7 @@ int main(int argc, char **argv)
         {"work-width", required_argument, 0, O_WORK},  {"camera-channel", required_argument, 0, O_CAM},
         {"pose-channel", required_argument, 0, O_POSE}, {"gt-channel", required_argument, 0, O_GT},
         {"equalize", required_argument, 0, O_EQ},     {"vocab-levels", required_argument, 0, O_VL},
-        {"cnn", required_argument, 0, O_CNN}, 
+        {"cnn", required_argument, 0, O_CNN},
         {"quiet", no_argument, 0, 'q'},                {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},                 {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};

@@ -966,26 +966,30 @@ mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                         continue;
                     const cv::Point2f d = q - pts[i];
                     keep.push_back(q);
-                    keepv.push_back(d);
-                    keeph.push_back(1);
                     mot.push_back((float)cv::norm(pred ? q - guess[i] : d));
-                    vxs.push_back(d.x);
-                    vys.push_back(d.y);
+                    if (sc->predict) { // velocities only for the next frame's prediction
+                        keepv.push_back(d);
+                        keeph.push_back(1);
+                        vxs.push_back(d.x);
+                        vys.push_back(d.y);
+                    }
                 }
                 fail_share = (float)(pts.size() - keep.size()) / (float)pts.size();
                 pts.swap(keep);
                 vel.swap(keepv);
                 hasv.swap(keeph);
+                vmed = cv::Point2f(0, 0);
                 if (mot.size() >= 8) {
                     size_t k90 = (mot.size() * 9) / 10, k50 = mot.size() / 2;
                     std::nth_element(mot.begin(), mot.begin() + (long)k90, mot.end());
                     motion = mot[k90];
-                    std::nth_element(vxs.begin(), vxs.begin() + (long)k50, vxs.end());
-                    std::nth_element(vys.begin(), vys.begin() + (long)k50, vys.end());
-                    vmed = cv::Point2f(vxs[k50], vys[k50]);
+                    if (sc->predict) {
+                        std::nth_element(vxs.begin(), vxs.begin() + (long)k50, vxs.end());
+                        std::nth_element(vys.begin(), vys.begin() + (long)k50, vys.end());
+                        vmed = cv::Point2f(vxs[k50], vys[k50]);
+                    }
                 } else {
                     motion = INFINITY;
-                    vmed = cv::Point2f(0, 0);
                 }
             }
             size_t nfree = sc->max_tracks - pts.size();
@@ -1000,8 +1004,10 @@ mmm_status_t mmm_cv_klt_bench_bare(const mmm_img_u8_t *frames, uint32_t n,
                                         (double)p->min_distance_px, mask, (int)p->block_px,
                                         false, 0.04);
                 pts.insert(pts.end(), corners.begin(), corners.end());
-                vel.resize(pts.size(), cv::Point2f(0, 0));
-                hasv.resize(pts.size(), 0);
+                if (sc->predict) {
+                    vel.resize(pts.size(), cv::Point2f(0, 0));
+                    hasv.resize(pts.size(), 0);
+                }
             }
             live_sum += (double)pts.size();
             std::swap(prev, next);
@@ -1636,13 +1642,15 @@ mmm_cv_orbpre_params_t mmm_cv_orbpre_params_make(uint32_t max_features, int fast
     return p;
 }
 
+static const char *const orbpre_mode_names[] = {"none", "equalize", "clahe", "patchnorm"};
+static const int orbpre_nmodes = MMM_CV_ORBPRE_PATCHNORM + 1;
+
 int mmm_cv_orbpre_mode_parse(const char *name, int *mode)
 {
     if (!name || !mode)
         return 0;
-    static const char *names[] = {"none", "equalize", "clahe", "patchnorm"};
-    for (int i = 0; i < 4; i++)
-        if (!std::strcmp(name, names[i])) {
+    for (int i = 0; i < orbpre_nmodes; i++)
+        if (!std::strcmp(name, orbpre_mode_names[i])) {
             *mode = i;
             return 1;
         }
@@ -1651,11 +1659,14 @@ int mmm_cv_orbpre_mode_parse(const char *name, int *mode)
 
 const char *mmm_cv_orbpre_mode_name(int mode)
 {
-    return mode == MMM_CV_ORBPRE_NONE       ? "none"
-           : mode == MMM_CV_ORBPRE_EQUALIZE ? "equalize"
-           : mode == MMM_CV_ORBPRE_CLAHE     ? "clahe"
-           : mode == MMM_CV_ORBPRE_PATCHNORM ? "patchnorm"
-                                             : "?";
+    return mode >= 0 && mode < orbpre_nmodes ? orbpre_mode_names[mode] : "?";
+}
+
+int mmm_cv_orbpre_grid_ok(uint32_t grid_width, uint32_t grid_step)
+{
+    return (grid_width == 0 ||
+            (grid_width >= MMM_CV_ORBPRE_GRID_MIN_PX && grid_width <= MMM_CV_ORBPRE_GRID_MAX_PX)) &&
+           grid_step >= 1 && grid_step <= MMM_CV_ORBPRE_STEP_MAX_PX;
 }
 
 void mmm_cv_orbpre_destroy(mmm_cv_orbpre_t *o)
@@ -1677,23 +1688,24 @@ mmm_status_t mmm_cv_orbpre_create(const mmm_cv_orbpre_params_t *p, mmm_cv_orbpre
             p->mode > MMM_CV_ORBPRE_PATCHNORM ||
             !(p->clahe_clip >= 0 && p->clahe_clip <= 1000) || p->clahe_tiles < 1 ||
             p->clahe_tiles > 64 || !(p->gamma >= 0.05 && p->gamma <= 20) ||
-            (p->grid_width != 0 && (p->grid_width < 48 || p->grid_width > 4096)) ||
-            p->grid_step < 1 || p->grid_step > 64)
+            !mmm_cv_orbpre_grid_ok(p->grid_width, p->grid_step))
             return MMM_E_INVAL;
         *out = nullptr;
         o = new mmm_cv_orbpre_t();
         o->p = *p;
-        mmm_status_t st = mmm_cv_orb_create(p->max_features, p->fast_threshold, &o->orb);
-        if (st != MMM_OK) {
-            delete o;
-            return st;
+        if (p->grid_width) { // one level, patch 31, no detection: descriptors at our keypoints
+            o->dense = cv::ORB::create((int)p->max_features, 1.2f, 1, ORBPRE_DENSE_EDGE, 0, 2,
+                                       cv::ORB::HARRIS_SCORE, 31, p->fast_threshold);
+        } else { // FAST corners: the plain extractor
+            mmm_status_t st = mmm_cv_orb_create(p->max_features, p->fast_threshold, &o->orb);
+            if (st != MMM_OK) {
+                delete o;
+                return st;
+            }
         }
         if (p->mode == MMM_CV_ORBPRE_CLAHE)
             o->clahe = cv::createCLAHE(p->clahe_clip,
                                        cv::Size((int)p->clahe_tiles, (int)p->clahe_tiles));
-        if (p->grid_width) // one level, patch 31, no detection: descriptors at our keypoints
-            o->dense = cv::ORB::create((int)p->max_features, 1.2f, 1, ORBPRE_DENSE_EDGE, 0, 2,
-                                       cv::ORB::HARRIS_SCORE, 31, p->fast_threshold);
         if (p->gamma != 1.0) {
             o->lut.create(1, 256, CV_8U);
             for (int v = 0; v < 256; v++)

@@ -526,6 +526,16 @@ typedef struct mmm_cv_orbpre_params {
     uint32_t grid_step;    /**< dense grid spacing in px of the resized image (1..64; default 4) */
 } mmm_cv_orbpre_params_t;
 
+/** Dense grid limits (mmm_cv_orbpre_params_t.grid_width / grid_step; the map file checks the
+ *  same). */
+#define MMM_CV_ORBPRE_GRID_MIN_PX 48u
+#define MMM_CV_ORBPRE_GRID_MAX_PX 4096u
+#define MMM_CV_ORBPRE_STEP_MAX_PX 64u
+
+/** 1 when grid_width is 0 (FAST) or MMM_CV_ORBPRE_GRID_MIN_PX..MAX_PX and grid_step is
+ *  1..MMM_CV_ORBPRE_STEP_MAX_PX. Allocates: never. */
+int mmm_cv_orbpre_grid_ok(uint32_t grid_width, uint32_t grid_step);
+
 /** Defaults: 1000 features, FAST 20, mode NONE, clip 2, 8 tiles, gamma 1, FAST keypoints
  *  (grid_width 0, grid_step 4). */
 mmm_cv_orbpre_params_t mmm_cv_orbpre_params_default(void);
