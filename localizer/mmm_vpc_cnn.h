@@ -22,7 +22,7 @@
  *              class's total over its images stays weight * class_nimages (as mmm-bow).
  *
  * Both read their data from mmm_vpc_config_t.extra, which must point to an
- * mmm_vpc_cnn_extra_t (the tools fill it: tools/mmm_cnntool.h). The descriptor network is a
+ * mmm_vpc_cnn_extra_t (the tools fill it: localizer/mmm_cnntool.h). The descriptor network is a
  * shim object owned by the caller; these classifiers keep a pointer to it and run it from
  * score() (one object per classifier instance; not shared between threads).
  *

@@ -1,4 +1,4 @@
-/* test_eval: the evaluation protocol (tools/mmm_eval.h) on fabricated score tables with
+/* test_eval: the evaluation protocol (eval/mmm_eval.h) on fabricated score tables with
  * known Top-X. */
 #include "mmm_test.h"
 

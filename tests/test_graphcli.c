@@ -3,7 +3,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "mmm_graphcli.h"
+#include "mmm-segment.h"
 #include "mmm_test.h"
 
 static char g_out[1024], g_graph[1024], g_labels[1024];

@@ -416,7 +416,7 @@ static void test_hostile_mapper_survives_counts_and_keeps_memory(void **state)
     h_battery(k_cases, H_NCASES, "mapper", NULL);
 }
 
-/* The localizer's counters (tools/mmm-localize.c): bad_messages (does not decode),
+/* The localizer's counters (localizer/mmm-localize.c): bad_messages (does not decode),
  * poses_bad (NaN/inf pose). */
 static const h_case_t k_loc_cases[] = {
     {"clean", inj_none, "bad_messages", 0, -1},

@@ -1,4 +1,4 @@
-/* test_synth: the synthetic route world (tools/mmm_synth) and the mmm-synth program. */
+/* test_synth: the synthetic route world (synth/mmm_synth) and the mmm-synth program. */
 #include "mmm_test.h"
 
 #include <lcm/eventlog.h>

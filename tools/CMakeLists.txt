@@ -1,5 +1,17 @@
-# Each part of this folder keeps its targets in <part>.cmake, included here.
-file(GLOB MMM_PARTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
-foreach(part ${MMM_PARTS})
-  include(${part})
-endforeach()
+# tools/: scripts, plus the benchmark programs they drive (they print figures only).
+
+# tools/bench_mapper.sh: tracker against a bare KLT reference, alternating.
+add_executable(mmm-bench-mapper mmm-bench-mapper.c)
+target_link_libraries(mmm-bench-mapper PRIVATE mmm_mapper mmm::lcm)
+mmm_warnings(mmm-bench-mapper)
+
+# tools/bench_multicut.sh: a labelling scored against the instance's .vtx ground truth.
+add_executable(mmm-mcscore mmm-mcscore.c)
+target_link_libraries(mmm-mcscore PRIVATE m)
+mmm_warnings(mmm-mcscore)
+
+# CNN classifiers' per-query cost.
+add_executable(mmm-cnnbench mmm-cnnbench.c)
+target_link_libraries(mmm-cnnbench PRIVATE mmm_loctool mmm_localizer mmm_mapfile mmm_shim_cv
+                      mmm_core mmm_msg mmm::lcm m)
+mmm_warnings(mmm-cnnbench)

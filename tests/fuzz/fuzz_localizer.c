@@ -1,5 +1,5 @@
 /* fuzz_localizer: arbitrary bytes fed to the localizer exactly as mmm-localize's LCM handlers
- * pass them (tools/mmm-localize.c): a CAMERA message goes through mmm_camview_parse, then
+ * pass them (localizer/mmm-localize.c): a CAMERA message goes through mmm_camview_parse, then
  * mmm_localizer_step, then (on success) mmm_localizer_ranked and the MMM_LOC encode into a
  * buffer sized at start for the worst case; a POSE message through mmm_msg_pose_t_decode, then
  * mmm_localizer_pose. Must never crash, read outside a message, or lose count: every parsed

@@ -1,6 +1,6 @@
-/* mmm_graphcli.c - `mmm-segment --graph FILE`: solve a plain multicut instance. See
- * mmm_graphcli.h. */
-#include "mmm_graphcli.h"
+/* mmm-segment-graph.c - `mmm-segment --graph FILE`: solve a plain multicut instance. See
+ * mmm-segment.h. */
+#include "mmm-segment.h"
 
 #include <errno.h>
 #include <getopt.h>

@@ -1,5 +1,5 @@
-/* mmm_segment_cli.c - the --edges (and --compare) path of mmm-segment. */
-#include "mmm_segment_cli.h"
+/* mmm-segment-edges.c - the --edges (and --compare) path of mmm-segment. See mmm-segment.h. */
+#include "mmm-segment.h"
 
 #include <errno.h>
 #include <getopt.h>

@@ -1,10 +1,10 @@
-# Importers: image folder / NCLT session -> LCM log (DESIGN §7). Library + thin main.
-add_library(mmm_import STATIC ${CMAKE_CURRENT_LIST_DIR}/mmm_import.c)
-target_include_directories(mmm_import PUBLIC ${CMAKE_CURRENT_LIST_DIR})
+# import/: image folder / NCLT session -> LCM log (DESIGN §7), and the program mmm-import.
+add_library(mmm_import STATIC mmm_import.c)
+target_include_directories(mmm_import PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmm_import PUBLIC mmm_core mmm_msg mmm::lcm PRIVATE mmm_shim_cv m)
 mmm_warnings(mmm_import)
 
-add_executable(mmm-import ${CMAKE_CURRENT_LIST_DIR}/mmm-import.c)
+add_executable(mmm-import mmm-import.c)
 target_link_libraries(mmm-import PRIVATE mmm_import)
 target_compile_definitions(mmm-import PRIVATE MMM_VERSION="${PROJECT_VERSION}")
 mmm_warnings(mmm-import)

@@ -1,4 +1,4 @@
-/* mmm_loctool.h - helpers shared by mmm-localize, mmm-eval and mmm-vocab (tools only):
+/* mmm_loctool.h - helpers shared by mmm-localize, mmm-eval and mmm-vocab (workstation side, not on the robot):
  * a key = value config file for the localizer, LCM log scanning, frame decoding for the
  * offline tools, and the map-maintenance figures R_i / R_p.
  * Allocates: yes (tools). Thread-safety: reentrant. */
