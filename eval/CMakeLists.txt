@@ -6,7 +6,7 @@ target_include_directories(mmm_evallib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmm_evallib PUBLIC mmm_localizer mmm_core PRIVATE mmm_shim_cv m)
 mmm_warnings(mmm_evallib)
 
-foreach(prog mmm-eval mmm-vocab mmm-cnnproto)
+foreach(prog mmm-eval mmm-vocab mmm-cnnproto mmm-diag)
   add_executable(${prog} ${prog}.c)
   target_link_libraries(${prog} PRIVATE mmm_evallib mmm_loctool mmm_localizer mmm_vocabfile
                         mmm_mapfile mmm_shim_cv mmm_core mmm_msg mmm::lcm m)

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
 
 #define PW 720
 #define PH 480
@@ -137,6 +137,65 @@ mmm_status_t mmm_plot_topx_png(const char *path, const uint32_t *xs, uint32_t nx
         int ly = T + 10 + 30 * (int)k;
         line(img, R + 15, ly + 6, R + 45, ly + 6, s[k].bgr, 3, s[k].dashed);
         text(img, R + 52, ly, s[k].label ? s[k].label : "", black, 2);
+    }
+    mmm_img_u8_t v = {PW, PH, PW * 3, 3, img};
+    mmm_status_t st = mmm_cv_imwrite(path, &v);
+    free(img);
+    return st;
+}
+
+mmm_status_t mmm_plot_route_png(const char *path, const double *s_true_m, const double *s_said_m,
+                                const uint8_t *truth_has_class, uint32_t n, double route_m,
+                                double correct_m, const char *title)
+{
+    if (!path || !s_true_m || !s_said_m || n == 0 || !(route_m > 0) || !(correct_m >= 0))
+        return MMM_E_INVAL;
+    uint8_t *img = malloc((size_t)PW * PH * 3);
+    if (!img)
+        return MMM_E_NOMEM;
+    memset(img, 255, (size_t)PW * PH * 3);
+    const uint8_t black[3] = {0, 0, 0}, grid[3] = {215, 215, 215}, band[3] = {250, 225, 200},
+                  good[3] = {40, 160, 40}, bad[3] = {40, 40, 220}, none[3] = {150, 150, 150};
+    int L = 80, R = PW - 30, T = 50, B = PH - 60;
+    if (truth_has_class)
+        for (uint32_t i = 0; i < n; i++) {
+            if (!truth_has_class[i] || !isfinite(s_true_m[i]))
+                continue;
+            int x = L + (int)lround((R - L) * s_true_m[i] / route_m);
+            line(img, x, T, x, B, band, 1, 0);
+        }
+    for (int k = 0; k <= 4; k++) { /* grid at quarters of the route */
+        int y = B - (B - T) * k / 4, x = L + (R - L) * k / 4;
+        line(img, L, y, R, y, grid, 1, 0);
+        line(img, x, T, x, B, grid, 1, 0);
+        char lab[16];
+        snprintf(lab, sizeof lab, "%.0f", route_m * k / 4);
+        text(img, L - 8 - 6 * 2 * (int)strlen(lab), y - 7, lab, black, 2);
+        text(img, x - 6 * (int)strlen(lab), B + 10, lab, black, 2);
+    }
+    line(img, L, B, R, T, black, 1, 0);
+    line(img, L, B, R, B, black, 2, 0);
+    line(img, L, T, L, B, black, 2, 0);
+    text(img, (L + R) / 2 - 150, PH - 25, "TRUE ROUTE POSITION M", black, 2);
+    if (title)
+        text(img, L, 15, title, black, 2);
+    for (uint32_t i = 0; i < n; i++) {
+        if (!isfinite(s_true_m[i]))
+            continue;
+        int x = L + (int)lround((R - L) * s_true_m[i] / route_m);
+        int y;
+        const uint8_t *c;
+        if (!isfinite(s_said_m[i])) {
+            y = B - 3;
+            c = none;
+        } else {
+            double v = s_said_m[i] < 0 ? 0 : s_said_m[i] > route_m ? route_m : s_said_m[i];
+            y = B - (int)lround((B - T) * v / route_m);
+            c = fabs(s_said_m[i] - s_true_m[i]) <= correct_m ? good : bad;
+        }
+        for (int a = -2; a <= 2; a++)
+            for (int b = -2; b <= 2; b++)
+                put(img, x + a, y + b, c);
     }
     mmm_img_u8_t v = {PW, PH, PW * 3, 3, img};
     mmm_status_t st = mmm_cv_imwrite(path, &v);

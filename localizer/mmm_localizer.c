@@ -7,7 +7,8 @@
 #include <string.h>
 #include <time.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_orb.h"
 
 mmm_localizer_config_t mmm_localizer_config_default(void)
 {
@@ -388,5 +389,10 @@ void mmm_localizer_equalize(const mmm_img_u8_t *src, uint8_t *dst, uint32_t dst_
 const mmm_localizer_stats_t *mmm_localizer_stats(const mmm_localizer_t *loc) { return &loc->stats; }
 
 const mmm_mcl_t *mmm_localizer_mcl(const mmm_localizer_t *loc) { return &loc->mcl; }
+
+const float *mmm_localizer_image_scores(const mmm_localizer_t *loc)
+{
+    return loc->image_scores;
+}
 
 const mmm_vpc_t *mmm_localizer_vpc(const mmm_localizer_t *loc) { return &loc->vpc; }

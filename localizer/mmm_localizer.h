@@ -13,7 +13,7 @@
  *                -> mmm_localizer_reset ... -> mmm_localizer_fini.
  * Memory: every buffer comes from the caller's block at init (sized from the config and the
  * map); no heap allocation per frame in this library. The ORB extractor is a shim object
- * created at init (OpenCV allocates inside the shim: the documented exception, mmm_cv.h).
+ * created at init (OpenCV allocates inside the shim: the documented exception, mmm_cv_orb.h).
  * Full-buffer policy: a frame larger than max_width_px x max_height_px is REJECTED
  * (stats.frames_oversize++); a frame that fails to decode is rejected (stats.frames_bad++);
  * ORB keypoints beyond orb_max_features are dropped by the extractor (weakest first).
@@ -26,7 +26,7 @@
 #include <stdint.h>
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_orb.h"
 #include "mmm_log.h"
 #include "mmm_map.h"
 #include "mmm_mcl.h"
@@ -163,6 +163,11 @@ const mmm_localizer_stats_t *mmm_localizer_stats(const mmm_localizer_t *loc);
 
 /** The MCL state (read-only view). */
 const mmm_mcl_t *mmm_localizer_mcl(const mmm_localizer_t *loc);
+
+/** The per-map-image scores of the last successful mmm_localizer_score / _step (nimages
+ *  values >= 0, the classifier's output before the per-hypothesis maximum); view valid until
+ *  the next _score / _step. Allocates: never. */
+const float *mmm_localizer_image_scores(const mmm_localizer_t *loc);
 
 /** The classifier (read-only view). */
 const mmm_vpc_t *mmm_localizer_vpc(const mmm_localizer_t *loc);
