@@ -11,12 +11,22 @@ target_include_directories(mmm_mapfile PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmm_mapfile PUBLIC mmm_core mmm_msg)
 mmm_warnings(mmm_mapfile)
 
-# The two C++ shims: plain C headers, backend linked PRIVATE.
-add_library(mmm_shim_cv STATIC shim/mmm_cv.cpp)
+# The C++ shims: plain C headers, backend linked PRIVATE. mmm_shim_cv holds one
+# mmm_cv_<concern>.{h,cpp} pair per OpenCV concern (mmm_cv_internal.hpp is private).
+add_library(mmm_shim_cv STATIC
+  shim/mmm_cv_img.cpp shim/mmm_cv_orb.cpp shim/mmm_cv_klt.cpp shim/mmm_cv_dnn.cpp
+  shim/mmm_cv_draw.cpp)
 target_include_directories(mmm_shim_cv PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
 target_link_libraries(mmm_shim_cv PUBLIC mmm_core PRIVATE ${OpenCV_LIBS})
 target_include_directories(mmm_shim_cv PRIVATE ${OpenCV_INCLUDE_DIRS})
 mmm_warnings(mmm_shim_cv)
+
+# mmm_shim_render: OpenCV rendering for the synthetic world (synth/ and its tests only).
+add_library(mmm_shim_render STATIC shim/mmm_cv_render.cpp)
+target_include_directories(mmm_shim_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
+target_link_libraries(mmm_shim_render PUBLIC mmm_core PRIVATE ${OpenCV_LIBS})
+target_include_directories(mmm_shim_render PRIVATE ${OpenCV_INCLUDE_DIRS})
+mmm_warnings(mmm_shim_render)
 
 add_library(mmm_shim_eig STATIC shim/mmm_eig.cpp)
 target_include_directories(mmm_shim_eig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
@@ -24,6 +34,7 @@ target_link_libraries(mmm_shim_eig PUBLIC mmm_core PRIVATE Eigen3::Eigen)
 mmm_warnings(mmm_shim_eig)
 
 install(FILES mmm_status.h mmm_arena.h mmm_log.h mmm_img.h mmm_rng.h mmm_camview.h mmm_crc32.h mmm_map.h
-              shim/mmm_cv.h shim/mmm_eig.h
+              shim/mmm_cv_img.h shim/mmm_cv_orb.h shim/mmm_cv_klt.h shim/mmm_cv_dnn.h
+              shim/mmm_cv_draw.h shim/mmm_cv_render.h shim/mmm_eig.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)
 install(TARGETS mmm_core ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

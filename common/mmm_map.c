@@ -8,7 +8,8 @@
 #include <unistd.h>
 
 #include "mmm_crc32.h"
-#include "shim/mmm_cv.h" /* the ORB front end's and CNN descriptor's limits (macros only) */
+#include "shim/mmm_cv_dnn.h" /* the CNN descriptor's limits (macros only) */
+#include "shim/mmm_cv_orb.h" /* the ORB front end's limits (macros only) */
 
 _Static_assert(MMM_MAP_CNN_LAYER_CHARS == MMM_CV_CNN_LAYER_CHARS,
                "the map's CNN layer name limit is the shim's");

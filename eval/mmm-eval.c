@@ -13,7 +13,6 @@
 #include <lcm/eventlog.h>
 
 #include "mmm_eval.h"
-#include "mmm_cv.h"
 #include "mmm_localizer.h"
 #include "mmm_loctool.h"
 #include "mmm_map.h"

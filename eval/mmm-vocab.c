@@ -5,7 +5,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "mmm_cv.h"
 #include "mmm_loctool.h"
 #include "mmm_map.h"
 #include "mmm_vocab.h"

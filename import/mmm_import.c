@@ -14,7 +14,7 @@
 
 #include <lcm/eventlog.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
 #include "mmm_img.h"
 #include "mmm_msg_image_t.h"
 #include "mmm_msg_pose_t.h"

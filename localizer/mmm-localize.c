@@ -13,7 +13,6 @@
 #include <lcm/lcm.h>
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
 #include "mmm_fileurl.h"
 #include "mmm_localizer.h"
 #include "mmm_loctool.h"

@@ -19,7 +19,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_dnn.h"
 #include "mmm_log.h"
 #include "mmm_map.h"
 #include "mmm_status.h"

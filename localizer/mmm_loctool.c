@@ -12,7 +12,8 @@
 
 #include <lcm/eventlog.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_orb.h"
 #include "mmm_msg_pose_t.h"
 
 static void lt_err(char *err, size_t errlen, const char *fmt, ...)

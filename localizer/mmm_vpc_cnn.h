@@ -27,13 +27,13 @@
  * score() (one object per classifier instance; not shared between threads).
  *
  * Allocates: never (state and every scratch buffer from the classifier block; OpenCV
- * allocates inside the shim, the documented exception of mmm_cv.h). */
+ * allocates inside the shim, the documented exception of mmm_cv_dnn.h). */
 #ifndef MMM_VPC_CNN_H
 #define MMM_VPC_CNN_H
 
 #include <stdint.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_dnn.h"
 #include "mmm_vpc.h"
 
 #ifdef __cplusplus

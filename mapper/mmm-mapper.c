@@ -18,7 +18,7 @@
 
 #include <lcm/lcm.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_klt.h"
 #include "mmm_fileurl.h"
 #include "mmm_log.h"
 #include "mmm_mapper.h"

@@ -1,5 +1,5 @@
 /* mmm_box.h - the box source of the mapper (DESIGN 4.2): class-agnostic object boxes per
- * frame, from the built-in tiny YOLOv3 (OpenCV DNN through the mmm_cv dnn shim), from an
+ * frame, from the built-in tiny YOLOv3 (OpenCV DNN through the mmm_cv_dnn shim), from an
  * external detector on the BOXES channel matched to frames by utime, or none.
  *
  * YOLO: score = objectness alone, kept at >= obj_thresh, then NMS at nms_iou, strongest
@@ -21,7 +21,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_dnn.h"
 #include "mmm_img.h"
 #include "mmm_msg_boxes_t.h"
 #include "mmm_status.h"

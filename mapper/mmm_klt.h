@@ -1,7 +1,7 @@
 /* mmm_klt.h - KLT point trajectories in fixed memory (DESIGN 4.1).
  *
  * Shi-Tomasi corners are tracked frame to frame by pyramidal Lucas-Kanade (OpenCV, through
- * the mmm_cv klt shim) with a forward-backward check. Tracks live in a slot array of
+ * the mmm_cv_klt shim) with a forward-backward check. Tracks live in a slot array of
  * max_tracks entries with an index free list; a lost track frees its slot, and when at least
  * refill_min_free slots are free, up to max_corners new corners, detected away from the live
  * points (mask), take free slots. Every new track gets a fresh 64-bit id; ids never repeat
@@ -28,7 +28,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_klt.h"
 #include "mmm_img.h"
 #include "mmm_status.h"
 

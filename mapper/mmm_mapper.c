@@ -11,7 +11,7 @@
 
 #include "mmm_arena.h"
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
 #include "mmm_img.h"
 #include "mmm_intake.h"
 #include "mmm_msg_boxes_t.h"

@@ -31,7 +31,7 @@
  * Thread-safety: one object per thread; calls must not overlap.
  * Allocates: never in this library (one caller block, divided by an arena at init). The
  * shims allocate inside OpenCV: the KLT pyramids and the network once at init, and OpenCV's
- * own per-call scratch (documented in mmm_cv.h). */
+ * own per-call scratch (documented in mmm_cv_klt.h, mmm_cv_dnn.h). */
 #ifndef MMM_MAPPER_H
 #define MMM_MAPPER_H
 

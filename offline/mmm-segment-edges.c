@@ -13,7 +13,7 @@
 
 #include "mmm_baselines.h"
 #include "mmm_bgraph.h"
-#include "mmm_cv.h"
+#include "mmm_cv_orb.h"
 #include "mmm_edgelog.h"
 #include "mmm_invariance.h"
 #include "mmm_map.h"

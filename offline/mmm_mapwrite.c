@@ -8,7 +8,8 @@
 #include <lcm/eventlog.h>
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_orb.h"
 #include "mmm_map.h"
 
 #define MW_CAMERA_CHANNEL_DEFAULT "CAMERA"

@@ -45,7 +45,7 @@ typedef struct mmm_mapwrite_config {
     uint32_t orb_features;    /**< ORB keypoints per box detection (cv::ORB nfeatures) */
     int orb_fast_threshold;   /**< FAST threshold */
     int orb_pre;              /**< photometric normalisation of the map image before ORB
-                                   (mmm_cv.h orbpre: 0 none, 1 equalize, 2 clahe,
+                                   (mmm_cv_orb.h orbpre: 0 none, 1 equalize, 2 clahe,
                                    3 patchnorm); the map records it (format 4): the
                                    localizer, mmm-vocab and
                                    mmm-eval take it from there */
@@ -53,7 +53,7 @@ typedef struct mmm_mapwrite_config {
     uint32_t orb_clahe_tiles; /**< CLAHE tiles per side (0 = 8) */
     double orb_gamma;         /**< gamma before ORB (0 or 1 = none) */
     uint32_t orb_grid_width;  /**< 0 = FAST keypoints; else dense ORB on a grid of the image
-                                   resized to this width (mmm_cv.h orbpre) */
+                                   resized to this width (mmm_cv_orb.h orbpre) */
     uint32_t orb_grid_step;   /**< dense grid spacing, px of the resized image (0 = 4) */
     int64_t camera_tol_us;    /**< camera frame matches a map image within this, us */
     double spacing_m;         /**< route spacing of images without a valid pose, m (> 0) */
@@ -73,7 +73,7 @@ typedef struct mmm_mapwrite_stats {
     double bytes_per_image;   /**< per-image part of the payload / images */
     double bytes_per_class;   /**< per-class part (counts, inverted file, descriptors) / C */
     double index_bits_per_entry; /**< class code bits */
-    int orb_pre;              /**< the ORB front end recorded in the map: mode (mmm_cv.h) */
+    int orb_pre;              /**< the ORB front end recorded in the map: mode (mmm_cv_orb.h) */
     uint32_t orb_grid_width;  /**< 0 = FAST keypoints, else the dense grid's image width */
     uint32_t orb_grid_step;   /**< dense grid spacing */
 } mmm_mapwrite_stats_t;

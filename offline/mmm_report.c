@@ -8,7 +8,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_draw.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_orb.h"
 
 #define RP_PATH_MAX 4096
 #define RP_HIST_BINS 24

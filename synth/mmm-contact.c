@@ -11,7 +11,8 @@
 #include <lcm/eventlog.h>
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_render.h"
 #include "mmm_msg_pose_t.h"
 
 #define PROG "mmm-contact"

@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "mmm_arena.h"
-#include "mmm_cv.h"
+#include "mmm_cv_render.h"
 #include "mmm_msg_boxes_t.h"
 #include "mmm_msg_image_t.h"
 #include "mmm_msg_pose_t.h"

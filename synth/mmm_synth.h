@@ -6,7 +6,7 @@
  * ground and a sky. The world is generated lazily in 20 m segments along the route, each one
  * deterministic from (seed, segment index); segments behind the camera are recycled, so
  * memory does not depend on the number of frames. Each frame is rendered with a pinhole
- * camera by planar homographies (through the mmm_cv shim), painter's order far to near.
+ * camera by planar homographies (through the mmm_cv_render shim), painter's order far to near.
  *
  * Seasons change appearance, never the places: 0 reference (sunny), 1 overcast (flat sky,
  * low contrast, blue shift, sensor noise, denser foliage), 2 autumn (orange sparse foliage,

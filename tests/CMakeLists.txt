@@ -165,7 +165,7 @@ target_link_libraries(test_replay PRIVATE mmm::lcm)
 
 # ---- synth -------------------------------------------------------------------
 # Tests of the synthetic route world (synth/).
-mmm_add_test(test_synth SOURCES test_synth.c LIBS mmm_synth mmm_shim_cv LABELS unit TIMEOUT 900)
+mmm_add_test(test_synth SOURCES test_synth.c LIBS mmm_synth mmm_shim_cv mmm_shim_render LABELS unit TIMEOUT 900)
 add_dependencies(test_synth mmm-synth mmm-contact)
 
 # ---- fuzz --------------------------------------------------------------------

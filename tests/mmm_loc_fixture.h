@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_orb.h"
 #include "mmm_map.h"
 #include "mmm_rng.h"
 

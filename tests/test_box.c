@@ -7,7 +7,8 @@
 #include <string.h>
 
 #include "mmm_box.h"
-#include "mmm_cv.h"
+#include "mmm_cv_dnn.h"
+#include "mmm_cv_img.h"
 
 static char g_cfg[1024], g_weights[1024];
 

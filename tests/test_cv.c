@@ -3,7 +3,8 @@
 
 #include <string.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_orb.h"
 #include "mmm_eig.h"
 
 static void fill_pattern(uint8_t *px, uint32_t w, uint32_t h)

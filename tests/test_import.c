@@ -13,7 +13,7 @@
 #include <lcm/eventlog.h>
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
 #include "mmm_img.h"
 #include "mmm_import_internal.h"
 #include "mmm_msg_pose_t.h"

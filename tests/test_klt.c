@@ -5,7 +5,8 @@
 #include <dirent.h>
 #include <string.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_klt.h"
 #include "mmm_klt.h"
 #include "mmm_mapper_fixture.h"
 

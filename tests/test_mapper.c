@@ -17,7 +17,9 @@
 
 #include <lcm/eventlog.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_dnn.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_klt.h"
 #include "mmm_mapper.h"
 #include "mmm_mapper_fixture.h"
 #include "mmm_msg_edges_t.h"

@@ -16,7 +16,7 @@
 
 #include <lcm/eventlog.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
 #include "mmm_mapper_fixture.h"
 #include "mmm_msg_edges_t.h"
 #include "mmm_msg_status_t.h"

@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
 #include "mmm_map.h"
 #include "mmm_mapwrite.h"
 #include "mmm_msg_image_t.h"

@@ -1,5 +1,5 @@
 /* test_orbpre: the ORB extractor with photometric preprocessing and dense keypoints
- * (mmm_cv.h orbpre block), the map's record of it (map format 4) and its config plumbing
+ * (mmm_cv_orb.h orbpre block), the map's record of it (map format 4) and its config plumbing
  * (mmm_loctool.h, mmm-segment). */
 #include "mmm_test.h"
 
@@ -8,7 +8,8 @@
 #include <string.h>
 #include <sys/stat.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_orb.h"
 #include "mmm_localizer.h"
 #include "mmm_loctool.h"
 

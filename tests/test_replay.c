@@ -10,7 +10,7 @@
 
 #include <lcm/eventlog.h>
 
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
 #include "mmm_img.h"
 
 /* Paths are built in fixed 4 kB buffers; see test_import.c. */

@@ -5,7 +5,9 @@
 #include <string.h>
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_orb.h"
+#include "mmm_cv_render.h"
 #include "mmm_msg_boxes_t.h"
 #include "mmm_msg_pose_t.h"
 #include "mmm_synth_internal.h"

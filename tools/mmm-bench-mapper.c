@@ -23,7 +23,8 @@
 enum { BENCH_MAX_REPS = 15 }; /* --reps: tracker-vs-bare pairs (default 3) */
 
 #include "mmm_camview.h"
-#include "mmm_cv.h"
+#include "mmm_cv_img.h"
+#include "mmm_cv_klt.h"
 #include "mmm_log.h"
 #include "mmm_mapper.h"
 #include "mmm_msg_image_t.h"

@@ -10,7 +10,8 @@
 #include <time.h>
 
 #include "mmm_cnntool.h"
-#include "mmm_cv.h"
+#include "mmm_cv_dnn.h"
+#include "mmm_cv_img.h"
 
 #define PROG "mmm-cnnbench"
 #define MAX_FILES 100000

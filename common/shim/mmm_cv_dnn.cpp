@@ -1,0 +1,477 @@
+// mmm_cv_dnn.cpp - tiny YOLOv3 and the CNN descriptor over OpenCV DNN (mmm_cv_dnn.h).
+// Every entry point catches everything.
+#include "mmm_cv_dnn.h"
+#include "mmm_cv_internal.hpp"
+
+#include <opencv2/core.hpp>
+#include <opencv2/dnn.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <vector>
+
+extern "C" {
+
+/* ---- dnn ----------------------------------------------------------------------------- */
+
+struct mmm_cv_dnn {
+    cv::dnn::Net net;
+    std::vector<cv::String> out_names;
+    std::vector<cv::Mat> outs;
+    cv::Mat blob;
+    int input_px;
+    int keep_aspect; // see mmm_cv_dnn_keep_aspect
+    size_t max_dets;
+    std::vector<cv::Rect2d> cand;
+    std::vector<float> cand_score;
+    std::vector<int> cand_class;
+    std::vector<int> keep;
+};
+
+// Darknet weights: int32 major, minor, revision, then "seen" (int64 from version 0.2 on,
+// else int32), then the float parameters of every convolution and batch-norm layer. A
+// truncated or foreign weights file makes OpenCV read short without an error, so the size
+// is checked against the parameters the cfg asks for.
+static bool dnn_weights_size_ok(const char *path, const cv::dnn::Net &net)
+{
+    FILE *f = std::fopen(path, "rb");
+    if (!f)
+        return false;
+    int32_t ver[3] = {0, 0, 0};
+    bool ok = std::fread(ver, sizeof ver, 1, f) == 1;
+    long size = -1;
+    if (ok && std::fseek(f, 0, SEEK_END) == 0)
+        size = std::ftell(f);
+    std::fclose(f);
+    if (!ok || size < 0)
+        return false;
+    const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
+    size_t floats = 0;
+    for (const cv::String &name : net.getLayerNames()) {
+        cv::Ptr<cv::dnn::Layer> layer = net.getLayer(net.getLayerId(name));
+        if (layer->type != "Convolution" && layer->type != "BatchNorm")
+            continue;
+        for (const cv::Mat &b : layer->blobs)
+            floats += b.total();
+    }
+    return floats > 0 && (size_t)size == header + 4 * floats;
+}
+
+static bool dnn_readable(const char *path)
+{
+    FILE *f = std::fopen(path, "rb");
+    if (!f)
+        return false;
+    int c = std::fgetc(f);
+    std::fclose(f);
+    return c != EOF;
+}
+
+mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path, uint32_t input_px,
+                               uint32_t max_dets, mmm_cv_dnn_t **out)
+{
+    mmm_cv_dnn_t *d = nullptr;
+    try {
+        if (!cfg_path || !weights_path || !out || input_px < 32 || input_px > 4096 ||
+            input_px % 32 != 0 || max_dets == 0)
+            return MMM_E_INVAL;
+        if (!dnn_readable(cfg_path) || !dnn_readable(weights_path))
+            return MMM_E_IO;
+        d = new mmm_cv_dnn_t();
+        d->input_px = (int)input_px;
+        d->max_dets = max_dets;
+        try {
+            d->net = cv::dnn::readNetFromDarknet(cfg_path, weights_path);
+        } catch (const cv::Exception &) {
+            delete d;
+            return MMM_E_DECODE;
+        }
+        if (d->net.empty() || !dnn_weights_size_ok(weights_path, d->net)) {
+            delete d;
+            return MMM_E_DECODE;
+        }
+        d->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+        d->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+        d->out_names = d->net.getUnconnectedOutLayersNames();
+        d->cand.reserve(max_dets);
+        d->cand_score.reserve(max_dets);
+        d->cand_class.reserve(max_dets);
+        d->keep.reserve(max_dets);
+        // Warm-up on a blank frame: allocates the blobs once and proves the model runs.
+        cv::Mat blank((int)input_px, (int)input_px, CV_8UC3, cv::Scalar(0, 0, 0));
+        cv::dnn::blobFromImage(blank, d->blob, 1.0 / 255.0, cv::Size(d->input_px, d->input_px),
+                               cv::Scalar(), true, false, CV_32F);
+        try {
+            d->net.setInput(d->blob);
+            d->net.forward(d->outs, d->out_names);
+        } catch (const cv::Exception &) {
+            delete d;
+            return MMM_E_DECODE;
+        }
+        for (const cv::Mat &o : d->outs)
+            if (o.dims != 2 || o.cols < 5 || o.type() != CV_32F) {
+                delete d;
+                return MMM_E_DECODE;
+            }
+        *out = d;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        delete d;
+        return MMM_E_NOMEM;
+    } catch (...) {
+        delete d;
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_dnn_keep_aspect(mmm_cv_dnn_t *d, int keep)
+{
+    if (d)
+        d->keep_aspect = keep ? 1 : 0;
+}
+
+void mmm_cv_dnn_input_size(uint32_t input_px, int keep_aspect, uint32_t w, uint32_t h,
+                           uint32_t *out_w, uint32_t *out_h)
+{
+    uint32_t a = input_px, b = input_px;
+    if (keep_aspect && w && h && w != h) {
+        const uint32_t lo = w < h ? w : h, hi = w < h ? h : w;
+        uint64_t sh = ((uint64_t)input_px * lo + hi - 1) / hi;
+        sh = (sh + 31) / 32 * 32;
+        if (sh < 32)
+            sh = 32;
+        if (sh > input_px)
+            sh = input_px;
+        if (w > h)
+            b = (uint32_t)sh;
+        else
+            a = (uint32_t)sh;
+    }
+    if (out_w)
+        *out_w = a;
+    if (out_h)
+        *out_h = b;
+}
+
+static cv::Size dnn_input_size(const mmm_cv_dnn_t *d, uint32_t w, uint32_t h)
+{
+    uint32_t a = 0, b = 0;
+    mmm_cv_dnn_input_size((uint32_t)d->input_px, d->keep_aspect, w, h, &a, &b);
+    return cv::Size((int)a, (int)b);
+}
+
+void mmm_cv_dnn_destroy(mmm_cv_dnn_t *d)
+{
+    try {
+        delete d;
+    } catch (...) {
+    }
+}
+
+mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float obj_thresh,
+                               float nms_iou, mmm_cv_det_t *out, uint32_t cap, uint32_t *out_n,
+                               uint32_t *out_over)
+{
+    try {
+        if (!d || !view_ok(bgr) || bgr->channels != 3 || !out_n || !out_over || (cap && !out) ||
+            !(obj_thresh >= 0) || !(nms_iou > 0 && nms_iou <= 1))
+            return MMM_E_INVAL;
+        *out_n = 0;
+        *out_over = 0;
+        cv::dnn::blobFromImage(wrap(bgr), d->blob, 1.0 / 255.0,
+                               dnn_input_size(d, bgr->width, bgr->height), cv::Scalar(), true,
+                               false, CV_32F);
+        d->net.setInput(d->blob);
+        d->net.forward(d->outs, d->out_names);
+        const double W = bgr->width, H = bgr->height;
+        d->cand.clear();
+        d->cand_score.clear();
+        d->cand_class.clear();
+        uint32_t over = 0;
+        for (const cv::Mat &o : d->outs) {
+            for (int r = 0; r < o.rows; r++) {
+                const float *row = o.ptr<float>(r);
+                const float obj = row[4];
+                if (!(obj >= obj_thresh))
+                    continue;
+                if (d->cand.size() >= d->max_dets) {
+                    over++;
+                    continue;
+                }
+                int best = -1;
+                float bestp = -1.0f;
+                for (int c = 5; c < o.cols; c++)
+                    if (row[c] > bestp) {
+                        bestp = row[c];
+                        best = c - 5;
+                    }
+                const double cw = row[2] * W, ch = row[3] * H;
+                d->cand.emplace_back(row[0] * W - cw / 2, row[1] * H - ch / 2, cw, ch);
+                d->cand_score.push_back(obj);
+                d->cand_class.push_back(best);
+            }
+        }
+        d->keep.clear();
+        if (!d->cand.empty())
+            cv::dnn::NMSBoxes(d->cand, d->cand_score, obj_thresh, nms_iou, d->keep);
+        uint32_t n = 0;
+        for (int idx : d->keep) {
+            if (n >= cap) {
+                over++;
+                continue;
+            }
+            const cv::Rect2d &b = d->cand[(size_t)idx];
+            out[n].x_px = (float)b.x;
+            out[n].y_px = (float)b.y;
+            out[n].w_px = (float)b.width;
+            out[n].h_px = (float)b.height;
+            out[n].score = d->cand_score[(size_t)idx];
+            out[n].class_id = d->cand_class[(size_t)idx];
+            n++;
+        }
+        *out_n = n;
+        *out_over = over;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end dnn ------------------------------------------------------------------------- */
+
+/* ---- cnn ----------------------------------------------------------------------------- */
+
+struct mmm_cv_cnn {
+    cv::dnn::Net own;          // empty when shared
+    cv::dnn::Net *net;         // &own or the detector's net
+    mmm_cv_cnn_params_t p;
+    std::vector<cv::String> layer_names;
+    int C, H, W;               // layer output shape
+    uint32_t dim;
+    cv::Mat blob, out, bgr, crop;
+};
+
+mmm_cv_cnn_params_t mmm_cv_cnn_params_default(void)
+{
+    mmm_cv_cnn_params_t p;
+    std::memset(&p, 0, sizeof p);
+    std::snprintf(p.layer, sizeof p.layer, "%s", "leaky_11");
+    p.input_px = 256;
+    p.pool = MMM_CV_CNN_POOL_MAX;
+    p.grid = 2;
+    return p;
+}
+
+static bool cnn_params_ok(const mmm_cv_cnn_params_t *p)
+{
+    return p && p->input_px >= 32 && p->input_px <= 1024 && p->input_px % 32 == 0 &&
+           (p->pool == MMM_CV_CNN_POOL_SUM || p->pool == MMM_CV_CNN_POOL_MAX) && p->grid >= 1 &&
+           p->grid <= MMM_CV_CNN_MAX_GRID && p->layer[0] != '\0' &&
+           std::memchr(p->layer, '\0', sizeof p->layer) != nullptr;
+}
+
+static bool cnn_file_readable(const char *path)
+{
+    FILE *f = std::fopen(path, "rb");
+    if (!f)
+        return false;
+    int ch = std::fgetc(f);
+    std::fclose(f);
+    return ch != EOF;
+}
+
+// A short or foreign weights file reads short silently in OpenCV: same size check as the
+// dnn block's.
+static bool cnn_weights_fit(const char *path, const cv::dnn::Net &net)
+{
+    return dnn_weights_size_ok(path, net);
+}
+
+// run the chosen layer once on a blank image and size the descriptor
+static mmm_status_t cnn_setup(mmm_cv_cnn_t *c)
+{
+    c->layer_names = c->net->getLayerNames();
+    bool found = false;
+    for (const cv::String &n : c->layer_names)
+        if (n == c->p.layer)
+            found = true;
+    if (!found)
+        return MMM_E_INVAL;
+    const int S = (int)c->p.input_px;
+    cv::Mat blank(S, S, CV_8UC3, cv::Scalar(0, 0, 0));
+    cv::dnn::blobFromImage(blank, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
+                           false, CV_32F);
+    try {
+        c->net->setInput(c->blob);
+        c->out = c->net->forward(c->p.layer);
+    } catch (const cv::Exception &) {
+        return MMM_E_DECODE;
+    }
+    if (c->out.dims != 4 || c->out.size[0] != 1 || c->out.type() != CV_32F)
+        return MMM_E_INVAL; // not a feature map (e.g. a YOLO region output)
+    c->C = c->out.size[1];
+    c->H = c->out.size[2];
+    c->W = c->out.size[3];
+    if (c->C <= 0 || c->H < (int)c->p.grid || c->W < (int)c->p.grid)
+        return MMM_E_INVAL;
+    c->dim = (uint32_t)c->C * c->p.grid * c->p.grid;
+    return MMM_OK;
+}
+
+mmm_status_t mmm_cv_cnn_create(const char *cfg_path, const char *weights_path,
+                               const mmm_cv_cnn_params_t *p, mmm_cv_cnn_t **out)
+{
+    mmm_cv_cnn_t *c = nullptr;
+    try {
+        if (!cfg_path || !weights_path || !out || !cnn_params_ok(p))
+            return MMM_E_INVAL;
+        *out = nullptr;
+        if (!cnn_file_readable(cfg_path) || !cnn_file_readable(weights_path))
+            return MMM_E_IO;
+        c = new mmm_cv_cnn_t();
+        c->p = *p;
+        try {
+            c->own = cv::dnn::readNetFromDarknet(cfg_path, weights_path);
+        } catch (const cv::Exception &) {
+            delete c;
+            return MMM_E_DECODE;
+        }
+        if (c->own.empty() || !cnn_weights_fit(weights_path, c->own)) {
+            delete c;
+            return MMM_E_DECODE;
+        }
+        c->own.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+        c->own.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+        c->net = &c->own;
+        mmm_status_t st = cnn_setup(c);
+        if (st != MMM_OK) {
+            delete c;
+            return st;
+        }
+        *out = c;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        delete c;
+        return MMM_E_NOMEM;
+    } catch (...) {
+        delete c;
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_cnn_create_shared(mmm_cv_dnn_t *dnn, const mmm_cv_cnn_params_t *p,
+                                      mmm_cv_cnn_t **out)
+{
+    mmm_cv_cnn_t *c = nullptr;
+    try {
+        if (!dnn || !out || !cnn_params_ok(p) || dnn->net.empty())
+            return MMM_E_INVAL;
+        *out = nullptr;
+        c = new mmm_cv_cnn_t();
+        c->p = *p;
+        c->net = &dnn->net;
+        mmm_status_t st = cnn_setup(c);
+        if (st != MMM_OK) {
+            delete c;
+            return st;
+        }
+        *out = c;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        delete c;
+        return MMM_E_NOMEM;
+    } catch (...) {
+        delete c;
+        return MMM_E_BACKEND;
+    }
+}
+
+void mmm_cv_cnn_destroy(mmm_cv_cnn_t *c)
+{
+    try {
+        delete c;
+    } catch (...) {
+    }
+}
+
+uint32_t mmm_cv_cnn_dim(const mmm_cv_cnn_t *c) { return c ? c->dim : 0; }
+
+const mmm_cv_cnn_params_t *mmm_cv_cnn_get_params(const mmm_cv_cnn_t *c) { return c ? &c->p : nullptr; }
+
+uint32_t mmm_cv_cnn_layer_name(const mmm_cv_cnn_t *c, uint32_t k, char *buf, size_t n)
+{
+    try {
+        if (!c)
+            return 0;
+        if (buf && n > 0 && k < c->layer_names.size())
+            std::snprintf(buf, n, "%s", c->layer_names[k].c_str());
+        return (uint32_t)c->layer_names.size();
+    } catch (...) {
+        return 0;
+    }
+}
+
+mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
+                                 const int32_t *roi_xywh, float *out, uint32_t cap)
+{
+    try {
+        if (!c || !view_ok(img) || (img->channels != 1 && img->channels != 3) || !out ||
+            cap < c->dim)
+            return MMM_E_INVAL;
+        cv::Mat src = wrap(img);
+        if (roi_xywh) {
+            const int64_t W = img->width, H = img->height;
+            int64_t x0 = std::max<int64_t>(0, roi_xywh[0]), y0 = std::max<int64_t>(0, roi_xywh[1]);
+            int64_t x1 = std::min<int64_t>(W, (int64_t)roi_xywh[0] + roi_xywh[2]);
+            int64_t y1 = std::min<int64_t>(H, (int64_t)roi_xywh[1] + roi_xywh[3]);
+            if (roi_xywh[2] <= 0 || roi_xywh[3] <= 0 || x1 <= x0 || y1 <= y0)
+                return MMM_E_INVAL;
+            src = src(cv::Rect((int)x0, (int)y0, (int)(x1 - x0), (int)(y1 - y0)));
+        }
+        const int S = (int)c->p.input_px;
+        cv::resize(src, c->crop, cv::Size(S, S), 0, 0, cv::INTER_AREA);
+        if (c->crop.channels() == 1)
+            cv::cvtColor(c->crop, c->bgr, cv::COLOR_GRAY2BGR);
+        else
+            c->crop.copyTo(c->bgr);
+        cv::dnn::blobFromImage(c->bgr, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
+                               false, CV_32F);
+        c->net->setInput(c->blob);
+        c->out = c->net->forward(c->p.layer);
+        if (c->out.dims != 4 || c->out.size[1] != c->C || c->out.size[2] != c->H ||
+            c->out.size[3] != c->W || c->out.type() != CV_32F)
+            return MMM_E_BACKEND;
+        const int g = (int)c->p.grid;
+        const bool use_max = c->p.pool == MMM_CV_CNN_POOL_MAX;
+        double norm2 = 0;
+        for (int ch = 0; ch < c->C; ch++) {
+            const float *plane = c->out.ptr<float>(0, ch);
+            for (int gy = 0; gy < g; gy++)
+                for (int gx = 0; gx < g; gx++) {
+                    const int ya = gy * c->H / g, yb = (gy + 1) * c->H / g;
+                    const int xa = gx * c->W / g, xb = (gx + 1) * c->W / g;
+                    double acc = use_max ? -HUGE_VAL : 0.0;
+                    for (int y = ya; y < yb; y++)
+                        for (int x = xa; x < xb; x++) {
+                            const double v = plane[y * c->W + x];
+                            acc = use_max ? std::max(acc, v) : acc + v;
+                        }
+                    out[((size_t)(gy * g + gx)) * (size_t)c->C + (size_t)ch] = (float)acc;
+                    norm2 += acc * acc;
+                }
+        }
+        const double inv = norm2 > 0 ? 1.0 / std::sqrt(norm2) : 0.0;
+        for (uint32_t k = 0; k < c->dim; k++)
+            out[k] = (float)(out[k] * inv);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- end cnn ------------------------------------------------------------------------- */
+
+} // extern "C"

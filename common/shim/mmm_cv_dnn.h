@@ -1,0 +1,166 @@
+/* mmm_cv_dnn.h - the OpenCV DNN shim (mmm_cv_dnn.cpp): the class-agnostic tiny YOLOv3
+ * detector (mapper/mmm_box) and the CNN place descriptor (pooled tiny-YOLO activations),
+ * which may share the detector's network.
+ *
+ * Plain C over OpenCV: every entry point catches every C++ exception and returns
+ * MMM_E_BACKEND; no OpenCV type or header leaks out. Images cross as mmm_img_u8 views that
+ * the shim wraps without copying. Backend state (networks, input blobs, output tensors)
+ * lives in opaque objects built once at create and reused every frame.
+ * Call sequence: mmm_cv_dnn_create -> mmm_cv_dnn_detect... -> mmm_cv_dnn_destroy;
+ * mmm_cv_cnn_create (or _create_shared on a detector) -> mmm_cv_cnn_describe... ->
+ * mmm_cv_cnn_destroy (before the detector it shares).
+ * Allocates: OpenCV allocates internally (DNN blobs and layer scratch); this is the one
+ * documented exception to the no-heap rule of the online code. Buffers that the caller
+ * receives are always caller-owned.
+ * Thread-safety: stateless functions are reentrant; an object is single-threaded. */
+#ifndef MMM_CV_DNN_H
+#define MMM_CV_DNN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mmm_img.h"
+#include "mmm_status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- dnn: tiny YOLOv3 through OpenCV DNN, class-agnostic --------------------------- */
+
+/** Opaque network state: the net, its input blob and output tensors, NMS scratch. */
+typedef struct mmm_cv_dnn mmm_cv_dnn_t;
+
+/** One detection in the pixels of the input image (x, y = top-left corner). */
+typedef struct mmm_cv_det {
+    float x_px;   /**< left, px */
+    float y_px;   /**< top, px */
+    float w_px;   /**< px */
+    float h_px;   /**< px */
+    float score;  /**< objectness, [0, 1] */
+    int32_t class_id; /**< best class (argmax of the class columns), informative */
+} mmm_cv_det_t;
+
+/** Load a Darknet network (cfg + weights) once, and run it once on a blank image.
+ *  @param[in]  cfg_path, weights_path  files; borrowed
+ *  @param[in]  input_px   square network input side, px (multiple of 32)
+ *  @param[in]  max_dets   capacity of the candidate lists (before NMS)
+ *  @param[out] out        new object; release with mmm_cv_dnn_destroy
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_IO (a file cannot be read), MMM_E_DECODE (OpenCV
+ *          refused the model: corrupt cfg or weights), MMM_E_BACKEND.
+ *  Allocates: the network and its buffers (heap, inside the shim), once. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path,
+                                             uint32_t input_px, uint32_t max_dets,
+                                             mmm_cv_dnn_t **out);
+
+/** Release the network (NULL is a no-op). Allocates: never. */
+void mmm_cv_dnn_destroy(mmm_cv_dnn_t *d);
+
+/** Network input shape for later mmm_cv_dnn_detect calls: keep = 0 (as created): a square of
+ *  input_px (the frame is stretched); keep = 1: input_px on the frame's longer side and the
+ *  shorter side scaled alike, rounded up to a multiple of 32 (a 4:3 frame at 256 gives
+ *  256 x 192: less work, no stretching). The network reshapes when the shape changes (OpenCV
+ *  scratch, once per frame size). Allocates: never in our code. */
+void mmm_cv_dnn_keep_aspect(mmm_cv_dnn_t *d, int keep);
+
+/** The network input size mmm_cv_dnn_detect uses for a w x h frame (see
+ *  mmm_cv_dnn_keep_aspect); input_px a multiple of 32. Allocates: never. */
+void mmm_cv_dnn_input_size(uint32_t input_px, int keep_aspect, uint32_t w, uint32_t h,
+                           uint32_t *out_w, uint32_t *out_h);
+
+/** Detect class-agnostic boxes: score = objectness (YOLO column 4) >= obj_thresh, then NMS
+ *  at nms_iou, strongest first, at most cap kept.
+ *  @param[in]  bgr        3-channel BGR view; borrowed
+ *  @param[out] out        cap entries
+ *  @param[out] out_n      boxes written
+ *  @param[out] out_over   boxes that survived NMS but did not fit in cap (or the candidate
+ *                         list), dropped
+ *  @return MMM_OK, MMM_E_INVAL, MMM_E_BACKEND.
+ *  Allocates: never in our code; OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr,
+                                             float obj_thresh, float nms_iou, mmm_cv_det_t *out,
+                                             uint32_t cap, uint32_t *out_n, uint32_t *out_over);
+
+/* ---- end dnn ------------------------------------------------------------------------- */
+
+/* ---- cnn: pooled tiny-YOLO activations as a place descriptor (issue 8) ----------------- */
+
+/** Opaque descriptor network: the Darknet net (own, or borrowed from an mmm_cv_dnn_t), the
+ *  chosen layer, input blob, output tensor and crop scratch, all built once at create. */
+typedef struct mmm_cv_cnn mmm_cv_cnn_t;
+
+#define MMM_CV_CNN_POOL_SUM 0u   /**< per channel and cell: sum of the activations */
+#define MMM_CV_CNN_POOL_MAX 1u   /**< per channel and cell: max of the activations */
+#define MMM_CV_CNN_MAX_GRID 4u   /**< largest spatial grid side */
+#define MMM_CV_CNN_LAYER_CHARS 64u /**< longest layer name + NUL */
+
+/** What the descriptor is. Measured on gardens_point day_left -> night_right (see the
+ *  report of issue 8): leaky_11 with 2 x 2 max pooling is the default. */
+typedef struct mmm_cv_cnn_params {
+    char layer[MMM_CV_CNN_LAYER_CHARS]; /**< layer whose output is pooled, a name of
+                                             mmm_cv_cnn_layer_name (e.g. "leaky_11") */
+    uint32_t input_px; /**< square network input side, px (multiple of 32, 32..1024) */
+    uint32_t pool;     /**< MMM_CV_CNN_POOL_SUM or MMM_CV_CNN_POOL_MAX */
+    uint32_t grid;     /**< spatial grid side g, 1..MMM_CV_CNN_MAX_GRID: the layer output
+                            is cut into g x g cells, each pooled, concatenated */
+} mmm_cv_cnn_params_t;
+
+/** Defaults: "leaky_11", 256 px, max pooling, grid 2 (dim 512 * 4 = 2048). */
+mmm_cv_cnn_params_t mmm_cv_cnn_params_default(void);
+
+/** Load a Darknet network (cfg + weights) once and run it once on a blank image to size the
+ *  chosen layer's output.
+ *  @param[in]  cfg_path, weights_path  files; borrowed
+ *  @param[in]  p     descriptor params; copied
+ *  @param[out] out   new object; release with mmm_cv_cnn_destroy
+ *  @return MMM_OK, MMM_E_INVAL (bad params, unknown layer name, layer output smaller than
+ *          the grid), MMM_E_IO (a file is missing or unreadable), MMM_E_DECODE (OpenCV
+ *          refused the model, or the weights file does not fit the cfg), MMM_E_NOMEM,
+ *          MMM_E_BACKEND.
+ *  Allocates: the network and its buffers (heap, inside the shim), once. */
+MMM_NODISCARD mmm_status_t mmm_cv_cnn_create(const char *cfg_path, const char *weights_path,
+                                             const mmm_cv_cnn_params_t *p, mmm_cv_cnn_t **out);
+
+/** Same, on the network of a detector already loaded (one network instance per process
+ *  where the detector and the descriptor both run). The detector's forward pass and this
+ *  one ask the net for different outputs (and maybe another input size), so OpenCV
+ *  re-plans the net when calls alternate: correct, but slower than two instances.
+ *  @param[in]  dnn   detector; kept (must outlive the descriptor; not used concurrently)
+ *  @return as mmm_cv_cnn_create without MMM_E_IO. Allocates: the object and its buffers. */
+MMM_NODISCARD mmm_status_t mmm_cv_cnn_create_shared(mmm_cv_dnn_t *dnn,
+                                                    const mmm_cv_cnn_params_t *p,
+                                                    mmm_cv_cnn_t **out);
+
+/** Release the object (a shared detector is not touched; NULL is a no-op). */
+void mmm_cv_cnn_destroy(mmm_cv_cnn_t *c);
+
+/** Floats in one descriptor: channels of the layer * grid * grid. */
+uint32_t mmm_cv_cnn_dim(const mmm_cv_cnn_t *c);
+
+/** The params the object was built with. */
+const mmm_cv_cnn_params_t *mmm_cv_cnn_get_params(const mmm_cv_cnn_t *c);
+
+/** Layers of the network, in order (candidates for params.layer).
+ *  @return layer count; name k (k < count) copied into buf (truncated to n - 1 chars);
+ *  0 on a NULL object. Allocates: never in our code. */
+uint32_t mmm_cv_cnn_layer_name(const mmm_cv_cnn_t *c, uint32_t k, char *buf, size_t n);
+
+/** Describe an image, or a crop of it: resize to input_px x input_px, forward up to the
+ *  layer, pool per grid cell, L2-normalise (an all-zero pooling stays all zero).
+ *  @param[in]  img       1-channel gray (replicated to 3 channels) or 3-channel BGR view;
+ *                        borrowed
+ *  @param[in]  roi_xywh  x, y, w, h px of a crop, clipped to the image; NULL = whole image
+ *  @param[out] out       cap floats; the first mmm_cv_cnn_dim are written
+ *  @return MMM_OK, MMM_E_INVAL (NULL, bad view, cap < dim, crop empty after clipping),
+ *          MMM_E_BACKEND. Deterministic for equal input. Allocates: never in our code;
+ *          OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
+                                               const int32_t *roi_xywh, float *out,
+                                               uint32_t cap);
+
+/* ---- end cnn ------------------------------------------------------------------------- */
+
+#ifdef __cplusplus
+}
+#endif
+#endif
