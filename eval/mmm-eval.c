@@ -54,7 +54,12 @@ static void usage(FILE *f)
             "  --camera-channel NAME (CAMERA) --pose-channel NAME (POSE) --gt-channel NAME (POSE_GT)\n"
             "  -q, --quiet   -v, --verbose   -h, --help   --version\n"
             "Distances are in metres, or in the importer's frame-spacing unit for frame-aligned\n"
-            "traversals. stdout: the table.\n");
+            "traversals. stdout: the table; each Top-X cell is the accuracy %% and its 95 %% Wilson\n"
+            "interval over the n runs used (independent runs assumed; runs overlap when\n"
+            "--start-every-m < --run-length-m, and then the interval is too narrow); chance is a\n"
+            "point value. A cell without a scored run (n = 0) is n/a in the table, an empty field\n"
+            "in eval.csv and null in eval.json. Exit 1 when no run is used at all (the table is\n"
+            "still printed and the report written, without accuracy.png).\n");
 }
 
 static int quiet_flag;
@@ -138,6 +143,28 @@ static int close_tmp(FILE *f, const char *tmp, const char *fin)
         return 0;
     }
     return 1;
+}
+
+/* width of a Top-X cell: "100.0 [100.0,100.0]" */
+#define CELL_W 19
+
+/* a Top-X cell: "36.1 [21.9,53.1]", or "n/a" without a scored run */
+static const char *cell_text(char *buf, size_t len, uint32_t n, double acc, double lo, double hi)
+{
+    if (n == 0)
+        snprintf(buf, len, "%5s", "n/a");
+    else
+        snprintf(buf, len, "%5.1f [%.1f,%.1f]", 100 * acc, 100 * lo, 100 * hi);
+    return buf;
+}
+
+/* v with %.6f, or the n/a text (CSV: empty, JSON: null) */
+static void put_val(FILE *f, const char *sep, int have, double v, const char *na)
+{
+    if (have)
+        fprintf(f, "%s%.6f", sep, v);
+    else
+        fprintf(f, "%s%s", sep, na);
 }
 
 int main(int argc, char **argv)
@@ -505,29 +532,49 @@ int main(int argc, char **argv)
     printf("# runs: %u on the traversal, %u used, left out %u (map viewpoint overlap < %.0f %%) + "
            "%u (segment overlap < %.0f %%)\n", any->runs_total, any->runs_used, any->left_out_seen,
            100 * prm.min_seen_share, any->left_out_segment, 100 * prm.min_segment_share);
-    printf("%-10s", "method");
+    printf("# Top-X cells: accuracy %% [interval]; 95 %% Wilson intervals over n runs; "
+           "overlapping runs (--start-every-m < --run-length-m) are correlated, so the intervals "
+           "are too narrow for them%s; chance: mean of %u random rankings per run, a point value "
+           "(no interval); n/a: no scored run\n", prm.start_every_m < prm.run_length_m ? " (the case here)" : "",
+           prm.chance_trials);
+    printf("%-10s %5s", "method", "n");
     for (uint32_t x = 0; x < prm.ntopx; x++) {
         char h[16];
         snprintf(h, sizeof h, "Top-%u", prm.topx[x]);
-        printf(" %8s", h);
+        printf(" %-*s", CELL_W, h);
     }
     printf(" %7s %7s %11s %9s %9s\n", "R_i%", "R_p%", "map_bytes", "ms/query", "cpu_ms/q");
+    int none_used = 1;
     for (uint32_t k = 0; k < nrun; k++) {
         vpc_run_t *r = &runs[k];
         if (!r->ok)
             continue;
+        none_used = none_used && r->res.runs_used == 0;
         int full = !strcmp(r->name, "bow") || !strcmp(r->name, "cnn");
-        printf("%-10s", row_name(r->name));
-        for (uint32_t x = 0; x < prm.ntopx; x++)
-            printf(" %8.1f", 100 * r->res.acc[x]);
+        printf("%-10s %5u", row_name(r->name), r->res.runs_used);
+        for (uint32_t x = 0; x < prm.ntopx; x++) {
+            char cb[64];
+            printf(" %-*s", CELL_W, cell_text(cb, sizeof cb, r->res.runs_used, r->res.acc[x],
+                                               r->res.ci_lo[x], r->res.ci_hi[x]));
+        }
         printf(" %7.1f %7.2f %11zu %9.2f %9.2f\n", full ? 100.0 : 100 * r_i,
                full ? 100.0 : 100 * r_p, r->model_bytes,
                r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0,
                r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0);
     }
-    printf("%-10s", "chance");
-    for (uint32_t x = 0; x < prm.ntopx; x++)
-        printf(" %8.1f", 100 * any->chance[x]);
+    int chance_ok = any->runs_used && prm.chance_trials;
+    printf("%-10s %5u", "chance", any->runs_used);
+    for (uint32_t x = 0; x < prm.ntopx; x++) {
+        char cb[64];
+        if (chance_ok)
+            snprintf(cb, sizeof cb, "%5.1f", 100 * any->chance[x]);
+        else
+            snprintf(cb, sizeof cb, "%5s", "n/a");
+        if (x + 1 < prm.ntopx)
+            printf(" %-*s", CELL_W, cb);
+        else
+            printf(" %s", cb); /* no trailing blanks */
+    }
     printf("\n");
     static const uint32_t paper_x[5] = {10, 20, 50, 100, 200};
     static const double paper[5][5] = {{66.5, 74.2, 83.4, 89.8, 95.7}, {54.2, 64.6, 73.5, 80.6, 91.7},
@@ -553,19 +600,26 @@ int main(int argc, char **argv)
             fprintf(stderr, PROG ": error: cannot write in %s\n", report);
             goto done;
         }
+        /* accuracy, chance, ci_lo, ci_hi: an empty field when n = 0 (no scored run) */
         fprintf(f, "method,x,accuracy,chance,hits,runs_used,runs_total,left_out_seen,"
-                   "left_out_segment,r_i,r_p,model_bytes,ms_per_query\n");
+                   "left_out_segment,r_i,r_p,model_bytes,ms_per_query,ci_lo,ci_hi,n\n");
         for (uint32_t k = 0; k < nrun; k++) {
             vpc_run_t *r = &runs[k];
             if (!r->ok)
                 continue;
-            int full = !strcmp(r->name, "bow") || !strcmp(r->name, "cnn");
-            for (uint32_t x = 0; x < prm.ntopx; x++)
-                fprintf(f, "%s,%u,%.6f,%.6f,%u,%u,%u,%u,%u,%.6f,%.6f,%zu,%.4f\n", row_name(r->name),
-                        prm.topx[x], r->res.acc[x], r->res.chance[x], r->res.hits[x],
+            int full = !strcmp(r->name, "bow") || !strcmp(r->name, "cnn"), have = r->res.runs_used > 0;
+            for (uint32_t x = 0; x < prm.ntopx; x++) {
+                fprintf(f, "%s,%u", row_name(r->name), prm.topx[x]);
+                put_val(f, ",", have, r->res.acc[x], "");
+                put_val(f, ",", have && prm.chance_trials, r->res.chance[x], "");
+                fprintf(f, ",%u,%u,%u,%u,%u,%.6f,%.6f,%zu,%.4f", r->res.hits[x],
                         r->res.runs_used, r->res.runs_total, r->res.left_out_seen,
                         r->res.left_out_segment, full ? 1.0 : r_i, full ? 1.0 : r_p,
                         r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0);
+                put_val(f, ",", have, r->res.ci_lo[x], "");
+                put_val(f, ",", have, r->res.ci_hi[x], "");
+                fprintf(f, ",%u\n", r->res.runs_used);
+            }
         }
         if (!close_tmp(f, tmp, fin)) {
             fprintf(stderr, PROG ": error: %s: write failed\n", fin);
@@ -582,17 +636,19 @@ int main(int argc, char **argv)
                    "\"start_every_m\":%g,\"run_length_m\":%g,\"nms_m\":%g,\"correct_m\":%g,"
                    "\"overlap_m\":%g,\"min_seen_share\":%g,\"min_segment_share\":%g,"
                    "\"chance_trials\":%u,\"hyp_spacing_m\":%g,\"hypotheses\":%u,"
-                   "\"work_width_px\":%u,\"orb_front_end\":\"%s\"},\n \"topx\":[",
+                   "\"work_width_px\":%u,\"orb_front_end\":\"%s\"},\n \"interval\":"
+                   "\"Wilson score, 95 %%, z %.6f, over n runs; chance: point value\",\n \"topx\":[",
                 map_path, query_log, nf, (unsigned long long)bad, use_gt ? gt_ch : pose_ch,
                 map->m.nimages, map->m.nclasses, map->m.class_bits, map_bytes, r_i, r_p,
                 prm.start_every_m, prm.run_length_m, prm.nms_m, prm.correct_m, prm.overlap_m,
                 prm.min_seen_share, prm.min_segment_share, prm.chance_trials, mc.spacing_m, nh,
-                cfg.work_width_px, mmm_localizer_orbpre_describe(map, fe, sizeof fe));
+                cfg.work_width_px, mmm_localizer_orbpre_describe(map, fe, sizeof fe),
+                MMM_EVAL_WILSON_Z95);
         for (uint32_t x = 0; x < prm.ntopx; x++)
             fprintf(f, "%s%u", x ? "," : "", prm.topx[x]);
         fprintf(f, "],\n \"chance\":[");
         for (uint32_t x = 0; x < prm.ntopx; x++)
-            fprintf(f, "%s%.6f", x ? "," : "", any->chance[x]);
+            put_val(f, x ? "," : "", chance_ok, any->chance[x], "null");
         fprintf(f, "],\n \"methods\":[");
         int first = 1;
         for (uint32_t k = 0; k < nrun; k++) {
@@ -601,14 +657,21 @@ int main(int argc, char **argv)
                 continue;
             fprintf(f, "%s\n  {\"method\":\"%s\",\"vpc\":\"%s\",\"runs_total\":%u,\"runs_used\":%u,"
                        "\"left_out_seen\":%u,\"left_out_segment\":%u,\"model_bytes\":%zu,"
-                       "\"ms_per_query\":%.4f,\"cpu_ms_per_query\":%.4f,\"accuracy\":[",
+                       "\"ms_per_query\":%.4f,\"cpu_ms_per_query\":%.4f,\"n\":%u,\"accuracy\":[",
                     first ? "" : ",", row_name(r->name), r->name, r->res.runs_total,
                     r->res.runs_used, r->res.left_out_seen, r->res.left_out_segment,
                     r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0,
-                    r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0);
+                    r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0, r->res.runs_used);
             first = 0;
+            int have = r->res.runs_used > 0;
             for (uint32_t x = 0; x < prm.ntopx; x++)
-                fprintf(f, "%s%.6f", x ? "," : "", r->res.acc[x]);
+                put_val(f, x ? "," : "", have, r->res.acc[x], "null");
+            fprintf(f, "],\"ci_lo\":[");
+            for (uint32_t x = 0; x < prm.ntopx; x++)
+                put_val(f, x ? "," : "", have, r->res.ci_lo[x], "null");
+            fprintf(f, "],\"ci_hi\":[");
+            for (uint32_t x = 0; x < prm.ntopx; x++)
+                put_val(f, x ? "," : "", have, r->res.ci_hi[x], "null");
             fprintf(f, "],\"runs\":[");
             for (uint32_t j = 0; j < r->res.runs_total; j++) {
                 const mmm_eval_run_info_t *ri = &r->res.runs[j];
@@ -624,11 +687,25 @@ int main(int argc, char **argv)
             fprintf(stderr, PROG ": error: %s: write failed\n", fin);
             goto done;
         }
+        /* the plot has no n/a: it shows the classifiers with a scored run, and is left out
+         * (an earlier one removed) when there is none */
+        snprintf(fin, sizeof fin, "%s/accuracy.png", report);
+        if (none_used) {
+            if (remove(fin) != 0 && errno != ENOENT) {
+                fprintf(stderr, PROG ": error: cannot remove the stale %s: %s\n", fin,
+                        strerror(errno));
+                goto done;
+            }
+            if (!quiet_flag)
+                fprintf(stderr, PROG ": wrote %s/eval.csv, eval.json (no accuracy.png: no run "
+                        "used)\n", report);
+            goto report_done;
+        }
         mmm_plot_series_t ser[MMM_PLOT_MAX_SERIES];
         static const uint8_t col[4][3] = {{200, 60, 20}, {30, 30, 220}, {20, 150, 30}, {120, 0, 160}};
         uint32_t ns = 0;
         for (uint32_t k = 0; k < nrun && ns < MMM_PLOT_MAX_SERIES - 1; k++) {
-            if (!runs[k].ok)
+            if (!runs[k].ok || runs[k].res.runs_used == 0)
                 continue;
             ser[ns].label = row_name(runs[k].name);
             ser[ns].y = runs[k].res.acc;
@@ -636,13 +713,14 @@ int main(int argc, char **argv)
             ser[ns].dashed = 0;
             ns++;
         }
-        ser[ns].label = "CHANCE";
-        ser[ns].y = any->chance;
-        ser[ns].bgr[0] = ser[ns].bgr[1] = ser[ns].bgr[2] = 130;
-        ser[ns].dashed = 1;
-        ns++;
+        if (chance_ok) {
+            ser[ns].label = "CHANCE";
+            ser[ns].y = any->chance;
+            ser[ns].bgr[0] = ser[ns].bgr[1] = ser[ns].bgr[2] = 130;
+            ser[ns].dashed = 1;
+            ns++;
+        }
         snprintf(tmp, sizeof tmp, "%s/accuracy.tmp.%ld.png", report, (long)getpid());
-        snprintf(fin, sizeof fin, "%s/accuracy.png", report);
         if (mmm_plot_topx_png(tmp, prm.topx, prm.ntopx, ser, ns, "TOP-X ACCURACY") != MMM_OK ||
             rename(tmp, fin) != 0) {
             remove(tmp);
@@ -651,6 +729,27 @@ int main(int argc, char **argv)
         }
         if (!quiet_flag)
             fprintf(stderr, PROG ": wrote %s/eval.csv, eval.json, accuracy.png\n", report);
+    }
+report_done:
+    if (none_used) {
+        /* every cell is n/a: say which filter took the runs */
+        fprintf(stderr, PROG ": error: no test run used (n = 0 for every classifier): %u runs on "
+                "the traversal, %u left out by map viewpoint overlap (< %.0f %% of the frames "
+                "within --overlap-m %g of a map image), %u left out by segment overlap (< %.0f %% "
+                "within --overlap-m of a segment image)", any->runs_total, any->left_out_seen,
+                100 * prm.min_seen_share, prm.overlap_m, any->left_out_segment,
+                100 * prm.min_segment_share);
+        if (any->runs_total == 0) {
+            double s_max = s_gt[0];
+            for (size_t j = 1; j < nf; j++)
+                if (s_gt[j] > s_max)
+                    s_max = s_gt[j];
+            fprintf(stderr, "; the query's ground truth reaches only %g m beyond its first frame "
+                    "(s %g .. %g over %zu frames), less than --run-length-m %g", s_max - s_gt[0],
+                    s_gt[0], s_max, nf, prm.run_length_m);
+        }
+        fprintf(stderr, "\n");
+        goto done;
     }
     rc = 0;
 done:

@@ -1,6 +1,7 @@
 /* mmm_eval.c - evaluation protocol (see mmm_eval.h). */
 #include "mmm_eval.h"
 
+#include <assert.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -36,6 +37,21 @@ void mmm_eval_result_free(mmm_eval_result_t *r)
         free(r->runs);
         r->runs = NULL;
     }
+}
+
+void mmm_eval_wilson(uint32_t hits, uint32_t n, double z, double *lo, double *hi)
+{
+    assert(lo && hi);
+    if (n == 0 || hits > n || !(z >= 0) || !isfinite(z)) {
+        *lo = *hi = NAN;
+        return;
+    }
+    double dn = (double)n, p = (double)hits / dn, z2 = z * z;
+    double den = 1 + z2 / dn, mid = p + z2 / (2 * dn);
+    double half = z * sqrt(p * (1 - p) / dn + z2 / (4 * dn * dn));
+    double l = hits == 0 ? 0 : (mid - half) / den, h = hits == n ? 1 : (mid + half) / den;
+    *lo = l < 0 ? 0 : l;
+    *hi = h > 1 ? 1 : h;
 }
 
 typedef struct eval_sidx {
@@ -217,6 +233,8 @@ mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *
         out->chance[x] = (out->runs_used && prm->chance_trials)
                              ? chance_hits[x] / ((double)out->runs_used * prm->chance_trials)
                              : 0;
+        mmm_eval_wilson(out->hits[x], out->runs_used, MMM_EVAL_WILSON_Z95, &out->ci_lo[x],
+                        &out->ci_hi[x]);
     }
     out->runs = runs;
     runs = NULL;

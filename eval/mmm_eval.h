@@ -17,9 +17,13 @@
  * overlap_m) less than min_seen_share of the time, or see a minimal-segment viewpoint (a map
  * image holding a class within overlap_m) less than min_segment_share of the time.
  * Chance level: the same runs scored with iid uniform random hypothesis values, averaged over
- * chance_trials draws (seeded).
+ * chance_trials draws (seeded); a point value (no interval).
+ * Uncertainty: each Top-X accuracy hits/runs_used gets a 95 % Wilson score interval
+ * (mmm_eval_wilson). It treats the runs as independent; runs that overlap (start_every_m <
+ * run_length_m) share frames and are correlated, so for them the interval is too narrow.
  *
- * Call sequence: mmm_eval_params_default -> mmm_eval_run (per classifier).
+ * Call sequence: mmm_eval_params_default -> mmm_eval_run (per classifier) ->
+ * mmm_eval_result_free; mmm_eval_wilson stands alone.
  * Library: mmm_evallib (tools; allocates its work arrays per call). Thread-safety: reentrant. */
 #ifndef MMM_EVAL_H
 #define MMM_EVAL_H
@@ -34,6 +38,8 @@ extern "C" {
 #endif
 
 #define MMM_EVAL_MAX_TOPX 16
+/** Normal quantile of a two-sided 95 % interval (the z of mmm_eval_run's ci_lo / ci_hi). */
+#define MMM_EVAL_WILSON_Z95 1.959963984540054
 
 /** Protocol settings (distances in m, or in the frame-spacing unit of frame-aligned data). */
 typedef struct mmm_eval_params {
@@ -86,8 +92,14 @@ typedef struct mmm_eval_result {
     uint32_t left_out_seen;       /**< left out: map viewpoint overlap < min_seen_share */
     uint32_t left_out_segment;    /**< left out: segment overlap < min_segment_share */
     uint32_t hits[MMM_EVAL_MAX_TOPX];   /**< Top-X hits */
-    double acc[MMM_EVAL_MAX_TOPX];      /**< Top-X accuracy, 0..1 */
-    double chance[MMM_EVAL_MAX_TOPX];   /**< Top-X chance level, 0..1 */
+    double acc[MMM_EVAL_MAX_TOPX];      /**< Top-X accuracy hits / runs_used, 0..1; 0 when
+                                             runs_used == 0 (no value: check runs_used) */
+    double ci_lo[MMM_EVAL_MAX_TOPX];    /**< 95 % Wilson interval of acc, lower end, 0..1;
+                                             NaN when runs_used == 0 */
+    double ci_hi[MMM_EVAL_MAX_TOPX];    /**< upper end, 0..1; NaN when runs_used == 0 */
+    double chance[MMM_EVAL_MAX_TOPX];   /**< Top-X chance level, 0..1 (mean over runs_used x
+                                             chance_trials random rankings; point value);
+                                             0 when runs_used == 0 */
     uint32_t nhyps;               /**< MCL hypotheses */
     mmm_eval_run_info_t *runs;    /**< runs_total entries (malloc'ed; mmm_eval_result_free) */
 } mmm_eval_result_t;
@@ -103,7 +115,8 @@ mmm_eval_params_t mmm_eval_params_default(void);
  *  @param[in] scores  q->nframes rows of nhyps per-hypothesis scores (row-major); borrowed;
  *                     nhyps must equal the MCL's N for (route_length_m, hyp_spacing_m)
  *  @param[in] nhyps   N
- *  @param[out] out    results (release with mmm_eval_result_free)
+ *  @param[out] out    results (release with mmm_eval_result_free); ci_lo / ci_hi are
+ *                     mmm_eval_wilson(hits[x], runs_used, MMM_EVAL_WILSON_Z95)
  *  @return MMM_OK, MMM_E_INVAL (inconsistent sizes or parameters), MMM_E_NOMEM.
  *  Allocates: work arrays (freed) and out->runs. */
 MMM_NODISCARD mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
@@ -112,6 +125,18 @@ MMM_NODISCARD mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_
 
 /** Release out->runs. */
 void mmm_eval_result_free(mmm_eval_result_t *r);
+
+/** Wilson score interval of a binomial proportion hits / n:
+ *  (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), p = hits / n, clamped to [0, 1]
+ *  (lo is exactly 0 when hits == 0, hi exactly 1 when hits == n).
+ *  E.g. z = MMM_EVAL_WILSON_Z95: 5 / 10 -> [0.2366, 0.7634]; 0 / 10 -> [0, 0.2775].
+ *  @param[in]  hits  successes, <= n
+ *  @param[in]  n     trials; 0 = no value: *lo = *hi = NaN (print as n/a)
+ *  @param[in]  z     normal quantile, >= 0 (MMM_EVAL_WILSON_Z95 for 95 %)
+ *  @param[out] lo    lower end, 0..1; NaN when n == 0, hits > n or z is not a finite value >= 0
+ *  @param[out] hi    upper end, 0..1; NaN in the same cases
+ *  Allocates: never. */
+void mmm_eval_wilson(uint32_t hits, uint32_t n, double z, double *lo, double *hi);
 
 #ifdef __cplusplus
 }

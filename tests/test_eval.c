@@ -146,6 +146,136 @@ static void test_eval_mixed_table_known_topx(void **state)
     mmm_eval_result_free(&r);
 }
 
+/* Wilson, z = 1.959964 (z^2 = 3.841459): 5/10: p = 0.5, z^2/n = 0.384146, centre
+ * (0.5 + 0.192073) / 1.384146 = 0.5, half width 1.959964 * sqrt(0.025 + 0.0096036) / 1.384146
+ * = 0.364593 / 1.384146 = 0.263407 (with z = 1.96 the paper-style figures 0.2366, 0.7634) */
+static void test_eval_wilson_matches_hand_computed_half(void **state)
+{
+    (void)state;
+    double lo, hi;
+    mmm_eval_wilson(5, 10, MMM_EVAL_WILSON_Z95, &lo, &hi);
+    MMM_ASSERT_NEAR(lo, 0.2366, 1e-3);
+    MMM_ASSERT_NEAR(hi, 0.7634, 1e-3);
+    MMM_ASSERT_NEAR(lo, 0.236593, 1e-5);
+    MMM_ASSERT_NEAR(hi, 0.763407, 1e-5);
+    /* 2/5 (the mixed table's Top-1): centre 0.4 + 0.384146 -> 0.784146 / 1.768293 = 0.443448,
+     * half 1.959964 * sqrt(0.048 + 0.038415) / 1.768293 = 0.325827 */
+    mmm_eval_wilson(2, 5, MMM_EVAL_WILSON_Z95, &lo, &hi);
+    MMM_ASSERT_NEAR(lo, 0.117621, 1e-5);
+    MMM_ASSERT_NEAR(hi, 0.769276, 1e-5);
+}
+
+/* 0/10: the lower end is exactly 0, the upper z^2/n / (1 + z^2/n) = 0.384146 / 1.384146;
+ * 10/10 mirrors it (upper end exactly 1) */
+static void test_eval_wilson_no_hits_starts_at_zero(void **state)
+{
+    (void)state;
+    double lo, hi;
+    mmm_eval_wilson(0, 10, MMM_EVAL_WILSON_Z95, &lo, &hi);
+    assert_true(lo == 0.0);
+    MMM_ASSERT_NEAR(hi, 0.277533, 1e-5);
+    mmm_eval_wilson(10, 10, MMM_EVAL_WILSON_Z95, &lo, &hi);
+    MMM_ASSERT_NEAR(lo, 1 - 0.277533, 1e-5);
+    assert_true(hi == 1.0);
+    /* z = 0: the interval shrinks to the point hits / n */
+    mmm_eval_wilson(3, 4, 0, &lo, &hi);
+    MMM_ASSERT_NEAR(lo, 0.75, 1e-12);
+    MMM_ASSERT_NEAR(hi, 0.75, 1e-12);
+}
+
+/* n = 0 has no interval: NaN (the program prints n/a); so have hits > n and a bad z */
+static void test_eval_wilson_without_trials_is_nan(void **state)
+{
+    (void)state;
+    double lo = 0, hi = 0;
+    mmm_eval_wilson(0, 0, MMM_EVAL_WILSON_Z95, &lo, &hi);
+    assert_true(isnan(lo) && isnan(hi));
+    lo = hi = 0;
+    mmm_eval_wilson(3, 2, MMM_EVAL_WILSON_Z95, &lo, &hi);
+    assert_true(isnan(lo) && isnan(hi));
+    lo = hi = 0;
+    mmm_eval_wilson(1, 2, -1, &lo, &hi);
+    assert_true(isnan(lo) && isnan(hi));
+    lo = hi = 0;
+    mmm_eval_wilson(1, 2, NAN, &lo, &hi);
+    assert_true(isnan(lo) && isnan(hi));
+}
+
+/* ci_lo <= acc <= ci_hi for every X on the fabricated tables above, and the ends are the
+ * Wilson interval of (hits, runs_used) */
+static void check_interval(const mmm_eval_result_t *r, uint32_t ntopx)
+{
+    for (uint32_t x = 0; x < ntopx; x++) {
+        double lo, hi;
+        mmm_eval_wilson(r->hits[x], r->runs_used, MMM_EVAL_WILSON_Z95, &lo, &hi);
+        MMM_ASSERT_NEAR(r->ci_lo[x], lo, 0);
+        MMM_ASSERT_NEAR(r->ci_hi[x], hi, 0);
+        assert_true(r->ci_lo[x] >= 0 && r->ci_lo[x] <= r->acc[x]);
+        assert_true(r->acc[x] <= r->ci_hi[x] && r->ci_hi[x] <= 1);
+        /* a proper interval: at most 5 runs cannot pin the accuracy down */
+        assert_true(r->ci_hi[x] - r->ci_lo[x] > 0.2);
+    }
+}
+
+static void test_eval_run_fills_interval_around_accuracy(void **state)
+{
+    (void)state;
+    static fx_t f;
+    mmm_eval_result_t r;
+    for (int table = 0; table < 4; table++) {
+        make(&f);
+        fill_peak(&f, table == 1 ? 5 : 0);
+        if (table == 1) /* offset: Top-1 0 %, Top-2 100 % */
+            for (int j = 0; j < NF; j++)
+                f.scores[j * NH + j] += 0.5f;
+        if (table == 2) { /* two runs left out (see above): 3 used */
+            for (int i = 20; i <= 29; i++)
+                f.img_s[i] = 1000;
+            for (int i = 40; i <= 50; i++)
+                f.has[i] = 0;
+        }
+        if (table == 3) { /* mixed: Top-1 2/5, Top-2 3/5 */
+            for (int j = 40; j <= 100; j++)
+                memset(&f.scores[j * NH], 0, NH * sizeof(float));
+            for (int j = 40; j <= 50; j++) {
+                f.scores[j * NH + j + 5] = 1;
+                f.scores[j * NH + j] = 0.5f;
+            }
+            for (int j = 60; j <= 100; j++)
+                f.scores[j * NH + 5] = 1;
+        }
+        assert_int_equal(mmm_eval_run(&f.prm, &f.q, &f.map, f.scores, NH, &r), MMM_OK);
+        assert_int_equal(r.runs_used, table == 2 ? 3 : 5);
+        check_interval(&r, f.prm.ntopx);
+        if (table == 3) {
+            MMM_ASSERT_NEAR(r.ci_lo[0], 0.117621, 1e-5);
+            MMM_ASSERT_NEAR(r.ci_hi[0], 0.769276, 1e-5);
+        }
+        mmm_eval_result_free(&r);
+    }
+}
+
+/* every run left out (no image holds a class): n = 0, the interval is NaN, acc 0 */
+static void test_eval_run_without_used_runs_has_no_interval(void **state)
+{
+    (void)state;
+    static fx_t f;
+    make(&f);
+    fill_peak(&f, 0);
+    memset(f.has, 0, sizeof f.has);
+    mmm_eval_result_t r;
+    assert_int_equal(mmm_eval_run(&f.prm, &f.q, &f.map, f.scores, NH, &r), MMM_OK);
+    assert_int_equal(r.runs_total, 5);
+    assert_int_equal(r.left_out_segment, 5);
+    assert_int_equal(r.runs_used, 0);
+    for (uint32_t x = 0; x < f.prm.ntopx; x++) {
+        assert_int_equal(r.hits[x], 0);
+        MMM_ASSERT_NEAR(r.acc[x], 0, 0);
+        assert_true(isnan(r.ci_lo[x]) && isnan(r.ci_hi[x]));
+    }
+    mmm_eval_result_free(&r);
+}
+
 static void test_eval_rejects_bad_parameters(void **state)
 {
     (void)state;
@@ -168,6 +298,11 @@ int main(void)
         cmocka_unit_test(test_eval_leaves_out_unseen_and_segmentless_runs),
         cmocka_unit_test(test_eval_mixed_table_known_topx),
         cmocka_unit_test(test_eval_rejects_bad_parameters),
+        cmocka_unit_test(test_eval_wilson_matches_hand_computed_half),
+        cmocka_unit_test(test_eval_wilson_no_hits_starts_at_zero),
+        cmocka_unit_test(test_eval_wilson_without_trials_is_nan),
+        cmocka_unit_test(test_eval_run_fills_interval_around_accuracy),
+        cmocka_unit_test(test_eval_run_without_used_runs_has_no_interval),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
