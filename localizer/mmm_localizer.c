@@ -101,6 +101,7 @@ size_t mmm_localizer_mem_size(const mmm_localizer_config_t *cfg, const mmm_map_t
            mmm_arena_need((size_t)cfg->max_width_px * cfg->max_height_px) +
            mmm_arena_need(loc_work_cap(cfg)) +
            mmm_arena_need((size_t)cfg->orb_max_features * MMM_VPC_DESC_BYTES) +
+           mmm_arena_need((size_t)cfg->orb_max_features * 2 * sizeof(float)) +
            mmm_arena_need(ni * sizeof(float)) + mmm_arena_need(nh * sizeof(float)) +
            mmm_arena_need(ni * sizeof(uint32_t)) + mmm_arena_need((size_t)cfg->top_k * 4);
 }
@@ -136,6 +137,7 @@ mmm_status_t mmm_localizer_init(mmm_localizer_t *loc, const mmm_localizer_config
     loc->work_cap = loc_work_cap(cfg);
     loc->work = loc->work_cap ? mmm_arena_alloc(&a, loc->work_cap) : NULL;
     loc->desc = mmm_arena_alloc(&a, (size_t)cfg->orb_max_features * MMM_VPC_DESC_BYTES);
+    loc->xy = mmm_arena_alloc(&a, (size_t)cfg->orb_max_features * 2 * sizeof(float));
     size_t ni = (size_t)map->m.nimages, nh = mmm_mcl_count(&mc);
     loc->image_scores = mmm_arena_alloc(&a, ni * sizeof(float));
     loc->hyp_scores = mmm_arena_alloc(&a, nh * sizeof(float));
@@ -291,15 +293,22 @@ mmm_status_t mmm_localizer_score(mmm_localizer_t *loc, const mmm_camview_t *cam,
     double t1 = loc_now_ms();
     uint32_t n = 0;
     if (loc->cfg.vpc->needs_orb) {
-        st = mmm_cv_orbpre_compute((mmm_cv_orbpre_t *)loc->orb, &img, NULL, loc->desc, NULL,
+        st = mmm_cv_orbpre_compute((mmm_cv_orbpre_t *)loc->orb, &img, NULL, loc->desc, loc->xy,
                                    loc->cfg.orb_max_features, &n);
         if (st != MMM_OK) {
             loc->stats.frames_bad++;
             return st;
         }
+        /* keypoints into the map images' pixel frame (class boxes are measured there) */
+        float sx = img.width ? (float)loc->map->m.image_width_px / (float)img.width : 1.0f;
+        float sy = img.height ? (float)loc->map->m.image_height_px / (float)img.height : 1.0f;
+        for (uint32_t k = 0; k < n; k++) {
+            loc->xy[2 * k] *= sx;
+            loc->xy[2 * k + 1] *= sy;
+        }
     }
     double t2 = loc_now_ms();
-    mmm_vpc_query_t q = {img, loc->desc, n};
+    mmm_vpc_query_t q = {img, loc->desc, n, loc->xy};
     st = mmm_vpc_score(&loc->vpc, &q, loc->image_scores);
     if (st != MMM_OK) {
         loc->stats.frames_bad++;

@@ -80,6 +80,7 @@ typedef struct mmm_localizer {
     uint8_t *work;             /**< work buffer (resize), or NULL */
     size_t work_cap;
     uint8_t *desc;             /**< orb_max_features * 32 */
+    float *xy;                 /**< orb_max_features * 2: keypoints in map-image pixels */
     float *image_scores;       /**< nimages */
     float *hyp_scores;         /**< N */
     uint32_t *image_hyp;       /**< nimages: hypothesis nearest to each map image */

@@ -114,6 +114,16 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
         } else if (!strcmp(k, "class_norm_pow")) {
             ok = lt_dbl(v, &d) && d >= 0 && d <= 2;
             cfg->vpc_cfg.class_norm_pow = (float)d;
+        } else if (!strcmp(k, "bg_frames")) {
+            ok = lt_u32(v, &cfg->vpc_cfg.bg_frames) && cfg->vpc_cfg.bg_frames <= 1000000;
+        } else if (!strcmp(k, "geo_box_scale")) {
+            ok = lt_dbl(v, &d) && d >= 0 && d <= 100;
+            cfg->vpc_cfg.geo_box_scale = (float)d;
+        } else if (!strcmp(k, "geo_min_votes")) {
+            ok = lt_u32(v, &cfg->vpc_cfg.geo_min_votes);
+        } else if (!strcmp(k, "bg_k")) {
+            ok = lt_dbl(v, &d) && d >= 0 && d <= 100;
+            cfg->vpc_cfg.bg_k = (float)d;
         } else if (!strcmp(k, "equalize")) {
             ok = lt_u32(v, &u) && u <= 1;
             cfg->equalize = (int)u;

@@ -22,6 +22,10 @@ mmm_vpc_config_t mmm_vpc_config_default(void)
     c.index_min_votes = 3;
     c.class_norm_pow = 0.5f;
     c.src_sigma_m = 2.0f;
+    c.bg_frames = 0;
+    c.bg_k = 2.0f;
+    c.geo_box_scale = 0.0f;
+    c.geo_min_votes = 2;
     return c;
 }
 

@@ -61,6 +61,26 @@ typedef struct mmm_vpc_config {
                                    where the map records it; 0 = evenly over the class's images;
                                    mmm-cnn: the same around the image of a class's
                                    best-matching prototype (map proto_image) */
+    uint32_t bg_frames;       /**< mmm-bow/index: class background, in frames (0 = off, the
+                                   paper's raw votes): each class keeps a running mean b_c of
+                                   its raw votes over the last ~bg_frames live images (an
+                                   exponential mean; 1/n while n < bg_frames) and a frame's
+                                   class score uses only the excess votes
+                                   max(0, v_c - b_c - bg_k sqrt(b_c)), b_c taken before the
+                                   frame updates it. A class that draws votes everywhere (a
+                                   hub) then scores only where it draws more than usual, and a
+                                   frame where no class stands out scores all zero, which the
+                                   MCL takes as a flat ("none of the classes") update */
+    float bg_k;               /**< mmm-bow/index: margin of the excess in Poisson sds (2) */
+    float geo_box_scale;      /**< mmm-bow/index: geometric check (0 = off, the paper's
+                                   votes). s > 0: a class's votes count only its matches whose
+                                   query keypoints fall in the one window of s times the
+                                   class's mean box (w x h, from the map's entries) that holds
+                                   the most of them; scattered matches (spurious, the class
+                                   drawing votes from everywhere) count once per window, an
+                                   object seen in the frame keeps its cluster */
+    uint32_t geo_min_votes;   /**< with the check: a class needs at least this many matches in
+                                   its window to score (2) */
     const mmm_vocab_t *vocab; /**< bow: vocabulary + database for this map; kept */
     const void *extra;        /**< plug-in data (other classifiers); kept */
 } mmm_vpc_config_t;
@@ -70,6 +90,8 @@ typedef struct mmm_vpc_query {
     mmm_img_u8_t gray;        /**< live image, 1 channel; borrowed for the call */
     const uint8_t *orb_desc;  /**< norb * 32 bytes of ORB descriptors of gray; borrowed */
     uint32_t norb;            /**< descriptors (<= max_query_desc) */
+    const float *orb_xy_px;   /**< norb (x, y) keypoints in the map images' pixel frame;
+                                   borrowed; NULL = unknown (no geometric check) */
 } mmm_vpc_query_t;
 
 /** A classifier implementation. */

@@ -38,7 +38,14 @@ typedef struct mmm_vpc_votes {
     uint32_t ndesc;
     uint8_t *desc;       /**< ndesc * 32, contiguous copy of the map's class descriptors */
     uint32_t *desc_class;/**< ndesc */
-    float *votes;        /**< nclasses: raw votes */
+    float *votes;        /**< nclasses: votes (the excess over the background with
+                              cfg.bg_frames > 0, else raw) */
+    float *bg;           /**< nclasses: running mean of the raw votes (bg_frames > 0) */
+    float *gain;         /**< nclasses: votes / raw votes of the last compute (1 when off) */
+    uint32_t bg_n;       /**< live images folded into bg so far */
+    float *box_w, *box_h;/**< nclasses: mean class box in the map images, px */
+    uint32_t *mq;        /**< max_query_desc: query keypoint of each accepted match */
+    uint32_t *gsel;      /**< max_query_desc: scratch, one class's matches */
     float *norm;         /**< nclasses: 1 / ndesc_c^class_norm_pow */
     uint32_t *match;     /**< max_query_desc: class descriptor each accepted match hit */
     uint32_t nmatch;     /**< accepted matches of the last compute */

@@ -10,8 +10,8 @@ size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {
     size_t nd = (size_t)map->m.ndesc, nc = (size_t)map->m.nclasses;
     return mmm_arena_need(nd * MMM_VPC_DESC_BYTES + 1) + mmm_arena_need(nd * 4 + 4) +
-           2 * mmm_arena_need(nc * sizeof(float) + 4) +
-           mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t));
+           6 * mmm_arena_need(nc * sizeof(float) + 4) +
+           3 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t));
 }
 
 mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
@@ -26,9 +26,37 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
     vt->desc_class = mmm_arena_alloc(a, (size_t)vt->ndesc * 4 + 4);
     vt->votes = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
     vt->norm = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
+    vt->bg = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
+    vt->gain = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
+    vt->box_w = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
+    vt->box_h = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
     vt->match = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(uint32_t));
-    if (!vt->desc || !vt->desc_class || !vt->votes || !vt->norm || !vt->match)
+    vt->mq = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(uint32_t));
+    vt->gsel = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(uint32_t));
+    if (!vt->desc || !vt->desc_class || !vt->votes || !vt->norm || !vt->bg || !vt->gain ||
+        !vt->box_w || !vt->box_h || !vt->match || !vt->mq || !vt->gsel)
         return MMM_E_NOMEM;
+    /* mean class box over the class's entries (box_w doubles as the entry count first) */
+    memset(vt->box_w, 0, (size_t)vt->nclasses * sizeof(float));
+    memset(vt->box_h, 0, (size_t)vt->nclasses * sizeof(float));
+    memset(vt->bg, 0, (size_t)vt->nclasses * sizeof(float));
+    for (int32_t e = 0; e < map->m.nentries; e++) {
+        uint32_t c = map->entry_class[e];
+        if (c >= vt->nclasses)
+            continue;
+        vt->box_w[c] += (float)map->m.entry_box_px[e][2];
+        vt->box_h[c] += (float)map->m.entry_box_px[e][3];
+        vt->bg[c] += 1.0f;
+    }
+    for (uint32_t c = 0; c < vt->nclasses; c++)
+        if (vt->bg[c] > 0) {
+            vt->box_w[c] /= vt->bg[c];
+            vt->box_h[c] /= vt->bg[c];
+        }
+    memset(vt->bg, 0, (size_t)vt->nclasses * sizeof(float));
+    for (uint32_t c = 0; c < vt->nclasses; c++)
+        vt->gain[c] = 1.0f;
+    vt->bg_n = 0;
     for (uint32_t c = 0; c < vt->nclasses; c++) {
         uint32_t n = map->desc_begin[c + 1] - map->desc_begin[c];
         vt->norm[c] = n > 0 ? (float)pow((double)n, -(double)cfg->class_norm_pow) : 0.0f;
@@ -39,6 +67,65 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
             vt->desc_class[d] = c;
         }
     return MMM_OK;
+}
+
+/* The geometric check (cfg.geo_box_scale): per class, keep the matches inside the window of
+ * s x its mean box that holds the most of them (windows anchored at each match's keypoint as
+ * the top-left, top-right, bottom-left or bottom-right corner, so the best window over the
+ * matches is found exactly); drop the others; a class under geo_min_votes keeps none. Compacts
+ * match[] / mq[] and recounts votes[]. O(sum over classes of k_c^2). */
+static void votes_geometric(mmm_vpc_votes_t *vt, const float *xy)
+{
+    const float s = vt->cfg.geo_box_scale;
+    uint32_t keep = 0;
+    for (uint32_t c = 0; c < vt->nclasses; c++) {
+        if (vt->votes[c] <= 0)
+            continue;
+        uint32_t k = 0;
+        for (uint32_t j = 0; j < vt->nmatch; j++)
+            if (vt->desc_class[vt->match[j]] == c)
+                vt->gsel[k++] = j;
+        const float w = s * vt->box_w[c], h = s * vt->box_h[c];
+        uint32_t best = 0;
+        float bx = 0, by = 0;
+        for (uint32_t a = 0; a < k; a++) {
+            const float ax = xy[2 * vt->mq[vt->gsel[a]]], ay = xy[2 * vt->mq[vt->gsel[a]] + 1];
+            for (int corner = 0; corner < 4; corner++) {
+                float x0 = corner & 1 ? ax - w : ax, y0 = corner & 2 ? ay - h : ay;
+                uint32_t n = 0;
+                for (uint32_t b = 0; b < k; b++) {
+                    const float px = xy[2 * vt->mq[vt->gsel[b]]],
+                                py = xy[2 * vt->mq[vt->gsel[b]] + 1];
+                    n += px >= x0 && px <= x0 + w && py >= y0 && py <= y0 + h;
+                }
+                if (n > best) {
+                    best = n;
+                    bx = x0;
+                    by = y0;
+                }
+            }
+        }
+        /* mark the kept matches of c (class code + nclasses, undone below) */
+        float v = 0;
+        if (best >= vt->cfg.geo_min_votes)
+            for (uint32_t b = 0; b < k; b++) {
+                const float px = xy[2 * vt->mq[vt->gsel[b]]], py = xy[2 * vt->mq[vt->gsel[b]] + 1];
+                if (px >= bx && px <= bx + w && py >= by && py <= by + h) {
+                    vt->gsel[b] |= 0x80000000u;
+                    v += 1.0f;
+                }
+            }
+        for (uint32_t b = 0; b < k; b++)
+            if (vt->gsel[b] & 0x80000000u)
+                vt->mq[vt->gsel[b] & 0x7fffffffu] |= 0x80000000u;
+        vt->votes[c] = v;
+    }
+    for (uint32_t j = 0; j < vt->nmatch; j++)
+        if (vt->mq[j] & 0x80000000u) {
+            vt->mq[keep] = vt->mq[j] & 0x7fffffffu;
+            vt->match[keep++] = vt->match[j];
+        }
+    vt->nmatch = keep;
 }
 
 void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
@@ -71,8 +158,26 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
         if (d2 != none && (float)d1 >= vt->cfg.ratio * (float)d2)
             continue;
         vt->votes[c1] += 1.0f;
+        vt->mq[vt->nmatch] = i;
         vt->match[vt->nmatch++] = best;
     }
+    if (vt->cfg.geo_box_scale > 0 && q->orb_xy_px)
+        votes_geometric(vt, q->orb_xy_px);
+    if (vt->cfg.bg_frames == 0)
+        return;
+    /* class background: excess over the running mean, then fold this frame in */
+    const uint32_t n = vt->bg_n < vt->cfg.bg_frames ? vt->bg_n + 1 : vt->cfg.bg_frames;
+    const float a = 1.0f / (float)n;
+    for (uint32_t c = 0; c < vt->nclasses; c++) {
+        float raw = vt->votes[c], b = vt->bg[c];
+        float ex = vt->bg_n > 0 ? raw - b - vt->cfg.bg_k * sqrtf(b) : raw;
+        if (!(ex > 0))
+            ex = 0;
+        vt->gain[c] = raw > 0 ? ex / raw : 0.0f;
+        vt->votes[c] = ex;
+        vt->bg[c] = b + a * (raw - b);
+    }
+    vt->bg_n++;
 }
 
 typedef struct vpc_mmmbow {
@@ -138,8 +243,10 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
          * to the image the matched descriptor came from; the class's total is unchanged. */
         for (uint32_t j = 0; j < s->vt.nmatch; j++) {
             uint32_t d = s->vt.match[j];
-            mmm_vpc_spread_add(map, s->vt.desc_class[d], m->image_s_m[m->desc_image[d]],
-                               s->inv2s2, s->dscale[d], image_scores);
+            uint32_t c = s->vt.desc_class[d];
+            if (s->vt.gain[c] > 0)
+                mmm_vpc_spread_add(map, c, m->image_s_m[m->desc_image[d]], s->inv2s2,
+                                   (double)s->dscale[d] * (double)s->vt.gain[c], image_scores);
         }
         return MMM_OK;
     }

@@ -108,7 +108,7 @@ typedef struct seg_opts {
     int q_set;
     mmm_seg_config_t seg;
     int min_traj_set, min_boxes_set, min_frames_set, train_px_set, min_train_set, max_span_set,
-        train_only_set, max_ri_set;
+        train_only_set, max_ri_set, spread_set;
     mmm_mapwrite_config_t mw;
     uint32_t k;
     uint32_t threads;
@@ -145,7 +145,7 @@ static void usage(FILE *f, const char *prog)
             "  --method M          multicut (default), equal or spectral\n"
             "  --bias-quantile Q   c_o = Q-quantile of the edge weights (default 0.8)\n"
             "  --config FILE       key = value lines (min_traj, min_boxes, min_frames, max_span_frames,\n"
-            "                      presence, max_ri, train_min_box_px, min_train,\n"
+            "                      presence, max_ri, spread_frames, train_min_box_px, min_train,\n"
             "                      bias_quantile, orb_per_class,\n"
             "                      orb_per_box, orb_features, orb_fast_threshold, orb_pre,\n"
             "                      orb_clahe_clip, orb_clahe_tiles, orb_gamma,\n"
@@ -158,6 +158,9 @@ static void usage(FILE *f, const char *prog)
             "                      (train, default) or wherever its points are (all)\n"
             "  --max-ri R          keep the strongest classes while R_i <= R (default 0.3;\n"
             "                      0 = keep every class that passes the thresholds)\n"
+            "  --spread-frames N   within the budget, first the strongest class of every\n"
+            "                      stretch of N map images, then strongest first (0 = strongest\n"
+            "                      first only, the paper's selection; default)\n"
             "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
             "  --orb-pre MODE      none (default), equalize, clahe or patchnorm (local mean and\n"
             "                      contrast): photometric normalisation before ORB\n"
@@ -230,6 +233,11 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
             return -1;
         if (!o->max_span_set)
             o->seg.max_span_frames = u;
+    } else if (!strcmp(key, "spread_frames")) {
+        if (parse_u32(val, &u))
+            return -1;
+        if (!o->spread_set)
+            o->seg.spread_frames = u;
     } else if (!strcmp(key, "presence")) {
         if (strcmp(val, "train") && strcmp(val, "all"))
             return -1;
@@ -376,7 +384,7 @@ enum {
     OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_MAX_SPAN, OPT_TRAIN_ONLY, OPT_MAX_RI, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
     OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION,
     OPT_ORB_PRE,
-    OPT_ORB_GRID
+    OPT_ORB_GRID, OPT_SPREAD
 };
 
 static int usage_error(seg_ui_t *ui, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -409,6 +417,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"max-span-frames", required_argument, 0, OPT_MAX_SPAN},
         {"presence", required_argument, 0, OPT_TRAIN_ONLY},
         {"max-ri", required_argument, 0, OPT_MAX_RI},
+        {"spread-frames", required_argument, 0, OPT_SPREAD},
         {"train-min-px", required_argument, 0, OPT_TRAIN_PX},
         {"min-train", required_argument, 0, OPT_MIN_TRAIN},
         {"edges-channel", required_argument, 0, OPT_EDGES_CH},
@@ -491,6 +500,12 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
                 return usage_error(ui, "--max-ri: expected a share in [0, 1], got '%s'", optarg);
             o->seg.max_ri = d;
             o->max_ri_set = 1;
+            break;
+        case OPT_SPREAD:
+            if (parse_u32(optarg, &u))
+                return usage_error(ui, "--spread-frames: expected a count, got '%s'", optarg);
+            o->seg.spread_frames = u;
+            o->spread_set = 1;
             break;
         case OPT_TRAIN_PX:
             if (parse_u32(optarg, &u))

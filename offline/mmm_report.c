@@ -491,8 +491,8 @@ mmm_status_t mmm_report_json(const mmm_report_t *r, int full, FILE *f)
     fprintf(f, ",\"objective\":%.6f,\"solve_ms\":%.1f,\"bias\":%.6f,\"bias_quantile\":%.3f",
             pm->objective, pm->solve_ms, g->bias, g->quantile);
     if (r->segcfg)
-        fprintf(f, ",\"presence\":\"%s\",\"max_ri\":%.3f,\"max_span_frames\":%u",
-                r->segcfg->train_only ? "train" : "all", r->segcfg->max_ri,
+        fprintf(f, ",\"presence\":\"%s\",\"max_ri\":%.3f,\"spread_frames\":%u,\"max_span_frames\":%u",
+                r->segcfg->train_only ? "train" : "all", r->segcfg->max_ri, r->segcfg->spread_frames,
                 r->segcfg->max_span_frames);
     if (r->map)
         fprintf(f,

@@ -14,6 +14,7 @@ void mmm_seg_config_default(mmm_seg_config_t *c)
     c->max_span_frames = 0;
     c->train_only = MMM_SEG_TRAIN_ONLY_DEFAULT;
     c->max_ri = MMM_SEG_MAX_RI_DEFAULT;
+    c->spread_frames = 0;
 }
 
 mmm_status_t mmm_seg_config_check(const mmm_seg_config_t *c)
@@ -163,8 +164,34 @@ static uint32_t seg_budget(const seg_pt_t *pts, uint32_t npts, const seg_lab_t *
     }
     qsort(rk, C, sizeof *rk, cmp_rank);
     uint32_t nused = 0;
+    /* spread: per stretch of spread_frames images, its strongest held class first
+     * (rk[r].held = UINT32_MAX marks a taken rank) */
+    const uint32_t S = cfg->spread_frames;
+    for (uint32_t b0 = 0; S > 0 && b0 < n_frames; b0 += S) {
+        for (uint32_t r = 0; r < C; r++) {
+            uint32_t l = rk[r].lab, add = 0, in = 0;
+            if (rk[r].held == UINT32_MAX)
+                continue;
+            for (uint32_t k = beg[l]; k < beg[l] + fill[l]; k++) {
+                add += !used[frames[k]];
+                in |= frames[k] >= b0 && frames[k] - b0 < S;
+            }
+            if (!in || nused + add > limit)
+                continue;
+            for (uint32_t k = beg[l]; k < beg[l] + fill[l]; k++)
+                if (!used[frames[k]]) {
+                    used[frames[k]] = 1;
+                    nused++;
+                }
+            rk[r].held = UINT32_MAX;
+            order[kept++] = l;
+            break;
+        }
+    }
     for (uint32_t r = 0; r < C; r++) {
         uint32_t l = rk[r].lab, add = 0;
+        if (rk[r].held == UINT32_MAX)
+            continue;
         for (uint32_t k = beg[l]; k < beg[l] + fill[l]; k++)
             add += !used[frames[k]];
         if (nused + add > limit)

@@ -59,6 +59,12 @@ typedef struct mmm_seg_config {
                                     then fewer images, then label) while the share of map
                                     images holding any class stays within the budget; a class
                                     that would exceed it is skipped */
+    uint32_t spread_frames;    /**< 0 = the budget takes the strongest classes first (the
+                                    paper's "small strong components"). N > 0: first, for each
+                                    stretch of N map images in route order, the strongest class
+                                    held in that stretch is taken if the budget allows (so no
+                                    long stretch of the route is left without a class), then
+                                    the rest of the budget goes strongest first */
 } mmm_seg_config_t;
 
 /** One place class. */

@@ -381,7 +381,7 @@ static void test_cnn_vpc_ranks_the_query_image_first(void **state)
     assert_int_equal(mmm_vpc_init(&v, ops, x->map, &cfg, mem, need), MMM_OK);
     float scores[LF_NIMG];
     for (uint32_t i = 0; i < LF_NIMG; i++) {
-        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[i]}, NULL, 0};
+        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[i]}, NULL, 0, NULL};
         assert_int_equal(mmm_vpc_score(&v, &q, scores), MMM_OK);
         assert_int_equal(argmax(scores, LF_NIMG), i);
         MMM_ASSERT_NEAR(scores[i], 1.0, 1e-6);
@@ -420,7 +420,7 @@ static void test_cnn_mmmcnn_scores_the_class_images(void **state)
         assert_int_equal(mmm_vpc_init(&v, ops, x->map, &cfg, mem, need), MMM_OK);
         float scores[LF_NIMG];
         for (uint32_t i = 0; i < LF_NCLS; i++) {
-            mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[i]}, NULL, 0};
+            mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[i]}, NULL, 0, NULL};
             assert_int_equal(mmm_vpc_score(&v, &q, scores), MMM_OK);
             assert_int_equal(argmax(scores, LF_NIMG), i);
             assert_true(scores[LF_NIMG - 1] == 0.0f); /* image 4 holds no class */
@@ -470,7 +470,7 @@ static void test_cnn_mmmcnn_uses_prototypes_from_the_map_file(void **state)
     mmm_vpc_t v;
     assert_int_equal(mmm_vpc_init(&v, ops, map, &cfg, mem, need), MMM_OK);
     float scores[LF_NIMG];
-    mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[2]}, NULL, 0};
+    mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[2]}, NULL, 0, NULL};
     assert_int_equal(mmm_vpc_score(&v, &q, scores), MMM_OK);
     assert_int_equal(argmax(scores, LF_NIMG), 2);
     mmm_vpc_fini(&v);
@@ -583,7 +583,7 @@ static void test_cnn_mmmcnn_prototype_image_locates_within_class(void **state)
             }
         }
         /* the real path: the live image 3, whose descriptor equals image 3's prototype */
-        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[3]}, NULL, 0};
+        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, x->f.img[3]}, NULL, 0, NULL};
         assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
         if (pass % 2 == 0) {
             for (int k = 1; k < LF_NIMG; k++)

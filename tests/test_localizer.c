@@ -265,7 +265,7 @@ static void test_localizer_step_allocates_nothing(void **state)
         assert_int_equal(mmm_vpc_init(&vp, mmm_vpc_find(names[k]), s->map, &vc, g_mem, vn),
                          MMM_OK);
         float sc[LF_NIMG];
-        mmm_vpc_query_t q = {v, desc, nd};
+        mmm_vpc_query_t q = {v, desc, nd, NULL};
         g_allocs = 0;
         g_count = 1;
         for (int t = 0; t < 20; t++)

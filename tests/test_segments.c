@@ -250,6 +250,40 @@ static void test_segments_ri_budget_keeps_strongest_within_budget(void **state)
     mmm_bgraph_destroy(g);
 }
 
+/* spread_frames: the budget first serves every stretch of N images with its strongest class.
+ * Budget 2 of 4 images: strongest-first keeps only C (image 3), leaving images 0-2 without a
+ * class; with stretches of 2 images, stretch 0-1 takes B (images 1, 2) and the budget is
+ * then spent, so C no longer fits. */
+static void test_segments_spread_serves_each_stretch_first(void **state)
+{
+    (void)state;
+    uint32_t lab[21];
+    mmm_bgraph_t *g = abc_graph(lab);
+    mmm_seg_config_t c;
+    mmm_seg_config_default(&c);
+    c.min_traj = c.min_boxes = c.min_frames = 1;
+    c.train_only = 0;
+    c.max_ri = 0.5;
+    mmm_segments_t *s = NULL;
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK); /* before: C */
+    assert_int_equal(s->n_classes, 1);
+    assert_int_equal(s->classes[0].label, OBJ_C);
+    mmm_segments_destroy(s);
+    c.spread_frames = 2; /* after: B */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 1);
+    assert_int_equal(s->classes[0].label, OBJ_B);
+    MMM_ASSERT_NEAR(s->stats.r_i, 0.5, 1e-12);
+    mmm_segments_destroy(s);
+    c.max_ri = 0.75; /* room for both stretches: B, then C; A (image 0) does not fit */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 2);
+    assert_int_equal(s->classes[0].label, OBJ_B);
+    assert_int_equal(s->classes[1].label, OBJ_C);
+    mmm_segments_destroy(s);
+    mmm_bgraph_destroy(g);
+}
+
 static void test_segments_invalid_config_is_rejected(void **state)
 {
     (void)state;
@@ -359,6 +393,7 @@ int main(void)
         cmocka_unit_test(test_segments_overlapping_boxes_count_pixels_once),
         cmocka_unit_test(test_segments_train_only_keeps_training_size_presence),
         cmocka_unit_test(test_segments_ri_budget_keeps_strongest_within_budget),
+        cmocka_unit_test(test_segments_spread_serves_each_stretch_first),
         cmocka_unit_test(test_segments_invalid_config_is_rejected),
         cmocka_unit_test(test_segments_baseline_equal_is_a_valid_partition),
         cmocka_unit_test(test_segments_baseline_spectral_separates_two_objects),

@@ -71,7 +71,7 @@ static void check_crops_rank_own_image(st_t *s, const char *name, const mmm_vpc_
     float sc[LF_NIMG];
     for (int i = 0; i < LF_NCLS; i++) {
         uint32_t n = crop_desc(s, i, desc, 500);
-        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n};
+        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n, NULL};
         assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
         if (argmax(sc, LF_NIMG) != i)
             fail_msg("%s: crop of image %d ranks image %d first (%.3f vs %.3f)", name, i,
@@ -149,7 +149,7 @@ static void test_vpc_mmmbow_descriptor_image_locates_within_class(void **state)
         assert_int_equal(mmm_vpc_init(&v, ops, map, &cfg, g_mem, need), MMM_OK);
         for (int i = 0; i < LF_NCLS; i++) {
             uint32_t n = crop_desc(s, i, desc, 500);
-            mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n};
+            mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n, NULL};
             assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
             if (pass == 0) {
                 for (int k = 1; k < LF_NIMG; k++)
@@ -172,6 +172,100 @@ static void test_vpc_mmmbow_descriptor_image_locates_within_class(void **state)
     assert_int_equal(mmm_map_check(&m, err, sizeof err), MMM_E_DECODE);
     m.ndesc_image = 0; /* unknown: accepted, mmm-bow then spreads evenly */
     assert_int_equal(mmm_map_check(&m, err, sizeof err), MMM_OK);
+}
+
+/* ORB of the crop of image i with the keypoints in the full image's pixels */
+static uint32_t crop_desc_xy(st_t *s, int i, uint8_t *desc, float *xy, uint32_t cap)
+{
+    mmm_img_u8_t v = {260, 190, LF_W, 1, s->f.img[i] + 25 * LF_W + 30};
+    uint32_t n = 0;
+    assert_int_equal(mmm_cv_orb_compute(s->orb, &v, NULL, desc, xy, cap, &n), MMM_OK);
+    assert_true(n > 20);
+    for (uint32_t k = 0; k < n; k++) {
+        xy[2 * k] += 30;
+        xy[2 * k + 1] += 25;
+    }
+    return n;
+}
+
+static float score_sum(const float *sc)
+{
+    float t = 0;
+    for (int k = 0; k < LF_NIMG; k++)
+        t += sc[k];
+    return t;
+}
+
+/* bg_frames: the same view again draws no more votes than its running mean, so it scores
+ * all zero (a flat update); a view of another class still stands out. bg_frames = 0 (the
+ * paper's votes) scores the repeated view as before. */
+static void test_vpc_mmmbow_background_silences_a_repeated_view(void **state)
+{
+    st_t *s = *state;
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
+    static uint8_t d0[500 * 32], d1[500 * 32];
+    uint32_t n0 = crop_desc(s, 0, d0, 500), n1 = crop_desc(s, 1, d1, 500);
+    mmm_vpc_query_t q0 = {{LF_W, LF_H, LF_W, 1, s->f.img[0]}, d0, n0, NULL};
+    mmm_vpc_query_t q1 = {{LF_W, LF_H, LF_W, 1, s->f.img[1]}, d1, n1, NULL};
+    float sc[LF_NIMG];
+    for (int bg = 0; bg <= 1; bg++) {
+        mmm_vpc_config_t c = mmm_vpc_config_default();
+        c.bg_frames = bg ? 10 : 0;
+        c.bg_k = 0;
+        mmm_vpc_t v;
+        size_t need = mmm_vpc_mem_size(ops, s->map, &c);
+        assert_true(need > 0 && need <= sizeof g_mem);
+        assert_int_equal(mmm_vpc_init(&v, ops, s->map, &c, g_mem, need), MMM_OK);
+        assert_int_equal(mmm_vpc_score(&v, &q0, sc), MMM_OK); /* first frame: raw votes */
+        assert_int_equal(argmax(sc, LF_NIMG), 0);
+        assert_true(sc[0] > 0);
+        assert_int_equal(mmm_vpc_score(&v, &q0, sc), MMM_OK); /* the same view again */
+        if (bg)
+            MMM_ASSERT_NEAR(score_sum(sc), 0.0, 0);
+        else
+            assert_true(sc[0] > 0 && argmax(sc, LF_NIMG) == 0);
+        assert_int_equal(mmm_vpc_score(&v, &q1, sc), MMM_OK); /* another class's view */
+        assert_int_equal(argmax(sc, LF_NIMG), 1);
+        assert_true(sc[1] > 0);
+        mmm_vpc_fini(&v);
+    }
+}
+
+/* geo_box_scale: matches clustered inside the class box keep their votes; the same matches
+ * scattered over the image plane (one per box-sized window) score nothing; without the check
+ * the scattered ones still vote. */
+static void test_vpc_mmmbow_geometric_check_keeps_clusters_drops_scatter(void **state)
+{
+    st_t *s = *state;
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
+    static uint8_t d[500 * 32];
+    static float xy[500 * 2], far_xy[500 * 2];
+    float sc[LF_NIMG];
+    for (int i = 0; i < LF_NCLS; i++) {
+        uint32_t n = crop_desc_xy(s, i, d, xy, 500);
+        for (uint32_t k = 0; k < n; k++) { /* 400 px apart: wider than the 280 px box */
+            far_xy[2 * k] = 400.0f * (float)k;
+            far_xy[2 * k + 1] = 0;
+        }
+        for (int geo = 0; geo <= 1; geo++) {
+            mmm_vpc_config_t c = mmm_vpc_config_default();
+            c.geo_box_scale = geo ? 1.0f : 0.0f;
+            mmm_vpc_t v;
+            size_t need = mmm_vpc_mem_size(ops, s->map, &c);
+            assert_int_equal(mmm_vpc_init(&v, ops, s->map, &c, g_mem, need), MMM_OK);
+            mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, d, n, xy};
+            assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
+            assert_int_equal(argmax(sc, LF_NIMG), i);
+            assert_true(sc[i] > 0);
+            q.orb_xy_px = far_xy;
+            assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_OK);
+            if (geo)
+                MMM_ASSERT_NEAR(score_sum(sc), 0.0, 0);
+            else
+                assert_true(sc[i] > 0);
+            mmm_vpc_fini(&v);
+        }
+    }
 }
 
 static void test_vpc_registry_and_invalid_config(void **state)
@@ -198,7 +292,7 @@ static void test_vpc_registry_and_invalid_config(void **state)
     /* more descriptors than the configured cap are refused */
     static uint8_t d[2000 * 32];
     float sc[LF_NIMG];
-    mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[0]}, d, 1001};
+    mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[0]}, d, 1001, NULL};
     assert_int_equal(mmm_vpc_score(&v, &q, sc), MMM_E_INVAL);
 }
 
@@ -301,6 +395,8 @@ int main(void)
         cmocka_unit_test(test_vpc_mmmbow_crop_ranks_its_class_first),
         cmocka_unit_test(test_vpc_mmmbow_descriptor_image_locates_within_class),
         cmocka_unit_test(test_vpc_index_crop_ranks_its_class_first),
+        cmocka_unit_test(test_vpc_mmmbow_background_silences_a_repeated_view),
+        cmocka_unit_test(test_vpc_mmmbow_geometric_check_keeps_clusters_drops_scatter),
         cmocka_unit_test(test_vpc_bow_crop_ranks_its_image_first),
         cmocka_unit_test(test_vpc_vocab_file_round_trip_and_corruption),
     };
