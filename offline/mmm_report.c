@@ -456,10 +456,11 @@ static void json_stats(FILE *f, const mmm_seg_stats_t *s)
             "\"boxes_per_class_mean\":%.3f,\"images_per_class_mean\":%.3f,"
             "\"R_i\":%.5f,\"R_p\":%.5f,\"class_px_per_image_mean\":%.1f,"
             "\"class_px_per_image_sd\":%.1f,\"R_i_train\":%.5f,\"R_p_train\":%.5f,"
-            "\"entries\":%u,\"train_boxes\":%u",
+            "\"entries\":%u,\"train_boxes\":%u,\"coverage\":{\"images_trainsize\":%.5f,"
+            "\"candidates\":%u,\"images_candidates\":%.5f,\"images_classes\":%.5f}",
             s->n_classes, s->n_labels, s->traj_mean, s->traj_sd, s->boxes_mean, s->frames_mean,
             s->r_i, s->r_p, s->px_mean, s->px_sd, s->r_i_train, s->r_p_train, s->n_entries,
-            s->n_train);
+            s->n_train, s->r_i_trainsize, s->n_candidates, s->r_i_candidates, s->r_i);
 }
 
 static void json_str(FILE *f, const char *s)

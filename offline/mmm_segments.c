@@ -294,7 +294,7 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
     seg_pt_t *pts = malloc(((size_t)g->n_edges + 1) * sizeof *pts);
     seg_lab_t *L = NULL;
     uint32_t *order = NULL;
-    uint8_t *mask = NULL;
+    uint8_t *mask = NULL, *stage = NULL;
     size_t mask_cap = 0;
     st = MMM_E_NOMEM;
     if (!s || !uniq || !lab || !pts)
@@ -332,7 +332,13 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
     }
     for (uint32_t l = 0; l < nl; l++)
         L[l].cls = -1;
-    /* Points of each label's trajectories, grouped by (frame, label). */
+    /* Points of each label's trajectories, grouped by (frame, label). stage[] marks the
+     * images reached by each coverage stage (1: a training-size point group, 2: a candidate
+     * class holds it). */
+    stage = calloc((size_t)g->n_frames + 1, 1);
+    if (!stage)
+        goto fail;
+    uint32_t n_stage1 = 0, n_stage2 = 0;
     for (uint32_t e = 0; e < g->n_edges; e++) {
         pts[e].frame = mmm_bgraph_vertex_frame(g, g->edge_v[e]);
         pts[e].lab = lab[g->edge_u[e]];
@@ -357,6 +363,10 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
             y1 = fmaxf(y1, pts[k].y);
         }
         if (x1 - x0 >= (float)cfg->train_min_box_px && y1 - y0 >= (float)cfg->train_min_box_px) {
+            if (!stage[pts[i].frame]) {
+                stage[pts[i].frame] = 1;
+                n_stage1++;
+            }
             if (q->n_train == 0)
                 q->first_train = pts[i].frame;
             q->last_train = pts[i].frame;
@@ -374,6 +384,36 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
             lab_held(&L[l], cfg) >= cfg->min_frames && L[l].n_train >= cfg->min_train &&
             (cfg->max_span_frames == 0 || lab_span(&L[l], cfg) <= cfg->max_span_frames))
             order[C++] = l;
+    {
+        /* stage 2: the images the candidates hold (under the presence rule) */
+        uint8_t *cand = calloc((size_t)nl + 1, 1);
+        if (!cand)
+            goto fail;
+        for (uint32_t c = 0; c < C; c++)
+            cand[order[c]] = 1;
+        for (uint32_t i = 0; i < g->n_edges;) {
+            uint32_t j = i;
+            float x0 = pts[i].x, x1 = pts[i].x, y0 = pts[i].y, y1 = pts[i].y;
+            while (j < g->n_edges && pts[j].frame == pts[i].frame && pts[j].lab == pts[i].lab) {
+                x0 = fminf(x0, pts[j].x);
+                x1 = fmaxf(x1, pts[j].x);
+                y0 = fminf(y0, pts[j].y);
+                y1 = fmaxf(y1, pts[j].y);
+                j++;
+            }
+            int train = x1 - x0 >= (float)cfg->train_min_box_px &&
+                        y1 - y0 >= (float)cfg->train_min_box_px;
+            if (cand[pts[i].lab] && (train || !cfg->train_only) && stage[pts[i].frame] < 2) {
+                stage[pts[i].frame] = 2;
+                n_stage2++;
+            }
+            i = j;
+        }
+        free(cand);
+        s->stats.n_candidates = C;
+        s->stats.r_i_trainsize = g->n_frames ? (double)n_stage1 / g->n_frames : 0.0;
+        s->stats.r_i_candidates = g->n_frames ? (double)n_stage2 / g->n_frames : 0.0;
+    }
     if (cfg->max_ri > 0.0) {
         uint32_t kept = seg_budget(pts, g->n_edges, L, nl, g->n_frames, cfg, order, C);
         if (kept == UINT32_MAX)
@@ -516,6 +556,7 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
                        ? sqrt(fmax(0.0, (ps2 - ps * ps / img_with) / (img_with - 1)))
                        : 0.0;
     }
+    free(stage);
     free(mask);
     free(order);
     free(L);
@@ -525,6 +566,7 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
     *out = s;
     return MMM_OK;
 fail:
+    free(stage);
     free(mask);
     free(order);
     free(L);

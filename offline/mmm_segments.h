@@ -103,6 +103,12 @@ typedef struct mmm_seg_stats {
     uint32_t n_train;         /**< of those, training boxes */
     uint32_t traj_kept;       /**< trajectories in classes */
     uint32_t boxes_kept;      /**< boxes in classes */
+    /* coverage by stage (where place information can be lost before the map is written) */
+    double r_i_trainsize;     /**< share of map images where any segment's points reach the
+                                   training box size (before any class threshold) */
+    uint32_t n_candidates;    /**< labels passing the class thresholds (before the budget) */
+    double r_i_candidates;    /**< share of map images the candidates hold (before the
+                                   budget); r_i is the share after it */
 } mmm_seg_stats_t;
 
 /** A selection. */

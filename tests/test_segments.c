@@ -232,6 +232,11 @@ static void test_segments_ri_budget_keeps_strongest_within_budget(void **state)
     assert_int_equal(s->n_classes, 1);
     assert_int_equal(s->classes[0].label, OBJ_C);
     MMM_ASSERT_NEAR(s->stats.r_i, 0.25, 1e-12);
+    /* coverage by stage: A's points reach 120 x 100 px in images 0-2 (training size), the
+     * three candidates hold all four images, the budget leaves one */
+    MMM_ASSERT_NEAR(s->stats.r_i_trainsize, 0.75, 1e-12);
+    assert_int_equal(s->stats.n_candidates, 3);
+    MMM_ASSERT_NEAR(s->stats.r_i_candidates, 1.0, 1e-12);
     mmm_segments_destroy(s);
     c.max_ri = 0.75; /* 3 images: C, then B (3); A adds image 0 -> 4: skipped */
     assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
