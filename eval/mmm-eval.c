@@ -35,7 +35,7 @@ static void usage(FILE *f)
             "  --vpc LIST           classifiers, comma-separated (bow,mmm-bow,index)\n"
             "  --vocab FILE         BOW vocabulary + database (mmm-vocab)\n"
             "  --cnn OPTS           cnn/mmm-cnn settings key=value,... (model=DIR layer=leaky_11\n"
-            "                       input=256 pool=max grid=2 temp=0.02 crops=0 protos=1\n"
+            "                       input=256 pool=max grid=2 temp=0.02 crops=0 onepass=0 protos=1\n"
             "                       maxprotos=0 classsim=max|mean; see mmm-cnnproto)\n"
             "  --report DIR         write eval.csv, eval.json, accuracy.png there\n"
             "  --start-every-m M    test-run start spacing (100)\n"

@@ -46,6 +46,7 @@ mmm_ct_opts_t mmm_ct_opts_default(void)
     o.net = mmm_cv_cnn_params_default();
     o.temperature = 0.02f;
     o.crop_grid = 0;
+    o.one_pass = 0;
     o.protos_per_class = 1;
     o.max_protos = 0;
     o.class_sim = MMM_VPC_CNN_CLASS_MAX;
@@ -108,6 +109,8 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             o->temperature = (float)d;
         } else if (!strcmp(k, "crops"))
             ok = ct_u32(v, 0, MMM_VPC_CNN_MAX_CROP_GRID, &o->crop_grid);
+        else if (!strcmp(k, "onepass"))
+            ok = ct_u32(v, 0, 1, &o->one_pass);
         else if (!strcmp(k, "protos"))
             ok = ct_u32(v, 0, 1000, &o->protos_per_class);
         else if (!strcmp(k, "classsim")) {
@@ -658,6 +661,7 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     ct->extra.dim = dim;
     ct->extra.temperature = o->temperature;
     ct->extra.crop_grid = o->crop_grid;
+    ct->extra.one_pass = o->one_pass;
     ct->extra.class_sim = o->class_sim;
     if (!strcmp(vpc_name, "cnn")) {
         char cpath[4200];

@@ -36,6 +36,8 @@ typedef struct mmm_ct_opts {
     mmm_cv_cnn_params_t net;    /**< descriptor (mmm_cv_cnn_params_default) */
     float temperature;          /**< classifier score sharpness (0.02) */
     uint32_t crop_grid;         /**< mmm-cnn live crops (0 = whole image) */
+    uint32_t one_pass;          /**< mmm-cnn: crops pooled from one pass of the whole image
+                                     (1) or each run alone (0, default) */
     uint32_t protos_per_class;  /**< 0 = one prototype per training crop (one per map image
                                      holding the class at training size), each tagged with
                                      its map image; 1 = the class's mean crop descriptor
@@ -62,7 +64,7 @@ typedef struct mmm_ct_opts {
 mmm_ct_opts_t mmm_ct_opts_default(void);
 
 /** Apply "key=value,key=value" settings: model, layer, input, pool (max|sum), grid, temp,
- *  crops, protos (per class), maxprotos (total budget), classsim (max|mean), minbox,
+ *  crops, onepass (0|1), protos (per class), maxprotos (total budget), classsim (max|mean), minbox,
  *  cache (0|1), mapprotos (0|1).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */

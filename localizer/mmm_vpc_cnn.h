@@ -68,6 +68,10 @@ typedef struct mmm_vpc_cnn_extra {
                                      evenly); kept; read only when proto is set */
     uint32_t nproto;          /**< rows of proto */
     uint32_t class_sim;       /**< MMM_VPC_CNN_CLASS_MAX (default) or _MEAN */
+    uint32_t one_pass;        /**< mmm-cnn: 0 = each live crop is resized and run through the
+                                   network alone (1 + g*g passes); 1 = one pass of the whole
+                                   image, each crop pooled from its cells of the layer
+                                   (mmm_cv_cnn_describe_regions) */
 } mmm_vpc_cnn_extra_t;
 
 /** Defaults: temperature 0.02, crop_grid 0, everything else zero / NULL. */

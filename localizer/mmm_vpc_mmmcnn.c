@@ -173,6 +173,13 @@ static mmm_status_t mmmcnn_score(void *self, const mmm_vpc_query_t *q, float *im
     vpc_mmmcnn_t *s = self;
     const mmm_vpc_cnn_extra_t *e = s->e;
     uint32_t nc = mmm_vpc_cnn_crops(q->gray.width, q->gray.height, e->crop_grid, s->crops);
+    if (e->one_pass) {
+        mmm_status_t st = mmm_cv_cnn_describe_regions(e->net, &q->gray, s->crops, nc, s->qdesc,
+                                                      s->dim);
+        if (st != MMM_OK)
+            return st;
+        return mmm_vpc_mmmcnn_score_desc(s, s->qdesc, nc, image_scores);
+    }
     for (uint32_t k = 0; k < nc; k++) {
         mmm_status_t st = mmm_cv_cnn_describe(e->net, &q->gray, s->crops + 4 * k,
                                               s->qdesc + (size_t)k * s->dim, s->dim);

@@ -127,6 +127,38 @@ static void test_cnn_same_image_is_deterministic_cosine_one(void **state)
     mmm_cv_cnn_destroy(c2);
 }
 
+/* one pass, several regions: the whole-image region equals mmm_cv_cnn_describe(NULL); a
+ * region of the image is closer to the same region of the same image than to it in an
+ * unrelated one; an empty region is refused */
+static void test_cnn_regions_from_one_pass(void **state)
+{
+    (void)state;
+    SKIP_NO_MODEL();
+    mmm_cv_cnn_t *c = make_net();
+    uint32_t n = mmm_cv_cnn_dim(c);
+    static uint8_t img[LF_W * LF_H], other[LF_W * LF_H];
+    lf_texture(img, 31);
+    lf_texture(other, 32);
+    mmm_img_u8_t v = {LF_W, LF_H, LF_W, 1, img}, w = {LF_W, LF_H, LF_W, 1, other};
+    int32_t rois[8] = {0, 0, LF_W, LF_H, LF_W / 2, LF_H / 2, LF_W / 2, LF_H / 2};
+    float *whole = malloc(n * sizeof(float)), *r = malloc(2 * n * sizeof(float)),
+          *u = malloc(2 * n * sizeof(float));
+    assert_int_equal(mmm_cv_cnn_describe(c, &v, NULL, whole, n), MMM_OK);
+    assert_int_equal(mmm_cv_cnn_describe_regions(c, &v, rois, 2, r, n), MMM_OK);
+    for (uint32_t k = 0; k < n; k++)
+        MMM_ASSERT_NEAR(r[k], whole[k], 1e-6);
+    MMM_ASSERT_NEAR(dot(r + n, r + n, n), 1.0, 1e-5);
+    assert_int_equal(mmm_cv_cnn_describe_regions(c, &w, rois, 2, u, n), MMM_OK);
+    assert_true(dot(r + n, r + n, n) > dot(r + n, u + n, n) + 0.02f);
+    int32_t empty[4] = {LF_W + 5, 0, 10, 10};
+    assert_int_equal(mmm_cv_cnn_describe_regions(c, &v, empty, 1, r, n), MMM_E_INVAL);
+    assert_int_equal(mmm_cv_cnn_describe_regions(c, &v, rois, 2, r, n - 1), MMM_E_INVAL);
+    free(whole);
+    free(r);
+    free(u);
+    mmm_cv_cnn_destroy(c);
+}
+
 /* a crop shifted by 10 % of the image is closer to the image than an unrelated image */
 static void test_cnn_shifted_crop_beats_unrelated_image(void **state)
 {
@@ -838,6 +870,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_cnn_descriptor_has_layer_dim_and_unit_norm),
         cmocka_unit_test(test_cnn_same_image_is_deterministic_cosine_one),
+        cmocka_unit_test(test_cnn_regions_from_one_pass),
         cmocka_unit_test(test_cnn_shifted_crop_beats_unrelated_image),
         cmocka_unit_test(test_cnn_missing_or_corrupt_model_is_clear_error),
         cmocka_unit_test(test_cnn_shared_network_matches_own),

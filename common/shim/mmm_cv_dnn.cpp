@@ -472,6 +472,89 @@ mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
     }
 }
 
+mmm_status_t mmm_cv_cnn_describe_regions(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
+                                         const int32_t *rois_xywh, uint32_t n, float *out,
+                                         uint32_t stride)
+{
+    try {
+        if (!c || !view_ok(img) || (img->channels != 1 && img->channels != 3) || !rois_xywh ||
+            n == 0 || !out || stride < c->dim)
+            return MMM_E_INVAL;
+        const int64_t W = img->width, H = img->height;
+        for (uint32_t k = 0; k < n; k++) {
+            const int32_t *r = rois_xywh + 4 * k;
+            int64_t x0 = std::max<int64_t>(0, r[0]), y0 = std::max<int64_t>(0, r[1]);
+            int64_t x1 = std::min<int64_t>(W, (int64_t)r[0] + r[2]);
+            int64_t y1 = std::min<int64_t>(H, (int64_t)r[1] + r[3]);
+            if (r[2] <= 0 || r[3] <= 0 || x1 <= x0 || y1 <= y0)
+                return MMM_E_INVAL;
+        }
+        cv::Mat src = wrap(img);
+        const int S = (int)c->p.input_px;
+        cv::resize(src, c->crop, cv::Size(S, S), 0, 0, cv::INTER_AREA);
+        if (c->crop.channels() == 1)
+            cv::cvtColor(c->crop, c->bgr, cv::COLOR_GRAY2BGR);
+        else
+            c->crop.copyTo(c->bgr);
+        cv::dnn::blobFromImage(c->bgr, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
+                               false, CV_32F);
+        c->net->setInput(c->blob);
+        c->out = c->net->forward(c->p.layer);
+        if (c->out.dims != 4 || c->out.size[1] != c->C || c->out.size[2] != c->H ||
+            c->out.size[3] != c->W || c->out.type() != CV_32F)
+            return MMM_E_BACKEND;
+        const int g = (int)c->p.grid;
+        const bool use_max = c->p.pool == MMM_CV_CNN_POOL_MAX;
+        for (uint32_t k = 0; k < n; k++) {
+            const int32_t *r = rois_xywh + 4 * k;
+            const int64_t x0 = std::max<int64_t>(0, r[0]), y0 = std::max<int64_t>(0, r[1]);
+            const int64_t x1 = std::min<int64_t>(W, (int64_t)r[0] + r[2]);
+            const int64_t y1 = std::min<int64_t>(H, (int64_t)r[1] + r[3]);
+            /* the region in layer cells: [fx0, fx1) x [fy0, fy1), at least g cells a side
+             * where the layer has them */
+            int fx0 = (int)(x0 * c->W / W), fx1 = (int)((x1 * c->W + W - 1) / W);
+            int fy0 = (int)(y0 * c->H / H), fy1 = (int)((y1 * c->H + H - 1) / H);
+            while (fx1 - fx0 < g && (fx0 > 0 || fx1 < c->W)) {
+                if (fx1 < c->W)
+                    fx1++;
+                if (fx1 - fx0 < g && fx0 > 0)
+                    fx0--;
+            }
+            while (fy1 - fy0 < g && (fy0 > 0 || fy1 < c->H)) {
+                if (fy1 < c->H)
+                    fy1++;
+                if (fy1 - fy0 < g && fy0 > 0)
+                    fy0--;
+            }
+            float *o = out + (size_t)k * stride;
+            const int rw = fx1 - fx0, rh = fy1 - fy0;
+            double norm2 = 0;
+            for (int ch = 0; ch < c->C; ch++) {
+                const float *plane = c->out.ptr<float>(0, ch);
+                for (int gy = 0; gy < g; gy++)
+                    for (int gx = 0; gx < g; gx++) {
+                        const int ya = fy0 + gy * rh / g, yb = fy0 + (gy + 1) * rh / g;
+                        const int xa = fx0 + gx * rw / g, xb = fx0 + (gx + 1) * rw / g;
+                        double acc = use_max ? -HUGE_VAL : 0.0;
+                        for (int y = ya; y < std::max(yb, ya + 1); y++)
+                            for (int x = xa; x < std::max(xb, xa + 1); x++) {
+                                const double v = plane[y * c->W + x];
+                                acc = use_max ? std::max(acc, v) : acc + v;
+                            }
+                        o[((size_t)(gy * g + gx)) * (size_t)c->C + (size_t)ch] = (float)acc;
+                        norm2 += acc * acc;
+                    }
+            }
+            const double inv = norm2 > 0 ? 1.0 / std::sqrt(norm2) : 0.0;
+            for (uint32_t d = 0; d < c->dim; d++)
+                o[d] = (float)(o[d] * inv);
+        }
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
 /* ---- end cnn ------------------------------------------------------------------------- */
 
 } // extern "C"

@@ -158,6 +158,21 @@ MMM_NODISCARD mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8
                                                const int32_t *roi_xywh, float *out,
                                                uint32_t cap);
 
+/** Describe n regions of one image from ONE forward pass: the whole image is resized to
+ *  input_px x input_px and run up to the layer once; each region's descriptor pools the
+ *  layer's activations over the cells its rectangle covers (at least one cell per grid cell),
+ *  per grid cell, then L2-normalises. A whole-image region gives exactly what
+ *  mmm_cv_cnn_describe(img, NULL) gives; smaller regions see their surroundings through the
+ *  layer's receptive field, so they differ from describing the crop alone (its cost is one
+ *  pass instead of n).
+ *  @param[in]  rois_xywh  n rectangles, x, y, w, h px (clipped to the image)
+ *  @param[out] out        n * stride floats; row k holds region k's mmm_cv_cnn_dim floats
+ *  @return MMM_OK, MMM_E_INVAL (NULL, bad view, n = 0, stride < dim, a region empty after
+ *          clipping), MMM_E_BACKEND. Allocates: never in our code; OpenCV DNN scratch. */
+MMM_NODISCARD mmm_status_t mmm_cv_cnn_describe_regions(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
+                                                       const int32_t *rois_xywh, uint32_t n,
+                                                       float *out, uint32_t stride);
+
 /* ---- end cnn ------------------------------------------------------------------------- */
 
 #ifdef __cplusplus
