@@ -1,5 +1,19 @@
-# Generates C for every lcmtypes/*.lcm at build time (never committed) into the build tree.
-file(GLOB MMM_LCM_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.lcm)
+# Generates C for the message types listed here (add a new .lcm file to the list) at build
+# time, never committed, into the build tree.
+set(MMM_LCM_FILES
+  ${CMAKE_CURRENT_SOURCE_DIR}/box_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/boxes_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/edge_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/edges_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/frame_box_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/hypothesis_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/image_metadata_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/image_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/loc_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/map_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/pose_t.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/status_t.lcm
+)
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(gen_c "")
 set(gen_h "")
