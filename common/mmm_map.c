@@ -94,7 +94,8 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         return MMM_E_DECODE;
     }
     if (cnn_known ? (m->cnn_input_px < 32 || m->cnn_input_px > 1024 || m->cnn_input_px % 32 ||
-                     m->cnn_pool < 0 || m->cnn_pool > (int32_t)MMM_CV_CNN_POOL_MAX ||
+                     m->cnn_pool < 0 ||
+                     (m->cnn_pool & ~MMM_MAP_CNN_POOL_CONTEXT) > (int32_t)MMM_CV_CNN_POOL_MAX ||
                      m->cnn_grid < 1 || m->cnn_grid > (int32_t)MMM_CV_CNN_MAX_GRID)
                   : (m->cnn_input_px || m->cnn_pool || m->cnn_grid)) {
         seterr(err, errlen, "CNN descriptor out of range (layer '%s', input %d, pool %d, "

@@ -34,6 +34,8 @@ extern "C" {
 #define MMM_MAP_HEADER_BYTES 24
 #define MMM_MAP_DESC_BYTES 32
 #define MMM_MAP_CNN_LAYER_CHARS 64 /* longest cnn_layer + NUL (= MMM_CV_CNN_LAYER_CHARS) */
+#define MMM_MAP_CNN_POOL_CONTEXT 2 /* cnn_pool flag: prototypes' crops pooled from one pass of
+                                      the whole map image (mmm_cv_cnn_params_t.roi_context) */
 
 /** A loaded map with derived offset tables. */
 typedef struct mmm_map {

@@ -136,7 +136,7 @@ int main(int argc, char **argv)
     snprintf(layer, sizeof layer, "%s", np_->layer);
     m.cnn_layer = layer;
     m.cnn_input_px = (int32_t)np_->input_px;
-    m.cnn_pool = (int32_t)np_->pool;
+    m.cnn_pool = (int32_t)np_->pool + (np_->roi_context ? MMM_MAP_CNN_POOL_CONTEXT : 0);
     m.cnn_grid = (int32_t)np_->grid;
     if (mmm_map_write(out_path, &m, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);

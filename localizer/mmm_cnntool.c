@@ -111,6 +111,8 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = ct_u32(v, 0, MMM_VPC_CNN_MAX_CROP_GRID, &o->crop_grid);
         else if (!strcmp(k, "onepass"))
             ok = ct_u32(v, 0, 1, &o->one_pass);
+        else if (!strcmp(k, "context"))
+            ok = ct_u32(v, 0, 1, &o->net.roi_context);
         else if (!strcmp(k, "protos"))
             ok = ct_u32(v, 0, 1000, &o->protos_per_class);
         else if (!strcmp(k, "classsim")) {
@@ -628,16 +630,19 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
         mm->cnn_layer[0]) {
         snprintf(net.layer, sizeof net.layer, "%s", mm->cnn_layer);
         net.input_px = (uint32_t)mm->cnn_input_px;
-        net.pool = (uint32_t)mm->cnn_pool;
+        net.pool = (uint32_t)(mm->cnn_pool & ~MMM_MAP_CNN_POOL_CONTEXT);
+        net.roi_context = (mm->cnn_pool & MMM_MAP_CNN_POOL_CONTEXT) ? 1u : 0u;
         net.grid = (uint32_t)mm->cnn_grid;
         if (strcmp(net.layer, o->net.layer) || net.input_px != o->net.input_px ||
-            net.pool != o->net.pool || net.grid != o->net.grid)
+            net.pool != o->net.pool || net.grid != o->net.grid ||
+            net.roi_context != o->net.roi_context)
             mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
                      "CNN: describing live crops as the map's prototypes were (layer %s, input "
-                     "%u, pool %s, grid %u), not as asked (%s, %u, %s, %u)", net.layer,
-                     net.input_px, net.pool == MMM_CV_CNN_POOL_SUM ? "sum" : "max", net.grid,
-                     o->net.layer, o->net.input_px,
-                     o->net.pool == MMM_CV_CNN_POOL_SUM ? "sum" : "max", o->net.grid);
+                     "%u, pool %s, grid %u, context %u), not as asked (%s, %u, %s, %u, %u)",
+                     net.layer, net.input_px, net.pool == MMM_CV_CNN_POOL_SUM ? "sum" : "max",
+                     net.grid, net.roi_context, o->net.layer, o->net.input_px,
+                     o->net.pool == MMM_CV_CNN_POOL_SUM ? "sum" : "max", o->net.grid,
+                     o->net.roi_context);
     }
     mmm_status_t st = mmm_cv_cnn_create(cfgp, wp, &net, &ct->net);
     if (st != MMM_OK) {
@@ -661,7 +666,7 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     ct->extra.dim = dim;
     ct->extra.temperature = o->temperature;
     ct->extra.crop_grid = o->crop_grid;
-    ct->extra.one_pass = o->one_pass;
+    ct->extra.one_pass = o->one_pass || net.roi_context;
     ct->extra.class_sim = o->class_sim;
     if (!strcmp(vpc_name, "cnn")) {
         char cpath[4200];

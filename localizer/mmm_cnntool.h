@@ -64,7 +64,8 @@ typedef struct mmm_ct_opts {
 mmm_ct_opts_t mmm_ct_opts_default(void);
 
 /** Apply "key=value,key=value" settings: model, layer, input, pool (max|sum), grid, temp,
- *  crops, onepass (0|1), protos (per class), maxprotos (total budget), classsim (max|mean), minbox,
+ *  crops, onepass (0|1: live crops from one pass; the map's prototypes may not be), context
+ *  (0|1: crops, the prototypes' too, pooled from one pass of the whole image), protos (per class), maxprotos (total budget), classsim (max|mean), minbox,
  *  cache (0|1), mapprotos (0|1).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */

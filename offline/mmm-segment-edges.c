@@ -147,7 +147,7 @@ static void usage(FILE *f, const char *prog)
             "  --config FILE       key = value lines (min_traj, min_boxes, min_frames, max_span_frames,\n"
             "                      presence, max_ri, spread_frames, train_min_box_px, min_train,\n"
             "                      bias_quantile, orb_per_class,\n"
-            "                      orb_per_box, orb_features, orb_fast_threshold, orb_pre,\n"
+            "                      orb_per_box, orb_box_scale, orb_features, orb_fast_threshold, orb_pre,\n"
             "                      orb_clahe_clip, orb_clahe_tiles, orb_gamma,\n"
             "                      orb_grid_width, orb_grid_step,\n"
             "                      camera_tol_us, spacing_m, k_baseline, threads, seed);\n"
@@ -262,6 +262,11 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
         if (parse_u32(val, &u) || !u)
             return -1;
         o->mw.orb_per_class = u;
+    } else if (!strcmp(key, "orb_box_scale")) {
+        double sc;
+        if (parse_double(val, &sc) || sc < 1 || sc > 8)
+            return -1;
+        o->mw.orb_box_scale = sc;
     } else if (!strcmp(key, "orb_per_box")) {
         if (parse_u32(val, &u) || !u)
             return -1;

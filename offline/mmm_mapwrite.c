@@ -48,6 +48,7 @@ void mmm_mapwrite_config_default(mmm_mapwrite_config_t *c)
     memset(c, 0, sizeof *c);
     c->orb_per_class = MMM_MAPWRITE_ORB_PER_CLASS_DEFAULT;
     c->orb_per_box = MMM_MAPWRITE_ORB_PER_BOX_DEFAULT;
+    c->orb_box_scale = 1.0;
     c->orb_features = MMM_MAPWRITE_ORB_FEATURES_DEFAULT;
     c->orb_fast_threshold = MMM_MAPWRITE_ORB_FAST_DEFAULT;
     c->orb_pre = MMM_CV_ORBPRE_NONE;
@@ -98,6 +99,7 @@ mmm_status_t mmm_mapwrite_create(const mmm_bgraph_t *g, const mmm_segments_t *s,
                                  const mmm_mapwrite_config_t *cfg, mmm_mapwrite_t **out)
 {
     if (!g || !s || !cfg || !out || cfg->orb_per_class == 0 || cfg->orb_per_box == 0 ||
+        !(cfg->orb_box_scale >= 1.0 && cfg->orb_box_scale <= 8.0) ||
         cfg->orb_features == 0 || !(cfg->spacing_m > 0) || cfg->camera_tol_us < 0 ||
         s->n_entries > INT32_MAX / 2 || g->n_frames > INT32_MAX / 2)
         return MMM_E_INVAL;
@@ -178,8 +180,18 @@ mmm_status_t mmm_mapwrite_add_image(mmm_mapwrite_t *w, uint32_t frame, const mmm
             cap = room;
         if (cap > w->cfg.orb_per_box)
             cap = w->cfg.orb_per_box;
-        int32_t roi[4] = {(int32_t)floorf(e->x_px), (int32_t)floorf(e->y_px),
-                          (int32_t)ceilf(e->w_px) + 1, (int32_t)ceilf(e->h_px) + 1};
+        const float bs = (float)w->cfg.orb_box_scale, bw = e->w_px * bs, bh = e->h_px * bs;
+        const float bx = e->x_px - 0.5f * (bw - e->w_px), by = e->y_px - 0.5f * (bh - e->h_px);
+        int32_t roi[4] = {(int32_t)floorf(bx), (int32_t)floorf(by), (int32_t)ceilf(bw) + 1,
+                          (int32_t)ceilf(bh) + 1};
+        if (roi[0] < 0) { /* clip to the image (the shim clips too; keep the rect valid) */
+            roi[2] += roi[0];
+            roi[0] = 0;
+        }
+        if (roi[1] < 0) {
+            roi[3] += roi[1];
+            roi[1] = 0;
+        }
         uint32_t got = 0;
         mmm_status_t st = mmm_cv_orbpre_compute(w->orb, img, roi, w->tmp, NULL, cap, &got);
         if (st != MMM_OK)

@@ -42,6 +42,10 @@ extern "C" {
 typedef struct mmm_mapwrite_config {
     uint32_t orb_per_class;   /**< descriptor cap per class (>= 1) */
     uint32_t orb_per_box;     /**< descriptor cap per training box (>= 1) */
+    double orb_box_scale;     /**< the class appearance is described in each training box
+                                   grown by this factor about its centre, clipped to the
+                                   image (1 = the box itself, the paper's; > 1 adds the
+                                   object's surroundings); the entries keep the box itself */
     uint32_t orb_features;    /**< ORB keypoints per box detection (cv::ORB nfeatures) */
     int orb_fast_threshold;   /**< FAST threshold */
     int orb_pre;              /**< photometric normalisation of the map image before ORB

@@ -227,6 +227,56 @@ static void test_mapwrite_orb_descriptors_are_capped_per_class(void **state)
     mmm_bgraph_destroy(g);
 }
 
+/* Total class descriptors of the fixture map for one orb_box_scale (uncapped budgets). */
+static int32_t fixture_ndesc(double box_scale)
+{
+    seg_fix_t f;
+    seg_fix_default(&f);
+    mmm_bgraph_t *g = fixture_graph(&f);
+    uint32_t *lab = calloc(g->n_vertices, sizeof *lab);
+    object_labels(g, lab);
+    mmm_seg_config_t sc;
+    mmm_seg_config_default(&sc);
+    sc.train_only = 0;
+    sc.max_ri = 0.0;
+    sc.train_min_box_px = 50;
+    mmm_segments_t *s = NULL;
+    assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
+    mmm_mapwrite_config_t c;
+    mmm_mapwrite_config_default(&c);
+    c.orb_per_class = 100000;
+    c.orb_per_box = 5000;
+    c.orb_features = 5000;
+    c.orb_box_scale = box_scale;
+    mmm_mapwrite_t *w = NULL;
+    assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_OK);
+    uint8_t *px = texture(640, 480, 3);
+    mmm_img_u8_t img = {640, 480, 640 * 3, 3, px};
+    for (uint32_t i = 0; i < g->n_frames; i++)
+        if (mmm_mapwrite_wants(w, i))
+            assert_int_equal(mmm_mapwrite_add_image(w, i, &img), MMM_OK);
+    const mmm_msg_map_t *m = NULL;
+    assert_int_equal(mmm_mapwrite_finish(w, &m), MMM_OK);
+    int32_t n = m->ndesc;
+    free(px);
+    mmm_mapwrite_destroy(w);
+    mmm_segments_destroy(s);
+    free(lab);
+    mmm_bgraph_destroy(g);
+    return n;
+}
+
+/* orb_box_scale 2 describes each training box with its surroundings (a region four times
+ * the area): more descriptors than the box alone; below 1 is refused */
+static void test_mapwrite_box_scale_describes_the_surroundings(void **state)
+{
+    (void)state;
+    int32_t n1 = fixture_ndesc(1.0), n2 = fixture_ndesc(2.0);
+    print_message("class descriptors: box %d, box x 2 %d\n", n1, n2);
+    assert_true(n1 > 0);
+    assert_true(n2 > n1 + n1 / 2);
+}
+
 /* A CAMERA log with PNG frames at the fixture's utimes (every other frame, plus strays). */
 static void write_camera_log(const seg_fix_t *f, const char *path)
 {
@@ -419,6 +469,9 @@ static void test_mapwrite_invalid_config_is_rejected(void **state)
     mmm_mapwrite_config_default(&c);
     c.camera_tol_us = -1;
     assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_E_INVAL);
+    mmm_mapwrite_config_default(&c);
+    c.orb_box_scale = 0.5;
+    assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_E_INVAL);
     assert_null(w);
     /* writing before finish is refused */
     mmm_mapwrite_config_default(&c);
@@ -438,6 +491,7 @@ int main(void)
         cmocka_unit_test(test_mapwrite_map_round_trips_through_the_file),
         cmocka_unit_test(test_mapwrite_corrupt_and_truncated_maps_are_rejected),
         cmocka_unit_test(test_mapwrite_orb_descriptors_are_capped_per_class),
+        cmocka_unit_test(test_mapwrite_box_scale_describes_the_surroundings),
         cmocka_unit_test(test_mapwrite_camera_pass_matches_frames_by_utime),
         cmocka_unit_test(test_mapwrite_invalid_config_is_rejected),
         cmocka_unit_test(test_mapwrite_segment_tool_end_to_end),

@@ -268,7 +268,8 @@ mmm_cv_cnn_params_t mmm_cv_cnn_params_default(void)
 static bool cnn_params_ok(const mmm_cv_cnn_params_t *p)
 {
     return p && p->input_px >= 32 && p->input_px <= 1024 && p->input_px % 32 == 0 &&
-           (p->pool == MMM_CV_CNN_POOL_SUM || p->pool == MMM_CV_CNN_POOL_MAX) && p->grid >= 1 &&
+           (p->pool == MMM_CV_CNN_POOL_SUM || p->pool == MMM_CV_CNN_POOL_MAX) &&
+           p->roi_context <= 1 && p->grid >= 1 &&
            p->grid <= MMM_CV_CNN_MAX_GRID && p->layer[0] != '\0' &&
            std::memchr(p->layer, '\0', sizeof p->layer) != nullptr;
 }
@@ -421,6 +422,8 @@ mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
         if (!c || !view_ok(img) || (img->channels != 1 && img->channels != 3) || !out ||
             cap < c->dim)
             return MMM_E_INVAL;
+        if (roi_xywh && c->p.roi_context)
+            return mmm_cv_cnn_describe_regions(c, img, roi_xywh, 1, out, cap);
         cv::Mat src = wrap(img);
         if (roi_xywh) {
             const int64_t W = img->width, H = img->height;

@@ -103,9 +103,13 @@ typedef struct mmm_cv_cnn_params {
     uint32_t pool;     /**< MMM_CV_CNN_POOL_SUM or MMM_CV_CNN_POOL_MAX */
     uint32_t grid;     /**< spatial grid side g, 1..MMM_CV_CNN_MAX_GRID: the layer output
                             is cut into g x g cells, each pooled, concatenated */
+    uint32_t roi_context; /**< 0: a crop (roi) is resized and run through the network alone;
+                               1: a crop is pooled from its cells of one pass of the whole
+                               image (mmm_cv_cnn_describe_regions), so it carries its
+                               surroundings and n crops of one image cost one pass */
 } mmm_cv_cnn_params_t;
 
-/** Defaults: "leaky_11", 256 px, max pooling, grid 2 (dim 512 * 4 = 2048). */
+/** Defaults: "leaky_11", 256 px, max pooling, grid 2 (dim 512 * 4 = 2048), roi_context 0. */
 mmm_cv_cnn_params_t mmm_cv_cnn_params_default(void);
 
 /** Load a Darknet network (cfg + weights) once and run it once on a blank image to size the
@@ -146,7 +150,8 @@ const mmm_cv_cnn_params_t *mmm_cv_cnn_get_params(const mmm_cv_cnn_t *c);
 uint32_t mmm_cv_cnn_layer_name(const mmm_cv_cnn_t *c, uint32_t k, char *buf, size_t n);
 
 /** Describe an image, or a crop of it: resize to input_px x input_px, forward up to the
- *  layer, pool per grid cell, L2-normalise (an all-zero pooling stays all zero).
+ *  layer, pool per grid cell, L2-normalise (an all-zero pooling stays all zero). With
+ *  roi_context a crop is described as mmm_cv_cnn_describe_regions describes it.
  *  @param[in]  img       1-channel gray (replicated to 3 channels) or 3-channel BGR view;
  *                        borrowed
  *  @param[in]  roi_xywh  x, y, w, h px of a crop, clipped to the image; NULL = whole image
