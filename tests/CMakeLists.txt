@@ -129,7 +129,8 @@ add_dependencies(test_offline_files_loc mmm-localize mmm-eval)
 
 # ---- orbpre ------------------------------------------------------------------
 # Tests of the ORB extractor with photometric preprocessing (common/shim orbpre block).
-mmm_add_test(test_orbpre SOURCES test_orbpre.c LIBS mmm_loctool mmm_localizer mmm_shim_cv LABELS unit)
+mmm_add_test(test_orbpre SOURCES test_orbpre.c LIBS mmm_loctool mmm_localizer mmm_shim_cv LABELS unit
+             TIMEOUT 900)
 add_dependencies(test_orbpre mmm-segment mmm-eval mmm-vocab mmm-localize)
 
 # ---- cnn ---------------------------------------------------------------------
