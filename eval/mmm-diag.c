@@ -10,7 +10,9 @@
  *   integration  the evaluation protocol (mmm_eval.h, the same runs as mmm-eval) fed by an
  *                oracle that gives the true classes' images score 1 (flat where no class
  *                lies), beside each classifier's own Top-X: the oracle row is what the MCL
- *                makes of perfect recognition on this map.
+ *                makes of perfect recognition on this map; and each classifier's scores made
+ *                flat on the frames where no class lies ("+gate": what a perfect presence
+ *                detector in front of that classifier would give).
  * --out DIR writes diag.json and route_<classifier>.png (true position against the position
  * the classifier reports, truth overlaid). Uses the query ground truth only to score. */
 #include <errno.h>
@@ -97,6 +99,8 @@ typedef struct diag_vpc {
     uint32_t place_hit_true;   /* frames_true whose best image lies within correct_m */
     double *top_score;         /* nframes: the best map image's score (0: no answer) */
     mmm_eval_result_t res;
+    float *gated;              /* nframes x nhyps: scores, zeroed on frames with no true class */
+    mmm_eval_result_t gres;    /* the protocol on the gated scores */
 } diag_vpc_t;
 
 /* the classes with an entry at a map image within r of s (flags per class) */
@@ -316,7 +320,8 @@ int main(int argc, char **argv)
         r->scores = calloc(ncam * (size_t)nh, sizeof(float));
         r->said_s = malloc(ncam * sizeof(double));
         r->top_score = calloc(ncam, sizeof(double));
-        if (!r->mem || !r->scores || !r->said_s || !r->top_score) {
+        r->gated = calloc(ncam * (size_t)nh, sizeof(float));
+        if (!r->mem || !r->scores || !r->said_s || !r->top_score || !r->gated) {
             fprintf(stderr, PROG ": error: out of memory\n");
             goto done;
         }
@@ -379,6 +384,8 @@ int main(int argc, char **argv)
                 continue;
             }
             memcpy(r->scores + nf * (size_t)nh, v, (size_t)nh * sizeof(float));
+            if (ntrue)
+                memcpy(r->gated + nf * (size_t)nh, v, (size_t)nh * sizeof(float));
             const float *is = mmm_localizer_image_scores(&r->loc);
             double tot = 0, off = 0, best = 0;
             uint32_t bi = UINT32_MAX;
@@ -507,12 +514,14 @@ int main(int argc, char **argv)
         goto done;
     }
     for (uint32_t k = 0; k < nrun; k++)
-        if (runs[k].ok && mmm_eval_run(&prm, &q, &em, runs[k].scores, nh, &runs[k].res) != MMM_OK) {
+        if (runs[k].ok && (mmm_eval_run(&prm, &q, &em, runs[k].scores, nh, &runs[k].res) != MMM_OK ||
+                           mmm_eval_run(&prm, &q, &em, runs[k].gated, nh, &runs[k].gres) != MMM_OK)) {
             fprintf(stderr, PROG ": error: evaluation of %s failed\n", runs[k].name);
             goto done;
         }
     printf("# integration: Top-X %% over the same runs (--start-every-m %g --run-length-m %g "
-           "--nms-m %g --correct-m %g); oracle = true classes given\n", prm.start_every_m,
+           "--nms-m %g --correct-m %g); oracle = true classes given; +gate = the classifier's own "
+           "scores, made flat on frames where no class lies (a perfect presence detector)\n", prm.start_every_m,
            prm.run_length_m, prm.nms_m, prm.correct_m);
     printf("%-12s %5s", "method", "n");
     for (uint32_t x = 0; x < prm.ntopx; x++) {
@@ -523,8 +532,12 @@ int main(int argc, char **argv)
     printf("\n");
     print_eval_row("oracle", &ores, prm.ntopx);
     for (uint32_t k = 0; k < nrun; k++)
-        if (runs[k].ok)
+        if (runs[k].ok) {
+            char gname[48];
             print_eval_row(runs[k].name, &runs[k].res, prm.ntopx);
+            snprintf(gname, sizeof gname, "%.24s+gate", runs[k].name);
+            print_eval_row(gname, &runs[k].gres, prm.ntopx);
+        }
     printf("%-12s %5u", "chance", ores.runs_used);
     for (uint32_t x = 0; x < prm.ntopx; x++)
         printf(" %8.1f", 100.0 * ores.chance[x]);
@@ -590,6 +603,8 @@ done:
         if (runs[k].ok)
             mmm_localizer_fini(&runs[k].loc);
         mmm_eval_result_free(&runs[k].res);
+        mmm_eval_result_free(&runs[k].gres);
+        free(runs[k].gated);
         mmm_ct_destroy(runs[k].cnn);
         free(runs[k].mem);
         free(runs[k].scores);
