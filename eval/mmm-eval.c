@@ -45,6 +45,8 @@ static void usage(FILE *f)
             "  --overlap-m M        viewpoint tolerance of the overlap filters (= --correct-m)\n"
             "  --topx LIST          X values (10,20,50,100,200)\n"
             "  --chance-trials N    random rankings per run for the chance level (200)\n"
+            "  --all-frames         score every query frame (default: only the frames a test run\n"
+            "                       spans; the others are never read by the protocol)\n"
             "  --config FILE        localizer settings (key = value; see mmm-localize)\n"
             "  --work-width N|map   resize query frames before ORB (0 = as is)\n"
             "  --equalize 0|1       histogram-equalise frames before ORB (config equalize)\n"
@@ -62,7 +64,7 @@ static void usage(FILE *f)
             "still printed and the report written, without accuracy.png).\n");
 }
 
-static int quiet_flag;
+static int quiet_flag, all_frames;
 
 static void logq(void *user, int level, const char *msg)
 {
@@ -177,7 +179,7 @@ int main(int argc, char **argv)
     const char *cnn_opts = NULL;
     uint32_t vocab_levels = 0;
     enum { O_MAP = 256, O_MLOG, O_QLOG, O_VPC, O_VOC, O_REP, O_SE, O_RL, O_NMS, O_COR, O_OV,
-           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_CNN, O_VER };
+           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_CNN, O_VER, O_ALL };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},          {"map-log", required_argument, 0, O_MLOG},
         {"query-log", required_argument, 0, O_QLOG},   {"vpc", required_argument, 0, O_VPC},
@@ -189,7 +191,7 @@ int main(int argc, char **argv)
         {"work-width", required_argument, 0, O_WORK},  {"camera-channel", required_argument, 0, O_CAM},
         {"pose-channel", required_argument, 0, O_POSE}, {"gt-channel", required_argument, 0, O_GT},
         {"equalize", required_argument, 0, O_EQ},     {"vocab-levels", required_argument, 0, O_VL},
-        {"cnn", required_argument, 0, O_CNN},
+        {"cnn", required_argument, 0, O_CNN},          {"all-frames", no_argument, 0, O_ALL},
         {"quiet", no_argument, 0, 'q'},                {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},                 {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
@@ -233,6 +235,7 @@ int main(int argc, char **argv)
         case O_VL: ok = parse_dbl(optarg, &d) && d >= 1 && d <= 8 && d == floor(d);
                    vocab_levels = (uint32_t)d; break;
         case O_CNN: cnn_opts = optarg; break;
+        case O_ALL: all_frames = 1; break;
         case 'q': quiet_flag = 1; break;
         case 'v': break;
         case 'h': usage(stdout); return 0;
@@ -275,7 +278,7 @@ int main(int argc, char **argv)
     mmm_vocab_t *voc = NULL;
     mmm_lt_poses_t pose = {0}, gt = {0};
     double *s_odo = NULL, *s_gt = NULL;
-    uint8_t *scored = NULL, *has_class = NULL;
+    uint8_t *scored = NULL, *has_class = NULL, *in_run = NULL;
     if (mmm_map_read(map_path, &map, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         return 1;
@@ -426,6 +429,41 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": error: %s: cannot open LCM log\n", query_log);
         goto done;
     }
+    /* pre-pass: the frames' ground truth, so that frames no test run spans are not scored
+     * (the protocol never reads them; --all-frames scores every frame) */
+    size_t nneed = 0;
+    in_run = calloc(ncam, 1);
+    if (!in_run)
+        goto done;
+    {
+        size_t n0 = 0;
+        lcm_eventlog_event_t *e0;
+        while ((e0 = lcm_eventlog_read_next_event(log)) != NULL && n0 < ncam) {
+            mmm_camview_t c0;
+            if (strcmp(e0->channel, cam_ch) == 0 &&
+                mmm_camview_parse(e0->data, e0->datalen, &c0) == MMM_OK) {
+                const mmm_lt_pose_t *p0 = mmm_lt_pose_at(&pose, c0.utime);
+                s_gt[n0++] = (use_gt ? mmm_lt_pose_at(&gt, c0.utime) : p0)->s_m;
+            }
+            lcm_eventlog_free_event(e0);
+        }
+        if (e0)
+            lcm_eventlog_free_event(e0);
+        lcm_eventlog_destroy(log);
+        mmm_eval_query_t q0 = {(uint32_t)n0, s_gt, s_gt, NULL};
+        if (all_frames || n0 == 0)
+            memset(in_run, 1, ncam), nneed = ncam;
+        else
+            nneed = mmm_eval_frames_needed(&prm, &q0, in_run);
+        log = lcm_eventlog_create(query_log, "r");
+        if (!log) {
+            fprintf(stderr, PROG ": error: %s: cannot open LCM log\n", query_log);
+            goto done;
+        }
+        if (!quiet_flag && !all_frames)
+            fprintf(stderr, PROG ": %zu of %zu query frames lie in a test run and are scored\n",
+                    nneed, n0);
+    }
     size_t nf = 0;
     uint64_t bad = 0;
     double t_prog = now_ms();
@@ -447,6 +485,12 @@ int main(int argc, char **argv)
         const mmm_lt_pose_t *g = use_gt ? mmm_lt_pose_at(&gt, cam.utime) : p;
         s_odo[nf] = p->s_m;
         s_gt[nf] = g->s_m;
+        if (!in_run[nf]) { /* in no test run: never read by the protocol */
+            scored[nf] = 1;
+            nf++;
+            lcm_eventlog_free_event(ev);
+            continue;
+        }
         int all = 1;
         for (uint32_t k = 0; k < nrun; k++) {
             vpc_run_t *r = &runs[k];
@@ -474,7 +518,7 @@ int main(int argc, char **argv)
         nf++;
         lcm_eventlog_free_event(ev);
         if (!quiet_flag && now_ms() - t_prog > 1000) {
-            fprintf(stderr, PROG ": scored %zu / %zu frames\n", nf, ncam);
+            fprintf(stderr, PROG ": %zu / %zu frames read\n", nf, ncam);
             t_prog = now_ms();
         }
     }
@@ -763,6 +807,7 @@ done:
     }
     free(has_class);
     free(scored);
+    free(in_run);
     free(s_odo);
     free(s_gt);
     mmm_lt_poses_free(&pose);

@@ -31,6 +31,37 @@ mmm_eval_params_t mmm_eval_params_default(void)
     return p;
 }
 
+uint32_t mmm_eval_frames_needed(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
+                                uint8_t *need)
+{
+    if (!prm || !q || !need || q->nframes == 0 || !q->s_gt_m || !(prm->start_every_m > 0))
+        return 0;
+    memset(need, 0, q->nframes);
+    uint32_t n = 0, j0 = 0, last_j0 = UINT32_MAX;
+    const double s_first = q->s_gt_m[0];
+    for (uint32_t k = 0;; k++) { /* the run loop of mmm_eval_run */
+        double target = s_first + (double)k * prm->start_every_m;
+        while (j0 < q->nframes && q->s_gt_m[j0] < target - 1e-9)
+            j0++;
+        if (j0 >= q->nframes)
+            break;
+        if (j0 == last_j0)
+            continue;
+        last_j0 = j0;
+        uint32_t jg = j0;
+        while (jg < q->nframes && q->s_gt_m[jg] - q->s_gt_m[j0] < prm->run_length_m - 1e-9)
+            jg++;
+        if (jg >= q->nframes)
+            break;
+        for (uint32_t j = j0; j <= jg; j++)
+            if (!need[j]) {
+                need[j] = 1;
+                n++;
+            }
+    }
+    return n;
+}
+
 void mmm_eval_result_free(mmm_eval_result_t *r)
 {
     if (r) {

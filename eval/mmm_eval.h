@@ -123,6 +123,14 @@ MMM_NODISCARD mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_
                                         const mmm_eval_map_t *map, const float *scores,
                                         uint32_t nhyps, mmm_eval_result_t *out);
 
+/** Flag the query frames that a test run spans (its start frame to its goal, both included),
+ *  from q->s_gt_m alone, exactly as mmm_eval_run forms its runs (q->scored is not read); the
+ *  protocol reads no score of an unflagged frame, so a caller may leave those unscored.
+ *  @param[out] need  q->nframes flags (1 = inside a run)
+ *  @return the number of flagged frames. Allocates: never. */
+uint32_t mmm_eval_frames_needed(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
+                                uint8_t *need);
+
 /** Release out->runs. */
 void mmm_eval_result_free(mmm_eval_result_t *r);
 

@@ -276,6 +276,41 @@ static void test_eval_run_without_used_runs_has_no_interval(void **state)
     mmm_eval_result_free(&r);
 }
 
+/* The frames a run spans are exactly those of mmm_eval_run's runs; scores outside them do not
+ * change the result (garbage there, same table). */
+static void test_eval_frames_needed_are_the_runs_frames(void **state)
+{
+    (void)state;
+    static fx_t f;
+    make(&f);
+    fill_peak(&f, 0);
+    uint8_t need[NF];
+    uint32_t n = mmm_eval_frames_needed(&f.prm, &f.q, need);
+    assert_int_equal(n, 5 * 11); /* runs 0-10, 20-30, 40-50, 60-70, 80-90 */
+    mmm_eval_result_t r, r2;
+    assert_int_equal(mmm_eval_run(&f.prm, &f.q, &f.map, f.scores, NH, &r), MMM_OK);
+    uint32_t inside = 0;
+    for (uint32_t j = 0; j < NF; j++) {
+        int in = 0;
+        for (uint32_t k = 0; k < r.runs_total; k++)
+            in |= j >= r.runs[k].start_frame && j <= r.runs[k].goal_frame;
+        assert_int_equal(need[j], in);
+        inside += (uint32_t)in;
+        if (!need[j]) /* a wrong answer where no run reads it */
+            for (int p = 0; p < NH; p++)
+                f.scores[j * NH + p] = (float)((p * 7 + (int)j) % 13);
+    }
+    assert_int_equal(inside, n);
+    assert_int_equal(mmm_eval_run(&f.prm, &f.q, &f.map, f.scores, NH, &r2), MMM_OK);
+    for (uint32_t x = 0; x < f.prm.ntopx; x++)
+        MMM_ASSERT_NEAR(r2.acc[x], r.acc[x], 0);
+    /* overlapping runs (start every 5 m, 10 m long) flag the union once */
+    f.prm.start_every_m = 5;
+    assert_int_equal(mmm_eval_frames_needed(&f.prm, &f.q, need), 101); /* 0 .. 100: the run from 90 ends at 100 */
+    mmm_eval_result_free(&r);
+    mmm_eval_result_free(&r2);
+}
+
 static void test_eval_rejects_bad_parameters(void **state)
 {
     (void)state;
@@ -298,6 +333,7 @@ int main(void)
         cmocka_unit_test(test_eval_leaves_out_unseen_and_segmentless_runs),
         cmocka_unit_test(test_eval_mixed_table_known_topx),
         cmocka_unit_test(test_eval_rejects_bad_parameters),
+        cmocka_unit_test(test_eval_frames_needed_are_the_runs_frames),
         cmocka_unit_test(test_eval_wilson_matches_hand_computed_half),
         cmocka_unit_test(test_eval_wilson_no_hits_starts_at_zero),
         cmocka_unit_test(test_eval_wilson_without_trials_is_nan),
