@@ -26,6 +26,7 @@ mmm_vpc_config_t mmm_vpc_config_default(void)
     c.bg_k = 2.0f;
     c.geo_box_scale = 0.0f;
     c.geo_min_votes = 2;
+    c.match_index = 0; /* exact until the index is measured on real routes */
     return c;
 }
 
@@ -45,7 +46,7 @@ static int vpc_cfg_ok(const mmm_vpc_config_t *cfg)
 {
     return cfg && cfg->max_query_desc > 0 && cfg->max_hamming <= 256 && cfg->ratio > 0 &&
            cfg->ratio <= 1.0f && cfg->class_norm_pow >= 0 && cfg->class_norm_pow <= 2 &&
-           cfg->src_sigma_m >= 0 && isfinite(cfg->src_sigma_m);
+           cfg->src_sigma_m >= 0 && isfinite(cfg->src_sigma_m) && cfg->match_index <= 1;
 }
 
 size_t mmm_vpc_mem_size(const mmm_vpc_ops_t *ops, const mmm_map_t *map,
@@ -53,6 +54,8 @@ size_t mmm_vpc_mem_size(const mmm_vpc_ops_t *ops, const mmm_map_t *map,
 {
     if (!ops || !map || !vpc_cfg_ok(cfg) || map->m.nimages <= 0)
         return 0;
+    if (cfg->match_index == 1 && map->m.ndesc > (int64_t)MMM_VPC_MIH_MAX_DESC)
+        return 0; /* the tables' 32-bit offsets cannot address it */
     size_t n = ops->mem_size(map, cfg);
     return n ? n + MMM_ARENA_ALIGN : 0;
 }

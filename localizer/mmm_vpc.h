@@ -12,6 +12,10 @@
  *              OTHER class; one vote per surviving match to its class; class score =
  *              votes / ndesc_c^class_norm_pow;
  *              image score = sum of the scores of the classes it holds.
+ *              The nearest neighbours come from a brute-force scan of every class descriptor
+ *              (match_index 0, exact, O(ndesc) per query descriptor) or from a multi-index
+ *              hash of the class descriptors built at init (match_index 1, approximate,
+ *              about flat in ndesc; see mmm_vpc_config_t.match_index).
  *   "index"    the bag of predicted classes alone (classes whose mmm-bow votes reach
  *              index_min_votes, or the index_top_k best), looked up in the ceil(log2 C)-bit
  *              inverted file; image score = sum over predicted classes it holds of
@@ -44,6 +48,23 @@ extern "C" {
 #endif
 
 #define MMM_VPC_DESC_BYTES 32
+
+/* match_index 1: the multi-index hash of the class descriptors. MMM_VPC_MIH_TABLES tables;
+ * table j keys each class descriptor by its bits 16j .. 16j + w - 1 (cyclic over the 256:
+ * the 16-bit substring j, plus the first w - 16 bits of substring j + 1 when w > 16) and
+ * files it in one of 2^t buckets (the key itself when t = w, else a multiplicative hash of
+ * it to t bits). t follows the map, so that a bucket holds about one descriptor:
+ *   ndesc <= 65536: t = ceil(log2 ndesc) clamped to [MMM_VPC_MIH_MIN_BITS, 16], w = 16
+ *                   (disjoint substrings);
+ *   ndesc >  65536: t = w = floor(log2 ndesc), at most MMM_VPC_MIH_MAX_BITS (overlapping
+ *                   keys; beyond 2^21 descriptors the buckets fill up and the cost grows
+ *                   linearly again, 16 (w + 1) / 2^w of the exact scan's). */
+#define MMM_VPC_MIH_TABLES 16
+#define MMM_VPC_MIH_SUB_BITS 16
+#define MMM_VPC_MIH_MIN_BITS 10
+#define MMM_VPC_MIH_MAX_BITS 20
+#define MMM_VPC_MIH_SCRATCH_BYTES 6784 /* 2 x 16 x 21 probes + 1024 candidates, 4 bytes each */
+#define MMM_VPC_MIH_MAX_DESC (UINT32_MAX / MMM_VPC_MIH_TABLES) /* larger maps: mem_size 0 */
 
 /** Classifier settings (one struct for every classifier; each reads its own fields). */
 typedef struct mmm_vpc_config {
@@ -81,6 +102,44 @@ typedef struct mmm_vpc_config {
                                    object seen in the frame keeps its cluster */
     uint32_t geo_min_votes;   /**< with the check: a class needs at least this many matches in
                                    its window to score (2) */
+    uint32_t match_index;     /**< mmm-bow/index: how each query descriptor finds its nearest
+                                   class descriptors. 0 (default) = exact: every class
+                                   descriptor of the map, O(ndesc) Hamming distances.
+                                   1 = multi-index hashing (MMM_VPC_MIH_*): the candidates
+                                   are the class descriptors whose key j (w bits) equals the
+                                   query's key j or differs from it in one bit, for any of
+                                   the 16 tables: 16 (w + 1) bucket probes and, for
+                                   uniformly random descriptors, at most about 600
+                                   candidates whatever the map's size up to 2^21 descriptors
+                                   (skewed bits fill some buckets more). d1/c1 (nearest) and
+                                   d2 (nearest of any other class) are exact Hamming
+                                   distances over the candidates only.
+                                   An APPROXIMATION: with w = 16 every class descriptor
+                                   within 31 bits of the query is a candidate (one of the 16
+                                   disjoint substrings differs in at most one bit), so a
+                                   nearest one that close is always found; with w > 16 that
+                                   is sure only within 15 bits (16 flips, one in each
+                                   overlap, can defeat every key), but bits flipped at
+                                   random still leave a candidate with p >= 0.999 up to 31
+                                   bits. Farther ones are found with a probability that
+                                   falls with the distance and with w (bits flipped at
+                                   random; at 40, 45, 50, 60 bits: w = 16: 0.999, 0.99,
+                                   0.96, 0.76; w = 18: 0.99, 0.95, 0.86, 0.57; w = 20: 0.95,
+                                   0.86, 0.71, 0.39). So a far match may be missed, and a
+                                   d2 that is missed leaves the ratio test to the
+                                   candidates: a match whose other-class rival is not a
+                                   candidate is accepted (no candidate of another class at
+                                   all counts as no rival, as in a one-class map); the mode
+                                   errs towards accepting. Ties at d1 go to the lower
+                                   descriptor index, as in the exact scan. Deterministic.
+                                   Memory: the block grows by 16 ((2^t + 1) + ndesc) 4 +
+                                   ndesc 4 bytes plus MMM_VPC_MIH_SCRATCH_BYTES of per-query
+                                   scratch (plus arena padding), t as at MMM_VPC_MIH_TABLES:
+                                   68 + 64 2^t / ndesc bytes per class descriptor, at most
+                                   132 beyond 65536 of them; built at init in O(16 ndesc).
+                                   A map of more than MMM_VPC_MIH_MAX_DESC class
+                                   descriptors cannot be served (mem_size 0).
+                                   Other values: MMM_E_INVAL */
     const mmm_vocab_t *vocab; /**< bow: vocabulary + database for this map; kept */
     const void *extra;        /**< plug-in data (other classifiers); kept */
 } mmm_vpc_config_t;
@@ -119,7 +178,8 @@ typedef struct mmm_vpc {
 } mmm_vpc_t;
 
 /** Defaults: max_query_desc 1000, max_hamming 64, ratio 0.8, index_top_k 0,
- *  index_min_votes 3, class_norm_pow 0.5, vocab NULL. */
+ *  index_min_votes 3, class_norm_pow 0.5, src_sigma_m 2, bg_frames 0, bg_k 2,
+ *  geo_box_scale 0, geo_min_votes 2, match_index 0 (exact), vocab NULL. */
 mmm_vpc_config_t mmm_vpc_config_default(void);
 
 /** A built-in classifier by name ("mmm-bow", "index", "bow"), or NULL. */
@@ -129,7 +189,10 @@ const mmm_vpc_ops_t *mmm_vpc_find(const char *name);
 const char *mmm_vpc_names(void);
 
 /** Bytes of the block for this classifier, map and config (0 when they cannot work
- *  together, e.g. "bow" without a vocabulary for this map). Allocates: never. */
+ *  together, e.g. "bow" without a vocabulary for this map, or an invalid config). For
+ *  mmm-bow/index it grows linearly with the map's class descriptors (a copy of them, 36
+ *  bytes each with the class code) and, with match_index 1, by the hash tables documented
+ *  at mmm_vpc_config_t.match_index. Allocates: never. */
 size_t mmm_vpc_mem_size(const mmm_vpc_ops_t *ops, const mmm_map_t *map,
                         const mmm_vpc_config_t *cfg);
 

@@ -49,12 +49,37 @@ typedef struct mmm_vpc_votes {
     float *norm;         /**< nclasses: 1 / ndesc_c^class_norm_pow */
     uint32_t *match;     /**< max_query_desc: class descriptor each accepted match hit */
     uint32_t nmatch;     /**< accepted matches of the last compute */
+    /* cfg.match_index == 1: the multi-index hash (mmm_vpc.h, MMM_VPC_MIH_*); NULL when 0 */
+    uint32_t mih_bits;   /**< bucket bits t of each table */
+    uint32_t mih_key_bits;/**< key bits w = max(16, t) of each table */
+    uint32_t *mih_begin; /**< MMM_VPC_MIH_TABLES * (2^t + 1): table j's bucket b holds
+                              mih_ids[j * ndesc + mih_begin[j * (2^t + 1) + b] ..
+                              mih_begin[j * (2^t + 1) + b + 1]) */
+    uint32_t *mih_ids;   /**< MMM_VPC_MIH_TABLES * ndesc: descriptor ids by bucket, ascending
+                              within a bucket */
+    uint32_t *mih_seen;  /**< ndesc: the query descriptor (epoch) that last examined each
+                              descriptor, so a candidate is measured once */
+    uint32_t mih_epoch;  /**< current epoch (0 = never; wraps by clearing mih_seen) */
+    uint32_t *mih_probe; /**< 16 (MMM_VPC_MIH_MAX_BITS + 1) scratch: one query descriptor's
+                              probed buckets, then their sizes */
+    uint32_t *mih_start; /**< as many: the probed buckets' starts in mih_ids */
+    uint32_t *mih_cand;  /**< scratch: candidates gathered before they are measured */
+    uint64_t mih_cand_total; /**< candidates measured since init (distinct per query
+                                  descriptor) */
+    uint64_t mih_queries;/**< query descriptors looked up since init */
 } mmm_vpc_votes_t;
 
+/** Bytes of the vote core for this map and config (MMM_VPC_MIH_* tables included when
+ *  cfg->match_index == 1). Allocates: never. */
 size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg);
+/** Bytes the match_index 1 tables add for ndesc class descriptors (arena padding included),
+ *  the figure mmm_vpc.h documents. Allocates: never. */
+size_t mmm_vpc_votes_index_mem_size(uint32_t ndesc);
+/** Bucket bits t of the hash tables for ndesc class descriptors (mmm_vpc.h). */
+uint32_t mmm_vpc_votes_index_bits(uint32_t ndesc);
 mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
                                 const mmm_vpc_config_t *cfg, mmm_arena_t *a);
-/** Fill vt->votes from the query's ORB descriptors. */
+/** Fill vt->votes from the query's ORB descriptors (exact or indexed, cfg.match_index). */
 void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q);
 
 #endif

@@ -6,12 +6,82 @@
 
 #include "mmm_vpc_internal.h"
 
+/* match_index 1 scratch: probes of one query descriptor, candidates per fold, prefetch
+ * distance (candidates) */
+#define MIH_PROBES (MMM_VPC_MIH_TABLES * (MMM_VPC_MIH_MAX_BITS + 1))
+#define MIH_CHUNK 1024u
+#define MIH_AHEAD 8u
+_Static_assert((2 * MIH_PROBES + MIH_CHUNK) * sizeof(uint32_t) == MMM_VPC_MIH_SCRATCH_BYTES,
+               "mmm_vpc.h documents the scratch");
+
+uint32_t mmm_vpc_votes_index_bits(uint32_t ndesc)
+{
+    uint32_t t = MMM_VPC_MIH_MIN_BITS;
+    if (ndesc <= (1u << MMM_VPC_MIH_SUB_BITS)) { /* ceil(log2 ndesc): 0.5..1 per bucket */
+        while (t < MMM_VPC_MIH_SUB_BITS && (1u << t) < ndesc)
+            t++;
+        return t;
+    }
+    t = MMM_VPC_MIH_SUB_BITS; /* floor(log2 ndesc): 1..2 per bucket, 2^t <= ndesc */
+    while (t < MMM_VPC_MIH_MAX_BITS && ((uint64_t)2 << t) <= ndesc)
+        t++;
+    return t;
+}
+
+size_t mmm_vpc_votes_index_mem_size(uint32_t ndesc)
+{
+    const size_t nb = (size_t)1 << mmm_vpc_votes_index_bits(ndesc);
+    return mmm_arena_need(MMM_VPC_MIH_TABLES * (nb + 1) * sizeof(uint32_t)) +
+           mmm_arena_need(MMM_VPC_MIH_TABLES * (size_t)ndesc * sizeof(uint32_t) + 4) +
+           mmm_arena_need((size_t)ndesc * sizeof(uint32_t) + 4) +
+           2 * mmm_arena_need(MIH_PROBES * sizeof(uint32_t)) +
+           mmm_arena_need(MIH_CHUNK * sizeof(uint32_t));
+}
+
 size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {
     size_t nd = (size_t)map->m.ndesc, nc = (size_t)map->m.nclasses;
     return mmm_arena_need(nd * MMM_VPC_DESC_BYTES + 1) + mmm_arena_need(nd * 4 + 4) +
            6 * mmm_arena_need(nc * sizeof(float) + 4) +
-           3 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t));
+           3 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t)) +
+           (cfg->match_index == 1 ? mmm_vpc_votes_index_mem_size((uint32_t)nd) : 0);
+}
+
+/* Key j of a descriptor: bits 16j .. 16j + w - 1 (cyclic over the 256), w = max(16, t), i.e.
+ * the 16-bit substring j (bytes 2j, 2j+1) plus the low w - 16 bits of substring j + 1. */
+static inline uint32_t mih_key(const uint8_t *d, uint32_t j, uint32_t w)
+{
+    const uint32_t j2 = (j + 1) % MMM_VPC_MIH_TABLES;
+    const uint32_t lo = (uint32_t)d[2 * j] | (uint32_t)d[2 * j + 1] << 8;
+    const uint32_t hi = (uint32_t)d[2 * j2] | (uint32_t)d[2 * j2 + 1] << 8;
+    return lo | (hi & ((1u << (w - MMM_VPC_MIH_SUB_BITS)) - 1u)) << MMM_VPC_MIH_SUB_BITS;
+}
+
+/* Bucket of a key of w bits: the key itself when t = w, else its Fibonacci hash to t bits. */
+static inline uint32_t mih_bucket(uint32_t key, uint32_t w, uint32_t t)
+{
+    return t >= w ? key : (uint32_t)(key * 0x9E3779B1u) >> (32u - t);
+}
+
+/* File every class descriptor in the MMM_VPC_MIH_TABLES tables: per table a counting sort
+ * by bucket (counts, inclusive prefix sums = bucket ends, then a backward fill that leaves
+ * the bucket starts and ascending ids within each bucket). */
+static void mih_build(mmm_vpc_votes_t *vt)
+{
+    const uint32_t t = vt->mih_bits, w = vt->mih_key_bits, nb = 1u << t, nd = vt->ndesc;
+    for (uint32_t j = 0; j < MMM_VPC_MIH_TABLES; j++) {
+        uint32_t *beg = vt->mih_begin + (size_t)j * (nb + 1);
+        uint32_t *ids = vt->mih_ids + (size_t)j * nd;
+        memset(beg, 0, (size_t)(nb + 1) * sizeof(uint32_t));
+        for (uint32_t d = 0; d < nd; d++)
+            beg[mih_bucket(mih_key(vt->desc + (size_t)d * MMM_VPC_DESC_BYTES, j, w), w, t)]++;
+        for (uint32_t b = 1; b < nb; b++)
+            beg[b] += beg[b - 1];
+        beg[nb] = nd;
+        for (uint32_t d = nd; d-- > 0;)
+            ids[--beg[mih_bucket(mih_key(vt->desc + (size_t)d * MMM_VPC_DESC_BYTES, j, w), w,
+                                 t)]] = d;
+    }
 }
 
 mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
@@ -66,6 +136,24 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
             memcpy(vt->desc + (size_t)d * MMM_VPC_DESC_BYTES, map->m.desc[d], MMM_VPC_DESC_BYTES);
             vt->desc_class[d] = c;
         }
+    if (cfg->match_index == 1) {
+        const size_t nb = (size_t)1 << mmm_vpc_votes_index_bits(vt->ndesc);
+        vt->mih_bits = mmm_vpc_votes_index_bits(vt->ndesc);
+        vt->mih_key_bits =
+            vt->mih_bits > MMM_VPC_MIH_SUB_BITS ? vt->mih_bits : MMM_VPC_MIH_SUB_BITS;
+        vt->mih_begin = mmm_arena_alloc(a, MMM_VPC_MIH_TABLES * (nb + 1) * sizeof(uint32_t));
+        vt->mih_ids =
+            mmm_arena_alloc(a, MMM_VPC_MIH_TABLES * (size_t)vt->ndesc * sizeof(uint32_t) + 4);
+        vt->mih_seen = mmm_arena_alloc(a, (size_t)vt->ndesc * sizeof(uint32_t) + 4);
+        vt->mih_probe = mmm_arena_alloc(a, MIH_PROBES * sizeof(uint32_t));
+        vt->mih_start = mmm_arena_alloc(a, MIH_PROBES * sizeof(uint32_t));
+        vt->mih_cand = mmm_arena_alloc(a, MIH_CHUNK * sizeof(uint32_t));
+        if (!vt->mih_begin || !vt->mih_ids || !vt->mih_seen || !vt->mih_probe ||
+            !vt->mih_start || !vt->mih_cand)
+            return MMM_E_NOMEM;
+        mih_build(vt);
+        vt->mih_epoch = 0; /* mih_seen is zero-filled by the arena: nothing seen */
+    }
     return MMM_OK;
 }
 
@@ -128,31 +216,143 @@ static void votes_geometric(mmm_vpc_votes_t *vt, const float *xy)
     vt->nmatch = keep;
 }
 
+#define VOTES_NONE 1000u /* "no distance yet": above any Hamming distance */
+
+/* The running nearest (d1, class c1, descriptor best) and nearest of another class (d2) of
+ * one query descriptor. */
+typedef struct votes_nn {
+    uint32_t d1, d2, c1, best;
+} votes_nn_t;
+
+/* Fold candidate cand[0..n) into nn (each measured once: epoch stamps). The update does not
+ * depend on the order the candidates come in: the nearest is the lowest (distance, id), as
+ * the exact scan's first minimum. Prefetches MIH_AHEAD candidates ahead: the lookups are
+ * random reads of the stamps and descriptors. */
+static void mih_fold(mmm_vpc_votes_t *vt, const uint8_t *qd, const uint32_t *cand, uint32_t n,
+                     votes_nn_t *nn, uint64_t *ncand)
+{
+    const uint32_t ep = vt->mih_epoch;
+    for (uint32_t i = 0; i < n; i++) {
+        if (i + MIH_AHEAD < n) {
+            __builtin_prefetch(vt->mih_seen + cand[i + MIH_AHEAD]);
+            __builtin_prefetch(vt->desc + (size_t)cand[i + MIH_AHEAD] * MMM_VPC_DESC_BYTES);
+        }
+        const uint32_t d = cand[i];
+        if (vt->mih_seen[d] == ep)
+            continue;
+        vt->mih_seen[d] = ep;
+        (*ncand)++;
+        const uint32_t h = mmm_vpc_hamming(qd, vt->desc + (size_t)d * MMM_VPC_DESC_BYTES);
+        if (h >= nn->d2 && h > nn->d1)
+            continue;
+        const uint32_t c = vt->desc_class[d];
+        if (h < nn->d1 || (h == nn->d1 && d < nn->best)) {
+            if (c != nn->c1)
+                nn->d2 = nn->d1; /* the old nearest is of another class than c */
+            nn->d1 = h;
+            nn->c1 = c;
+            nn->best = d;
+        } else if (c != nn->c1 && h < nn->d2) {
+            nn->d2 = h;
+        }
+    }
+}
+
+/* match_index 1: d1/c1/best and d2 over the candidates of the multi-index hash (the class
+ * descriptors whose key j equals qd's key j or differs from it in one bit, for some j).
+ * Staged so that the random reads overlap: every probe's bucket first (mih_probe), then the
+ * buckets' ranges, then the candidates in chunks of MIH_CHUNK (mih_cand). */
+static void votes_nearest_indexed(mmm_vpc_votes_t *vt, const uint8_t *qd, uint32_t *out_d1,
+                                  uint32_t *out_d2, uint32_t *out_c1, uint32_t *out_best)
+{
+    const uint32_t t = vt->mih_bits, w = vt->mih_key_bits, nb = 1u << t, nd = vt->ndesc;
+    if (++vt->mih_epoch == 0) { /* wrapped after 2^32 query descriptors: forget the stamps */
+        memset(vt->mih_seen, 0, (size_t)nd * sizeof(uint32_t));
+        vt->mih_epoch = 1;
+    }
+    /* 1: the buckets probed, as offsets into mih_begin */
+    uint32_t np = 0;
+    for (uint32_t j = 0; j < MMM_VPC_MIH_TABLES; j++) {
+        const uint32_t key = mih_key(qd, j, w);
+        for (uint32_t p = 0; p <= w; p++) { /* p = 0: the key; p > 0: key with bit p-1 flipped */
+            const uint32_t o =
+                j * (nb + 1) + mih_bucket(p == 0 ? key : key ^ (1u << (p - 1)), w, t);
+            vt->mih_probe[np++] = o;
+            __builtin_prefetch(vt->mih_begin + o);
+        }
+    }
+    /* 2: their ranges, as offsets into mih_ids (start; the count in mih_probe) */
+    for (uint32_t k = 0; k < np; k++) {
+        const uint32_t o = vt->mih_probe[k], j = o / (nb + 1);
+        const uint32_t s = vt->mih_begin[o], e = vt->mih_begin[o + 1];
+        vt->mih_start[k] = j * nd + s;
+        vt->mih_probe[k] = e - s;
+        __builtin_prefetch(vt->mih_ids + vt->mih_start[k]);
+    }
+    /* 3: the candidates, a chunk at a time */
+    votes_nn_t nn = {VOTES_NONE, VOTES_NONE, UINT32_MAX, 0};
+    uint64_t ncand = 0;
+    uint32_t nc = 0;
+    for (uint32_t k = 0; k < np; k++) {
+        const uint32_t *ids = vt->mih_ids + vt->mih_start[k];
+        for (uint32_t e = 0; e < vt->mih_probe[k]; e++) {
+            vt->mih_cand[nc++] = ids[e];
+            if (nc == MIH_CHUNK) {
+                mih_fold(vt, qd, vt->mih_cand, nc, &nn, &ncand);
+                nc = 0;
+            }
+        }
+    }
+    mih_fold(vt, qd, vt->mih_cand, nc, &nn, &ncand);
+    vt->mih_cand_total += ncand;
+    vt->mih_queries++;
+    *out_d1 = nn.d1;
+    *out_d2 = nn.d2;
+    *out_c1 = nn.c1;
+    *out_best = nn.best;
+}
+
+/* match_index 0: d1/c1/best and d2 over every class descriptor (exact). */
+static void votes_nearest_exact(const mmm_vpc_votes_t *vt, const uint8_t *qd, uint32_t *out_d1,
+                                uint32_t *out_d2, uint32_t *out_c1, uint32_t *out_best)
+{
+    uint32_t d1 = VOTES_NONE, d2 = VOTES_NONE, c1 = UINT32_MAX, best = 0;
+    for (uint32_t d = 0; d < vt->ndesc; d++) {
+        uint32_t h = mmm_vpc_hamming(qd, vt->desc + (size_t)d * MMM_VPC_DESC_BYTES);
+        if (h >= d2 && h >= d1)
+            continue;
+        uint32_t c = vt->desc_class[d];
+        if (h < d1) {
+            if (c != c1)
+                d2 = d1;
+            d1 = h;
+            c1 = c;
+            best = d;
+        } else if (c != c1 && h < d2) {
+            d2 = h;
+        }
+    }
+    *out_d1 = d1;
+    *out_d2 = d2;
+    *out_c1 = c1;
+    *out_best = best;
+}
+
 void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
 {
     memset(vt->votes, 0, (size_t)vt->nclasses * sizeof(float));
     vt->nmatch = 0;
-    const uint32_t none = 1000;
+    const uint32_t none = VOTES_NONE;
     const uint32_t nq = q->norb < vt->cfg.max_query_desc ? q->norb : vt->cfg.max_query_desc;
     for (uint32_t i = 0; i < nq; i++) {
         const uint8_t *qd = q->orb_desc + (size_t)i * MMM_VPC_DESC_BYTES;
-        uint32_t d1 = none, d2 = none, c1 = UINT32_MAX, best = 0;
-        /* d1: best distance (class c1); d2: best distance of any class other than c1 */
-        for (uint32_t d = 0; d < vt->ndesc; d++) {
-            uint32_t h = mmm_vpc_hamming(qd, vt->desc + (size_t)d * MMM_VPC_DESC_BYTES);
-            if (h >= d2 && h >= d1)
-                continue;
-            uint32_t c = vt->desc_class[d];
-            if (h < d1) {
-                if (c != c1)
-                    d2 = d1;
-                d1 = h;
-                c1 = c;
-                best = d;
-            } else if (c != c1 && h < d2) {
-                d2 = h;
-            }
-        }
+        /* d1: best distance (class c1, descriptor best); d2: best distance of any class
+         * other than c1 (none: no other class) */
+        uint32_t d1, d2, c1, best;
+        if (vt->mih_begin)
+            votes_nearest_indexed(vt, qd, &d1, &d2, &c1, &best);
+        else
+            votes_nearest_exact(vt, qd, &d1, &d2, &c1, &best);
         if (c1 == UINT32_MAX || d1 > vt->cfg.max_hamming)
             continue;
         if (d2 != none && (float)d1 >= vt->cfg.ratio * (float)d2)

@@ -7,6 +7,7 @@
 #include "mmm_loc_fixture.h"
 #include "mmm_vocab.h"
 #include "mmm_vpc.h"
+#include "mmm_vpc_internal.h"
 
 typedef struct st {
     lf_map_t f;
@@ -310,6 +311,323 @@ static void test_vpc_index_crop_ranks_its_class_first(void **state)
     check_crops_rank_own_image(*state, "index", &c);
 }
 
+/* match_index 1 on the fixture: every crop ranks its own image first, as with the exact
+ * scan, for both classifiers that share the vote core; and the argmax image is the exact
+ * one's. */
+static void test_vpc_indexed_crops_rank_own_image_as_exact(void **state)
+{
+    st_t *s = *state;
+    mmm_vpc_config_t c = mmm_vpc_config_default();
+    c.match_index = 1;
+    check_crops_rank_own_image(s, "mmm-bow", &c);
+    check_crops_rank_own_image(s, "index", &c);
+    c.index_top_k = 1;
+    check_crops_rank_own_image(s, "index", &c);
+    /* argmax image of exact vs indexed, crop by crop */
+    static uint8_t desc[500 * 32];
+    static _Alignas(64) uint8_t mem2[2 << 20];
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
+    mmm_vpc_config_t ce = mmm_vpc_config_default(), ci = ce;
+    ci.match_index = 1;
+    mmm_vpc_t ve, vi;
+    size_t ne = mmm_vpc_mem_size(ops, s->map, &ce), ni = mmm_vpc_mem_size(ops, s->map, &ci);
+    assert_true(ne > 0 && ne <= sizeof g_mem && ni > ne && ni <= sizeof mem2);
+    assert_int_equal(mmm_vpc_init(&ve, ops, s->map, &ce, g_mem, ne), MMM_OK);
+    assert_int_equal(mmm_vpc_init(&vi, ops, s->map, &ci, mem2, ni), MMM_OK);
+    for (int i = 0; i < LF_NCLS; i++) {
+        uint32_t n = crop_desc(s, i, desc, 500);
+        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n, NULL};
+        float se[LF_NIMG], si[LF_NIMG];
+        assert_int_equal(mmm_vpc_score(&ve, &q, se), MMM_OK);
+        assert_int_equal(mmm_vpc_score(&vi, &q, si), MMM_OK);
+        assert_int_equal(argmax(si, LF_NIMG), argmax(se, LF_NIMG));
+    }
+    mmm_vpc_fini(&ve);
+    mmm_vpc_fini(&vi);
+    /* per query descriptor (real ORB): the same decision (rejected, or the same class
+     * descriptor) as exact */
+    mmm_arena_t a;
+    assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
+    static mmm_vpc_votes_t te, ti;
+    assert_int_equal(mmm_vpc_votes_init(&te, s->map, &ce, &a), MMM_OK);
+    assert_int_equal(mmm_vpc_votes_init(&ti, s->map, &ci, &a), MMM_OK);
+    uint32_t same = 0, total = 0, acc = 0, lost = 0, extra = 0;
+    for (int i = 0; i < LF_NCLS; i++) {
+        uint32_t n = crop_desc(s, i, desc, 500);
+        mmm_vpc_query_t q = {{LF_W, LF_H, LF_W, 1, s->f.img[i]}, desc, n, NULL};
+        mmm_vpc_votes_compute(&te, &q);
+        mmm_vpc_votes_compute(&ti, &q);
+        static uint32_t me[500], mi[500];
+        memset(me, 0xff, sizeof me);
+        memset(mi, 0xff, sizeof mi);
+        for (uint32_t j = 0; j < te.nmatch; j++)
+            me[te.mq[j]] = te.match[j];
+        for (uint32_t j = 0; j < ti.nmatch; j++)
+            mi[ti.mq[j]] = ti.match[j];
+        for (uint32_t k = 0; k < n; k++) {
+            same += me[k] == mi[k];
+            acc += me[k] != UINT32_MAX;
+            lost += me[k] != UINT32_MAX && mi[k] == UINT32_MAX;
+            extra += me[k] == UINT32_MAX && mi[k] != UINT32_MAX;
+        }
+        total += n;
+    }
+    print_message("fixture crops: %u / %u query descriptors decided as exact (exact accepts "
+                  "%u; indexed rejects %u of them, accepts %u others), %.1f candidates per "
+                  "query of %d\n",
+                  same, total, acc, lost, extra, (double)ti.mih_cand_total / (double)ti.mih_queries,
+                  s->map->m.ndesc);
+    assert_true(same >= total * 95 / 100); /* measured: 859 / 866 = 99.2 % */
+}
+
+/* A synthetic map held in memory: SM_NCLS classes of SM_PER random descriptors, class c held
+ * by image c alone (the derived tables written here, as mmm_map_read would). */
+#define SM_NCLS 40
+#define SM_PER 125
+#define SM_ND (SM_NCLS * SM_PER)
+typedef struct sm_map {
+    mmm_map_t map;
+    uint8_t desc[SM_ND][32];
+    uint8_t *rows[SM_ND];
+    int64_t utime[SM_NCLS];
+    double s[SM_NCLS], x[SM_NCLS], y[SM_NCLS];
+    int32_t nent[SM_NCLS], cls_nimg[SM_NCLS], cls_ntraj[SM_NCLS], inv[SM_NCLS], cls_ndesc[SM_NCLS];
+    int16_t boxes[SM_NCLS][4];
+    int16_t *box_rows[SM_NCLS];
+    uint32_t codes[SM_NCLS];
+    uint8_t packed[SM_NCLS];
+    uint32_t entry_begin[SM_NCLS + 1], entry_class[SM_NCLS], inv_begin[SM_NCLS + 1],
+        desc_begin[SM_NCLS + 1];
+} sm_map_t;
+
+/* nclasses (<= SM_NCLS) classes of SM_PER descriptors */
+static void sm_make(sm_map_t *f, uint32_t nclasses, uint64_t seed)
+{
+    memset(f, 0, sizeof *f);
+    mmm_rng_t r;
+    mmm_rng_seed(&r, seed);
+    const uint32_t nd = nclasses * SM_PER;
+    for (uint32_t d = 0; d < nd; d++) {
+        for (int k = 0; k < 32; k++)
+            f->desc[d][k] = (uint8_t)mmm_rng_below(&r, 256);
+        f->rows[d] = f->desc[d];
+    }
+    for (uint32_t c = 0; c < nclasses; c++) {
+        f->utime[c] = 1000000 + (int64_t)c * 100000;
+        f->s[c] = f->x[c] = (double)c;
+        f->nent[c] = f->cls_nimg[c] = 1;
+        f->cls_ntraj[c] = 10;
+        f->inv[c] = (int32_t)c;
+        f->cls_ndesc[c] = SM_PER;
+        int16_t b[4] = {10, 10, 100, 80};
+        memcpy(f->boxes[c], b, sizeof b);
+        f->box_rows[c] = f->boxes[c];
+        f->codes[c] = c;
+        f->entry_begin[c + 1] = c + 1;
+        f->entry_class[c] = c;
+        f->inv_begin[c + 1] = c + 1;
+        f->desc_begin[c + 1] = (c + 1) * SM_PER;
+    }
+    mmm_msg_map_t *m = &f->map.m;
+    uint32_t bits = mmm_map_class_bits(nclasses);
+    mmm_map_pack(f->codes, nclasses, bits, f->packed);
+    m->format_version = MMM_MAP_FORMAT_VERSION;
+    m->image_width_px = 320;
+    m->image_height_px = 240;
+    m->spacing_m = 1;
+    m->route_length_m = nclasses - 1;
+    m->nimages = (int32_t)nclasses;
+    m->image_utime = f->utime;
+    m->image_s_m = f->s;
+    m->image_x_m = f->x;
+    m->image_y_m = f->y;
+    m->image_nentries = f->nent;
+    m->nclasses = (int32_t)nclasses;
+    m->class_bits = (int32_t)bits;
+    m->nentries = (int32_t)nclasses;
+    m->packed_bytes = (int32_t)mmm_map_packed_bytes(nclasses, bits);
+    m->packed_classes = f->packed;
+    m->entry_box_px = f->box_rows;
+    m->class_nimages = f->cls_nimg;
+    m->class_ntrajectories = f->cls_ntraj;
+    m->ninv = (int32_t)nclasses;
+    m->inv_images = f->inv;
+    m->class_ndesc = f->cls_ndesc;
+    m->ndesc = (int32_t)nd;
+    m->desc = f->rows;
+    f->map.entry_begin = f->entry_begin;
+    f->map.entry_class = f->entry_class;
+    f->map.inv_begin = f->inv_begin;
+    f->map.desc_begin = f->desc_begin;
+    char err[256];
+    assert_int_equal(mmm_map_check(m, err, sizeof err), MMM_OK);
+}
+
+/* out = src with k distinct random bits flipped */
+static void flip_bits(mmm_rng_t *r, const uint8_t *src, uint32_t k, uint8_t *out)
+{
+    uint8_t pos[256];
+    for (int b = 0; b < 256; b++)
+        pos[b] = (uint8_t)b;
+    memcpy(out, src, 32);
+    for (uint32_t i = 0; i < k; i++) { /* partial Fisher-Yates: the first k of a shuffle */
+        uint32_t j = i + mmm_rng_below(r, 256 - i);
+        uint8_t t = pos[i];
+        pos[i] = pos[j];
+        pos[j] = t;
+        out[pos[i] >> 3] ^= (uint8_t)(1u << (pos[i] & 7));
+    }
+}
+
+/* The nearest descriptor (and with the default ratio test, the accept/reject decision) of
+ * noisy copies: 1000 map descriptors with 0..40 random bits flipped, against a 5000-descriptor
+ * map (40 classes). Exact vs match_index 1 agree for >= 95 % of the queries; measured: 100 %
+ * (every copy within 31 bits is found by construction, 32..40 with p >= 0.999). Same input
+ * twice: the same matches. */
+static void test_vpc_indexed_finds_the_nearest_of_noisy_copies(void **state)
+{
+    (void)state;
+    static sm_map_t f;
+    sm_make(&f, SM_NCLS, 77);
+    enum { NQ = 1000, MAXFLIP = 40 };
+    static uint8_t qd[NQ][32];
+    mmm_rng_t r;
+    mmm_rng_seed(&r, 78);
+    for (int i = 0; i < NQ; i++)
+        flip_bits(&r, f.desc[mmm_rng_below(&r, SM_ND)], mmm_rng_below(&r, MAXFLIP + 1), qd[i]);
+    mmm_vpc_query_t q = {{0, 0, 0, 1, NULL}, &qd[0][0], NQ, NULL};
+    for (int pass = 0; pass < 2; pass++) {
+        mmm_vpc_config_t ce = mmm_vpc_config_default();
+        ce.max_query_desc = NQ;
+        if (pass == 0) { /* the nearest descriptor itself: accept every match */
+            ce.ratio = 1.0f;
+            ce.max_hamming = 256;
+        }
+        mmm_vpc_config_t ci = ce;
+        ci.match_index = 1;
+        mmm_arena_t a;
+        assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
+        assert_true(mmm_vpc_votes_mem_size(&f.map, &ce) + mmm_vpc_votes_mem_size(&f.map, &ci) <=
+                    sizeof g_mem);
+        static mmm_vpc_votes_t ve, vi;
+        assert_int_equal(mmm_vpc_votes_init(&ve, &f.map, &ce, &a), MMM_OK);
+        assert_int_equal(mmm_vpc_votes_init(&vi, &f.map, &ci, &a), MMM_OK);
+        assert_null(ve.mih_begin);
+        assert_non_null(vi.mih_begin);
+        assert_int_equal(vi.mih_bits, 13); /* ceil(log2 5000) */
+        mmm_vpc_votes_compute(&ve, &q);
+        mmm_vpc_votes_compute(&vi, &q);
+        /* per query: the matched descriptor, or UINT32_MAX when rejected */
+        static uint32_t me[NQ], mi[NQ];
+        memset(me, 0xff, sizeof me);
+        memset(mi, 0xff, sizeof mi);
+        for (uint32_t j = 0; j < ve.nmatch; j++)
+            me[ve.mq[j]] = ve.match[j];
+        for (uint32_t j = 0; j < vi.nmatch; j++)
+            mi[vi.mq[j]] = vi.match[j];
+        uint32_t same = 0, accepted = 0;
+        for (int i = 0; i < NQ; i++) {
+            same += me[i] == mi[i];
+            accepted += me[i] != UINT32_MAX;
+        }
+        print_message("match_index 1, pass %d: %u / %d queries as exact (%u accepted by exact), "
+                      "%.1f candidates per query of %d\n",
+                      pass, same, NQ, accepted, (double)vi.mih_cand_total / (double)vi.mih_queries,
+                      SM_ND);
+        assert_true(same >= NQ * 95 / 100);
+        if (pass == 0)
+            assert_int_equal(accepted, NQ);
+        assert_true((double)vi.mih_cand_total / (double)vi.mih_queries < SM_ND / 5.0);
+        /* same input again (new epochs): same output */
+        static uint32_t keep[NQ];
+        uint32_t nkeep = vi.nmatch;
+        memcpy(keep, vi.match, (size_t)nkeep * 4);
+        mmm_vpc_votes_compute(&vi, &q);
+        assert_int_equal(vi.nmatch, nkeep);
+        assert_memory_equal(vi.match, keep, (size_t)nkeep * 4);
+    }
+}
+
+/* match_index other than 0/1 is refused by mem_size and init; match_index 1 needs its larger
+ * block; a map too large for the tables is refused. */
+static void test_vpc_match_index_invalid_rejected(void **state)
+{
+    st_t *s = *state;
+    mmm_vpc_config_t c = mmm_vpc_config_default();
+    assert_int_equal(c.match_index, 0); /* exact by default */
+    mmm_vpc_t v;
+    c.match_index = 2;
+    assert_int_equal(mmm_vpc_mem_size(mmm_vpc_find("mmm-bow"), s->map, &c), 0);
+    assert_int_equal(mmm_vpc_init(&v, mmm_vpc_find("mmm-bow"), s->map, &c, g_mem, sizeof g_mem),
+                     MMM_E_INVAL);
+    assert_int_equal(mmm_vpc_init(&v, mmm_vpc_find("index"), s->map, &c, g_mem, sizeof g_mem),
+                     MMM_E_INVAL);
+    c.match_index = UINT32_MAX;
+    assert_int_equal(mmm_vpc_mem_size(mmm_vpc_find("index"), s->map, &c), 0);
+    /* the indexed block is larger: one byte short of it is MMM_E_NOMEM */
+    c.match_index = 1;
+    size_t need = mmm_vpc_mem_size(mmm_vpc_find("mmm-bow"), s->map, &c);
+    assert_true(need > 0);
+    assert_int_equal(mmm_vpc_init(&v, mmm_vpc_find("mmm-bow"), s->map, &c, g_mem, need - 1),
+                     MMM_E_NOMEM);
+    /* a map the tables' 32-bit offsets cannot address (only its count is read) */
+    mmm_map_t big = *s->map;
+    big.m.ndesc = (int32_t)MMM_VPC_MIH_MAX_DESC + 1;
+    assert_int_equal(mmm_vpc_mem_size(mmm_vpc_find("mmm-bow"), &big, &c), 0);
+    c.match_index = 0;
+    assert_true(mmm_vpc_mem_size(mmm_vpc_find("mmm-bow"), &big, &c) > 0);
+}
+
+/* mem_size of match_index 1 = exact's + 16 ((2^t + 1) + ndesc) 4 + ndesc 4 + the scratch
+ * (plus at most 6 arena pieces of padding and 8 bytes of slack), t as mmm_vpc.h says
+ * (ceil(log2 ndesc) in [10, 16] up to 65536 descriptors, then floor(log2 ndesc) up to 20);
+ * so it grows with the map: fixture (~1000 descriptors, t = 10) < 10 classes (1250,
+ * t = 11) < 40 classes (5000, t = 13). */
+static void test_vpc_indexed_mem_size_grows_with_the_map(void **state)
+{
+    st_t *s = *state;
+    static sm_map_t f10, f40;
+    sm_make(&f10, 10, 5);
+    sm_make(&f40, SM_NCLS, 6);
+    const mmm_map_t *maps[3] = {s->map, &f10.map, &f40.map};
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
+    size_t prev = 0;
+    for (int k = 0; k < 3; k++) {
+        mmm_vpc_config_t ce = mmm_vpc_config_default(), ci = ce;
+        ci.match_index = 1;
+        const uint32_t nd = (uint32_t)maps[k]->m.ndesc;
+        uint32_t t = mmm_vpc_votes_index_bits(nd);
+        assert_true(t >= MMM_VPC_MIH_MIN_BITS && t <= MMM_VPC_MIH_MAX_BITS);
+        assert_true(t == MMM_VPC_MIH_MIN_BITS || (1u << (t - 1)) < nd);
+        assert_true(t == MMM_VPC_MIH_MAX_BITS || (1u << t) >= nd);
+        size_t ne = mmm_vpc_mem_size(ops, maps[k], &ce), ni = mmm_vpc_mem_size(ops, maps[k], &ci);
+        size_t doc = (size_t)MMM_VPC_MIH_TABLES * (((size_t)1 << t) + 1 + nd) * 4 +
+                     (size_t)nd * 4 + MMM_VPC_MIH_SCRATCH_BYTES;
+        assert_true(ne > 0 && ni > ne);
+        assert_true(ni - ne >= doc && ni - ne <= doc + 6 * MMM_ARENA_ALIGN + 8);
+        assert_int_equal(ni - ne, mmm_vpc_votes_index_mem_size(nd));
+        assert_true(ni > prev);
+        prev = ni;
+        /* init fits exactly the size it asked for */
+        mmm_vpc_t v;
+        assert_true(ni <= sizeof g_mem);
+        assert_int_equal(mmm_vpc_init(&v, ops, maps[k], &ci, g_mem, ni), MMM_OK);
+        mmm_vpc_fini(&v);
+    }
+    /* the bucket bits t beyond the small maps: ceil(log2) up to 2^16, then floor(log2) */
+    assert_int_equal(mmm_vpc_votes_index_bits(1), MMM_VPC_MIH_MIN_BITS);
+    assert_int_equal(mmm_vpc_votes_index_bits(40000), 16);
+    assert_int_equal(mmm_vpc_votes_index_bits(65536), 16);
+    assert_int_equal(mmm_vpc_votes_index_bits(131071), 16);
+    assert_int_equal(mmm_vpc_votes_index_bits(131072), 17);
+    assert_int_equal(mmm_vpc_votes_index_bits(150000), 17);
+    assert_int_equal(mmm_vpc_votes_index_bits(300000), 18);
+    assert_int_equal(mmm_vpc_votes_index_bits(UINT32_MAX), MMM_VPC_MIH_MAX_BITS);
+    /* beyond 2^16 the tables take at most 132 bytes per descriptor (2^t <= ndesc) */
+    assert_true(mmm_vpc_votes_index_mem_size(300000) <=
+                (size_t)300000 * 132 + 16 * 4 + MMM_VPC_MIH_SCRATCH_BYTES + 6 * 64 + 8);
+}
+
 static void build_vocab(st_t *s)
 {
     if (s->voc)
@@ -395,6 +713,10 @@ int main(void)
         cmocka_unit_test(test_vpc_mmmbow_crop_ranks_its_class_first),
         cmocka_unit_test(test_vpc_mmmbow_descriptor_image_locates_within_class),
         cmocka_unit_test(test_vpc_index_crop_ranks_its_class_first),
+        cmocka_unit_test(test_vpc_indexed_crops_rank_own_image_as_exact),
+        cmocka_unit_test(test_vpc_indexed_finds_the_nearest_of_noisy_copies),
+        cmocka_unit_test(test_vpc_match_index_invalid_rejected),
+        cmocka_unit_test(test_vpc_indexed_mem_size_grows_with_the_map),
         cmocka_unit_test(test_vpc_mmmbow_background_silences_a_repeated_view),
         cmocka_unit_test(test_vpc_mmmbow_geometric_check_keeps_clusters_drops_scatter),
         cmocka_unit_test(test_vpc_bow_crop_ranks_its_image_first),

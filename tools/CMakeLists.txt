@@ -15,3 +15,8 @@ add_executable(mmm-cnnbench mmm-cnnbench.c)
 target_link_libraries(mmm-cnnbench PRIVATE mmm_loctool mmm_localizer mmm_mapfile mmm_shim_cv
                       mmm_core mmm_msg mmm::lcm m)
 mmm_warnings(mmm-cnnbench)
+
+# mmm-bow/index class-descriptor matching, exact vs match_index 1, on maps built in memory.
+add_executable(mmm-bench-vpc mmm-bench-vpc.c)
+target_link_libraries(mmm-bench-vpc PRIVATE mmm_localizer mmm_mapfile mmm_core)
+mmm_warnings(mmm-bench-vpc)
