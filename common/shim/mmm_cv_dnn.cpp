@@ -415,6 +415,52 @@ uint32_t mmm_cv_cnn_layer_name(const mmm_cv_cnn_t *c, uint32_t k, char *buf, siz
     }
 }
 
+/* Resize src to the network input, run up to the layer into c->out; false when the layer's
+ * output is not the C x H x W float map measured at create. */
+static bool cnn_forward(mmm_cv_cnn_t *c, const cv::Mat &src)
+{
+    const int S = (int)c->p.input_px;
+    cv::resize(src, c->crop, cv::Size(S, S), 0, 0, cv::INTER_AREA);
+    if (c->crop.channels() == 1)
+        cv::cvtColor(c->crop, c->bgr, cv::COLOR_GRAY2BGR);
+    else
+        c->crop.copyTo(c->bgr);
+    cv::dnn::blobFromImage(c->bgr, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
+                           false, CV_32F);
+    c->net->setInput(c->blob);
+    c->out = c->net->forward(c->p.layer);
+    return c->out.dims == 4 && c->out.size[1] == c->C && c->out.size[2] == c->H &&
+           c->out.size[3] == c->W && c->out.type() == CV_32F;
+}
+
+/* Pool c->out over the cells [fx0, fx1) x [fy0, fy1) per grid cell (each at least one cell),
+ * per channel, then L2-normalise into out (dim floats). */
+static void cnn_pool(const mmm_cv_cnn_t *c, int fx0, int fx1, int fy0, int fy1, float *out)
+{
+    const int g = (int)c->p.grid, rw = fx1 - fx0, rh = fy1 - fy0;
+    const bool use_max = c->p.pool == MMM_CV_CNN_POOL_MAX;
+    double norm2 = 0;
+    for (int ch = 0; ch < c->C; ch++) {
+        const float *plane = c->out.ptr<float>(0, ch);
+        for (int gy = 0; gy < g; gy++)
+            for (int gx = 0; gx < g; gx++) {
+                const int ya = fy0 + gy * rh / g, yb = fy0 + (gy + 1) * rh / g;
+                const int xa = fx0 + gx * rw / g, xb = fx0 + (gx + 1) * rw / g;
+                double acc = use_max ? -HUGE_VAL : 0.0;
+                for (int y = ya; y < std::max(yb, ya + 1); y++)
+                    for (int x = xa; x < std::max(xb, xa + 1); x++) {
+                        const double v = plane[y * c->W + x];
+                        acc = use_max ? std::max(acc, v) : acc + v;
+                    }
+                out[((size_t)(gy * g + gx)) * (size_t)c->C + (size_t)ch] = (float)acc;
+                norm2 += acc * acc;
+            }
+    }
+    const double inv = norm2 > 0 ? 1.0 / std::sqrt(norm2) : 0.0;
+    for (uint32_t k = 0; k < c->dim; k++)
+        out[k] = (float)(out[k] * inv);
+}
+
 mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
                                  const int32_t *roi_xywh, float *out, uint32_t cap)
 {
@@ -434,41 +480,9 @@ mmm_status_t mmm_cv_cnn_describe(mmm_cv_cnn_t *c, const mmm_img_u8_t *img,
                 return MMM_E_INVAL;
             src = src(cv::Rect((int)x0, (int)y0, (int)(x1 - x0), (int)(y1 - y0)));
         }
-        const int S = (int)c->p.input_px;
-        cv::resize(src, c->crop, cv::Size(S, S), 0, 0, cv::INTER_AREA);
-        if (c->crop.channels() == 1)
-            cv::cvtColor(c->crop, c->bgr, cv::COLOR_GRAY2BGR);
-        else
-            c->crop.copyTo(c->bgr);
-        cv::dnn::blobFromImage(c->bgr, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
-                               false, CV_32F);
-        c->net->setInput(c->blob);
-        c->out = c->net->forward(c->p.layer);
-        if (c->out.dims != 4 || c->out.size[1] != c->C || c->out.size[2] != c->H ||
-            c->out.size[3] != c->W || c->out.type() != CV_32F)
+        if (!cnn_forward(c, src))
             return MMM_E_BACKEND;
-        const int g = (int)c->p.grid;
-        const bool use_max = c->p.pool == MMM_CV_CNN_POOL_MAX;
-        double norm2 = 0;
-        for (int ch = 0; ch < c->C; ch++) {
-            const float *plane = c->out.ptr<float>(0, ch);
-            for (int gy = 0; gy < g; gy++)
-                for (int gx = 0; gx < g; gx++) {
-                    const int ya = gy * c->H / g, yb = (gy + 1) * c->H / g;
-                    const int xa = gx * c->W / g, xb = (gx + 1) * c->W / g;
-                    double acc = use_max ? -HUGE_VAL : 0.0;
-                    for (int y = ya; y < yb; y++)
-                        for (int x = xa; x < xb; x++) {
-                            const double v = plane[y * c->W + x];
-                            acc = use_max ? std::max(acc, v) : acc + v;
-                        }
-                    out[((size_t)(gy * g + gx)) * (size_t)c->C + (size_t)ch] = (float)acc;
-                    norm2 += acc * acc;
-                }
-        }
-        const double inv = norm2 > 0 ? 1.0 / std::sqrt(norm2) : 0.0;
-        for (uint32_t k = 0; k < c->dim; k++)
-            out[k] = (float)(out[k] * inv);
+        cnn_pool(c, 0, c->W, 0, c->H, out);
         return MMM_OK;
     } catch (...) {
         return MMM_E_BACKEND;
@@ -492,22 +506,9 @@ mmm_status_t mmm_cv_cnn_describe_regions(mmm_cv_cnn_t *c, const mmm_img_u8_t *im
             if (r[2] <= 0 || r[3] <= 0 || x1 <= x0 || y1 <= y0)
                 return MMM_E_INVAL;
         }
-        cv::Mat src = wrap(img);
-        const int S = (int)c->p.input_px;
-        cv::resize(src, c->crop, cv::Size(S, S), 0, 0, cv::INTER_AREA);
-        if (c->crop.channels() == 1)
-            cv::cvtColor(c->crop, c->bgr, cv::COLOR_GRAY2BGR);
-        else
-            c->crop.copyTo(c->bgr);
-        cv::dnn::blobFromImage(c->bgr, c->blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true,
-                               false, CV_32F);
-        c->net->setInput(c->blob);
-        c->out = c->net->forward(c->p.layer);
-        if (c->out.dims != 4 || c->out.size[1] != c->C || c->out.size[2] != c->H ||
-            c->out.size[3] != c->W || c->out.type() != CV_32F)
+        if (!cnn_forward(c, wrap(img)))
             return MMM_E_BACKEND;
         const int g = (int)c->p.grid;
-        const bool use_max = c->p.pool == MMM_CV_CNN_POOL_MAX;
         for (uint32_t k = 0; k < n; k++) {
             const int32_t *r = rois_xywh + 4 * k;
             const int64_t x0 = std::max<int64_t>(0, r[0]), y0 = std::max<int64_t>(0, r[1]);
@@ -529,28 +530,7 @@ mmm_status_t mmm_cv_cnn_describe_regions(mmm_cv_cnn_t *c, const mmm_img_u8_t *im
                 if (fy1 - fy0 < g && fy0 > 0)
                     fy0--;
             }
-            float *o = out + (size_t)k * stride;
-            const int rw = fx1 - fx0, rh = fy1 - fy0;
-            double norm2 = 0;
-            for (int ch = 0; ch < c->C; ch++) {
-                const float *plane = c->out.ptr<float>(0, ch);
-                for (int gy = 0; gy < g; gy++)
-                    for (int gx = 0; gx < g; gx++) {
-                        const int ya = fy0 + gy * rh / g, yb = fy0 + (gy + 1) * rh / g;
-                        const int xa = fx0 + gx * rw / g, xb = fx0 + (gx + 1) * rw / g;
-                        double acc = use_max ? -HUGE_VAL : 0.0;
-                        for (int y = ya; y < std::max(yb, ya + 1); y++)
-                            for (int x = xa; x < std::max(xb, xa + 1); x++) {
-                                const double v = plane[y * c->W + x];
-                                acc = use_max ? std::max(acc, v) : acc + v;
-                            }
-                        o[((size_t)(gy * g + gx)) * (size_t)c->C + (size_t)ch] = (float)acc;
-                        norm2 += acc * acc;
-                    }
-            }
-            const double inv = norm2 > 0 ? 1.0 / std::sqrt(norm2) : 0.0;
-            for (uint32_t d = 0; d < c->dim; d++)
-                o[d] = (float)(o[d] * inv);
+            cnn_pool(c, fx0, fx1, fy0, fy1, out + (size_t)k * stride);
         }
         return MMM_OK;
     } catch (...) {
