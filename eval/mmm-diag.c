@@ -174,7 +174,6 @@ int main(int argc, char **argv)
     int c;
     while ((c = getopt_long(argc, argv, "qh", opts, NULL)) != -1) {
         int ok = 1;
-        double d;
         switch (c) {
         case O_MAP: map_path = optarg; break;
         case O_MLOG: map_log = optarg; break;
@@ -188,20 +187,7 @@ int main(int argc, char **argv)
         case O_NMS: ok = parse_dbl(optarg, &prm.nms_m); break;
         case O_COR: ok = parse_dbl(optarg, &prm.correct_m); break;
         case O_OV: ok = parse_dbl(optarg, &prm.overlap_m); have_overlap = 1; break;
-        case O_TOPX: {
-            prm.ntopx = 0;
-            char buf[256];
-            snprintf(buf, sizeof buf, "%s", optarg);
-            for (char *t = strtok(buf, ","); t && ok; t = strtok(NULL, ",")) {
-                ok = prm.ntopx < MMM_EVAL_MAX_TOPX && parse_dbl(t, &d) && d >= 1 && d == floor(d);
-                if (ok)
-                    prm.topx[prm.ntopx++] = (uint32_t)d;
-                if (ok && prm.ntopx > 1 && prm.topx[prm.ntopx - 1] <= prm.topx[prm.ntopx - 2])
-                    ok = 0;
-            }
-            ok = ok && prm.ntopx > 0;
-            break;
-        }
+        case O_TOPX: ok = mmm_eval_parse_topx(optarg, &prm); break;
         case O_CAM: cam_ch = optarg; break;
         case O_POSE: pose_ch = optarg; break;
         case O_GT: gt_ch = optarg; break;

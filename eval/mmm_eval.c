@@ -2,6 +2,7 @@
 #include "mmm_eval.h"
 
 #include <assert.h>
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -60,6 +61,32 @@ uint32_t mmm_eval_frames_needed(const mmm_eval_params_t *prm, const mmm_eval_que
             }
     }
     return n;
+}
+
+int mmm_eval_parse_topx(const char *list, mmm_eval_params_t *prm)
+{
+    if (!list || !prm)
+        return 0;
+    uint32_t x[MMM_EVAL_MAX_TOPX], n = 0;
+    const char *p = list;
+    while (*p) {
+        char *e;
+        errno = 0;
+        unsigned long v = strtoul(p, &e, 10);
+        if (errno || e == p || v < 1 || v > UINT32_MAX || n == MMM_EVAL_MAX_TOPX ||
+            (n > 0 && v <= x[n - 1]) || (*e != ',' && *e != 0) || *p == '-' || *p == '+' ||
+            *p == ' ')
+            return 0;
+        x[n++] = (uint32_t)v;
+        p = *e == ',' ? e + 1 : e;
+        if (*e == ',' && !*p)
+            return 0;
+    }
+    if (n == 0)
+        return 0;
+    memcpy(prm->topx, x, n * sizeof x[0]);
+    prm->ntopx = n;
+    return 1;
 }
 
 void mmm_eval_result_free(mmm_eval_result_t *r)

@@ -131,6 +131,11 @@ MMM_NODISCARD mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_
 uint32_t mmm_eval_frames_needed(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
                                 uint8_t *need);
 
+/** Parse a --topx list ("10,20,50": ascending integers >= 1, at most MMM_EVAL_MAX_TOPX) into
+ *  prm->topx / prm->ntopx.
+ *  @return 1 on success, 0 on a bad list (prm unchanged). Allocates: never. */
+int mmm_eval_parse_topx(const char *list, mmm_eval_params_t *prm);
+
 /** Release out->runs. */
 void mmm_eval_result_free(mmm_eval_result_t *r);
 

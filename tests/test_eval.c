@@ -311,6 +311,24 @@ static void test_eval_frames_needed_are_the_runs_frames(void **state)
     mmm_eval_result_free(&r2);
 }
 
+static void test_eval_parse_topx_ascending_integers(void **state)
+{
+    (void)state;
+    mmm_eval_params_t p = mmm_eval_params_default();
+    assert_int_equal(mmm_eval_parse_topx("1,2,5", &p), 1);
+    assert_int_equal(p.ntopx, 3);
+    assert_int_equal(p.topx[2], 5);
+    const char *bad[] = {"", "0", "2,1", "1,1", "1,", ",1", "1,x", "-1", "1.5", " 1"};
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        assert_int_equal(mmm_eval_parse_topx(bad[k], &p), 0);
+        assert_int_equal(p.ntopx, 3); /* unchanged */
+    }
+    char many[128] = "1";
+    for (int k = 2; k <= MMM_EVAL_MAX_TOPX + 1; k++)
+        snprintf(many + strlen(many), sizeof many - strlen(many), ",%d", k);
+    assert_int_equal(mmm_eval_parse_topx(many, &p), 0);
+}
+
 static void test_eval_rejects_bad_parameters(void **state)
 {
     (void)state;
@@ -333,6 +351,7 @@ int main(void)
         cmocka_unit_test(test_eval_leaves_out_unseen_and_segmentless_runs),
         cmocka_unit_test(test_eval_mixed_table_known_topx),
         cmocka_unit_test(test_eval_rejects_bad_parameters),
+        cmocka_unit_test(test_eval_parse_topx_ascending_integers),
         cmocka_unit_test(test_eval_frames_needed_are_the_runs_frames),
         cmocka_unit_test(test_eval_wilson_matches_hand_computed_half),
         cmocka_unit_test(test_eval_wilson_no_hits_starts_at_zero),
