@@ -2,7 +2,7 @@
  * to a segment map: descriptors of each class's training crops (boxes >= 100 px) in the map
  * run's frames, one per map image that holds the class at training size, each tagged with
  * that image (map proto_image, format 3), capped per class (protos=, evenly spaced along the
- * class; default 1 = the untagged class mean) and optionally in total (maxprotos=); written into the map's proto fields
+ * class; default 0 = every crop, 1 = the untagged class mean) and optionally in total (maxprotos=); written into the map's proto fields
  * as a new map file (atomic). */
 #include <getopt.h>
 #include <stdio.h>
@@ -33,11 +33,16 @@ static void usage(FILE *f)
                "  --map-log FILE    LCM log of the map run (CAMERA)\n"
                "  -o, --out FILE    new map file (written atomically; may equal --map)\n"
                "  --cnn OPTS        descriptor / prototype settings, key=value,...: model=DIR\n"
-               "                    layer=leaky_11 input=256 pool=max|sum grid=2 minbox=100\n"
+               "                    layer=leaky_11 input=256 pool=max|sum grid=1 minbox=100\n"
+               "                    context=1 (default): each class crop pooled from one pass\n"
+               "                    of the whole map image (its surroundings included; the map\n"
+               "                    records it and mmm-cnn describes live crops alike, in one\n"
+               "                    pass); 0 = each crop resized and run alone\n"
                "                    protos=P: per class, up to P map images' crops evenly\n"
-               "                    spaced along the class; 0 = one per map image holding\n"
-               "                    the class; 1 (default) = the class mean (no image: mmm-cnn\n"
+               "                    spaced along the class; 0 (default) = one per map image\n"
+               "                    holding the class; 1 = the class mean (no image: mmm-cnn\n"
                "                    spreads it evenly over the class)\n"
+               "                    The paper's prototypes: protos=1,context=0,grid=2\n"
                "                    maxprotos=N: at most N prototypes in all (default 0 = no\n"
                "                    budget; every class keeps one)\n"
                "  --equalize 0|1    histogram-equalise frames (must match the localizer)\n"
@@ -51,6 +56,11 @@ int main(int argc, char **argv)
 {
     const char *map_path = NULL, *map_log = NULL, *out_path = NULL, *cnn = NULL;
     mmm_ct_opts_t o = mmm_ct_opts_default();
+    /* the prototypes' defaults (measured in tools/bench_ablation.sh; README): tagged crops
+     * with their surroundings, 1 x 1 pooling (a quarter of the bytes of 2 x 2) */
+    o.protos_per_class = 0;
+    o.net.roi_context = 1;
+    o.net.grid = 1;
     enum { O_MAP = 256, O_LOG, O_CNN, O_EQ, O_CAM, O_VER };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP}, {"map-log", required_argument, 0, O_LOG},

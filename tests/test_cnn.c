@@ -823,9 +823,19 @@ static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
         assert_int_equal(out->m.proto_class[p], c_2[p]);
         assert_int_equal(out->m.proto_image[p], i_2[p]);
     }
-    /* format 4: the map records the prototypes' descriptor (the defaults here) */
+    /* format 4: the map records the prototypes' descriptor (the program's defaults here:
+     * crops pooled from one pass of the whole image, 1 x 1 grid) */
     assert_string_equal(out->m.cnn_layer, "leaky_11");
     assert_int_equal(out->m.cnn_input_px, 256);
+    assert_int_equal(out->m.cnn_pool, (int32_t)MMM_CV_CNN_POOL_MAX + MMM_MAP_CNN_POOL_CONTEXT);
+    assert_int_equal(out->m.cnn_grid, 1);
+    mmm_map_free(out);
+    /* the paper's prototypes: each crop alone, 2 x 2 */
+    rc = mmm_test_sh("'%s/mmm-cnnproto' -q --map '%s' --map-log '%s' -o '%s' "
+                     "--cnn model='%s/models',protos=2,context=0,grid=2 > /dev/null",
+                     mmm_test_bin_dir(), mpath, lpath, opath, MMM_SOURCE_DIR);
+    assert_int_equal(rc, 0);
+    assert_int_equal(mmm_map_read(opath, &out, err, sizeof err), MMM_OK);
     assert_int_equal(out->m.cnn_pool, (int32_t)MMM_CV_CNN_POOL_MAX);
     assert_int_equal(out->m.cnn_grid, 2);
     mmm_map_free(out);
@@ -846,6 +856,8 @@ static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
         assert_int_equal(mmm_ct_create("mmm-cnn", out, opath, NULL, &o, &ct, err, sizeof err),
                          MMM_OK);
         assert_int_equal(mmm_cv_cnn_get_params(ct->net)->input_px, 160);
+        assert_int_equal(mmm_cv_cnn_get_params(ct->net)->roi_context, 1); /* as the map */
+        assert_int_equal(ct->extra.one_pass, 1);
         assert_int_equal(ct->nproto, (uint32_t)out->m.nproto);
         mmm_ct_destroy(ct);
         o.map_protos = 0;

@@ -9,23 +9,27 @@
 # Rows (flags fixed here, before any outcome was seen on these pairs):
 #   MMM-BOW / MMM-index: paper (defaults); bg (bg_frames 100, bg_k 0); geo (geo_box_scale 1.5);
 #     spread (mmm-segment --spread-frames = 10 m of map images);
-#   MMM-CNN (mmm-cnnproto): paper (protos=1, the class mean); tagged (protos=0); context
-#     (context=1); ctx+tagged+g1 (context=1,protos=0,grid=1).
-#   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth] [--reuse]
+#   MMM-CNN (mmm-cnnproto): paper (protos=1,context=0,grid=2: the class mean); tagged
+#     (protos=0); context (context=1); ctxg1 (context=1,protos=0,grid=1, mmm-cnnproto's default
+#     since this ablation).
+#   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
+#                           [--seeds "1 2"] [--seasons "3 1"] [--reuse]
 # Prints one table per pair (Top-X accuracy % [95 % Wilson interval], n runs, model bytes, CPU ms
 # a query) and writes OUT/ablation.csv.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 prog=bench_ablation
 out="$here/out/bench_ablation"; bin="$here/build/bin"; data=${MMM_DATA_DIR:-$here/../shared/data}
-only=all; reuse=0; models="$here/models"
-usage() { echo "usage: tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth] [--reuse]" >&2; exit 2; }
+only=all; reuse=0; models="$here/models"; seeds="1 2"; seasons="3 1"
+usage() { echo "usage: tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth] [--seeds LIST] [--seasons LIST] [--reuse]" >&2; exit 2; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --out) out=$2; shift ;;
         --bin) bin=$2; shift ;;
         --data) data=$2; shift ;;
         --only) only=$2; shift ;;
+        --seeds) seeds=$2; shift ;;
+        --seasons) seasons=$2; shift ;;
         --reuse) reuse=1 ;;
         -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
         *) usage ;;
@@ -65,14 +69,15 @@ make_map() {
     step "vocab $d" "$d/map.vocab" "$bin/mmm-vocab" --map "$d/map.mmmmap" --map-log "$log" \
         -o "$d/map.vocab" -q
     local v
-    for v in "paper:" "tagged:,protos=0" "context:,context=1" "ctxg1:,context=1,protos=0,grid=1"; do
+    for v in "paper:,protos=1,context=0,grid=2" "tagged:,protos=0,context=0,grid=2" \
+             "context:,protos=1,context=1,grid=2" "ctxg1:,context=1,protos=0,grid=1"; do
         step "cnnproto ${v%%:*} $d" "$d/cnn_${v%%:*}.mmmmap" "$bin/mmm-cnnproto" --map "$d/map.mmmmap" \
             --map-log "$log" -o "$d/cnn_${v%%:*}.mmmmap" --cnn "model=$models${v#*:}" -q
     done
 }
 # pair NAME MAPDIR MAPLOG QUERYLOG EVALFLAGS...
 csv="$out/ablation.csv"
-[ "$reuse" = 1 ] && [ -f "$csv" ] || echo "pair,row,method,n,x,accuracy,ci_lo,ci_hi,model_bytes,cpu_ms" > "$csv"
+echo "pair,row,method,n,x,accuracy,ci_lo,ci_hi,model_bytes,cpu_ms" > "$csv"
 pair() {
     local name=$1 d=$2 mlog=$3 qlog=$4; shift 4
     local e="$out/eval_$name"; mkdir -p "$e"
@@ -142,13 +147,13 @@ if [ "$only" != synth ]; then
     pair gardens_night_to_day "$out/map_night_right" "$out/night_right.lcmlog" "$out/day_left.lcmlog" "${G_EVAL[@]}"
 fi
 if [ "$only" != gardens ]; then
-    for seed in 1 2; do
-        for k in 0 1 3; do
+    for seed in $seeds; do
+        for k in 0 $seasons; do
             step "synth seed $seed season $k" "$out/s${seed}_season$k.lcmlog" "$bin/mmm-synth" --frames 1000 \
                 --seed "$seed" --speed-mps 2 --jpeg 90 -q --season "$k" -o "$out/s${seed}_season$k.lcmlog"
         done
         make_map "$out/map_s$seed" "$out/s${seed}_season0.lcmlog" 50
-        for k in 3 1; do
+        for k in $seasons; do
             pair "synth_s${seed}_0_to_$k" "$out/map_s$seed" "$out/s${seed}_season0.lcmlog" \
                 "$out/s${seed}_season$k.lcmlog" "${S_EVAL[@]}"
         done

@@ -70,7 +70,7 @@ fi
 # ---- the fixed matrix: every flag of every pair, set once here --------------------------------
 # tiny YOLO boxes for every map
 MAPPER_FLAGS=(--detector yolo --model "$models")
-CNNPROTO_CNN="model=$models"
+CNNPROTO_CNN="model=$models,protos=1,context=0,grid=2" # the paper's class-mean prototypes
 EVAL_VPC=bow,mmm-bow,index,cnn,mmm-cnn
 EVAL_CNN="model=$models,crops=2"
 # gardens_point: 200 frames a walk, 1 m a frame; day/night ORB front end as tools/gardens.sh;
