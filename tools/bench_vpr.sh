@@ -14,6 +14,9 @@
 # --reuse: skip steps whose outputs exist and are newer than their inputs, with the same command.
 # Progress and per-step times go to stderr; tables and the summary to stdout. Flags are fixed
 # here: no tuning on outcomes. A failing step stops the run, naming the step and its log.
+{
+# The whole script is one brace group, read in full before it runs, so an edit of this file
+# while a (long) benchmark runs cannot change or break that run.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 prog=bench_vpr
@@ -433,3 +436,5 @@ total=$(awk -v a="$t_start" -v b="$t_end" 'BEGIN { printf "%.1f", b - a }')
 echo "# total wall time: $total s"
 echo "# load at end: $(uptime | sed 's/.*load average: //')"
 say "done in $total s; load: $(uptime)"
+exit 0
+}
