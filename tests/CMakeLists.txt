@@ -125,7 +125,7 @@ add_dependencies(test_localizer mmm-localize)
 # mmm-eval binaries (tests/test_offline_files_loc.c; map from tests/mmm_loc_fixture.h).
 mmm_add_test(test_offline_files_loc SOURCES test_offline_files_loc.c
              LIBS mmm_core mmm_mapfile mmm_shim_cv mmm_msg mmm::lcm m LABELS unit TIMEOUT 120)
-add_dependencies(test_offline_files_loc mmm-localize mmm-eval)
+add_dependencies(test_offline_files_loc mmm-localize mmm-eval mmm-diag)
 
 # ---- orbpre ------------------------------------------------------------------
 # Tests of the ORB extractor with photometric preprocessing (common/shim orbpre block).

@@ -343,6 +343,43 @@ static void test_offline_files_loc_cut_tail_used_with_warning(void **state)
     }
 }
 
+/* mmm-diag on the fixture (4 of its 5 map images hold a class): the three tables, the JSON
+ * and one route PNG per classifier; a garbage map is refused naming the file */
+static void test_offline_files_loc_diag_tables_and_pictures(void **state)
+{
+    ol_state_t *s = *state;
+    char dir[OL_PATH], js[OL_PATH], err[OL_PATH], p[OL_PATH + 32];
+    snprintf(dir, sizeof dir, "%s/ol_diag.out", mmm_test_tmp_dir());
+    snprintf(js, sizeof js, "%s/ol_diag.stdout", mmm_test_tmp_dir());
+    snprintf(err, sizeof err, "%s/ol_diag.stderr", mmm_test_tmp_dir());
+    assert_int_equal(mmm_test_sh("rm -rf '%s'", dir), 0);
+    int rc = mmm_test_sh("'%s/mmm-diag' -q --map '%s' --query-log '%s' --vpc mmm-bow,index "
+                         "--start-every-m 1 --run-length-m 2 --nms-m 1 --correct-m 1 --topx 1,2 "
+                         "--out '%s' > '%s' 2> '%s'", mmm_test_bin_dir(), s->map, s->query, dir,
+                         js, err);
+    assert_int_equal(rc, 0);
+    assert_true(mmm_test_file_has(js, "map_images_with_class   80.0 %  (4 of 5)"));
+    assert_true(mmm_test_file_has(js, "# recognition"));
+    assert_true(mmm_test_file_has(js, "oracle"));
+    assert_true(mmm_test_file_has(js, "mmm-bow+gate"));
+    assert_true(mmm_test_file_has(js, "index+gate"));
+    snprintf(p, sizeof p, "%s/diag.json", dir);
+    assert_true(mmm_test_file_has(p, "\"oracle\":["));
+    snprintf(p, sizeof p, "%s/route_mmm-bow.png", dir);
+    assert_int_equal(access(p, R_OK), 0);
+    snprintf(p, sizeof p, "%s/route_index.png", dir);
+    assert_int_equal(access(p, R_OK), 0);
+    char bad[OL_PATH];
+    snprintf(bad, sizeof bad, "%s/ol_diag_garbage.map", mmm_test_tmp_dir());
+    assert_int_equal(mmm_test_sh("head -c 5000 /dev/urandom > '%s'", bad), 0);
+    rc = mmm_test_sh("'%s/mmm-diag' -q --map '%s' --query-log '%s' > /dev/null 2> '%s'",
+                     mmm_test_bin_dir(), bad, s->query, err);
+    assert_int_equal(rc, 1);
+    assert_true(mmm_test_file_has(err, bad));
+    assert_int_equal(mmm_test_sh("'%s/mmm-diag' --query-log x > /dev/null 2>&1",
+                                 mmm_test_bin_dir()), 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -354,6 +391,7 @@ int main(void)
         cmocka_unit_test(test_offline_files_loc_foreign_type_on_camera_refused),
         cmocka_unit_test(test_offline_files_loc_cut_tail_used_with_warning),
         cmocka_unit_test(test_offline_files_loc_fifo_input_refused),
+        cmocka_unit_test(test_offline_files_loc_diag_tables_and_pictures),
     };
     return cmocka_run_group_tests(tests, ol_setup, NULL);
 }
