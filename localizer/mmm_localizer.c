@@ -293,8 +293,10 @@ mmm_status_t mmm_localizer_score(mmm_localizer_t *loc, const mmm_camview_t *cam,
     double t1 = loc_now_ms();
     uint32_t n = 0;
     if (loc->cfg.vpc->needs_orb) {
-        st = mmm_cv_orbpre_compute((mmm_cv_orbpre_t *)loc->orb, &img, NULL, loc->desc, loc->xy,
-                                   loc->cfg.orb_max_features, &n);
+        /* keypoints only where a classifier reads them (the geometric check) */
+        const int want_xy = loc->cfg.vpc_cfg.geo_box_scale > 0;
+        st = mmm_cv_orbpre_compute((mmm_cv_orbpre_t *)loc->orb, &img, NULL, loc->desc,
+                                   want_xy ? loc->xy : NULL, loc->cfg.orb_max_features, &n);
         if (st != MMM_OK) {
             loc->stats.frames_bad++;
             return st;
@@ -302,13 +304,13 @@ mmm_status_t mmm_localizer_score(mmm_localizer_t *loc, const mmm_camview_t *cam,
         /* keypoints into the map images' pixel frame (class boxes are measured there) */
         float sx = img.width ? (float)loc->map->m.image_width_px / (float)img.width : 1.0f;
         float sy = img.height ? (float)loc->map->m.image_height_px / (float)img.height : 1.0f;
-        for (uint32_t k = 0; k < n; k++) {
+        for (uint32_t k = 0; want_xy && k < n; k++) {
             loc->xy[2 * k] *= sx;
             loc->xy[2 * k + 1] *= sy;
         }
     }
     double t2 = loc_now_ms();
-    mmm_vpc_query_t q = {img, loc->desc, n, loc->xy};
+    mmm_vpc_query_t q = {img, loc->desc, n, loc->cfg.vpc_cfg.geo_box_scale > 0 ? loc->xy : NULL};
     st = mmm_vpc_score(&loc->vpc, &q, loc->image_scores);
     if (st != MMM_OK) {
         loc->stats.frames_bad++;
