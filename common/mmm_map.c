@@ -67,7 +67,7 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         return MMM_E_INVAL;
     if (m->nimages < 0 || m->nclasses < 0 || m->nentries < 0 || m->ninv < 0 || m->ndesc < 0 ||
         m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0 || m->ndesc_image < 0 ||
-        m->nproto_image < 0) {
+        m->nproto_image < 0 || m->nbg_desc < 0) {
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
@@ -424,6 +424,8 @@ static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts
         s.ok = 0;
     sc_skip(&s, (uint64_t)sl);
     sc_skip(&s, 4 + 4 + 4); /* cnn_input_px, cnn_pool, cnn_grid */
+    int64_t nbg = sc_count(&s);
+    sc_skip(&s, (uint64_t)nbg * 32);
     *bad_off = s.off;
     return s.ok && s.off == len;
 }

@@ -29,8 +29,9 @@ extern "C" {
 
 /* 1: first; 2: desc_image (each class descriptor's map image); 3: proto_image (each
  * prototype's map image); 4: the ORB front end (orb_pre_mode .. orb_grid_step_px) and the CNN
- * descriptor of the prototypes (cnn_layer .. cnn_grid) */
-#define MMM_MAP_FORMAT_VERSION 4
+ * descriptor of the prototypes (cnn_layer .. cnn_grid); 5: background descriptors (nbg_desc,
+ * bg_desc) */
+#define MMM_MAP_FORMAT_VERSION 5
 #define MMM_MAP_HEADER_BYTES 24
 #define MMM_MAP_DESC_BYTES 32
 #define MMM_MAP_CNN_LAYER_CHARS 64 /* longest cnn_layer + NUL (= MMM_CV_CNN_LAYER_CHARS) */

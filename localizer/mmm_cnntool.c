@@ -108,7 +108,7 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = e != v && !*e && d > 0 && d < 100;
             o->temperature = (float)d;
         } else if (!strcmp(k, "crops"))
-            ok = ct_u32(v, 0, MMM_VPC_CNN_MAX_CROP_GRID, &o->crop_grid);
+            ok = ct_u32(v, 0, MMM_VPC_CNN_CROPS_MULTI, &o->crop_grid);
         else if (!strcmp(k, "onepass"))
             ok = ct_u32(v, 0, 1, &o->one_pass);
         else if (!strcmp(k, "context"))

@@ -123,6 +123,11 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
             cfg->vpc_cfg.geo_box_scale = (float)d;
         } else if (!strcmp(k, "geo_min_votes")) {
             ok = lt_u32(v, &cfg->vpc_cfg.geo_min_votes);
+        } else if (!strcmp(k, "none_k")) {
+            ok = lt_dbl(v, &d) && d >= 0 && d <= 1e6;
+            cfg->vpc_cfg.none_k = (float)d;
+        } else if (!strcmp(k, "none_desc")) {
+            ok = lt_u32(v, &cfg->vpc_cfg.none_desc) && cfg->vpc_cfg.none_desc <= 1;
         } else if (!strcmp(k, "bg_k")) {
             ok = lt_dbl(v, &d) && d >= 0 && d <= 100;
             cfg->vpc_cfg.bg_k = (float)d;

@@ -26,6 +26,8 @@ mmm_vpc_config_t mmm_vpc_config_default(void)
     c.bg_k = 2.0f;
     c.geo_box_scale = 0.0f;
     c.geo_min_votes = 2;
+    c.none_desc = 1;
+    c.none_k = 0.0f;
     c.match_index = 0; /* exact until the index is measured on real routes */
     return c;
 }

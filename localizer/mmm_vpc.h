@@ -102,6 +102,20 @@ typedef struct mmm_vpc_config {
                                    object seen in the frame keeps its cluster */
     uint32_t geo_min_votes;   /**< with the check: a class needs at least this many matches in
                                    its window to score (2) */
+    uint32_t none_desc;       /**< mmm-bow/index: 1 (default) = the map's background
+                                   descriptors (map format 5, mmm-segment --bg-desc) join the
+                                   nearest-neighbour search as a "none of the classes" class:
+                                   a query descriptor nearest to one votes for no class, and
+                                   one that is about as near to background as to its class
+                                   fails the ratio test; 0 = class descriptors only (the
+                                   paper's). No effect on a map without them */
+    float none_k;             /**< mmm-bow/index: confidence of a frame's class evidence
+                                   (0 = off, the paper's: every frame with a vote moves one
+                                   unit of MCL mass). k > 0: with V the frame's class votes,
+                                   the share V / (V + k) of the unit follows the class scores
+                                   and the rest is flat over the map images, so a frame with
+                                   a stray vote or two barely moves the belief and one that
+                                   sees a class moves it nearly fully */
     uint32_t match_index;     /**< mmm-bow/index: how each query descriptor finds its nearest
                                    class descriptors. 0 (default) = exact: every class
                                    descriptor of the map, O(ndesc) Hamming distances.

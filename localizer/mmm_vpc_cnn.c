@@ -21,17 +21,21 @@ uint32_t mmm_vpc_cnn_crops(uint32_t w, uint32_t h, uint32_t g, int32_t *xywh)
     xywh[1] = 0;
     xywh[2] = (int32_t)w;
     xywh[3] = (int32_t)h;
-    if (g < 2)
+    if (g < 2 || g > MMM_VPC_CNN_CROPS_MULTI)
         return 1;
+    const uint32_t g0 = g == MMM_VPC_CNN_CROPS_MULTI ? 2 : g,
+                   g1 = g == MMM_VPC_CNN_CROPS_MULTI ? MMM_VPC_CNN_MAX_CROP_GRID : g;
     uint32_t n = 1;
-    const uint64_t cw = 2ull * w / (g + 1), ch = 2ull * h / (g + 1);
-    for (uint32_t j = 0; j < g; j++)
-        for (uint32_t i = 0; i < g; i++, n++) {
-            xywh[4 * n + 0] = (int32_t)((uint64_t)i * w / (g + 1));
-            xywh[4 * n + 1] = (int32_t)((uint64_t)j * h / (g + 1));
-            xywh[4 * n + 2] = (int32_t)(cw > 0 ? cw : 1);
-            xywh[4 * n + 3] = (int32_t)(ch > 0 ? ch : 1);
-        }
+    for (uint32_t k = g0; k <= g1; k++) {
+        const uint64_t cw = 2ull * w / (k + 1), ch = 2ull * h / (k + 1);
+        for (uint32_t j = 0; j < k; j++)
+            for (uint32_t i = 0; i < k; i++, n++) {
+                xywh[4 * n + 0] = (int32_t)((uint64_t)i * w / (k + 1));
+                xywh[4 * n + 1] = (int32_t)((uint64_t)j * h / (k + 1));
+                xywh[4 * n + 2] = (int32_t)(cw > 0 ? cw : 1);
+                xywh[4 * n + 3] = (int32_t)(ch > 0 ? ch : 1);
+            }
+    }
     return n;
 }
 
@@ -40,7 +44,7 @@ int mmm_vpc_cnn_extra_ok(const mmm_vpc_cnn_extra_t *e)
 {
     return e && e->net && e->dim > 0 && e->dim == mmm_cv_cnn_dim(e->net) &&
            e->temperature > 0 && isfinite(e->temperature) &&
-           e->crop_grid <= MMM_VPC_CNN_MAX_CROP_GRID && e->class_sim <= MMM_VPC_CNN_CLASS_MEAN;
+           e->crop_grid <= MMM_VPC_CNN_CROPS_MULTI && e->class_sim <= MMM_VPC_CNN_CLASS_MEAN;
 }
 
 float mmm_vpc_cnn_dot(const float *a, const float *b, uint32_t n)

@@ -41,6 +41,9 @@ extern "C" {
 #endif
 
 #define MMM_VPC_CNN_MAX_CROP_GRID 4u /**< largest crop grid side of mmm-cnn */
+#define MMM_VPC_CNN_CROPS_MULTI 5u /**< crop_grid value: the whole image and the grids 2, 3
+                                        and 4 together (30 crops, three scales) */
+#define MMM_VPC_CNN_MAX_CROPS 30u  /**< most crops of any crop_grid */
 
 /** mmm-cnn class similarity (mmm_vpc_cnn_extra_t.class_sim). */
 #define MMM_VPC_CNN_CLASS_MAX 0u  /**< max over crops and the class's prototypes */
@@ -58,8 +61,9 @@ typedef struct mmm_vpc_cnn_extra {
                                    i); kept; NULL = cnn cannot serve */
     uint32_t nimages;         /**< rows of image_desc (must equal the map's nimages) */
     /* mmm-cnn */
-    uint32_t crop_grid;       /**< live crops: 0/1 = whole image only; g >= 2 = whole image
-                                   plus g x g crops of 2/(g+1) of the width and height */
+    uint32_t crop_grid;       /**< live crops: 0/1 = whole image only; g = 2..4 = whole image
+                                   plus g x g crops of 2/(g+1) of the width and height;
+                                   MMM_VPC_CNN_CROPS_MULTI = the grids 2, 3, 4 together */
     const float *proto;       /**< nproto * dim prototypes overriding the map's (NULL = use
                                    map->m.proto); kept */
     const int32_t *proto_class; /**< nproto class codes of proto; kept */
@@ -78,8 +82,9 @@ typedef struct mmm_vpc_cnn_extra {
 mmm_vpc_cnn_extra_t mmm_vpc_cnn_extra_default(void);
 
 /** Crops of a w x h live image for crop_grid g (the whole image first).
- *  @param[out] xywh  4 * (1 + g*g) int32 (x, y, w, h px)
- *  @return crops written (1 + g*g for g >= 2, else 1). Allocates: never. */
+ *  @param[out] xywh  4 * MMM_VPC_CNN_MAX_CROPS int32 (x, y, w, h px)
+ *  @return crops written (1 + g*g for g = 2..4, 30 for MMM_VPC_CNN_CROPS_MULTI, else 1).
+ *  Allocates: never. */
 uint32_t mmm_vpc_cnn_crops(uint32_t w, uint32_t h, uint32_t g, int32_t *xywh);
 
 extern const mmm_vpc_ops_t mmm_vpc_ops_cnn;

@@ -13,7 +13,7 @@ float mmm_vpc_cnn_dot(const float *a, const float *b, uint32_t n);
 /** mmm-cnn's scoring after the live crops are described (score() = describe + this).
  *  @param[in,out] self   the classifier's state (mmm_vpc_t.self of an "mmm-cnn" instance)
  *  @param[in]  qdesc     nq * dim L2-normalised crop descriptors; borrowed
- *  @param[in]  nq        crops, 1 .. 1 + MMM_VPC_CNN_MAX_CROP_GRID^2
+ *  @param[in]  nq        crops, 1 .. MMM_VPC_CNN_MAX_CROPS
  *  @param[out] image_scores  map->m.nimages scores >= 0
  *  @return MMM_OK, MMM_E_INVAL (NULL, nq out of range). Allocates: never. */
 MMM_NODISCARD mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t nq,

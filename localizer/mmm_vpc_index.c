@@ -74,6 +74,7 @@ static mmm_status_t index_score(void *self, const mmm_vpc_query_t *q, float *ima
         for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++)
             image_scores[map->m.inv_images[k]] += s->idf[c];
     }
+    mmm_vpc_votes_confidence(&s->vt, image_scores, (uint32_t)map->m.nimages);
     return MMM_OK;
 }
 
@@ -86,7 +87,7 @@ static size_t index_model_bytes(const void *self)
      * are counted too, since the bag is predicted from them */
     return (size_t)m->packed_bytes + mmm_map_packed_bytes((uint32_t)m->ninv, (uint32_t)
            (m->nimages > 1 ? mmm_map_class_bits((uint32_t)m->nimages) : 1)) +
-           (size_t)m->nclasses * 4 + (size_t)m->ndesc * MMM_VPC_DESC_BYTES;
+           (size_t)m->nclasses * 4 + (size_t)s->vt.ndesc * MMM_VPC_DESC_BYTES;
 }
 
 const mmm_vpc_ops_t mmm_vpc_ops_index = {"index", 1, index_mem_size, index_init, index_score,

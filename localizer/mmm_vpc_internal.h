@@ -35,9 +35,12 @@ typedef struct mmm_vpc_votes {
     const mmm_map_t *map;
     mmm_vpc_config_t cfg;
     uint32_t nclasses;
-    uint32_t ndesc;
-    uint8_t *desc;       /**< ndesc * 32, contiguous copy of the map's class descriptors */
-    uint32_t *desc_class;/**< ndesc */
+    uint32_t ndesc;      /**< class descriptors, then (cfg.none_desc) the map's background */
+    uint32_t nclass_desc;/**< class descriptors: desc[0 .. nclass_desc) */
+    uint8_t *desc;       /**< ndesc * 32, contiguous copy of the map's class descriptors and
+                              background descriptors */
+    uint32_t *desc_class;/**< ndesc: class code, nclasses for a background descriptor */
+    uint64_t none_votes; /**< query descriptors whose nearest was background, since init */
     float *votes;        /**< nclasses: votes (the excess over the background with
                               cfg.bg_frames > 0, else raw) */
     float *bg;           /**< nclasses: running mean of the raw votes (bg_frames > 0) */
@@ -81,5 +84,10 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
                                 const mmm_vpc_config_t *cfg, mmm_arena_t *a);
 /** Fill vt->votes from the query's ORB descriptors (exact or indexed, cfg.match_index). */
 void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q);
+/** cfg.none_k > 0: rescale image_scores[0..nimages) (from vt's last compute) to sum 1, the
+ *  share V / (V + none_k) as they were and the rest flat (V: the votes of every class); all
+ *  zero stays all zero (the MCL's flat update). No-op when none_k is 0. */
+void mmm_vpc_votes_confidence(const mmm_vpc_votes_t *vt, float *image_scores,
+                              uint32_t nimages);
 
 #endif

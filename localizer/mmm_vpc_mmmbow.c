@@ -40,7 +40,8 @@ size_t mmm_vpc_votes_index_mem_size(uint32_t ndesc)
 
 size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {
-    size_t nd = (size_t)map->m.ndesc, nc = (size_t)map->m.nclasses;
+    size_t nd = (size_t)map->m.ndesc + (cfg->none_desc ? (size_t)map->m.nbg_desc : 0),
+           nc = (size_t)map->m.nclasses;
     return mmm_arena_need(nd * MMM_VPC_DESC_BYTES + 1) + mmm_arena_need(nd * 4 + 4) +
            6 * mmm_arena_need(nc * sizeof(float) + 4) +
            3 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t)) +
@@ -91,7 +92,9 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
     vt->map = map;
     vt->cfg = *cfg;
     vt->nclasses = (uint32_t)map->m.nclasses;
-    vt->ndesc = (uint32_t)map->m.ndesc;
+    vt->nclass_desc = (uint32_t)map->m.ndesc;
+    vt->ndesc = vt->nclass_desc + (cfg->none_desc ? (uint32_t)map->m.nbg_desc : 0u);
+    vt->none_votes = 0;
     vt->desc = mmm_arena_alloc(a, (size_t)vt->ndesc * MMM_VPC_DESC_BYTES + 1);
     vt->desc_class = mmm_arena_alloc(a, (size_t)vt->ndesc * 4 + 4);
     vt->votes = mmm_arena_alloc(a, (size_t)vt->nclasses * sizeof(float) + 4);
@@ -136,6 +139,10 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
             memcpy(vt->desc + (size_t)d * MMM_VPC_DESC_BYTES, map->m.desc[d], MMM_VPC_DESC_BYTES);
             vt->desc_class[d] = c;
         }
+    for (uint32_t b = 0, d = vt->nclass_desc; d < vt->ndesc; b++, d++) {
+        memcpy(vt->desc + (size_t)d * MMM_VPC_DESC_BYTES, map->m.bg_desc[b], MMM_VPC_DESC_BYTES);
+        vt->desc_class[d] = vt->nclasses; /* "none of the classes" */
+    }
     if (cfg->match_index == 1) {
         const size_t nb = (size_t)1 << mmm_vpc_votes_index_bits(vt->ndesc);
         vt->mih_bits = mmm_vpc_votes_index_bits(vt->ndesc);
@@ -357,6 +364,10 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
             continue;
         if (d2 != none && (float)d1 >= vt->cfg.ratio * (float)d2)
             continue;
+        if (c1 >= vt->nclasses) { /* background is nearest: none of the classes */
+            vt->none_votes++;
+            continue;
+        }
         vt->votes[c1] += 1.0f;
         vt->mq[vt->nmatch] = i;
         vt->match[vt->nmatch++] = best;
@@ -378,6 +389,23 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
         vt->bg[c] = b + a * (raw - b);
     }
     vt->bg_n++;
+}
+
+void mmm_vpc_votes_confidence(const mmm_vpc_votes_t *vt, float *image_scores, uint32_t nimages)
+{
+    if (!(vt->cfg.none_k > 0) || nimages == 0)
+        return;
+    double v = 0, sum = 0;
+    for (uint32_t c = 0; c < vt->nclasses; c++)
+        v += vt->votes[c];
+    for (uint32_t i = 0; i < nimages; i++)
+        sum += image_scores[i];
+    if (!(sum > 0) || !(v > 0))
+        return;
+    const double alpha = v / (v + (double)vt->cfg.none_k);
+    const double scale = alpha / sum, flat = (1.0 - alpha) / (double)nimages;
+    for (uint32_t i = 0; i < nimages; i++)
+        image_scores[i] = (float)((double)image_scores[i] * scale + flat);
 }
 
 typedef struct vpc_mmmbow {
@@ -448,6 +476,7 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
                 mmm_vpc_spread_add(map, c, m->image_s_m[m->desc_image[d]], s->inv2s2,
                                    (double)s->dscale[d] * (double)s->vt.gain[c], image_scores);
         }
+        mmm_vpc_votes_confidence(&s->vt, image_scores, (uint32_t)m->nimages);
         return MMM_OK;
     }
     for (uint32_t c = 0; c < s->vt.nclasses; c++) {
@@ -457,6 +486,7 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
         for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++)
             image_scores[map->m.inv_images[k]] += v;
     }
+    mmm_vpc_votes_confidence(&s->vt, image_scores, (uint32_t)m->nimages);
     return MMM_OK;
 }
 
@@ -469,7 +499,7 @@ static size_t mmmbow_model_bytes(const void *self)
     size_t img_bits = s->dscale ? mmm_map_packed_bytes((uint32_t)m->ndesc,
                                                  mmm_map_class_bits((uint32_t)m->nimages))
                           : 0;
-    return (size_t)m->ndesc * MMM_VPC_DESC_BYTES + (size_t)m->ninv * 4 +
+    return (size_t)s->vt.ndesc * MMM_VPC_DESC_BYTES + (size_t)m->ninv * 4 +
            (size_t)m->nclasses * 8 + img_bits;
 }
 

@@ -8,7 +8,8 @@
 #include "mmm_vpc_cnn_internal.h"
 #include "mmm_vpc_internal.h"
 
-#define MMMCNN_MAX_CROPS (1u + MMM_VPC_CNN_MAX_CROP_GRID * MMM_VPC_CNN_MAX_CROP_GRID)
+#define MMMCNN_MAX_CROPS MMM_VPC_CNN_MAX_CROPS
+_Static_assert(MMM_VPC_CNN_MAX_CROPS == 1 + 4 + 9 + 16, "the multi-scale crops");
 
 typedef struct vpc_mmmcnn {
     const mmm_vpc_cnn_extra_t *e;

@@ -108,7 +108,7 @@ typedef struct seg_opts {
     int q_set;
     mmm_seg_config_t seg;
     int min_traj_set, min_boxes_set, min_frames_set, train_px_set, min_train_set, max_span_set,
-        train_only_set, max_ri_set, spread_set;
+        train_only_set, max_ri_set, spread_set, bg_desc_set;
     mmm_mapwrite_config_t mw;
     uint32_t k;
     uint32_t threads;
@@ -149,7 +149,8 @@ static void usage(FILE *f, const char *prog)
             "                      bias_quantile, orb_per_class,\n"
             "                      orb_per_box, orb_box_scale, orb_features, orb_fast_threshold, orb_pre,\n"
             "                      orb_clahe_clip, orb_clahe_tiles, orb_gamma,\n"
-            "                      orb_grid_width, orb_grid_step,\n"
+            "                      orb_grid_width, orb_grid_step, bg_desc, bg_margin,\n"
+            "                      bg_min_hamming,\n"
             "                      camera_tol_us, spacing_m, k_baseline, threads, seed);\n"
             "                      flags override it\n"
             "  --min-traj/--min-boxes/--min-frames N   class thresholds (default 5/2/2)\n"
@@ -161,6 +162,9 @@ static void usage(FILE *f, const char *prog)
             "  --spread-frames N   within the budget, first the strongest class of every\n"
             "                      stretch of N map images, then strongest first (0 = strongest\n"
             "                      first only, the paper's selection; default)\n"
+            "  --bg-desc N         also store N background ORB descriptors from the map images,\n"
+            "                      outside every class box (grown 1.5x): the class matchers'\n"
+            "                      \"none of the classes\" outcome (default 0, the paper's map)\n"
             "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
             "  --orb-pre MODE      none (default), equalize, clahe or patchnorm (local mean and\n"
             "                      contrast): photometric normalisation before ORB\n"
@@ -267,6 +271,19 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
         if (parse_double(val, &sc) || sc < 1 || sc > 8)
             return -1;
         o->mw.orb_box_scale = sc;
+    } else if (!strcmp(key, "bg_desc")) {
+        if (parse_u32(val, &u) || u > (1u << 24))
+            return -1;
+        if (!o->bg_desc_set)
+            o->mw.bg_desc = u;
+    } else if (!strcmp(key, "bg_margin")) {
+        if (parse_double(val, &d) || d < 1 || d > 8)
+            return -1;
+        o->mw.bg_margin = d;
+    } else if (!strcmp(key, "bg_min_hamming")) {
+        if (parse_u32(val, &u) || u > 256)
+            return -1;
+        o->mw.bg_min_hamming = u;
     } else if (!strcmp(key, "orb_per_box")) {
         if (parse_u32(val, &u) || !u)
             return -1;
@@ -389,7 +406,7 @@ enum {
     OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_MAX_SPAN, OPT_TRAIN_ONLY, OPT_MAX_RI, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
     OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION,
     OPT_ORB_PRE,
-    OPT_ORB_GRID, OPT_SPREAD
+    OPT_ORB_GRID, OPT_SPREAD, OPT_BG_DESC
 };
 
 static int usage_error(seg_ui_t *ui, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -423,6 +440,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"presence", required_argument, 0, OPT_TRAIN_ONLY},
         {"max-ri", required_argument, 0, OPT_MAX_RI},
         {"spread-frames", required_argument, 0, OPT_SPREAD},
+        {"bg-desc", required_argument, 0, OPT_BG_DESC},
         {"train-min-px", required_argument, 0, OPT_TRAIN_PX},
         {"min-train", required_argument, 0, OPT_MIN_TRAIN},
         {"edges-channel", required_argument, 0, OPT_EDGES_CH},
@@ -511,6 +529,13 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
                 return usage_error(ui, "--spread-frames: expected a count, got '%s'", optarg);
             o->seg.spread_frames = u;
             o->spread_set = 1;
+            break;
+        case OPT_BG_DESC:
+            if (parse_u32(optarg, &u) || u > (1u << 24))
+                return usage_error(ui, "--bg-desc: expected a count up to 16777216, got '%s'",
+                                   optarg);
+            o->mw.bg_desc = u;
+            o->bg_desc_set = 1;
             break;
         case OPT_TRAIN_PX:
             if (parse_u32(optarg, &u))

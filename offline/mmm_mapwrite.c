@@ -14,6 +14,8 @@
 
 #define MW_CAMERA_CHANNEL_DEFAULT "CAMERA"
 #define MW_EVENT_HEADER_BYTES 28
+#define MW_BG_SCAN 2048u    /* keypoints of one map image scanned for background */
+#define MW_BG_PER_IMAGE 16u /* least background descriptors taken from a sampled image */
 
 typedef struct mw_desc {
     uint8_t *d;     /* n * 32 */
@@ -40,6 +42,13 @@ struct mmm_mapwrite {
     uint8_t **desc_rows;
     int32_t *desc_img;
     uint32_t *codes;
+    /* background: sampled every bg_stride frames, bg_per_image a frame, bg_n of bg_desc */
+    uint32_t bg_stride, bg_per_image, bg_n;
+    uint8_t *bg;           /* bg_desc * 32 */
+    uint8_t **bg_rows;
+    uint8_t *bg_scan;      /* MW_BG_SCAN * 32 */
+    float *bg_xy;          /* MW_BG_SCAN * 2 */
+    uint32_t *bg_pick;     /* MW_BG_SCAN */
     mmm_mapwrite_stats_t st;
 };
 
@@ -58,6 +67,8 @@ void mmm_mapwrite_config_default(mmm_mapwrite_config_t *c)
     c->orb_grid_width = 0;
     c->orb_grid_step = 4;
     c->camera_tol_us = MMM_MAPWRITE_CAMERA_TOL_US_DEFAULT;
+    c->bg_margin = 1.5;
+    c->bg_min_hamming = 24;
     c->spacing_m = MMM_MAPWRITE_SPACING_M_DEFAULT;
 }
 
@@ -92,6 +103,11 @@ void mmm_mapwrite_destroy(mmm_mapwrite_t *w)
     free(w->desc_img);
     free(w->desc_rows);
     free(w->codes);
+    free(w->bg);
+    free(w->bg_rows);
+    free(w->bg_scan);
+    free(w->bg_xy);
+    free(w->bg_pick);
     free(w);
 }
 
@@ -101,6 +117,7 @@ mmm_status_t mmm_mapwrite_create(const mmm_bgraph_t *g, const mmm_segments_t *s,
     if (!g || !s || !cfg || !out || cfg->orb_per_class == 0 || cfg->orb_per_box == 0 ||
         !(cfg->orb_box_scale >= 1.0 && cfg->orb_box_scale <= 8.0) ||
         cfg->orb_features == 0 || !(cfg->spacing_m > 0) || cfg->camera_tol_us < 0 ||
+        !(cfg->bg_margin >= 1.0 && cfg->bg_margin <= 8.0) || cfg->bg_desc > (1u << 24) ||
         s->n_entries > INT32_MAX / 2 || g->n_frames > INT32_MAX / 2)
         return MMM_E_INVAL;
     *out = NULL;
@@ -119,6 +136,21 @@ mmm_status_t mmm_mapwrite_create(const mmm_bgraph_t *g, const mmm_segments_t *s,
     if (!w->frame_entry || !w->desc || !w->class_train || !w->class_done || !w->tmp) {
         mmm_mapwrite_destroy(w);
         return MMM_E_NOMEM;
+    }
+    if (cfg->bg_desc > 0 && g->n_frames > 0) {
+        uint32_t per = (cfg->bg_desc + g->n_frames - 1) / g->n_frames;
+        w->bg_per_image = per < MW_BG_PER_IMAGE ? MW_BG_PER_IMAGE : per;
+        uint64_t stride = (uint64_t)g->n_frames * w->bg_per_image / cfg->bg_desc;
+        w->bg_stride = stride < 1 ? 1u : (uint32_t)stride;
+        w->bg = malloc((size_t)cfg->bg_desc * MMM_MAP_DESC_BYTES);
+        w->bg_rows = malloc((size_t)cfg->bg_desc * sizeof *w->bg_rows);
+        w->bg_scan = malloc((size_t)MW_BG_SCAN * MMM_MAP_DESC_BYTES);
+        w->bg_xy = malloc((size_t)MW_BG_SCAN * 2 * sizeof *w->bg_xy);
+        w->bg_pick = malloc((size_t)MW_BG_SCAN * sizeof *w->bg_pick);
+        if (!w->bg || !w->bg_rows || !w->bg_scan || !w->bg_xy || !w->bg_pick) {
+            mmm_mapwrite_destroy(w);
+            return MMM_E_NOMEM;
+        }
     }
     for (uint32_t k = 0; k < s->n_entries; k++) {
         const mmm_seg_entry_t *e = &s->entries[k];
@@ -149,6 +181,8 @@ int mmm_mapwrite_wants(const mmm_mapwrite_t *w, uint32_t frame)
 {
     if (!w || frame >= w->g->n_frames)
         return 0;
+    if (w->bg_stride && frame % w->bg_stride == 0 && w->bg_n < w->cfg.bg_desc)
+        return 1;
     for (uint32_t k = w->frame_entry[frame]; k < w->frame_entry[frame + 1]; k++) {
         const mmm_seg_entry_t *e = &w->s->entries[k];
         if (e->train && w->desc[e->cls].n < w->cfg.orb_per_class)
@@ -157,11 +191,65 @@ int mmm_mapwrite_wants(const mmm_mapwrite_t *w, uint32_t frame)
     return 0;
 }
 
+/* Background of map image `frame`: its ORB keypoints outside every class box of the frame
+ * (grown by bg_margin about the centre), bg_per_image of them evenly by keypoint order. */
+static mmm_status_t mw_background(mmm_mapwrite_t *w, uint32_t frame, const mmm_img_u8_t *img)
+{
+    int32_t roi[4] = {0, 0, (int32_t)img->width, (int32_t)img->height};
+    uint32_t got = 0;
+    mmm_status_t st = mmm_cv_orbpre_compute(w->orb, img, roi, w->bg_scan, w->bg_xy, MW_BG_SCAN,
+                                            &got);
+    if (st != MMM_OK)
+        return st;
+    const float g = (float)w->cfg.bg_margin;
+    uint32_t ok = 0;
+    for (uint32_t j = 0; j < got; j++) {
+        const float x = w->bg_xy[2 * j], y = w->bg_xy[2 * j + 1];
+        int inside = 0;
+        for (uint32_t k = w->frame_entry[frame]; k < w->frame_entry[frame + 1] && !inside; k++) {
+            const mmm_seg_entry_t *e = &w->s->entries[k];
+            const float cx = e->x_px + 0.5f * e->w_px, cy = e->y_px + 0.5f * e->h_px;
+            inside = fabsf(x - cx) <= 0.5f * g * e->w_px && fabsf(y - cy) <= 0.5f * g * e->h_px;
+        }
+        if (!inside)
+            w->bg_pick[ok++] = j;
+    }
+    uint32_t want = w->bg_per_image, room = w->cfg.bg_desc - w->bg_n;
+    if (want > room)
+        want = room;
+    if (want > ok)
+        want = ok;
+    for (uint32_t i = 0; i < want; i++) {
+        const uint32_t j = w->bg_pick[(uint32_t)(((uint64_t)i * ok) / want)];
+        memcpy(w->bg + (size_t)w->bg_n++ * MMM_MAP_DESC_BYTES,
+               w->bg_scan + (size_t)j * MMM_MAP_DESC_BYTES, MMM_MAP_DESC_BYTES);
+    }
+    w->st.bg_sampled += want;
+    return MMM_OK;
+}
+
+static uint32_t mw_hamming(const uint8_t *a, const uint8_t *b)
+{
+    uint32_t h = 0;
+    for (int i = 0; i < MMM_MAP_DESC_BYTES; i += 8) {
+        uint64_t x, y;
+        memcpy(&x, a + i, 8);
+        memcpy(&y, b + i, 8);
+        h += (uint32_t)__builtin_popcountll(x ^ y);
+    }
+    return h;
+}
+
 mmm_status_t mmm_mapwrite_add_image(mmm_mapwrite_t *w, uint32_t frame, const mmm_img_u8_t *img)
 {
     if (!w || !img || frame >= w->g->n_frames || w->finished)
         return MMM_E_INVAL;
     w->st.images_decoded++;
+    if (w->bg_stride && frame % w->bg_stride == 0 && w->bg_n < w->cfg.bg_desc) {
+        mmm_status_t st = mw_background(w, frame, img);
+        if (st != MMM_OK)
+            return st;
+    }
     for (uint32_t k = w->frame_entry[frame]; k < w->frame_entry[frame + 1]; k++) {
         const mmm_seg_entry_t *e = &w->s->entries[k];
         if (!e->train)
@@ -366,6 +454,29 @@ mmm_status_t mmm_mapwrite_finish(mmm_mapwrite_t *w, const mmm_msg_map_t **out_ma
     m->nproto = 0;
     m->proto_class = NULL;
     m->proto = NULL;
+    /* background: drop what lies near a class descriptor (the same feature seen outside the
+     * class's boxes), keep the rest in sampling order */
+    uint32_t nbg = 0;
+    for (uint32_t b = 0; b < w->bg_n; b++) {
+        const uint8_t *bd = w->bg + (size_t)b * MMM_MAP_DESC_BYTES;
+        uint32_t near = UINT32_MAX;
+        for (uint32_t k = 0; k < nd && near >= w->cfg.bg_min_hamming; k++) {
+            uint32_t h = mw_hamming(bd, w->desc_store + (size_t)k * MMM_MAP_DESC_BYTES);
+            if (h < near)
+                near = h;
+        }
+        if (near < w->cfg.bg_min_hamming) {
+            w->st.bg_dropped++;
+            continue;
+        }
+        if (nbg != b)
+            memmove(w->bg + (size_t)nbg * MMM_MAP_DESC_BYTES, bd, MMM_MAP_DESC_BYTES);
+        w->bg_rows[nbg] = w->bg + (size_t)nbg * MMM_MAP_DESC_BYTES;
+        nbg++;
+    }
+    m->nbg_desc = (int32_t)nbg;
+    m->bg_desc = nbg ? w->bg_rows : NULL;
+    w->st.nbg_desc = nbg;
     char err[256];
     if (mmm_map_check(m, err, sizeof err) != MMM_OK) {
         mmm_logf(w->cfg.log, w->cfg.log_user, MMM_LOG_ERROR, "map inconsistent: %s", err);
@@ -381,7 +492,8 @@ mmm_status_t mmm_mapwrite_finish(mmm_mapwrite_t *w, const mmm_msg_map_t **out_ma
     S->file_bytes = mmm_map_file_bytes(m);
     /* per image: utime, s, x, y (8 each), nentries (4), a box (8) and a code per entry */
     double img_part = (double)n * (8 * 4 + 4) + (double)ne * 8 + (double)m->packed_bytes;
-    double cls_part = (double)C * 4 * 3 + (double)ne * 4 + (double)nd * MMM_MAP_DESC_BYTES;
+    double cls_part = (double)C * 4 * 3 + (double)ne * 4 + (double)nd * MMM_MAP_DESC_BYTES +
+                      (double)nbg * MMM_MAP_DESC_BYTES;
     S->bytes_per_image = n ? img_part / n : 0.0;
     S->bytes_per_class = C ? cls_part / C : 0.0;
     S->index_bits_per_entry = m->class_bits;

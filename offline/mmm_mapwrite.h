@@ -59,6 +59,14 @@ typedef struct mmm_mapwrite_config {
     uint32_t orb_grid_width;  /**< 0 = FAST keypoints; else dense ORB on a grid of the image
                                    resized to this width (mmm_cv_orb.h orbpre) */
     uint32_t orb_grid_step;   /**< dense grid spacing, px of the resized image (0 = 4) */
+    uint32_t bg_desc;         /**< background descriptors to sample (0 = none, the paper's):
+                                   ORB of map images outside every class box grown by
+                                   bg_margin, at most bg_desc in all, evenly over the route;
+                                   the class matchers' "none of the classes" outcome */
+    double bg_margin;         /**< class boxes grow by this factor about their centre before
+                                   background keypoints are taken outside them (>= 1) */
+    uint32_t bg_min_hamming;  /**< a background descriptor nearer than this (bits) to a class
+                                   descriptor is dropped: the same feature, not background */
     int64_t camera_tol_us;    /**< camera frame matches a map image within this, us */
     double spacing_m;         /**< route spacing of images without a valid pose, m (> 0) */
     mmm_log_fn log;           /**< optional */
@@ -73,6 +81,9 @@ typedef struct mmm_mapwrite_stats {
     uint32_t boxes_described; /**< training boxes that gave descriptors */
     uint32_t ndesc;           /**< descriptors kept */
     uint32_t classes_without_desc; /**< classes that got none */
+    uint32_t bg_sampled;      /**< background descriptors sampled outside the class boxes */
+    uint32_t bg_dropped;      /**< of those, dropped as too near a class descriptor */
+    uint32_t nbg_desc;        /**< background descriptors kept in the map */
     size_t file_bytes;        /**< header + payload */
     double bytes_per_image;   /**< per-image part of the payload / images */
     double bytes_per_class;   /**< per-class part (counts, inverted file, descriptors) / C */

@@ -583,10 +583,12 @@ mmm_status_t mmm_report_json(const mmm_report_t *r, int full, FILE *f)
                 ",\"file_bytes\":%zu,\"bytes_per_image\":%.2f,\"bytes_per_class\":%.2f,"
                 "\"class_bits\":%.0f,\"descriptors\":%u,\"train_boxes\":%u,"
                 "\"boxes_described\":%u,\"classes_without_descriptors\":%u,"
-                "\"images_decoded\":%u}",
+                "\"images_decoded\":%u,\"background_descriptors\":%u,"
+                "\"background_dropped\":%u}",
                 r->map->file_bytes, r->map->bytes_per_image, r->map->bytes_per_class,
                 r->map->index_bits_per_entry, r->map->ndesc, r->map->train_boxes,
-                r->map->boxes_described, r->map->classes_without_desc, r->map->images_decoded);
+                r->map->boxes_described, r->map->classes_without_desc, r->map->images_decoded,
+                r->map->nbg_desc, r->map->bg_dropped);
     }
     if (r->n_sweep) {
         fprintf(f, ",\"bias_sweep\":[");

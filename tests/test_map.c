@@ -232,7 +232,7 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     make(&f);
     char path[4200], err[512];
     path_in_tmp(path, sizeof path, "p.mmmmap");
-    assert_int_equal(f.m.format_version, 4);
+    assert_int_equal(f.m.format_version, MMM_MAP_FORMAT_VERSION);
     /* unknown (0): accepted, as a v2-style map */
     assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_OK);
     f.proto_image[0] = 2; /* the prototype of class 2 from image 2 (which holds class 2) */
@@ -265,9 +265,10 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     assert_true(n > 40 && n < sizeof buf);
-    /* proto_image[0] is the 4 bytes (big-endian) before the format-4 tail (32 bytes of ORB
-     * front end, 5 of empty cnn_layer, 12 of CNN numbers): make it 7, fix the CRC */
-    enum { TAIL = 32 + 5 + 12 };
+    /* proto_image[0] is the 4 bytes (big-endian) before the format-4/5 tail (32 bytes of ORB
+     * front end, 5 of empty cnn_layer, 12 of CNN numbers, 4 of nbg_desc = 0): make it 7, fix
+     * the CRC */
+    enum { TAIL = 32 + 5 + 12 + 4 };
     buf[n - 1 - TAIL] = 7;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
@@ -282,6 +283,44 @@ static void test_map_proto_image_round_trip_and_range(void **state)
 }
 
 /* format 4: the ORB front end round-trips; zeros are the defaults; out of range is refused */
+/* format 5: background descriptors round-trip; a count that promises more bytes than follow
+ * is refused by the prescan, a negative one by the check */
+static void test_map_background_round_trip_and_range(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "bg.mmmmap");
+    uint8_t bg[3][32], *rows[3];
+    for (int k = 0; k < 3; k++) {
+        for (int j = 0; j < 32; j++)
+            bg[k][j] = (uint8_t)(7 * k + j);
+        rows[k] = bg[k];
+    }
+    f.m.nbg_desc = 3;
+    f.m.bg_desc = rows;
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.nbg_desc, 3);
+    for (int k = 0; k < 3; k++)
+        assert_memory_equal(map->m.bg_desc[k], bg[k], 32);
+    mmm_map_free(map);
+    uint8_t buf[8192];
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
+    /* nbg_desc is the 4 bytes before the 3 x 32 descriptor bytes at the end: promise 4 */
+    assert_int_equal(buf[n - 96 - 1], 3);
+    buf[n - 96 - 1] = 4;
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "count exceeds"));
+    f.m.nbg_desc = -1;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "negative count"));
+}
+
 static void test_map_orb_front_end_round_trip_and_range(void **state)
 {
     (void)state;
@@ -335,7 +374,8 @@ static void test_map_orb_front_end_round_trip_and_range(void **state)
      * LCM decodes it */
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
-    size_t nul = n - 12 - 1; /* the layer's NUL, before the three CNN numbers */
+    size_t nul = n - 4 - 12 - 1; /* the layer's NUL, before the three CNN numbers and the
+                                    empty background (nbg_desc 0) */
     assert_int_equal(buf[nul], 0);
     assert_int_equal(buf[nul - 1], '1');
     buf[nul] = 'x';
@@ -406,6 +446,7 @@ int main(void)
         cmocka_unit_test(test_map_proto_image_round_trip_and_range),
         cmocka_unit_test(test_map_older_format_named),
         cmocka_unit_test(test_map_orb_front_end_round_trip_and_range),
+        cmocka_unit_test(test_map_background_round_trip_and_range),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

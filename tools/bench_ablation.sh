@@ -8,10 +8,12 @@
 #     (--start-every-m 5 --run-length-m 20 --nms-m 5 --correct-m 5 --topx 1,2,5,10,20).
 # Rows (flags fixed here, before any outcome was seen on these pairs):
 #   MMM-BOW / MMM-index: paper (defaults); bg (bg_frames 100, bg_k 0); geo (geo_box_scale 1.5);
-#     spread (mmm-segment --spread-frames = 10 m of map images);
+#     spread (mmm-segment --spread-frames = 10 m of map images); none (mmm-segment --bg-desc
+#     4096: background descriptors as a "none of the classes" outcome); nonek (the none map
+#     plus none_k 5: a frame's class evidence weighted by its votes V as V / (V + 5));
 #   MMM-CNN (mmm-cnnproto): paper (protos=1,context=0,grid=2: the class mean); tagged
 #     (protos=0); context (context=1); ctxg1 (context=1,protos=0,grid=1, mmm-cnnproto's default
-#     since this ablation).
+#     since this ablation); multi (ctxg1 with mmm-cnn crops=5: the live image at three scales).
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
 #                           [--seeds "1 2"] [--seasons "3 1"] [--reuse]
 # Prints one table per pair (Top-X accuracy % [95 % Wilson interval], n runs, model bytes, CPU ms
@@ -66,6 +68,8 @@ make_map() {
         -o "$d/map.mmmmap" --no-baselines -q "$@"
     step "segment spread $d" "$d/spread.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
         --camera "$log" -o "$d/spread.mmmmap" --no-baselines -q --spread-frames "$spread" "$@"
+    step "segment none $d" "$d/none.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
+        --camera "$log" -o "$d/none.mmmmap" --no-baselines -q --bg-desc 4096 "$@"
     step "vocab $d" "$d/map.vocab" "$bin/mmm-vocab" --map "$d/map.mmmmap" --map-log "$log" \
         -o "$d/map.vocab" -q
     local v
@@ -85,6 +89,7 @@ pair() {
     : > "$cfg/paper.conf"
     printf 'bg_frames = 100\nbg_k = 0\n' > "$cfg/bg.conf"
     printf 'geo_box_scale = 1.5\n' > "$cfg/geo.conf"
+    printf 'none_k = 5\n' > "$cfg/nonek.conf"
     local rows=()
     step "$name baselines" "$e/base/eval.json" "$bin/mmm-eval" --map "$d/cnn_paper.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vocab "$d/map.vocab" --vpc bow,cnn --cnn "model=$models" \
@@ -99,11 +104,20 @@ pair() {
     step "$name bow spread" "$e/bow_spread/eval.json" "$bin/mmm-eval" --map "$d/spread.mmmmap" \
         --query-log "$qlog" --vpc mmm-bow,index --report "$e/bow_spread" -q "$@"
     rows+=("spread:$e/bow_spread")
+    step "$name bow none" "$e/bow_none/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
+        --query-log "$qlog" --vpc mmm-bow,index --report "$e/bow_none" -q "$@"
+    rows+=("none:$e/bow_none")
+    step "$name bow nonek" "$e/bow_nonek/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
+        --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/nonek.conf" --report "$e/bow_nonek" -q "$@"
+    rows+=("nonek:$e/bow_nonek")
     for r in paper tagged context ctxg1; do
         step "$name cnn $r" "$e/cnn_$r/eval.json" "$bin/mmm-eval" --map "$d/cnn_$r.mmmmap" --map-log "$mlog" \
             --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=2" --report "$e/cnn_$r" -q "$@"
         rows+=("$r:$e/cnn_$r")
     done
+    step "$name cnn multi" "$e/cnn_multi/eval.json" "$bin/mmm-eval" --map "$d/cnn_ctxg1.mmmmap" --map-log "$mlog" \
+        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --report "$e/cnn_multi" -q "$@"
+    rows+=("multi:$e/cnn_multi")
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"
     python3 - "$name" "$csv" "${rows[@]}" <<'PY'
