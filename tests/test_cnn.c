@@ -288,7 +288,7 @@ static void test_cnn_shared_network_matches_own(void **state)
 static void test_cnn_crops_cover_the_image(void **state)
 {
     (void)state;
-    int32_t r[4 * 17];
+    int32_t r[4 * MMM_VPC_CNN_MAX_CROPS];
     assert_int_equal(mmm_vpc_cnn_crops(960, 540, 0, r), 1);
     assert_int_equal(r[2], 960);
     assert_int_equal(mmm_vpc_cnn_crops(960, 540, 2, r), 5);
@@ -303,6 +303,17 @@ static void test_cnn_crops_cover_the_image(void **state)
         assert_true(r[4 * k] >= 0 && r[4 * k] + r[4 * k + 2] <= 960);
         assert_true(r[4 * k + 1] >= 0 && r[4 * k + 1] + r[4 * k + 3] <= 540);
     }
+    /* the multi-scale set: whole, 2 x 2 (640 wide), 3 x 3 (480), 4 x 4 (384), in that order */
+    assert_int_equal(mmm_vpc_cnn_crops(960, 540, MMM_VPC_CNN_CROPS_MULTI, r), 30);
+    assert_int_equal(r[4 * 1 + 2], 640);
+    assert_int_equal(r[4 * 5 + 2], 480);
+    assert_int_equal(r[4 * 14 + 2], 384);
+    assert_int_equal(r[4 * 29 + 0] + r[4 * 29 + 2], 960);
+    for (int k = 1; k < 30; k++) {
+        assert_true(r[4 * k] >= 0 && r[4 * k] + r[4 * k + 2] <= 960);
+        assert_true(r[4 * k + 1] >= 0 && r[4 * k + 1] + r[4 * k + 3] <= 540);
+    }
+    assert_int_equal(mmm_vpc_cnn_crops(960, 540, MMM_VPC_CNN_CROPS_MULTI + 1, r), 1);
 }
 
 /* the hand-made map of mmm_loc_fixture.h: image i (< 4) holds class i, box 20,20,280x200 */

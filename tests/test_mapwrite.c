@@ -277,6 +277,101 @@ static void test_mapwrite_box_scale_describes_the_surroundings(void **state)
     assert_true(n2 > n1 + n1 / 2);
 }
 
+/* Background descriptors (bg_desc): the fixture's map with a budget of 300; mode 0 textures
+ * every map image, mode 1 only its class boxes (flat grey elsewhere, so every keypoint lies
+ * in or at a class box). Returns the background kept; checks the budget, the distance to the
+ * class descriptors and the order of the file's fields. */
+static int32_t fixture_nbg(int only_boxes, uint8_t *first_out)
+{
+    seg_fix_t f;
+    seg_fix_default(&f);
+    mmm_bgraph_t *g = fixture_graph(&f);
+    uint32_t *lab = calloc(g->n_vertices, sizeof *lab);
+    object_labels(g, lab);
+    mmm_seg_config_t sc;
+    mmm_seg_config_default(&sc);
+    sc.train_only = 0;
+    sc.max_ri = 0.0;
+    sc.train_min_box_px = 50;
+    mmm_segments_t *s = NULL;
+    assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
+    mmm_mapwrite_config_t c;
+    mmm_mapwrite_config_default(&c);
+    c.bg_desc = 300;
+    mmm_mapwrite_t *w = NULL;
+    assert_int_equal(mmm_mapwrite_create(g, s, &c, &w), MMM_OK);
+    uint8_t *px = texture(640, 480, 3), *buf = malloc(640 * 480 * 3);
+    uint32_t wanted = 0;
+    for (uint32_t i = 0; i < g->n_frames; i++) {
+        if (!mmm_mapwrite_wants(w, i))
+            continue;
+        wanted++;
+        if (only_boxes) {
+            memset(buf, 128, 640 * 480 * 3);
+            for (uint32_t k = 0; k < s->n_entries; k++) {
+                const mmm_seg_entry_t *e = &s->entries[k];
+                if (e->frame != i)
+                    continue;
+                for (int y = (int)e->y_px; y < (int)(e->y_px + e->h_px) && y < 480; y++)
+                    for (int x = (int)e->x_px; x < (int)(e->x_px + e->w_px) && x < 640; x++)
+                        if (x >= 0 && y >= 0)
+                            memcpy(buf + ((size_t)y * 640 + (size_t)x) * 3,
+                                   px + ((size_t)y * 640 + (size_t)x) * 3, 3);
+            }
+        }
+        mmm_img_u8_t img = {640, 480, 640 * 3, 3, only_boxes ? buf : px};
+        assert_int_equal(mmm_mapwrite_add_image(w, i, &img), MMM_OK);
+    }
+    assert_true(wanted > 0);
+    const mmm_msg_map_t *m = NULL;
+    assert_int_equal(mmm_mapwrite_finish(w, &m), MMM_OK);
+    const mmm_mapwrite_stats_t *st = mmm_mapwrite_stats(w);
+    int32_t n = m->nbg_desc;
+    assert_true(n >= 0 && n <= 300);
+    assert_int_equal((uint32_t)n, st->nbg_desc);
+    assert_int_equal(st->bg_sampled, st->nbg_desc + st->bg_dropped);
+    for (int32_t b = 0; b < n; b++)
+        for (int32_t d = 0; d < m->ndesc; d++) {
+            uint32_t h = 0;
+            for (int j = 0; j < 32; j++)
+                h += (uint32_t)__builtin_popcount((unsigned)(m->bg_desc[b][j] ^ m->desc[d][j]));
+            assert_true(h >= c.bg_min_hamming);
+        }
+    if (first_out && n > 0)
+        memcpy(first_out, m->bg_desc[0], 32);
+    char path[512];
+    tmp_path(path, sizeof path, "bg.mmmmap");
+    char err[256];
+    assert_int_equal(mmm_mapwrite_write(w, path, err, sizeof err), MMM_OK);
+    mmm_map_t *back = NULL;
+    assert_int_equal(mmm_map_read(path, &back, err, sizeof err), MMM_OK);
+    assert_int_equal(back->m.nbg_desc, n);
+    if (n > 0)
+        assert_memory_equal(back->m.bg_desc[n - 1], m->bg_desc[n - 1], 32);
+    mmm_map_free(back);
+    free(buf);
+    free(px);
+    mmm_mapwrite_destroy(w);
+    mmm_segments_destroy(s);
+    free(lab);
+    mmm_bgraph_destroy(g);
+    return n;
+}
+
+/* background is taken outside the class boxes, within its budget, the same on every run */
+static void test_mapwrite_background_outside_the_class_boxes(void **state)
+{
+    (void)state;
+    uint8_t a[32] = {0}, b[32] = {0};
+    int32_t all = fixture_nbg(0, a), again = fixture_nbg(0, b), inside = fixture_nbg(1, NULL);
+    print_message("background descriptors: textured images %d, texture only in boxes %d\n",
+                  all, inside);
+    assert_true(all >= 100);
+    assert_int_equal(all, again);
+    assert_memory_equal(a, b, 32);
+    assert_int_equal(inside, 0);
+}
+
 /* A CAMERA log with PNG frames at the fixture's utimes (every other frame, plus strays). */
 static void write_camera_log(const seg_fix_t *f, const char *path)
 {
@@ -492,6 +587,7 @@ int main(void)
         cmocka_unit_test(test_mapwrite_corrupt_and_truncated_maps_are_rejected),
         cmocka_unit_test(test_mapwrite_orb_descriptors_are_capped_per_class),
         cmocka_unit_test(test_mapwrite_box_scale_describes_the_surroundings),
+        cmocka_unit_test(test_mapwrite_background_outside_the_class_boxes),
         cmocka_unit_test(test_mapwrite_camera_pass_matches_frames_by_utime),
         cmocka_unit_test(test_mapwrite_invalid_config_is_rejected),
         cmocka_unit_test(test_mapwrite_segment_tool_end_to_end),

@@ -548,6 +548,68 @@ static void test_vpc_indexed_finds_the_nearest_of_noisy_copies(void **state)
     }
 }
 
+/* Background descriptors (map format 5) as "none of the classes": queries that are noisy
+ * copies of class 2's descriptors vote for class 2, except those whose nearest is a
+ * background descriptor (here: the query itself), which vote for no class; none_desc 0 ignores
+ * the background; exact and indexed lookups agree. none_k then weighs the frame's evidence by
+ * V / (V + k) and spreads the rest flat. */
+static void test_vpc_background_descriptors_vote_for_no_class(void **state)
+{
+    (void)state;
+    static sm_map_t f;
+    sm_make(&f, 10, 91);
+    enum { NQ = 100, NBG = 50 };
+    static uint8_t qd[NQ][32];
+    static uint8_t *bgrows[NBG];
+    mmm_rng_t r;
+    mmm_rng_seed(&r, 92);
+    for (int i = 0; i < NQ; i++)
+        flip_bits(&r, f.desc[2 * SM_PER + i], 10, qd[i]);
+    for (int i = 0; i < NBG; i++)
+        bgrows[i] = qd[2 * i]; /* every other query is background */
+    f.map.m.nbg_desc = NBG;
+    f.map.m.bg_desc = bgrows;
+    char err[256];
+    assert_int_equal(mmm_map_check(&f.map.m, err, sizeof err), MMM_OK);
+    mmm_vpc_query_t q = {{0, 0, 0, 1, NULL}, &qd[0][0], NQ, NULL};
+    for (uint32_t mi = 0; mi < 2; mi++)
+        for (uint32_t use = 0; use < 2; use++) {
+            mmm_vpc_config_t c = mmm_vpc_config_default();
+            c.max_query_desc = NQ;
+            c.match_index = mi;
+            c.none_desc = use;
+            mmm_arena_t a;
+            assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
+            static mmm_vpc_votes_t v;
+            assert_int_equal(mmm_vpc_votes_init(&v, &f.map, &c, &a), MMM_OK);
+            assert_int_equal(v.ndesc, 10 * SM_PER + (use ? NBG : 0));
+            mmm_vpc_votes_compute(&v, &q);
+            float others = 0;
+            for (uint32_t k = 0; k < 10; k++)
+                others += k == 2 ? 0 : v.votes[k];
+            print_message("match_index %u, none_desc %u: class 2 %.0f votes, others %.0f, "
+                          "none %llu\n", mi, use, (double)v.votes[2], (double)others,
+                          (unsigned long long)v.none_votes);
+            assert_true(others == 0);
+            assert_true(v.votes[2] == (use ? NQ - NBG : NQ));
+            assert_int_equal(v.none_votes, use ? NBG : 0);
+            if (!(mi == 0 && use == 1))
+                continue;
+            /* none_k: 50 votes, k 50 -> half the unit follows the scores, half is flat */
+            float sc[10] = {0};
+            sc[2] = 4.0f;
+            v.cfg.none_k = 50.0f;
+            mmm_vpc_votes_confidence(&v, sc, 10);
+            assert_float_equal(sc[2], 0.5f + 0.05f, 1e-6);
+            assert_float_equal(sc[7], 0.05f, 1e-6);
+            float zero[10] = {0};
+            mmm_vpc_votes_confidence(&v, zero, 10); /* all zero stays all zero (flat) */
+            assert_true(zero[0] == 0 && zero[9] == 0);
+        }
+    f.map.m.nbg_desc = 0;
+    f.map.m.bg_desc = NULL;
+}
+
 /* match_index other than 0/1 is refused by mem_size and init; match_index 1 needs its larger
  * block; a map too large for the tables is refused. */
 static void test_vpc_match_index_invalid_rejected(void **state)
@@ -715,6 +777,7 @@ int main(void)
         cmocka_unit_test(test_vpc_index_crop_ranks_its_class_first),
         cmocka_unit_test(test_vpc_indexed_crops_rank_own_image_as_exact),
         cmocka_unit_test(test_vpc_indexed_finds_the_nearest_of_noisy_copies),
+        cmocka_unit_test(test_vpc_background_descriptors_vote_for_no_class),
         cmocka_unit_test(test_vpc_match_index_invalid_rejected),
         cmocka_unit_test(test_vpc_indexed_mem_size_grows_with_the_map),
         cmocka_unit_test(test_vpc_mmmbow_background_silences_a_repeated_view),
