@@ -15,14 +15,16 @@
 #     (protos=0); context (context=1); ctxg1 (context=1,protos=0,grid=1, mmm-cnnproto's default
 #     since this ablation); multi (ctxg1 with mmm-cnn crops=5: the live image at three scales).
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
-#                           [--seeds "1 2"] [--seasons "3 1"] [--reuse]
+#                           [--seeds "1 2"] [--seasons "3 1"] [--reuse] [--rows LIST]
+#   --rows LIST: only these rows (comma-separated names as above, plus base for the BOW and
+#   CNN baselines; default all)
 # Prints one table per pair (Top-X accuracy % [95 % Wilson interval], n runs, model bytes, CPU ms
 # a query) and writes OUT/ablation.csv.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 prog=bench_ablation
 out="$here/out/bench_ablation"; bin="$here/build/bin"; data=${MMM_DATA_DIR:-$here/../shared/data}
-only=all; reuse=0; models="$here/models"; seeds="1 2"; seasons="3 1"
+only=all; reuse=0; rows_only=all; models="$here/models"; seeds="1 2"; seasons="3 1"
 usage() { echo "usage: tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth] [--seeds LIST] [--seasons LIST] [--reuse]" >&2; exit 2; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -33,12 +35,15 @@ while [ $# -gt 0 ]; do
         --seeds) seeds=$2; shift ;;
         --seasons) seasons=$2; shift ;;
         --reuse) reuse=1 ;;
+        --rows) rows_only=",$2," ; shift ;;
         -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
         *) usage ;;
     esac
     shift
 done
 say() { printf '%s: %s\n' "$prog" "$*" >&2; }
+# want ROW: 1 when ROW is selected by --rows
+want() { [ "$rows_only" = all ] || [[ "$rows_only" == *",$1,"* ]]; }
 die() { printf '%s: error: %s\n' "$prog" "$*" >&2; exit 1; }
 for p in mmm-import mmm-synth mmm-mapper mmm-segment mmm-vocab mmm-cnnproto mmm-eval; do
     [ -x "$bin/$p" ] || die "$bin/$p was not built (cmake -S . -B build -G Ninja && ninja -C build)"
@@ -66,15 +71,21 @@ make_map() {
         --out-url "file://$d/edges.lcmlog?mode=w" --detector yolo --model "$models" -q
     step "segment $d" "$d/map.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" --camera "$log" \
         -o "$d/map.mmmmap" --no-baselines -q "$@"
-    step "segment spread $d" "$d/spread.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
+    want spread && step "segment spread $d" "$d/spread.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
         --camera "$log" -o "$d/spread.mmmmap" --no-baselines -q --spread-frames "$spread" "$@"
-    step "segment none $d" "$d/none.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
+    { want none || want nonek; } && step "segment none $d" "$d/none.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
         --camera "$log" -o "$d/none.mmmmap" --no-baselines -q --bg-desc 4096 "$@"
     step "vocab $d" "$d/map.vocab" "$bin/mmm-vocab" --map "$d/map.mmmmap" --map-log "$log" \
         -o "$d/map.vocab" -q
     local v
     for v in "paper:,protos=1,context=0,grid=2" "tagged:,protos=0,context=0,grid=2" \
              "context:,protos=1,context=1,grid=2" "ctxg1:,context=1,protos=0,grid=1"; do
+        # the paper's prototypes carry the baselines' map (base); ctxg1 also serves multi
+        case "${v%%:*}" in
+            paper) want paper || want base || continue ;;
+            ctxg1) want ctxg1 || want multi || continue ;;
+            *) want "${v%%:*}" || continue ;;
+        esac
         step "cnnproto ${v%%:*} $d" "$d/cnn_${v%%:*}.mmmmap" "$bin/mmm-cnnproto" --map "$d/map.mmmmap" \
             --map-log "$log" -o "$d/cnn_${v%%:*}.mmmmap" --cnn "model=$models${v#*:}" -q
     done
@@ -91,33 +102,35 @@ pair() {
     printf 'geo_box_scale = 1.5\n' > "$cfg/geo.conf"
     printf 'none_k = 5\n' > "$cfg/nonek.conf"
     local rows=()
-    step "$name baselines" "$e/base/eval.json" "$bin/mmm-eval" --map "$d/cnn_paper.mmmmap" --map-log "$mlog" \
+    want base && step "$name baselines" "$e/base/eval.json" "$bin/mmm-eval" --map "$d/cnn_paper.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vocab "$d/map.vocab" --vpc bow,cnn --cnn "model=$models" \
         --report "$e/base" -q "$@"
-    rows+=("base:$e/base")
+    want base && rows+=("base:$e/base")
     local r
     for r in paper bg geo; do
+        want "$r" || continue
         step "$name bow $r" "$e/bow_$r/eval.json" "$bin/mmm-eval" --map "$d/map.mmmmap" --query-log "$qlog" \
             --vpc mmm-bow,index --config "$cfg/$r.conf" --report "$e/bow_$r" -q "$@"
         rows+=("$r:$e/bow_$r")
     done
-    step "$name bow spread" "$e/bow_spread/eval.json" "$bin/mmm-eval" --map "$d/spread.mmmmap" \
+    want spread && step "$name bow spread" "$e/bow_spread/eval.json" "$bin/mmm-eval" --map "$d/spread.mmmmap" \
         --query-log "$qlog" --vpc mmm-bow,index --report "$e/bow_spread" -q "$@"
-    rows+=("spread:$e/bow_spread")
-    step "$name bow none" "$e/bow_none/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
+    want spread && rows+=("spread:$e/bow_spread")
+    want none && step "$name bow none" "$e/bow_none/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
         --query-log "$qlog" --vpc mmm-bow,index --report "$e/bow_none" -q "$@"
-    rows+=("none:$e/bow_none")
-    step "$name bow nonek" "$e/bow_nonek/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
+    want none && rows+=("none:$e/bow_none")
+    want nonek && step "$name bow nonek" "$e/bow_nonek/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
         --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/nonek.conf" --report "$e/bow_nonek" -q "$@"
-    rows+=("nonek:$e/bow_nonek")
+    want nonek && rows+=("nonek:$e/bow_nonek")
     for r in paper tagged context ctxg1; do
+        want "$r" || continue
         step "$name cnn $r" "$e/cnn_$r/eval.json" "$bin/mmm-eval" --map "$d/cnn_$r.mmmmap" --map-log "$mlog" \
             --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=2" --report "$e/cnn_$r" -q "$@"
         rows+=("$r:$e/cnn_$r")
     done
-    step "$name cnn multi" "$e/cnn_multi/eval.json" "$bin/mmm-eval" --map "$d/cnn_ctxg1.mmmmap" --map-log "$mlog" \
+    want multi && step "$name cnn multi" "$e/cnn_multi/eval.json" "$bin/mmm-eval" --map "$d/cnn_ctxg1.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --report "$e/cnn_multi" -q "$@"
-    rows+=("multi:$e/cnn_multi")
+    want multi && rows+=("multi:$e/cnn_multi")
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"
     python3 - "$name" "$csv" "${rows[@]}" <<'PY'
