@@ -38,3 +38,12 @@ install(FILES mmm_status.h mmm_arena.h mmm_log.h mmm_img.h mmm_rng.h mmm_camview
               shim/mmm_cv_draw.h shim/mmm_cv_render.h shim/mmm_eig.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)
 install(TARGETS mmm_core ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+# mmm_shim_av: the FFmpeg shim (video files for mmm-import video, and test videos); a C file,
+# FFmpeg linked PRIVATE, no FFmpeg type in mmm_av.h.
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+add_library(mmm_shim_av STATIC shim/mmm_av.c)
+target_include_directories(mmm_shim_av PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shim)
+target_link_libraries(mmm_shim_av PUBLIC mmm_core PRIVATE PkgConfig::LIBAV m)
+mmm_warnings(mmm_shim_av)
+install(FILES shim/mmm_av.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)

@@ -1,4 +1,4 @@
-/* mmm-import: image folder or NCLT session -> LCM log (CAMERA, POSE[, POSE_GT]).
+/* mmm-import: image folder, NCLT session or video file -> LCM log (CAMERA, POSE[, POSE_GT]).
  * Thin main: parse the command line, fill the config, call mmm_import_*, map the status.
  * Prints one JSON line with what was written on stdout; progress and errors on stderr. */
 #include <getopt.h>
@@ -10,6 +10,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "mmm_av.h"
 #include "mmm_import.h"
 #include "mmm_log.h"
 
@@ -36,6 +37,10 @@ static void usage(FILE *f)
         "       mmm-import nclt --session DIR [--cam K] [--date D] [--png]\n"
         "                       [--channel-camera C] [--channel-pose C] [--channel-pose-gt C]\n"
         "                       -o LOG [-q] [-v]\n"
+        "       mmm-import video FILE [--poses CSV] [--spacing-m M] [--start-utime US|creation]\n"
+        "                        [--every K] [--start-s S] [--end-s S] [--max-width W]\n"
+        "                        [--jpeg Q] [--gray] [--channel-camera C] [--channel-pose C]\n"
+        "                        -o LOG [-q] [-v]\n"
         "       mmm-import --help | --version\n"
         "\n"
         "Writes an LCM log with one CAMERA (mmm_msg.image_t = bot_core.image_t) and one POSE\n"
@@ -53,6 +58,17 @@ static void usage(FILE *f)
         "  (upright) and sent as raw RGB (--png: PNG bytes). POSE = odometry, POSE_GT = ground\n"
         "  truth, both interpolated to the image utime; images outside either span are\n"
         "  skipped and counted. --date defaults to the only folder under images/.\n"
+        "video: the video stream of an MP4/MOV/MKV/AVI/... file, read with FFmpeg (other\n"
+        "  streams - audio, GoPro telemetry, subtitles - are ignored). Every frame is decoded;\n"
+        "  frame utime = --start-utime (default as above; 'creation' = the file's\n"
+        "  creation_time) + the frame's container timestamp from the first frame. Frames in\n"
+        "  [--start-s, --end-s) of video time are kept, every K-th of them (--every, default\n"
+        "  1), scaled down to --max-width px (aspect kept), sent raw RGB (--gray: GRAY) or as\n"
+        "  JPEG at --jpeg Q (1..100). POSE: --poses CSV (utime,x,y,yaw rows on the frames'\n"
+        "  clock, interpolated at each frame; a frame outside its span is an error) or along\n"
+        "  x every --spacing-m metres per written frame. The decoded count is compared with\n"
+        "  the container's frame count (both printed); a short read is an error naming the\n"
+        "  frame and time where decoding stopped, and no log is written.\n"
         "\n"
         "  -o, --output LOG   log to write (atomically: LOG.tmp.<pid>, then renamed)\n"
         "  -q, --quiet        no progress   -v, --verbose  more detail\n"
@@ -156,8 +172,18 @@ static int exit_code(mmm_status_t st)
 
 enum {
     OPT_SPACING = 256, OPT_FPS, OPT_START, OPT_VERIFY, OPT_CH_CAM, OPT_CH_POSE, OPT_CH_GT,
-    OPT_SESSION, OPT_CAM, OPT_DATE, OPT_PNG
+    OPT_SESSION, OPT_CAM, OPT_DATE, OPT_PNG,
+    OPT_EVERY, OPT_START_S, OPT_END_S, OPT_MAX_WIDTH, OPT_JPEG, OPT_GRAY
 };
+
+static int parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
+{
+    long long v;
+    if (!parse_ll(s, &v) || v < (long long)lo || v > (long long)hi)
+        return 0;
+    *out = (uint32_t)v;
+    return 1;
+}
 
 int main(int argc, char **argv)
 {
@@ -175,6 +201,12 @@ int main(int argc, char **argv)
         {"cam", required_argument, NULL, OPT_CAM},
         {"date", required_argument, NULL, OPT_DATE},
         {"png", no_argument, NULL, OPT_PNG},
+        {"every", required_argument, NULL, OPT_EVERY},
+        {"start-s", required_argument, NULL, OPT_START_S},
+        {"end-s", required_argument, NULL, OPT_END_S},
+        {"max-width", required_argument, NULL, OPT_MAX_WIDTH},
+        {"jpeg", required_argument, NULL, OPT_JPEG},
+        {"gray", no_argument, NULL, OPT_GRAY},
         {"output", required_argument, NULL, 'o'},
         {"quiet", no_argument, NULL, 'q'},
         {"verbose", no_argument, NULL, 'v'},
@@ -183,7 +215,7 @@ int main(int argc, char **argv)
         {NULL, 0, NULL, 0},
     };
     if (argc < 2)
-        return usage_error("%s", "missing mode (folder or nclt)");
+        return usage_error("%s", "missing mode (folder, nclt or video)");
     const char *mode = argv[1];
     if (!strcmp(mode, "-h") || !strcmp(mode, "--help")) {
         usage(stdout);
@@ -194,11 +226,13 @@ int main(int argc, char **argv)
         return 0;
     }
     int is_folder = !strcmp(mode, "folder"), is_nclt = !strcmp(mode, "nclt");
-    if (!is_folder && !is_nclt)
-        return usage_error("unknown mode '%s' (folder or nclt)", mode);
+    int is_video = !strcmp(mode, "video");
+    if (!is_folder && !is_nclt && !is_video)
+        return usage_error("unknown mode '%s' (folder, nclt or video)", mode);
 
     mmm_import_folder_config_t fc = mmm_import_folder_config_default();
     mmm_import_nclt_config_t nc = mmm_import_nclt_config_default();
+    mmm_import_video_config_t vc = mmm_import_video_config_default();
     const char *out = NULL, *ch_cam = NULL, *ch_pose = NULL, *ch_gt = NULL;
     int quiet = 0, verbose = 0, spacing_set = 0, fps_set = 0;
     int c;
@@ -206,12 +240,36 @@ int main(int argc, char **argv)
     while ((c = getopt_long(argc, argv, "i:p:o:qvhV", opts, NULL)) != -1) {
         double d;
         long long ll;
-        int folder_only = (c == 'i' || c == 'p' || c == OPT_SPACING || c == OPT_FPS ||
-                           c == OPT_START || c == OPT_VERIFY);
+        int folder_only = (c == 'i' || c == OPT_FPS || c == OPT_VERIFY);
+        int folder_video = (c == 'p' || c == OPT_SPACING || c == OPT_START);
         int nclt_only = (c == OPT_SESSION || c == OPT_CAM || c == OPT_DATE || c == OPT_PNG ||
                          c == OPT_CH_GT);
-        if ((folder_only && !is_folder) || (nclt_only && !is_nclt))
+        int video_only = (c == OPT_EVERY || c == OPT_START_S || c == OPT_END_S ||
+                          c == OPT_MAX_WIDTH || c == OPT_JPEG || c == OPT_GRAY);
+        if ((folder_only && !is_folder) || (nclt_only && !is_nclt) ||
+            (video_only && !is_video) || (folder_video && !is_folder && !is_video))
             return usage_error("option %s does not apply to this mode", argv[optind - 1]);
+        if (is_video && (c == 'p' || c == OPT_SPACING || c == OPT_START)) {
+            switch (c) {
+            case 'p': vc.poses_csv = optarg; break;
+            case OPT_SPACING:
+                if (!parse_double(optarg, &d) || !(d > 0))
+                    return usage_error("--spacing-m wants a positive number, got '%s'", optarg);
+                vc.spacing_m = d;
+                spacing_set = 1;
+                break;
+            default:
+                if (!strcmp(optarg, "creation"))
+                    vc.start_from_creation = 1;
+                else if (!parse_ll(optarg, &ll) || ll < 0)
+                    return usage_error("--start-utime wants microseconds >= 0 or 'creation', "
+                                       "got '%s'", optarg);
+                else
+                    vc.start_utime = ll;
+                break;
+            }
+            continue;
+        }
         switch (c) {
         case 'i': fc.images_dir = optarg; break;
         case 'p': fc.poses_csv = optarg; break;
@@ -244,6 +302,32 @@ int main(int argc, char **argv)
             break;
         case OPT_DATE: nc.date = optarg; break;
         case OPT_PNG: nc.encode_png = 1; break;
+        case OPT_EVERY:
+            if (!parse_u32(optarg, 1, 1000000, &vc.every))
+                return usage_error("--every wants an integer >= 1, got '%s'", optarg);
+            break;
+        case OPT_START_S:
+            if (!parse_double(optarg, &d) || d < 0)
+                return usage_error("--start-s wants seconds >= 0, got '%s'", optarg);
+            vc.start_s = d;
+            break;
+        case OPT_END_S:
+            if (!parse_double(optarg, &d) || !(d > 0))
+                return usage_error("--end-s wants seconds > 0, got '%s'", optarg);
+            vc.end_s = d;
+            break;
+        case OPT_MAX_WIDTH:
+            if (!parse_u32(optarg, 1, 16384, &vc.max_width_px))
+                return usage_error("--max-width wants pixels 1..16384, got '%s'", optarg);
+            break;
+        case OPT_JPEG: {
+            uint32_t q;
+            if (!parse_u32(optarg, 1, 100, &q))
+                return usage_error("--jpeg wants a quality 1..100, got '%s'", optarg);
+            vc.jpeg_quality = (int)q;
+            break;
+        }
+        case OPT_GRAY: vc.gray = 1; break;
         case 'o': out = optarg; break;
         case 'q': quiet = 1; break;
         case 'v': verbose = 1; break;
@@ -252,8 +336,15 @@ int main(int argc, char **argv)
         default: usage(stderr); return 2;
         }
     }
+    if (is_video) {
+        if (optind >= argc)
+            return usage_error("%s", "video: missing FILE");
+        vc.video_path = argv[optind++];
+    }
     if (optind < argc)
         return usage_error("unexpected argument '%s'", argv[optind]);
+    if (is_video && vc.end_s >= 0 && !(vc.end_s > vc.start_s))
+        return usage_error("%s", "--end-s must be after --start-s");
     if (!out)
         return usage_error("%s", "missing -o LOG");
     if ((ch_cam && !*ch_cam) || (ch_pose && !*ch_pose) || (ch_gt && !*ch_gt))
@@ -264,6 +355,8 @@ int main(int argc, char **argv)
         return usage_error("%s", "nclt: missing --session DIR");
     if (verbose)
         setenv("MMM_VERBOSE", "1", 1);
+    if (is_video)
+        mmm_av_backend_verbosity(verbose ? 2 : quiet ? 0 : 1); /* FFmpeg's own messages */
 
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
@@ -274,7 +367,7 @@ int main(int argc, char **argv)
     progress_state_t ps = {quiet, isatty(2), now_s(), now_s(), 0};
     mmm_import_stats_t stats;
     mmm_status_t st;
-    char extra[256];
+    char extra[1024];
     double t0 = now_s();
     if (is_folder) {
         fc.out_path = out;
@@ -294,6 +387,49 @@ int main(int argc, char **argv)
             snprintf(extra, sizeof extra,
                      "\"poses_from\":\"spacing\",\"spacing_m\":%.9g,\"fps\":%.9g,",
                      fc.spacing_m, fc.fps);
+    } else if (is_video) {
+        vc.out_path = out;
+        if (ch_cam) vc.channel_camera = ch_cam;
+        if (ch_pose) vc.channel_pose = ch_pose;
+        vc.log = mmm_log_stderr;
+        vc.log_user = (void *)k_prog;
+        vc.progress = on_progress;
+        vc.progress_user = &ps;
+        if (vc.poses_csv && spacing_set && !quiet)
+            fprintf(stderr, "%s: warning: --poses given: --spacing-m is ignored\n", k_prog);
+        mmm_import_video_stats_t vs;
+        st = mmm_import_video(&vc, &vs);
+        stats = vs.log;
+        if (!quiet || st != MMM_OK) {
+            char cont[128];
+            if (vs.frames_container >= 0)
+                snprintf(cont, sizeof cont, "the container states %lld",
+                         (long long)vs.frames_container);
+            else if (vs.frames_estimate >= 0)
+                snprintf(cont, sizeof cont, "the container states no count (about %lld from "
+                         "its duration)", (long long)vs.frames_estimate);
+            else
+                snprintf(cont, sizeof cont, "the container states no count");
+            fprintf(stderr, "%s: %s: %s %ux%u, %u streams: decoded %llu frames, %llu video "
+                    "packets; %s; wrote %llu\n", k_prog, vc.video_path, vs.codec, vs.width_px,
+                    vs.height_px, vs.streams, (unsigned long long)vs.frames_decoded,
+                    (unsigned long long)vs.packets, cont, (unsigned long long)vs.log.frames);
+        }
+        snprintf(extra, sizeof extra,
+                 "\"codec\":\"%s\",\"width\":%u,\"height\":%u,\"out_width\":%u,"
+                 "\"out_height\":%u,\"streams\":%u,\"frames_container\":%lld,"
+                 "\"frames_estimate\":%lld,\"frames_decoded\":%llu,\"packets\":%llu,"
+                 "\"duration_s\":%.6f,\"last_frame_s\":%.6f,\"rotation_deg\":%d,"
+                 "\"start_utime\":%lld,\"encoding\":\"%s\",\"jpeg_quality\":%d,"
+                 "\"poses_from\":\"%s\",",
+                 vs.codec, vs.width_px, vs.height_px, vs.out_width_px, vs.out_height_px,
+                 vs.streams, (long long)vs.frames_container, (long long)vs.frames_estimate,
+                 (unsigned long long)vs.frames_decoded, (unsigned long long)vs.packets,
+                 vs.duration_us >= 0 ? (double)vs.duration_us / 1e6 : -1.0,
+                 vs.last_frame_us >= 0 ? (double)vs.last_frame_us / 1e6 : -1.0,
+                 vs.rotation_deg, (long long)vs.start_utime,
+                 vc.jpeg_quality ? "mjpeg" : vc.gray ? "gray" : "rgb", vc.jpeg_quality,
+                 vc.poses_csv ? "csv" : "spacing");
     } else {
         nc.out_path = out;
         if (ch_cam) nc.channel_camera = ch_cam;
@@ -320,6 +456,6 @@ int main(int argc, char **argv)
     if (!quiet && stats.frames_out_of_range)
         fprintf(stderr, "%s: %llu images outside the odometry/ground-truth span skipped\n",
                 k_prog, (unsigned long long)stats.frames_out_of_range);
-    json_stats(is_folder ? "folder" : "nclt", &stats, secs, extra);
+    json_stats(is_folder ? "folder" : is_video ? "video" : "nclt", &stats, secs, extra);
     return 0;
 }

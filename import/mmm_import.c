@@ -1190,3 +1190,67 @@ fail:
     free(date);
     return st;
 }
+
+/* ---- log writer for the other importer files (mmm_import_internal.h) -------------------- */
+
+struct mmm_import_log {
+    imp_out_t o;
+};
+
+mmm_status_t mmm_import_log_open(const char *path, mmm_log_fn log, void *log_user,
+                                 mmm_import_log_t **out)
+{
+    if (!path || !out)
+        return MMM_E_INVAL;
+    *out = NULL;
+    mmm_import_log_t *l = calloc(1, sizeof *l);
+    if (!l)
+        return MMM_E_NOMEM;
+    mmm_status_t st = out_open(&l->o, path, log, log_user);
+    if (st != MMM_OK) {
+        out_close(&l->o);
+        free(l);
+        return st;
+    }
+    *out = l;
+    return MMM_OK;
+}
+
+mmm_status_t mmm_import_log_reserve(mmm_import_log_t *l, size_t image_bytes)
+{
+    if (!l || image_bytes > IMP_MAX_FILE_BYTES)
+        return MMM_E_INVAL;
+    return grow(&l->o.buf, &l->o.cap, image_bytes + 1024);
+}
+
+mmm_status_t mmm_import_log_camera(mmm_import_log_t *l, const char *channel, int64_t utime,
+                                   uint32_t w, uint32_t h, uint32_t stride, int32_t pixfmt,
+                                   const uint8_t *data, size_t n)
+{
+    if (!l || !channel || !data)
+        return MMM_E_INVAL;
+    return out_camera(&l->o, channel, utime, w, h, stride, pixfmt, data, n);
+}
+
+mmm_status_t mmm_import_log_pose(mmm_import_log_t *l, const char *channel, int64_t utime,
+                                 double s_m, double x_m, double y_m, double yaw_rad)
+{
+    if (!l || !channel)
+        return MMM_E_INVAL;
+    return out_pose(&l->o, channel, &l->o.seq_pose, utime, s_m, x_m, y_m, yaw_rad);
+}
+
+mmm_status_t mmm_import_log_finish(mmm_import_log_t *l, uint64_t *log_bytes)
+{
+    if (!l || !log_bytes || !l->o.ev)
+        return MMM_E_INVAL;
+    return out_finish(&l->o, log_bytes);
+}
+
+void mmm_import_log_close(mmm_import_log_t *l)
+{
+    if (!l)
+        return;
+    out_close(&l->o);
+    free(l);
+}

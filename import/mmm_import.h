@@ -1,8 +1,9 @@
 /* mmm_import.h - importers that turn recorded data into an mmm LCM log (DESIGN §3, §7).
  *
- * Two sources:
+ * Three sources:
  *   - an image folder (images sorted by name; poses from a CSV or equal spacing),
- *   - an NCLT session (Ladybug camera k, odometry and ground truth interpolated to each image).
+ *   - an NCLT session (Ladybug camera k, odometry and ground truth interpolated to each image),
+ *   - a video file (mmm_import_video.c; its video stream through the FFmpeg shim mmm_av).
  * Each writes an LCM event log (lcm's eventlog format) with a CAMERA event (mmm_msg_image_t,
  * the bot_core.image_t wire layout) and a POSE event (mmm_msg_pose_t) per frame, plus POSE_GT
  * for NCLT. The event timestamp of every event is the message's utime.
@@ -140,6 +141,82 @@ MMM_NODISCARD mmm_status_t mmm_import_folder(const mmm_import_folder_config_t *c
  *  Allocates: see the file comment. */
 MMM_NODISCARD mmm_status_t mmm_import_nclt(const mmm_import_nclt_config_t *cfg,
                                            mmm_import_stats_t *stats);
+
+/** Video importer settings (mmm_import_video). */
+typedef struct mmm_import_video_config {
+    const char *video_path;     /**< MP4/MOV/MKV/AVI/... file; borrowed */
+    const char *poses_csv;      /**< NULL = along the x axis every spacing_m; else rows
+                                     "utime,x,y,yaw" (us, m, m, rad; header optional) on the
+                                     clock of the frame utimes, interpolated at each frame;
+                                     a frame outside the rows' time span is an error */
+    double spacing_m;           /**< route distance between written frames without poses_csv,
+                                     m (> 0) */
+    int64_t start_utime;        /**< utime of the first decoded frame, us (frame utime = this
+                                     + its container time relative to the first frame) */
+    int start_from_creation;    /**< non-zero: start_utime = the file's creation_time (an
+                                     error when the file has none) */
+    uint32_t every;             /**< keep every K-th frame of the window (>= 1) */
+    double start_s;             /**< window start, s of video time from the first frame */
+    double end_s;               /**< window end (exclusive), s; < 0 = to the end */
+    uint32_t max_width_px;      /**< 0 = full size; else frames wider are scaled down to this
+                                     width, the height keeping the aspect ratio */
+    int jpeg_quality;           /**< 0 = raw pixels; 1..100 = MJPEG at this quality */
+    int gray;                   /**< non-zero: GRAY (raw or 1-channel JPEG) instead of RGB */
+    const char *channel_camera; /**< default "CAMERA" */
+    const char *channel_pose;   /**< default "POSE" */
+    const char *out_path;       /**< the log to write; borrowed */
+    mmm_log_fn log;             /**< optional; NULL = silent */
+    void *log_user;             /**< passed to log */
+    mmm_import_progress_fn progress; /**< optional; total = the container's frame count
+                                          (or the estimate from its duration, or 0) */
+    void *progress_user;        /**< passed to progress */
+} mmm_import_video_config_t;
+
+/** What a video import read and wrote. */
+typedef struct mmm_import_video_stats {
+    mmm_import_stats_t log;     /**< frames/poses/bytes written (frames_raw or
+                                     frames_passthrough = JPEG-encoded frames) */
+    int64_t frames_container;   /**< the container's frame count; -1 = not stated */
+    int64_t frames_estimate;    /**< duration x average rate when not stated; -1 = unknown */
+    uint64_t frames_decoded;    /**< frames the decoder returned */
+    uint64_t packets;           /**< video packets in the file (read to its end) */
+    uint64_t frames_in_window;  /**< decoded frames within [start_s, end_s) */
+    int64_t duration_us;        /**< container duration, us; -1 unknown */
+    int64_t last_frame_us;      /**< video time of the last decoded frame, us; -1 none */
+    uint32_t width_px, height_px;        /**< source size */
+    uint32_t out_width_px, out_height_px;/**< CAMERA size */
+    uint32_t streams;           /**< streams in the file (one read, the others discarded) */
+    int rotation_deg;           /**< display rotation the file asks for (not applied) */
+    int64_t start_utime;        /**< utime given to video time 0 */
+    char codec[32];             /**< video decoder */
+    char container[32];         /**< demuxer */
+} mmm_import_video_stats_t;
+
+/** Defaults: spacing 1 m, start MMM_IMPORT_EPOCH_UTIME, every 1, whole video, full size,
+ *  raw RGB, channels CAMERA/POSE, no paths. @return the default config. Allocates: never. */
+mmm_import_video_config_t mmm_import_video_config_default(void);
+
+/** Import the video stream of a media file into an LCM log, one POSE then one CAMERA event
+ *  per kept frame. The file's other streams (audio, data, subtitles) are discarded by the
+ *  demuxer. Every frame is decoded from the start of the file (frames before start_s too, as
+ *  inter-coded video needs them); after end_s the remaining packets are read, not decoded,
+ *  so the packet count can still be checked.
+ *  Completeness: a short read is an error, never a short log: MMM_E_IO/MMM_E_DECODE when the
+ *  demuxer or decoder fails, when fewer packets than the container's frame count are read,
+ *  when the decoder returns fewer frames than packets (edit-list and empty packets aside),
+ *  or, without a stated count, when the last frame ends more than 1 s before the
+ *  container's duration. The message names the frame and its time where reading stopped.
+ *  @param[in]  cfg    settings; borrowed
+ *  @param[out] stats  what was read and written (filled as far as it got); may be NULL
+ *  @return MMM_OK; MMM_E_INVAL (bad config); MMM_E_IO (unreadable file, short read, log not
+ *          writable, interrupted); MMM_E_DECODE (no video stream, a bad packet, no frame in
+ *          the window, a frame outside the poses' span, CSV errors); MMM_E_NOMEM;
+ *          MMM_E_BACKEND.
+ *  Allocates: at start only: the reader (FFmpeg contexts), one pixel buffer, one JPEG
+ *  buffer and the log's encode buffer, all sized from the output frame; FFmpeg and OpenCV
+ *  allocate inside their shims. */
+MMM_NODISCARD mmm_status_t mmm_import_video(const mmm_import_video_config_t *cfg,
+                                            mmm_import_video_stats_t *stats);
 
 #ifdef __cplusplus
 }

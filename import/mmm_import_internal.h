@@ -110,6 +110,39 @@ int mmm_import_has_end_marker(int kind, const uint8_t *buf, size_t len);
 /** 1 when the file name has one of the image extensions the folder importer takes. */
 int mmm_import_is_image_name(const char *name);
 
+/** The importers' log writer (mmm_import.c), shared with the video importer: writes
+ *  "<path>.tmp.<pid>" and renames it to path in _finish; _close without _finish removes it.
+ *  CAMERA and POSE events carry the message utime as event time; POSE seq counts from 0. */
+typedef struct mmm_import_log mmm_import_log_t;
+
+/** Create the temporary log. @return MMM_OK, MMM_E_IO (logged), MMM_E_NOMEM, MMM_E_INVAL.
+ *  Allocates: the writer and the path. */
+MMM_NODISCARD mmm_status_t mmm_import_log_open(const char *path, mmm_log_fn log,
+                                               void *log_user, mmm_import_log_t **out);
+
+/** Size the encode buffer once for CAMERA payloads up to image_bytes, so writing frames
+ *  never allocates. @return MMM_OK, MMM_E_NOMEM, MMM_E_INVAL. Allocates: that buffer. */
+MMM_NODISCARD mmm_status_t mmm_import_log_reserve(mmm_import_log_t *l, size_t image_bytes);
+
+/** Append a CAMERA event (mmm_msg_image_t; data borrowed). @return MMM_OK, MMM_E_IO,
+ *  MMM_E_INVAL, MMM_E_NOMEM (buffer grows if the reservation was too small). */
+MMM_NODISCARD mmm_status_t mmm_import_log_camera(mmm_import_log_t *l, const char *channel,
+                                                 int64_t utime, uint32_t w, uint32_t h,
+                                                 uint32_t stride, int32_t pixfmt,
+                                                 const uint8_t *data, size_t n);
+
+/** Append a POSE event (m, m, m, rad). @return MMM_OK, MMM_E_IO, MMM_E_INVAL. */
+MMM_NODISCARD mmm_status_t mmm_import_log_pose(mmm_import_log_t *l, const char *channel,
+                                               int64_t utime, double s_m, double x_m,
+                                               double y_m, double yaw_rad);
+
+/** Flush, fsync and rename the log into place. @param[out] log_bytes its size.
+ *  @return MMM_OK, MMM_E_IO (logged), MMM_E_INVAL. */
+MMM_NODISCARD mmm_status_t mmm_import_log_finish(mmm_import_log_t *l, uint64_t *log_bytes);
+
+/** Release the writer; removes the temporary file unless finished. NULL is fine. */
+void mmm_import_log_close(mmm_import_log_t *l);
+
 #ifdef __cplusplus
 }
 #endif

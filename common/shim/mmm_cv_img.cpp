@@ -255,6 +255,28 @@ mmm_status_t mmm_cv_imread_native(const char *path, mmm_img_u8_mut_t *out)
     }
 }
 
+mmm_status_t mmm_cv_encode_to(const mmm_img_u8_t *img, const char *ext, int quality,
+                              uint8_t *buf, size_t cap, size_t *out_len)
+{
+    try {
+        if (!view_ok(img) || !ext || !buf || !out_len)
+            return MMM_E_INVAL;
+        std::vector<uint8_t> bytes;
+        std::vector<int> params;
+        if (std::strcmp(ext, ".jpg") == 0 || std::strcmp(ext, ".jpeg") == 0)
+            params = {cv::IMWRITE_JPEG_QUALITY, quality};
+        if (!cv::imencode(ext, wrap(img), bytes, params))
+            return MMM_E_BACKEND;
+        if (bytes.size() > cap)
+            return MMM_E_FULL;
+        std::memcpy(buf, bytes.data(), bytes.size());
+        *out_len = bytes.size();
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
 /* ---- end import --------------------------------------------------------------------- */
 
 } // extern "C"

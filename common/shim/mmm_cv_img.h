@@ -92,6 +92,19 @@ MMM_NODISCARD mmm_status_t mmm_cv_rotate90(const mmm_img_u8_t *src, int k, mmm_i
  *  Allocates: the returned pixels (and OpenCV's decoder scratch). */
 MMM_NODISCARD mmm_status_t mmm_cv_imread_native(const char *path, mmm_img_u8_mut_t *out);
 
+/** Encode pixels as JPEG or PNG into a caller buffer (the video importer's fixed buffer).
+ *  @param[in]  img       view; borrowed (3 channels = BGR, 1 = gray)
+ *  @param[in]  ext       ".jpg" or ".png"
+ *  @param[in]  quality   JPEG quality 0..100 (ignored for PNG)
+ *  @param[out] buf       caller storage of cap bytes
+ *  @param[out] out_len   bytes written
+ *  @return MMM_OK, MMM_E_FULL (encoded data larger than cap: nothing usable written),
+ *          MMM_E_INVAL, MMM_E_BACKEND.
+ *  Allocates: OpenCV's encoder scratch only. */
+MMM_NODISCARD mmm_status_t mmm_cv_encode_to(const mmm_img_u8_t *img, const char *ext,
+                                            int quality, uint8_t *buf, size_t cap,
+                                            size_t *out_len);
+
 /* ---- end import --------------------------------------------------------------------- */
 
 #ifdef __cplusplus
