@@ -130,6 +130,7 @@ mmm_status_t mmm_import_video(const mmm_import_video_config_t *cfg,
     int track_open = 0;
     uint8_t *pix = NULL, *jpg = NULL;
     mmm_av_info_t info;
+    int64_t csv_first = 0;
     mmm_status_t st;
 
     st = mmm_av_open(vp, 1, log, lu, &rd, &info);
@@ -198,6 +199,7 @@ mmm_status_t mmm_import_video(const mmm_import_video_config_t *cfg,
         if (st != MMM_OK)
             goto fail;
         track_open = 1;
+        csv_first = track.ta;
     }
     st = mmm_import_log_open(cfg->out_path, log, lu, &out);
     if (st != MMM_OK)
@@ -247,10 +249,10 @@ mmm_status_t mmm_import_video(const mmm_import_video_config_t *cfg,
                 if (!in) {
                     mmm_logf(log, lu, MMM_LOG_ERROR,
                              "%s: frame %llu (t = %.3f s, utime %lld) lies outside the time "
-                             "span of %s (first row utime %lld); align the clocks with the "
+                             "span of %s (rows from utime %lld); align the clocks with the "
                              "start utime or cut the video with the start/end times", vp,
                              (unsigned long long)f.index, (double)f.t_us / 1e6,
-                             (long long)utime, cfg->poses_csv, (long long)track.ta);
+                             (long long)utime, cfg->poses_csv, (long long)csv_first);
                     st = MMM_E_DECODE;
                     goto fail;
                 }

@@ -159,6 +159,12 @@ mmm_add_test(test_import SOURCES test_import.c LIBS mmm_import mmm_shim_cv mmm_c
 add_dependencies(test_import mmm-import)
 target_link_libraries(test_import PRIVATE mmm::lcm)
 
+# The video importer and the FFmpeg shim, on small videos the test writes itself.
+mmm_add_test(test_video SOURCES test_video.c LIBS mmm_import mmm_shim_av mmm_shim_cv mmm_core
+             LABELS unit TIMEOUT 120)
+add_dependencies(test_video mmm-import)
+target_link_libraries(test_video PRIVATE mmm::lcm)
+
 mmm_add_test(test_replay SOURCES test_replay.c LIBS mmm_shim_cv mmm_core
              LABELS replay TIMEOUT 300)
 add_dependencies(test_replay mmm-import)

@@ -565,6 +565,8 @@ static mmm_status_t wr_drain(mmm_av_writer_t *w, AVCodecContext *c, AVStream *s)
 
 static int pick_pix(const AVCodec *c, int rgb)
 {
+    if (!strcmp(c->name, "mjpeg"))
+        return AV_PIX_FMT_YUVJ420P; /* full range, which the scaler then writes */
     static const int rgbs[] = {AV_PIX_FMT_GBRP, AV_PIX_FMT_BGR0, AV_PIX_FMT_0RGB32,
                                AV_PIX_FMT_RGB24, AV_PIX_FMT_NONE};
     static const int yuvs[] = {AV_PIX_FMT_YUV420P, AV_PIX_FMT_YUVJ420P, AV_PIX_FMT_NONE};
@@ -651,7 +653,7 @@ mmm_status_t mmm_av_writer_open(const mmm_av_writer_config_t *cfg, mmm_log_fn lo
     w->enc->time_base = (AVRational){cfg->tb_num, cfg->tb_den};
     w->enc->framerate = (AVRational){cfg->fps, 1};
     w->enc->pix_fmt = pick_pix(vc, cfg->rgb);
-    if (w->enc->pix_fmt == AV_PIX_FMT_YUVJ420P)
+    if (w->enc->pix_fmt == AV_PIX_FMT_YUVJ420P || !strcmp(vc->name, "mjpeg"))
         w->enc->color_range = AVCOL_RANGE_JPEG;
     if (cfg->gop > 0)
         w->enc->gop_size = cfg->gop;
