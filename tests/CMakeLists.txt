@@ -164,6 +164,10 @@ mmm_add_test(test_video SOURCES test_video.c LIBS mmm_import mmm_shim_av mmm_shi
              LABELS unit TIMEOUT 120)
 add_dependencies(test_video mmm-import)
 target_link_libraries(test_video PRIVATE mmm::lcm)
+# Test helper: writes videos (fuzz seeds, real-footage clips) with the shim's writer.
+add_executable(mmm_mkvideo mmm_mkvideo.c)
+target_link_libraries(mmm_mkvideo PRIVATE mmm_shim_av mmm_shim_cv mmm_core)
+mmm_warnings(mmm_mkvideo)
 
 mmm_add_test(test_replay SOURCES test_replay.c LIBS mmm_shim_cv mmm_core
              LABELS replay TIMEOUT 300)
@@ -201,8 +205,10 @@ if(MMM_FUZZ)
   # the localizer's CAMERA/POSE intake as mmm-localize drives it, on the hand-made test map
   mmm_add_fuzz(localizer mmm_localizer mmm_mapfile mmm_shim_cv mmm_core m)
   target_include_directories(fuzz_localizer PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  # the video importer's reader: the FFmpeg shim's demuxer/decoder entry
+  mmm_add_fuzz(video mmm_shim_av mmm_core)
   # memfd_create through syscall() (tests/fuzz/mmm_fuzz_file.h)
-  foreach(t csv nclt mcplain edgelog)
+  foreach(t csv nclt mcplain edgelog video)
     target_compile_definitions(fuzz_${t} PRIVATE _GNU_SOURCE)
   endforeach()
   endif()

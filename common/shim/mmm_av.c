@@ -65,7 +65,10 @@ static int64_t rel_us(const mmm_av_reader_t *r, int64_t ts)
     int64_t ref = r->have_first ? r->first_ts : r->ref_ts;
     if (ref == AV_NOPTS_VALUE)
         ref = 0;
-    return av_rescale_q(ts - ref, r->tb, k_us);
+    int64_t d;
+    if (__builtin_sub_overflow(ts, ref, &d) || d <= INT64_MIN / 2 || d >= INT64_MAX / 2)
+        return -1; /* implausible: treated as unknown */
+    return av_rescale_q(d, r->tb, k_us);
 }
 
 static const char *time_str(int64_t us, char *buf, size_t n)
@@ -346,7 +349,13 @@ static mmm_status_t take_frame(mmm_av_reader_t *r, mmm_av_frame_t *f)
                 return MMM_E_DECODE;
             }
         }
-        ts = r->have_first ? r->last_ts + d : 0;
+        if (!r->have_first)
+            ts = 0;
+        else if (__builtin_add_overflow(r->last_ts, d, &ts)) {
+            mmm_logf(r->log, r->log_user, MMM_LOG_ERROR, "%s: frame %llu: timestamp overflow",
+                     r->path, (unsigned long long)n);
+            return MMM_E_DECODE;
+        }
         if (r->c.ts_guessed++ == 0)
             mmm_logf(r->log, r->log_user, MMM_LOG_WARN,
                      "%s: frame %llu has no timestamp; taken one frame interval after the "
@@ -357,11 +366,12 @@ static mmm_status_t take_frame(mmm_av_reader_t *r, mmm_av_frame_t *f)
         r->have_first = 1;
         r->w0 = (uint32_t)fr->width;
         r->h0 = (uint32_t)fr->height;
-    } else if (ts <= r->last_ts) {
+    } else if (ts <= r->last_ts || rel_us(r, ts) <= r->c.last_t_us) {
+        /* (also when two ticks of a sub-microsecond time base round to the same us) */
         mmm_logf(r->log, r->log_user, MMM_LOG_ERROR,
-                 "%s: frame %llu: timestamp %s is not after the previous frame's (%.3f s)",
+                 "%s: frame %llu: timestamp %s is not after the previous frame's (%.6f s)",
                  r->path, (unsigned long long)n, time_str(rel_us(r, ts), tb, sizeof tb),
-                 (double)rel_us(r, r->last_ts) / 1e6);
+                 (double)r->c.last_t_us / 1e6);
         return MMM_E_DECODE;
     }
     if ((uint32_t)fr->width != r->w0 || (uint32_t)fr->height != r->h0) {
@@ -369,6 +379,12 @@ static mmm_status_t take_frame(mmm_av_reader_t *r, mmm_av_frame_t *f)
                  "%s: frame %llu (%s) changes size from %ux%u to %dx%d", r->path,
                  (unsigned long long)n, time_str(rel_us(r, ts), tb, sizeof tb), r->w0, r->h0,
                  fr->width, fr->height);
+        return MMM_E_DECODE;
+    }
+    if (rel_us(r, ts) < 0) {
+        mmm_logf(r->log, r->log_user, MMM_LOG_ERROR,
+                 "%s: frame %llu: implausible timestamp %lld (time base %d/%d)", r->path,
+                 (unsigned long long)n, (long long)ts, r->tb.num, r->tb.den);
         return MMM_E_DECODE;
     }
     r->last_ts = ts;
