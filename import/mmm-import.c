@@ -421,7 +421,7 @@ int main(int argc, char **argv)
                  "\"frames_estimate\":%lld,\"frames_decoded\":%llu,\"packets\":%llu,"
                  "\"duration_s\":%.6f,\"last_frame_s\":%.6f,\"rotation_deg\":%d,"
                  "\"start_utime\":%lld,\"encoding\":\"%s\",\"jpeg_quality\":%d,"
-                 "\"poses_from\":\"%s\",",
+                 "\"poses_from\":\"%s\",\"ts_guessed\":%llu,",
                  vs.codec, vs.width_px, vs.height_px, vs.out_width_px, vs.out_height_px,
                  vs.streams, (long long)vs.frames_container, (long long)vs.frames_estimate,
                  (unsigned long long)vs.frames_decoded, (unsigned long long)vs.packets,
@@ -429,7 +429,8 @@ int main(int argc, char **argv)
                  vs.last_frame_us >= 0 ? (double)vs.last_frame_us / 1e6 : -1.0,
                  vs.rotation_deg, (long long)vs.start_utime,
                  vc.jpeg_quality ? "mjpeg" : vc.gray ? "gray" : "rgb", vc.jpeg_quality,
-                 vc.poses_csv ? "csv" : "spacing");
+                 vc.poses_csv ? "csv" : "spacing",
+                 (unsigned long long)vs.frames_ts_guessed);
     } else {
         nc.out_path = out;
         if (ch_cam) nc.channel_camera = ch_cam;

@@ -181,6 +181,8 @@ typedef struct mmm_import_video_stats {
     uint64_t frames_decoded;    /**< frames the decoder returned */
     uint64_t packets;           /**< video packets in the file (read to its end) */
     uint64_t frames_in_window;  /**< decoded frames within [start_s, end_s) */
+    uint64_t frames_ts_guessed; /**< decoded frames without a timestamp (given the previous
+                                     one plus one frame interval; warned once) */
     int64_t duration_us;        /**< container duration, us; -1 unknown */
     int64_t last_frame_us;      /**< video time of the last decoded frame, us; -1 none */
     uint32_t width_px, height_px;        /**< source size */

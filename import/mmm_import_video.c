@@ -322,8 +322,10 @@ mmm_status_t mmm_import_video(const mmm_import_video_config_t *cfg,
     }
     st = mmm_import_log_finish(out, &ls->log_bytes);
 fail:
-    if (rd)
+    if (rd) {
         stats->packets = mmm_av_counts(rd)->packets;
+        stats->frames_ts_guessed = mmm_av_counts(rd)->ts_guessed;
+    }
     mmm_import_log_close(out);
     if (track_open)
         mmm_import_track_close(&track);

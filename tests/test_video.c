@@ -391,6 +391,29 @@ static void test_video_import_cut_mp4_is_an_error_not_a_short_log(void **state)
     assert_no_output("cut.lcmlog");
 }
 
+/* A cut MKV (no frame count stated): caught by the container's duration instead. */
+static void test_video_import_cut_mkv_caught_by_duration(void **state)
+{
+    (void)state;
+    setup_quiet();
+    char v[4096], lg[4096], args[12288];
+    clip_t c = {"matroska", "ffv1", 30, 10, 10, NULL, 0, 0, 0, 1};
+    make_clip(tmp_path(v, sizeof v, "cut.mkv"), &c);
+    scan_t s;
+    scan_file(v, &s);
+    assert_int_equal(s.n, 30);
+    assert_int_equal(s.info.frames_header, 0);
+    MMM_ASSERT_NEAR(s.info.duration_us, 3000000, 100000);
+    assert_int_equal(truncate(v, (off_t)s.pos[10]), 0);
+    snprintf(args, sizeof args, "'%s' -o '%s'", v, tmp_path(lg, sizeof lg, "cutmkv.lcmlog"));
+    assert_int_equal(run_import("cutmkv", args), 1);
+    char *err = captured("cutmkv", "err");
+    assert_contains(err, "stopped at frame 10 (t = 0.900 s), but the container's duration is 3.0");
+    assert_contains(err, "about 30 frames expected");
+    free(err);
+    assert_no_output("cutmkv.lcmlog");
+}
+
 /* An MKV (FFV1 with slice CRCs) whose packet 7 is overwritten: the importer stops with an
  * error naming frame 7 and its time; no log. */
 static void test_video_import_corrupt_packet_is_an_error(void **state)
@@ -536,7 +559,8 @@ static void test_video_import_gray_and_usage_errors(void **state)
     char v[4096], lg[4096], args[12288];
     clip_t c = {"matroska", "ffv1", 3, 10, 10, NULL, 0, 0, 0, 1};
     make_clip(tmp_path(v, sizeof v, "gray.mkv"), &c);
-    snprintf(args, sizeof args, "'%s' --gray -q -o '%s'", v, tmp_path(lg, sizeof lg, "gray.lcmlog"));
+    snprintf(args, sizeof args, "'%s' --gray -q -o '%s'", v,
+             tmp_path(lg, sizeof lg, "gray.lcmlog"));
     assert_int_equal(run_import("gray", args), 0);
     vlog_t l;
     vlog_load(lg, &l);
@@ -604,6 +628,7 @@ static void test_video_import_real_clip_when_present(void **state)
     printf("%s%s", err, out);
     assert_contains(out, "\"frames_decoded\":79,");
     assert_contains(out, "\"frames\":79,");
+    assert_contains(out, "\"ts_guessed\":1,"); /* its last frame has no timestamp */
     assert_contains(err, "decoded 79 frames, 79 video packets");
     free(out);
     free(err);
@@ -616,6 +641,7 @@ int main(void)
         cmocka_unit_test(test_video_av_rejects_non_media_and_bad_args),
         cmocka_unit_test(test_video_import_mp4_with_audio_and_data_tracks),
         cmocka_unit_test(test_video_import_cut_mp4_is_an_error_not_a_short_log),
+        cmocka_unit_test(test_video_import_cut_mkv_caught_by_duration),
         cmocka_unit_test(test_video_import_corrupt_packet_is_an_error),
         cmocka_unit_test(test_video_import_variable_frame_rate_keeps_container_times),
         cmocka_unit_test(test_video_import_window_every_maxwidth_jpeg),

@@ -5,9 +5,10 @@
  * Plain C over FFmpeg: no FFmpeg type or header leaks out. The reader picks the best video
  * stream and tells the demuxer to discard every other stream (audio, data, subtitles), so
  * their packets never reach the decoder or the caller.
- * Call sequence (reader): mmm_av_open -> mmm_av_set_output -> (mmm_av_next [-> mmm_av_convert])... [->
- * mmm_av_drain_packets] -> mmm_av_close. Writer: mmm_av_writer_open -> mmm_av_writer_frame...
- * / mmm_av_writer_extra... -> mmm_av_writer_close.
+ * Call sequence (reader): mmm_av_open -> mmm_av_set_output -> (mmm_av_next [->
+ * mmm_av_convert])... [-> mmm_av_drain_packets] -> mmm_av_close.
+ * Writer: mmm_av_writer_open -> (mmm_av_writer_extra | mmm_av_writer_frame)... ->
+ * mmm_av_writer_close.
  * Errors go to the log hook given at open (level MMM_LOG_ERROR), naming the file, the frame
  * number and its time. The shim never prints; FFmpeg's own messages are process-wide and
  * set with mmm_av_backend_verbosity (programs call it once from main).
