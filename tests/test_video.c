@@ -69,6 +69,7 @@ typedef struct clip {
     int32_t tb_den, fps;
     const int64_t *pts; /* NULL = 0, 1, 2, ... in 1/tb_den */
     int audio, data, faststart, rgb;
+    const char *creation; /* NULL or ISO 8601 */
 } clip_t;
 
 static void make_clip(const char *path, const clip_t *c)
@@ -87,6 +88,7 @@ static void make_clip(const char *path, const clip_t *c)
     wc.extra_audio = c->audio;
     wc.extra_data = c->data;
     wc.faststart = c->faststart;
+    wc.creation_time = c->creation;
     mmm_av_writer_t *w = NULL;
     assert_int_equal(mmm_av_writer_open(&wc, mmm_log_stderr, (void *)"test_video", &w), MMM_OK);
     static uint8_t px[W * H * 3];
@@ -255,7 +257,7 @@ static void test_video_av_ffv1_mkv_is_lossless_and_counted(void **state)
     (void)state;
     setup_quiet();
     char p[4096];
-    clip_t c = {"matroska", "ffv1", 12, 25, 25, NULL, 0, 0, 0, 1};
+    clip_t c = {"matroska", "ffv1", 12, 25, 25, NULL, 0, 0, 0, 1, NULL};
     make_clip(tmp_path(p, sizeof p, "ffv1.mkv"), &c);
     scan_t s;
     scan_file(p, &s);
@@ -291,7 +293,7 @@ static void test_video_av_rejects_non_media_and_bad_args(void **state)
                      MMM_E_IO);
     assert_int_equal(mmm_av_open(NULL, 1, NULL, NULL, &r, &info), MMM_E_INVAL);
     /* a valid file: output size 0 and next before open are rejected */
-    clip_t c = {"matroska", "ffv1", 2, 25, 25, NULL, 0, 0, 0, 1};
+    clip_t c = {"matroska", "ffv1", 2, 25, 25, NULL, 0, 0, 0, 1, NULL};
     make_clip(tmp_path(p, sizeof p, "tiny.mkv"), &c);
     assert_int_equal(mmm_av_open(p, 1, NULL, NULL, &r, &info), MMM_OK);
     assert_int_equal(mmm_av_set_output(r, 0, 10, MMM_AV_PIX_RGB), MMM_E_INVAL);
@@ -310,7 +312,7 @@ static void test_video_import_mp4_with_audio_and_data_tracks(void **state)
     (void)state;
     setup_quiet();
     char v[4096], lg[4096], args[12288];
-    clip_t c = {"mov", "mpeg4", 30, 30, 30, NULL, 1, 1, 0, 0};
+    clip_t c = {"mov", "mpeg4", 30, 30, 30, NULL, 1, 1, 0, 0, "2021-06-01T12:00:00Z"};
     make_clip(tmp_path(v, sizeof v, "gopro_like.mov"), &c);
     scan_t s;
     scan_file(v, &s);
@@ -350,6 +352,16 @@ static void test_video_import_mp4_with_audio_and_data_tracks(void **state)
         assert_int_equal(l.pose[i].seq, (int64_t)i);
     }
     vlog_free(&l);
+    /* --start-utime creation: the file's creation_time (2021-06-01T12:00:00Z) is frame 0 */
+    snprintf(args, sizeof args, "'%s' --start-utime creation --end-s 0.1 -q -o '%s'", v, lg);
+    assert_int_equal(run_import("mp4c", args), 0);
+    vlog_load(lg, &l);
+    assert_int_equal(l.ncam, 3); /* 0, 1/30, 2/30 s */
+    assert_true(l.cam[0].v.utime == 1622548800000000LL);
+    vlog_free(&l);
+    out = captured("mp4c", "out");
+    assert_contains(out, "\"packets\":30,"); /* the rest counted, not decoded */
+    free(out);
 }
 
 /* A cut MP4 (index at the front): cut where video packet 15 starts, the demuxer runs out of
@@ -360,7 +372,7 @@ static void test_video_import_cut_mp4_is_an_error_not_a_short_log(void **state)
     (void)state;
     setup_quiet();
     char v[4096], lg[4096], args[12288];
-    clip_t c = {"mp4", "mpeg4", 30, 30, 30, NULL, 1, 0, 1, 0};
+    clip_t c = {"mp4", "mpeg4", 30, 30, 30, NULL, 1, 0, 1, 0, NULL};
     make_clip(tmp_path(v, sizeof v, "cut.mp4"), &c);
     scan_t s;
     scan_file(v, &s);
@@ -397,7 +409,7 @@ static void test_video_import_cut_mkv_caught_by_duration(void **state)
     (void)state;
     setup_quiet();
     char v[4096], lg[4096], args[12288];
-    clip_t c = {"matroska", "ffv1", 30, 10, 10, NULL, 0, 0, 0, 1};
+    clip_t c = {"matroska", "ffv1", 30, 10, 10, NULL, 0, 0, 0, 1, NULL};
     make_clip(tmp_path(v, sizeof v, "cut.mkv"), &c);
     scan_t s;
     scan_file(v, &s);
@@ -421,7 +433,7 @@ static void test_video_import_corrupt_packet_is_an_error(void **state)
     (void)state;
     setup_quiet();
     char v[4096], lg[4096], args[12288];
-    clip_t c = {"matroska", "ffv1", 12, 25, 25, NULL, 0, 0, 0, 1};
+    clip_t c = {"matroska", "ffv1", 12, 25, 25, NULL, 0, 0, 0, 1, NULL};
     make_clip(tmp_path(v, sizeof v, "corrupt.mkv"), &c);
     scan_t s;
     scan_file(v, &s);
@@ -449,7 +461,7 @@ static void test_video_import_variable_frame_rate_keeps_container_times(void **s
     setup_quiet();
     static const int64_t pts_ms[10] = {0, 33, 50, 120, 121, 300, 333, 334, 700, 1000};
     char v[4096], lg[4096], args[12288];
-    clip_t c = {"matroska", "mpeg4", 10, 1000, 30, pts_ms, 0, 0, 0, 0};
+    clip_t c = {"matroska", "mpeg4", 10, 1000, 30, pts_ms, 0, 0, 0, 0, NULL};
     make_clip(tmp_path(v, sizeof v, "vfr.mkv"), &c);
     snprintf(args, sizeof args, "'%s' --start-utime 5000000 -q -o '%s'", v,
              tmp_path(lg, sizeof lg, "vfr.lcmlog"));
@@ -479,7 +491,7 @@ static void test_video_import_window_every_maxwidth_jpeg(void **state)
     (void)state;
     setup_quiet();
     char v[4096], lg[4096], args[12288];
-    clip_t c = {"avi", "mjpeg", 30, 10, 10, NULL, 0, 0, 0, 0};
+    clip_t c = {"avi", "mjpeg", 30, 10, 10, NULL, 0, 0, 0, 0, NULL};
     make_clip(tmp_path(v, sizeof v, "mjpeg.avi"), &c);
     snprintf(args, sizeof args,
              "'%s' --start-s 1 --end-s 2.5 --every 2 --max-width 32 --jpeg 90 --spacing-m 0.5 "
@@ -519,7 +531,7 @@ static void test_video_import_poses_csv_interpolated(void **state)
     (void)state;
     setup_quiet();
     char v[4096], lg[4096], csv[4096], args[12288];
-    clip_t c = {"matroska", "ffv1", 5, 10, 10, NULL, 0, 0, 0, 1};
+    clip_t c = {"matroska", "ffv1", 5, 10, 10, NULL, 0, 0, 0, 1, NULL};
     make_clip(tmp_path(v, sizeof v, "poses.mkv"), &c);
     /* frames at 0, 0.1, ..., 0.4 s from utime 1e6; rows every 0.2 s moving 2 m along y */
     FILE *f = fopen(tmp_path(csv, sizeof csv, "poses.csv"), "w");
@@ -557,7 +569,7 @@ static void test_video_import_gray_and_usage_errors(void **state)
     (void)state;
     setup_quiet();
     char v[4096], lg[4096], args[12288];
-    clip_t c = {"matroska", "ffv1", 3, 10, 10, NULL, 0, 0, 0, 1};
+    clip_t c = {"matroska", "ffv1", 3, 10, 10, NULL, 0, 0, 0, 1, NULL};
     make_clip(tmp_path(v, sizeof v, "gray.mkv"), &c);
     snprintf(args, sizeof args, "'%s' --gray -q -o '%s'", v,
              tmp_path(lg, sizeof lg, "gray.lcmlog"));
@@ -587,6 +599,11 @@ static void test_video_import_gray_and_usage_errors(void **state)
     assert_int_equal(run_import("u4", args), 2);
     snprintf(args, sizeof args, "'%s' --verify -o '%s'", v, lg); /* a folder option */
     assert_int_equal(run_import("u5", args), 2);
+    snprintf(args, sizeof args, "'%s' --start-utime creation -o '%s'", v, lg);
+    assert_int_equal(run_import("u8", args), 1);
+    err = captured("u8", "err");
+    assert_contains(err, "no creation_time in the file");
+    free(err);
     /* a window past the end: no frames is an error, not an empty log */
     snprintf(args, sizeof args, "'%s' --start-s 10 -o '%s/empty.lcmlog'", v, mmm_test_tmp_dir());
     assert_int_equal(run_import("u6", args), 1);

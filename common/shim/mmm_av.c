@@ -753,6 +753,8 @@ mmm_status_t mmm_av_writer_open(const mmm_av_writer_config_t *cfg, mmm_log_fn lo
         }
         w->io_open = 1;
     }
+    if (cfg->creation_time)
+        av_dict_set(&w->fmt->metadata, "creation_time", cfg->creation_time, 0);
     AVDictionary *opts = NULL;
     if (cfg->faststart && w->is_mov)
         av_dict_set(&opts, "movflags", "+faststart", 0);

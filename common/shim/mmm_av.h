@@ -161,6 +161,8 @@ typedef struct mmm_av_writer_config {
     int extra_data;           /**< 1: add a data stream ("gpmd" in MOV/MP4, a subtitle in
                                    MKV) */
     int faststart;            /**< 1: MP4/MOV index at the front (a cut file stays readable) */
+    const char *creation_time;/**< NULL, or ISO 8601 ("2021-06-01T12:00:00Z") stored as the
+                                   file's creation_time */
 } mmm_av_writer_config_t;
 
 /** Open the writer. @return MMM_OK, MMM_E_INVAL, MMM_E_IO, MMM_E_DECODE (no such encoder or
