@@ -17,7 +17,7 @@
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
 #                           [--seeds "1 2"] [--seasons "3 1"] [--reuse] [--rows LIST]
 #   --rows LIST: only these rows (comma-separated names as above, plus base for the BOW and
-#   CNN baselines; default all)
+#   CNN baselines, cnnpaper for the MMM-CNN paper row; default all)
 # Prints one table per pair (Top-X accuracy % [95 % Wilson interval], n runs, model bytes, CPU ms
 # a query) and writes OUT/ablation.csv.
 set -euo pipefail
@@ -44,6 +44,7 @@ done
 say() { printf '%s: %s\n' "$prog" "$*" >&2; }
 # want ROW: 1 when ROW is selected by --rows
 want() { [ "$rows_only" = all ] || [[ "$rows_only" == *",$1,"* ]]; }
+# (--rows names the CNN paper row cnnpaper: paper alone selects the MMM-BOW / index one)
 die() { printf '%s: error: %s\n' "$prog" "$*" >&2; exit 1; }
 for p in mmm-import mmm-synth mmm-mapper mmm-segment mmm-vocab mmm-cnnproto mmm-eval; do
     [ -x "$bin/$p" ] || die "$bin/$p was not built (cmake -S . -B build -G Ninja && ninja -C build)"
@@ -123,7 +124,7 @@ pair() {
         --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/nonek.conf" --report "$e/bow_nonek" -q "$@"
     want nonek && rows+=("nonek:$e/bow_nonek")
     for r in paper tagged context ctxg1; do
-        want "$r" || continue
+        if [ "$r" = paper ]; then want cnnpaper || continue; else want "$r" || continue; fi
         step "$name cnn $r" "$e/cnn_$r/eval.json" "$bin/mmm-eval" --map "$d/cnn_$r.mmmmap" --map-log "$mlog" \
             --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=2" --report "$e/cnn_$r" -q "$@"
         rows+=("$r:$e/cnn_$r")
