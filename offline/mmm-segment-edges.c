@@ -32,6 +32,8 @@
 #define SEG_TILE_PX 96u
 #define SEG_SEED_DEFAULT 1u
 #define SEG_SPECTRAL_REPORT_MAX_MB 1024
+/* warn when the classes span less than this share of the route */
+#define SEG_WARN_CLASS_SPAN_SHARE 0.25
 
 typedef struct seg_ui {
     const char *prog;
@@ -121,6 +123,8 @@ typedef struct seg_opts {
     int spacing_set;
     int orb_pre_set;
     int orb_grid_set;
+    int allow_empty;           /* --allow-empty: write a map with no class (exit 0) */
+    const char *train_px_from; /* NULL = not set: scaled to the frame size */
 } seg_opts_t;
 
 static void usage(FILE *f, const char *prog)
@@ -131,7 +135,8 @@ static void usage(FILE *f, const char *prog)
             "          [--min-traj N] [--min-boxes N] [--min-frames N] [--train-min-px N]\n"
             "          [--min-train N] [--orb-pre none|equalize|clahe|patchnorm] [--orb-grid W[,S]]\n"
             "          [--edges-channel NAME] [--camera-channel NAME] [--k N] [--sweep Q,Q,...]\n"
-            "          [--no-baselines] [--threads N] [--seed S] [--spacing-m M] [-q] [-v]\n"
+            "          [--no-baselines] [--threads N] [--seed S] [--spacing-m M] [--allow-empty]\n"
+            "          [-q] [-v]\n"
             "       %s --compare MAP_A MAP_B [--cell-m M]\n"
             "       %s --graph FILE [--labels OUT] ...   (see --graph x --help)\n"
             "\n"
@@ -161,7 +166,14 @@ static void usage(FILE *f, const char *prog)
             "  --spread-frames N   within the budget, first the strongest class of every\n"
             "                      stretch of N map images, then strongest first (0 = strongest\n"
             "                      first only, the paper's selection; default)\n"
-            "  --train-min-px N    boxes under N px in width or height do not train (100)\n"
+            "  --train-min-px N    boxes under N px in width or height do not train (default\n"
+            "                      100 px for map images of 640 x 480 px or larger, scaled down\n"
+            "                      with smaller images: 100 x min(W / 640, H / 480); the summary\n"
+            "                      says which was used)\n"
+            "  --allow-empty       write the map even when it has no class (it serves only the\n"
+            "                      full-map baselines); without it such a run exits 1 saying why\n"
+            , prog, prog, prog);
+    fprintf(f,
             "  --orb-pre MODE      none (default), equalize, clahe or patchnorm (local mean and\n"
             "                      contrast): photometric normalisation before ORB\n"
             "  --orb-grid W[,S]    dense ORB: upright keypoints every S px (default 4) in the\n"
@@ -177,8 +189,8 @@ static void usage(FILE *f, const char *prog)
             "  --cell-m M          grid cell of --compare (default 10 m)\n"
             "  -q, --quiet         no progress or info; -v, --verbose more detail\n"
             "  -h, --help          this text; --version  program version\n"
-            "Exit: 0 ok, 1 runtime failure (file and offset named), 2 usage error.\n",
-            prog, prog, prog);
+            "Exit: 0 ok, 1 runtime failure (file and offset named) or a map with no class\n"
+            "(the cause in figures; --allow-empty writes it), 2 usage error.\n");
 }
 
 static int parse_u32(const char *s, uint32_t *out)
@@ -251,8 +263,10 @@ static int config_set(seg_opts_t *o, const char *key, const char *val)
     } else if (!strcmp(key, "train_min_box_px")) {
         if (parse_u32(val, &u))
             return -1;
-        if (!o->train_px_set)
+        if (!o->train_px_set) {
             o->seg.train_min_box_px = u;
+            o->train_px_from = "config";
+        }
     } else if (!strcmp(key, "min_train")) {
         if (parse_u32(val, &u))
             return -1;
@@ -389,7 +403,7 @@ enum {
     OPT_MIN_BOXES, OPT_MIN_FRAMES, OPT_MAX_SPAN, OPT_TRAIN_ONLY, OPT_MAX_RI, OPT_TRAIN_PX, OPT_MIN_TRAIN, OPT_EDGES_CH, OPT_CAMERA_CH, OPT_K, OPT_SWEEP,
     OPT_NO_BASELINES, OPT_THREADS, OPT_SEED, OPT_SPACING, OPT_COMPARE, OPT_CELL, OPT_VERSION,
     OPT_ORB_PRE,
-    OPT_ORB_GRID, OPT_SPREAD
+    OPT_ORB_GRID, OPT_SPREAD, OPT_ALLOW_EMPTY
 };
 
 static int usage_error(seg_ui_t *ui, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -430,6 +444,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
         {"k", required_argument, 0, OPT_K},
         {"sweep", required_argument, 0, OPT_SWEEP},
         {"no-baselines", no_argument, 0, OPT_NO_BASELINES},
+        {"allow-empty", no_argument, 0, OPT_ALLOW_EMPTY},
         {"threads", required_argument, 0, OPT_THREADS},
         {"seed", required_argument, 0, OPT_SEED},
         {"spacing-m", required_argument, 0, OPT_SPACING},
@@ -517,6 +532,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
                 return usage_error(ui, "--train-min-px: expected px, got '%s'", optarg);
             o->seg.train_min_box_px = u;
             o->train_px_set = 1;
+            o->train_px_from = "--train-min-px";
             break;
         case OPT_MIN_TRAIN:
             if (parse_u32(optarg, &u))
@@ -544,6 +560,7 @@ static int parse_args(int argc, char **argv, seg_opts_t *o, seg_ui_t *ui)
             break;
         }
         case OPT_NO_BASELINES: o->no_baselines = 1; break;
+        case OPT_ALLOW_EMPTY: o->allow_empty = 1; break;
         case OPT_THREADS:
             if (parse_u32(optarg, &u) || u > MMM_MC_THREADS_MAX)
                 return usage_error(ui, "--threads: expected 0..%u, got '%s'", MMM_MC_THREADS_MAX, optarg);
@@ -683,6 +700,69 @@ static int cam_frame(void *user, uint32_t frame, const mmm_img_u8_t *img)
     return 0;
 }
 
+/* Why a selection holds no class, in figures: the first stage that let nothing through. */
+static void why_no_class(const mmm_bgraph_t *g, const mmm_segments_t *sg, const seg_opts_t *o,
+                         int32_t fw, int32_t fh, char *buf, size_t n)
+{
+    const mmm_seg_stats_t *S = &sg->stats;
+    const mmm_seg_config_t *c = &o->seg;
+    const uint32_t T = c->train_min_box_px;
+    uint32_t box_train = 0;
+    float box_side = 0.0f;
+    for (uint32_t b = 0; b < g->n_boxes; b++) {
+        const mmm_bgraph_box_t *x = &g->boxes[b];
+        if (!(x->w_px >= 0.0f && x->h_px >= 0.0f))
+            continue;
+        box_train += x->w_px >= (float)T && x->h_px >= (float)T;
+        if (fminf(x->w_px, x->h_px) > box_side)
+            box_side = fminf(x->w_px, x->h_px);
+    }
+    if (g->n_boxes == 0) {
+        snprintf(buf, n, "not one detector box in the %u map images (frames are %dx%d, %u "
+                 "trajectories): nothing to segment; check mmm-mapper's --detector and --model",
+                 g->n_frames, fw, fh, g->n_traj);
+    } else if (g->n_edges == 0) {
+        snprintf(buf, n, "%u detector boxes in %u map images but no trajectory point inside any "
+                 "of them (%u trajectories; frames are %dx%d): the mapper tied no track to a box",
+                 g->n_boxes, g->n_frames, g->n_traj, fw, fh);
+    } else if (c->train_only && S->n_groups_train == 0 && S->group_side_max_px < 1.0f) {
+        snprintf(buf, n, "0 of %u segment boxes reach the %u px training minimum: every one is "
+                 "a single point or a line (0 px; %u of %u detector boxes reach it, largest %.0f "
+                 "px; frames are %dx%d): the trajectories give no box extent; try --presence all",
+                 S->n_groups, T, box_train, g->n_boxes, (double)box_side, fw, fh);
+    } else if (c->train_only && S->n_groups_train == 0) {
+        snprintf(buf, n, "0 of %u segment boxes reach the %u px training minimum (largest %.0f "
+                 "px; %u of %u detector boxes reach it, largest %.0f px; frames are %dx%d): "
+                 "lower --train-min-px (to %.0f at most) or use larger images",
+                 S->n_groups, T, (double)S->group_side_max_px, box_train, g->n_boxes,
+                 (double)box_side, fw, fh, floor((double)S->group_side_max_px));
+    } else if (S->n_candidates == 0) {
+        char extra[128] = "";
+        size_t k = 0;
+        if (c->min_train)
+            k += (size_t)snprintf(extra + k, sizeof extra - k, ", %u have < %u training boxes",
+                                  S->fail_train, c->min_train);
+        if (c->max_span_frames && k < sizeof extra)
+            snprintf(extra + k, sizeof extra - k, ", %u span > %u images", S->fail_span,
+                     c->max_span_frames);
+        snprintf(buf, n, "none of the %u segments passes the class thresholds: %u have < %u "
+                 "trajectories (the largest has %u), %u < %u boxes, %u are held by < %u "
+                 "%simages%s (a segment may fail several); %u of %u segment boxes reach the %u "
+                 "px training minimum (frames are %dx%d): lower --min-traj, --min-boxes, "
+                 "--min-frames%s",
+                 S->n_labels, S->fail_traj, c->min_traj, S->traj_max, S->fail_boxes,
+                 c->min_boxes, S->fail_frames, c->min_frames,
+                 c->train_only ? "training-size " : "", extra, S->n_groups_train, S->n_groups,
+                 T, fw, fh, c->train_only ? " or --train-min-px, or use --presence all" : "");
+    } else {
+        snprintf(buf, n, "%u segments pass the class thresholds (holding %.1f %% of the %u map "
+                 "images) but none fits the R_i budget of %.2f (%.0f images): raise --max-ri "
+                 "(0 = no budget)",
+                 S->n_candidates, 100.0 * S->r_i_candidates, g->n_frames, c->max_ri,
+                 floor(c->max_ri * (double)g->n_frames + 1e-9));
+    }
+}
+
 static mmm_status_t run_multicut(const mmm_bgraph_t *g, const seg_opts_t *o, seg_ui_t *ui,
                                  uint32_t *labels, mmm_mc_result_t *res)
 {
@@ -806,6 +886,33 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
     rep.n_inputs = o->n_edges;
     rep.primary = o->method;
     rep.segcfg = &o->seg;
+    /* the map images' size, and the training box side for it */
+    int32_t fw = 0, fh = 0;
+    double s_lo = 0, s_hi = 0;
+    for (uint32_t f = 0; f < g->n_frames; f++) {
+        if (g->frames[f].width_px > fw)
+            fw = g->frames[f].width_px;
+        if (g->frames[f].height_px > fh)
+            fh = g->frames[f].height_px;
+        if (f == 0 || g->frames[f].s_m < s_lo)
+            s_lo = g->frames[f].s_m;
+        if (f == 0 || g->frames[f].s_m > s_hi)
+            s_hi = g->frames[f].s_m;
+    }
+    if (!o->train_px_from) {
+        o->seg.train_min_box_px =
+            mmm_seg_train_px_for_frame(fw > 0 ? (uint32_t)fw : 0, fh > 0 ? (uint32_t)fh : 0);
+        o->train_px_from = o->seg.train_min_box_px == MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT
+                               ? "default" : "scaled to the frame size";
+        if (o->seg.train_min_box_px != MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT)
+            mmm_logf(ui_log, ui, MMM_LOG_INFO,
+                     "training boxes: at least %u px (the %u px default scaled to %dx%d map "
+                     "images; --train-min-px sets it)",
+                     o->seg.train_min_box_px, MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT, fw, fh);
+    }
+    rep.train_px_from = o->train_px_from;
+    rep.frame_width_px = fw;
+    rep.frame_height_px = fh;
     static const char *const names[MMM_REPORT_NMETHODS] = {"multicut", "equal", "spectral"};
     for (int m = 0; m < MMM_REPORT_NMETHODS; m++)
         rep.methods[m].name = names[m];
@@ -907,12 +1014,41 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
         mt->seg = segs[m];
     }
     const mmm_segments_t *ps = segs[o->method];
-    if (ps->n_classes == 0)
-        mmm_logf(ui_log, ui, MMM_LOG_WARN,
-                 "no segment passes the class thresholds (min %u trajectories, %u boxes, %u "
-                 "images, presence %s, R_i budget %.2f): the map has no classes",
-                 o->seg.min_traj, o->seg.min_boxes, o->seg.min_frames,
-                 o->seg.train_only ? "train" : "all", o->seg.max_ri);
+    char why[1024];
+    if (ps->n_classes == 0) {
+        /* a map with no class serves no MMM classifier: say why, in figures, and stop unless
+         * asked to write it anyway (the full-map baselines can use it) */
+        why_no_class(g, ps, o, fw, fh, why, sizeof why);
+        rep.no_class_reason = why;
+        ui_endline(ui);
+        if (!o->allow_empty) {
+            fprintf(stderr, "%s: error: %s: no class (%s): %s; the map would serve no MMM "
+                    "classifier, so %s is not written (--allow-empty writes it)\n", ui->prog,
+                    o->edges[0], names[o->method], why, o->out);
+            goto done;
+        }
+        fprintf(stderr, "%s: warning: %s: no class (%s): %s; writing %s anyway "
+                "(--allow-empty): it serves only the full-map baselines\n", ui->prog,
+                o->edges[0], names[o->method], why, o->out);
+    } else {
+        /* degenerate maps: say so, with the figures (the map is still usable) */
+        const mmm_seg_stats_t *S = &ps->stats;
+        double a = g->frames[S->first_class_frame].s_m, z = g->frames[S->last_class_frame].s_m;
+        double route = s_hi - s_lo;
+        if (ps->n_classes == 1)
+            mmm_logf(ui_log, ui, MMM_LOG_WARN,
+                     "only 1 class (map images %u..%u of %u): an MMM classifier can only say "
+                     "whether a frame looks like it, so most of the route gets no place evidence",
+                     S->first_class_frame, S->last_class_frame, g->n_frames);
+        if (route > 0 && (z - a) < SEG_WARN_CLASS_SPAN_SHARE * route)
+            mmm_logf(ui_log, ui, MMM_LOG_WARN,
+                     "the %u class%s between s = %.1f and %.1f m (map images %u..%u), %.0f %% "
+                     "of the %.1f m route: test runs elsewhere see no class and are left out by "
+                     "mmm-eval's segment filter",
+                     ps->n_classes, ps->n_classes == 1 ? " lies" : "es lie", a, z,
+                     S->first_class_frame, S->last_class_frame,
+                     100.0 * (z - a) / route, route);
+    }
 
     /* 3. the map (with ORB models from the camera log) */
     mmm_mapwrite_config_t mwc = o->mw;
@@ -962,6 +1098,13 @@ static int run_edges(seg_opts_t *o, seg_ui_t *ui)
     }
     rep.map_path = o->out;
     rep.map = mmm_mapwrite_stats(mw);
+    if (o->camera && ps->n_classes && rep.map->classes_without_desc)
+        mmm_logf(ui_log, ui, MMM_LOG_WARN,
+                 "%u of %u classes have no ORB descriptor (%u descriptors from %u of %u training "
+                 "boxes; ORB keeps a 31 px border, so boxes and images of a few tens of px give "
+                 "none; frames are %dx%d): mmm-bow and index cannot recognise them",
+                 rep.map->classes_without_desc, ps->n_classes, rep.map->ndesc,
+                 rep.map->boxes_described, rep.map->train_boxes, fw, fh);
 
     /* 4. bias sweep */
     if (o->n_sweep) {

@@ -495,6 +495,15 @@ mmm_status_t mmm_report_json(const mmm_report_t *r, int full, FILE *f)
         fprintf(f, ",\"presence\":\"%s\",\"max_ri\":%.3f,\"spread_frames\":%u,\"max_span_frames\":%u",
                 r->segcfg->train_only ? "train" : "all", r->segcfg->max_ri, r->segcfg->spread_frames,
                 r->segcfg->max_span_frames);
+    if (r->segcfg) {
+        fprintf(f, ",\"train_min_box_px\":%u,\"train_min_box_px_from\":", r->segcfg->train_min_box_px);
+        json_str(f, r->train_px_from ? r->train_px_from : "default");
+        fprintf(f, ",\"frame_px\":[%d,%d]", r->frame_width_px, r->frame_height_px);
+    }
+    if (r->no_class_reason) {
+        fprintf(f, ",\"no_class_reason\":");
+        json_str(f, r->no_class_reason);
+    }
     if (r->map)
         fprintf(f,
                 ",\"map_bytes\":%zu,\"bytes_per_image\":%.2f,\"bytes_per_class\":%.2f,"
@@ -648,9 +657,14 @@ static void write_md(const mmm_report_t *r, FILE *f, int have_montage)
             (unsigned long long)g->stats.bad_edges, (unsigned long long)g->stats.dup_edges);
     if (r->segcfg)
         fprintf(f, "Class thresholds: >= %u trajectories, >= %u boxes, >= %u map images, >= %u "
-                   "training boxes; boxes under %u px do not train.\n\n",
+                   "training boxes; boxes under %u px do not train (%s; map images %d x %d "
+                   "px).\n\n",
                 r->segcfg->min_traj, r->segcfg->min_boxes, r->segcfg->min_frames,
-                r->segcfg->min_train, r->segcfg->train_min_box_px);
+                r->segcfg->min_train, r->segcfg->train_min_box_px,
+                r->train_px_from ? r->train_px_from : "default", r->frame_width_px,
+                r->frame_height_px);
+    if (r->no_class_reason)
+        fprintf(f, "**The map has no class**: %s\n\n", r->no_class_reason);
     fprintf(f, "## Map-maintenance cost\n\n"
                "| method | segments | C | trajectories/class | R_i | R_p | class px/image | "
                "R_i (train) | R_p (train) | objective | ms |\n"

@@ -81,6 +81,11 @@ typedef struct mmm_report {
     const mmm_report_sweep_t *sweep;         /**< [n_sweep] */
     uint32_t n_sweep;                        /**< rows */
     double total_ms;                         /**< wall time of the run, ms */
+    const char *train_px_from;               /**< where segcfg->train_min_box_px came from
+                                                  ("default", "scaled to the frame size",
+                                                  "--train-min-px", "config"; NULL = unsaid) */
+    int32_t frame_width_px, frame_height_px; /**< map images' size (largest), px */
+    const char *no_class_reason;             /**< why the map has no class (NULL = it has) */
 } mmm_report_t;
 
 /** Class crops for the montage. */

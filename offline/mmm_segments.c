@@ -17,6 +17,18 @@ void mmm_seg_config_default(mmm_seg_config_t *c)
     c->spread_frames = 0;
 }
 
+uint32_t mmm_seg_train_px_for_frame(uint32_t width_px, uint32_t height_px)
+{
+    if (width_px == 0 || height_px == 0)
+        return MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT;
+    double f = fmin((double)width_px / MMM_SEG_TRAIN_REF_WIDTH_PX,
+                    (double)height_px / MMM_SEG_TRAIN_REF_HEIGHT_PX);
+    if (f >= 1.0)
+        return MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT;
+    double px = floor(f * MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT + 0.5);
+    return px < 1.0 ? 1u : (uint32_t)px;
+}
+
 mmm_status_t mmm_seg_config_check(const mmm_seg_config_t *c)
 {
     if (!c || c->min_traj == 0 || c->min_frames == 0 || c->train_only > 1 ||
@@ -362,7 +374,11 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
             y0 = fminf(y0, pts[k].y);
             y1 = fmaxf(y1, pts[k].y);
         }
+        s->stats.n_groups++;
+        if (fminf(x1 - x0, y1 - y0) > s->stats.group_side_max_px)
+            s->stats.group_side_max_px = fminf(x1 - x0, y1 - y0);
         if (x1 - x0 >= (float)cfg->train_min_box_px && y1 - y0 >= (float)cfg->train_min_box_px) {
+            s->stats.n_groups_train++;
             if (!stage[pts[i].frame]) {
                 stage[pts[i].frame] = 1;
                 n_stage1++;
@@ -379,6 +395,15 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
     if (!order)
         goto fail;
     uint32_t C = 0;
+    for (uint32_t l = 0; l < nl; l++) {
+        if (L[l].n_traj > s->stats.traj_max)
+            s->stats.traj_max = L[l].n_traj;
+        s->stats.fail_traj += L[l].n_traj < cfg->min_traj;
+        s->stats.fail_boxes += L[l].n_boxes < cfg->min_boxes;
+        s->stats.fail_frames += lab_held(&L[l], cfg) < cfg->min_frames;
+        s->stats.fail_train += L[l].n_train < cfg->min_train;
+        s->stats.fail_span += cfg->max_span_frames != 0 && lab_span(&L[l], cfg) > cfg->max_span_frames;
+    }
     for (uint32_t l = 0; l < nl; l++)
         if (L[l].n_traj >= cfg->min_traj && L[l].n_boxes >= cfg->min_boxes &&
             lab_held(&L[l], cfg) >= cfg->min_frames && L[l].n_train >= cfg->min_train &&
@@ -444,6 +469,10 @@ mmm_status_t mmm_segments_build(const mmm_bgraph_t *g, const uint32_t *labels,
         k->n_frames = lab_held(&L[order[c]], cfg);
         k->first_frame = cfg->train_only ? L[order[c]].first_train : L[order[c]].first_frame;
         k->last_frame = cfg->train_only ? L[order[c]].last_train : L[order[c]].last_frame;
+        if (c == 0 || k->first_frame < s->stats.first_class_frame)
+            s->stats.first_class_frame = k->first_frame;
+        if (k->last_frame > s->stats.last_class_frame)
+            s->stats.last_class_frame = k->last_frame;
     }
     for (uint32_t v = 0; v < n; v++)
         s->vertex_class[v] = L[lab[v]].cls;

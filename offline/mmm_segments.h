@@ -36,6 +36,10 @@ extern "C" {
 #define MMM_SEG_MIN_BOXES_DEFAULT 2u
 #define MMM_SEG_MIN_FRAMES_DEFAULT 2u
 #define MMM_SEG_TRAIN_MIN_BOX_PX_DEFAULT 100u
+/** The frame size the 100 px training side is meant for; smaller frames scale it down
+ *  (mmm_seg_train_px_for_frame). */
+#define MMM_SEG_TRAIN_REF_WIDTH_PX 640u
+#define MMM_SEG_TRAIN_REF_HEIGHT_PX 480u
 /** Default presence rule (1: training-size boxes only) and R_i budget (the paper's minimal
  *  maps hold classes in 21-29 % of the images). */
 #define MMM_SEG_TRAIN_ONLY_DEFAULT 1u
@@ -109,6 +113,20 @@ typedef struct mmm_seg_stats {
     uint32_t n_candidates;    /**< labels passing the class thresholds (before the budget) */
     double r_i_candidates;    /**< share of map images the candidates hold (before the
                                    budget); r_i is the share after it */
+    /* why segments are not classes (the figures an empty or small map is explained with) */
+    uint32_t n_groups;        /**< (map image, segment) point groups: a segment's box in an
+                                   image */
+    uint32_t n_groups_train;  /**< of them at least train_min_box_px wide and high */
+    float group_side_max_px;  /**< largest min(width, height) of a group, px */
+    uint32_t traj_max;        /**< trajectories of the largest segment */
+    uint32_t fail_traj;       /**< segments under min_traj trajectories */
+    uint32_t fail_boxes;      /**< segments under min_boxes boxes */
+    uint32_t fail_frames;     /**< segments held by fewer than min_frames images (with
+                                   train_only: training-size images) */
+    uint32_t fail_train;      /**< segments under min_train training boxes */
+    uint32_t fail_span;       /**< segments spanning more than max_span_frames images */
+    uint32_t first_class_frame, last_class_frame; /**< map images from the first class's
+                                   first image to the last one's last (0, 0 when C = 0) */
 } mmm_seg_stats_t;
 
 /** A selection. */
@@ -127,6 +145,12 @@ typedef struct mmm_segments {
  *  presence from training-size boxes only, R_i budget 0.3.
  *  Allocates: never. */
 void mmm_seg_config_default(mmm_seg_config_t *c);
+
+/** The training box side for frames of width_px x height_px: the default 100 px for frames of
+ *  at least 640 x 480, else 100 px times the smaller of width / 640 and height / 480, rounded,
+ *  at least 1 px (64 x 32 frames: 7 px). The default when a size is 0 (unknown).
+ *  Allocates: never. */
+uint32_t mmm_seg_train_px_for_frame(uint32_t width_px, uint32_t height_px);
 
 /** Check a config. @return MMM_OK or MMM_E_INVAL (min_traj or min_frames 0). */
 MMM_NODISCARD mmm_status_t mmm_seg_config_check(const mmm_seg_config_t *c);

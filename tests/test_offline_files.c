@@ -72,7 +72,7 @@ static void of_edges_log(const char *path, int n)
 /* Run mmm-segment --edges log -o outdir/map; returns its exit code; stderr into errf. */
 static int of_segment(const char *log, const char *outdir, const char *errf)
 {
-    return mmm_test_sh("'%s/mmm-segment' --edges '%s' -o '%s/map.bin' --no-baselines -q "
+    return mmm_test_sh("'%s/mmm-segment' --edges '%s' -o '%s/map.bin' --no-baselines --allow-empty -q "
                        ">/dev/null 2>'%s'", mmm_test_bin_dir(), log, outdir, errf);
 }
 
