@@ -33,7 +33,9 @@ static void usage(FILE *f)
                "  --map-log FILE    LCM log of the map run (CAMERA)\n"
                "  -o, --out FILE    new map file (written atomically; may equal --map)\n"
                "  --cnn OPTS        descriptor / prototype settings, key=value,...: model=DIR\n"
-               "                    layer=leaky_11 input=256 pool=max|sum grid=1 minbox=100\n"
+               "                    layer=leaky_11 input=256 pool=max|sum grid=1 minbox=PX (class\n"
+               "                    crops of at least PX; default 100, scaled down for map images\n"
+               "                    under 640 x 480 px as mmm-segment scales its training boxes)\n"
                "                    context=1 (default): each class crop pooled from one pass\n"
                "                    of the whole map image (its surroundings included; the map\n"
                "                    records it and mmm-cnn describes live crops alike, in one\n"
@@ -69,6 +71,7 @@ int main(int argc, char **argv)
         {"quiet", no_argument, 0, 'q'},      {"help", no_argument, 0, 'h'},
         {"version", no_argument, 0, O_VER},  {0, 0, 0, 0}};
     int c;
+    opterr = 0; /* our own message: the option and what is wrong */
     while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
         switch (c) {
         case O_MAP: map_path = optarg; break;
@@ -86,7 +89,11 @@ int main(int argc, char **argv)
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
         case O_VER: printf(PROG " 0.1.0\n"); return 0;
-        default: usage(stderr); return 2;
+        default:
+            fprintf(stderr, PROG ": error: option '%s': unknown, or its value is missing\n",
+                    argv[optind - 1]);
+            usage(stderr);
+            return 2;
         }
     }
     char err[1024];
@@ -108,14 +115,43 @@ int main(int argc, char **argv)
     }
     int rc = 1;
     float *P = NULL, **rows = NULL;
+    if (map->m.nclasses <= 0) {
+        fprintf(stderr, PROG ": error: %s: the map has no class (C = %d, %d map images): no "
+                "class crop to make a CNN prototype of; %s is not written (mmm-segment says why "
+                "its map is empty)\n", map_path, map->m.nclasses, map->m.nimages, out_path);
+        mmm_map_free(map);
+        return 1;
+    }
     int32_t *PC = NULL, *PI = NULL;
     uint32_t np = 0, covered = 0;
     mmm_ct_t *ct = NULL;
     o.map_protos = 0;
+    /* the class crops' minimum side follows the map images' size unless set (minbox=): the
+     * 100 px default for 640 x 480 px images and larger, else 100 px x min(W / 640, H / 480),
+     * mmm-segment's rule for its training boxes */
+    const char *minbox_from = "--cnn minbox";
+    if (!cnn || !strstr(cnn, "minbox=")) {
+        double f = 1.0;
+        if (map->m.image_width_px > 0 && map->m.image_height_px > 0) {
+            double fx = map->m.image_width_px / 640.0, fy = map->m.image_height_px / 480.0;
+            f = fx < fy ? fx : fy;
+        }
+        minbox_from = f < 1.0 ? "scaled to the map images" : "default";
+        if (f < 1.0) {
+            o.min_box_px = (uint32_t)(o.min_box_px * f + 0.5);
+            if (o.min_box_px < 1)
+                o.min_box_px = 1;
+            if (!quiet)
+                fprintf(stderr, PROG ": class crops of at least %u px (the 100 px default scaled "
+                        "to %dx%d map images; --cnn minbox=N sets it)\n", o.min_box_px,
+                        map->m.image_width_px, map->m.image_height_px);
+        }
+    }
     /* mmm_ct_create("mmm-cnn") loads the net and computes the prototypes from the log */
+    err[0] = '\0';
     mmm_status_t st = mmm_ct_create("mmm-cnn", map, map_path, map_log, &o, &ct, err, sizeof err);
     if (st != MMM_OK) {
-        fprintf(stderr, PROG ": error: %s\n", err);
+        fprintf(stderr, PROG ": error: %s: %s\n", map_path, err[0] ? err : mmm_status_str(st));
         goto done;
     }
     P = ct->proto;
@@ -156,9 +192,10 @@ int main(int argc, char **argv)
      * stored in the map file */
     printf("{\"map\":\"%s\",\"out\":\"%s\",\"classes\":%d,\"covered\":%u,\"prototypes\":%u,"
            "\"tagged\":%s,\"protos_per_class\":%u,\"max_protos\":%u,\"dim\":%u,"
-           "\"layer\":\"%s\",\"proto_bytes\":%zu,\"map_bytes\":%zu}\n",
+           "\"layer\":\"%s\",\"min_box_px\":%u,\"min_box_px_from\":\"%s\","
+           "\"proto_bytes\":%zu,\"map_bytes\":%zu}\n",
            map_path, out_path, map->m.nclasses, covered, np, PI ? "true" : "false",
-           o.protos_per_class, o.max_protos, dim, o.net.layer,
+           o.protos_per_class, o.max_protos, dim, o.net.layer, o.min_box_px, minbox_from,
            (size_t)np * dim * 4 + (size_t)np * 4 + (PI ? (size_t)np * 4 : 0),
            mmm_map_file_bytes(&m));
     rc = 0;

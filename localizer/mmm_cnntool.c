@@ -381,8 +381,15 @@ mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn
                            uint32_t *classes_with_proto, char *err, size_t errlen)
 {
     if (!map || !map_log || !net || !o || !proto || !proto_class || !proto_image || !nproto ||
-        !classes_with_proto || map->m.nclasses <= 0)
+        !classes_with_proto) {
+        ct_err(err, errlen, "CNN prototypes: missing argument");
         return MMM_E_INVAL;
+    }
+    if (map->m.nclasses <= 0) {
+        ct_err(err, errlen, "the map has no class (C = %d): no class crop to make a prototype "
+               "of (mmm-segment says why the map is empty)", map->m.nclasses);
+        return MMM_E_INVAL;
+    }
     const uint32_t dim = mmm_cv_cnn_dim(net), nc = (uint32_t)map->m.nclasses;
     uint32_t ne = (uint32_t)map->m.nentries;
     const int tagged = o->protos_per_class != 1;
@@ -615,9 +622,13 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     }
     double t0 = ct_now_ms();
     *out = NULL;
+    if (err && errlen)
+        err[0] = '\0';
     mmm_ct_t *ct = calloc(1, sizeof *ct);
-    if (!ct)
+    if (!ct) {
+        ct_err(err, errlen, "out of memory");
         return MMM_E_NOMEM;
+    }
     char cfgp[600], wp[600];
     snprintf(cfgp, sizeof cfgp, "%s/yolov3-tiny.cfg", o->model_dir);
     snprintf(wp, sizeof wp, "%s/yolov3-tiny.weights", o->model_dir);
@@ -757,6 +768,8 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     return MMM_OK;
 fail:
     mmm_ct_destroy(ct);
+    if (err && errlen && !err[0]) /* no reason given on the way: at least the status */
+        ct_err(err, errlen, "classifier %s: %s", vpc_name, mmm_status_str(st));
     return st;
 }
 
