@@ -587,3 +587,79 @@ fail:
     free(ndesc);
     return st;
 }
+
+static int lt_cmp_dbl(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+void mmm_lt_hyp_spacing(const mmm_map_t *map, double *spacing_m, char *desc, size_t desclen)
+{
+    if (*spacing_m > 0) {
+        lt_err(desc, desclen, "set in the config (hyp_spacing_m)");
+        return;
+    }
+    *spacing_m = MMM_MCL_DEFAULT_SPACING_M;
+    int32_t n = map ? map->m.nimages : 0;
+    double *d = n > 1 ? malloc((size_t)n * sizeof *d) : NULL;
+    size_t k = 0;
+    for (int32_t i = 1; d && i < n; i++) {
+        double step = fabs(map->m.image_s_m[i] - map->m.image_s_m[i - 1]);
+        if (step > 0 && isfinite(step))
+            d[k++] = step;
+    }
+    if (k == 0) {
+        free(d);
+        lt_err(desc, desclen, "the paper's %g m (the map has no two images apart)",
+               MMM_MCL_DEFAULT_SPACING_M);
+        return;
+    }
+    qsort(d, k, sizeof *d, lt_cmp_dbl);
+    double med = k % 2 ? d[k / 2] : 0.5 * (d[k / 2 - 1] + d[k / 2]);
+    free(d);
+    if (med < MMM_MCL_DEFAULT_SPACING_M) {
+        *spacing_m = med;
+        lt_err(desc, desclen, "from the map: median image spacing %g m (hyp_spacing_m sets it)",
+               med);
+    } else {
+        lt_err(desc, desclen, "from the map: median image spacing %g m, capped at the paper's "
+               "%g m (hyp_spacing_m sets it)", med, MMM_MCL_DEFAULT_SPACING_M);
+    }
+}
+
+uint32_t mmm_lt_scale_warnings(double spacing_m, double route_length_m, double correct_m,
+                               double nms_m, uint32_t max_topx, mmm_log_fn log, void *log_user)
+{
+    uint32_t nw = 0;
+    if (!(spacing_m > 0))
+        return 0;
+    if (correct_m >= 0 && spacing_m > correct_m) {
+        mmm_logf(log, log_user, MMM_LOG_WARN,
+                 "D_o %g m is wider than --correct-m %g m: a goal between two hypotheses can lie "
+                 "farther than %g m from both, so some runs cannot be scored correct (set "
+                 "hyp_spacing_m <= %g in --config)", spacing_m, correct_m, correct_m, correct_m);
+        nw++;
+    }
+    if (nms_m > 0 && spacing_m > nms_m) {
+        mmm_logf(log, log_user, MMM_LOG_WARN,
+                 "D_o %g m is wider than the NMS radius %g m: NMS suppresses no neighbour",
+                 spacing_m, nms_m);
+        nw++;
+    }
+    mmm_mcl_config_t mc = {route_length_m, spacing_m};
+    uint32_t n = mmm_mcl_count(&mc);
+    if (max_topx > 0 && n > 0) {
+        double r = nms_m > 0 ? floor(nms_m / spacing_m + 1e-9) : 0.0;
+        double kmax = floor((double)(n - 1) / (r + 1.0)) + 1.0;
+        if ((double)max_topx > kmax) {
+            mmm_logf(log, log_user, MMM_LOG_WARN,
+                     "the %g m route holds %u hypotheses (D_o %g m), of which NMS (radius %g m) "
+                     "keeps at most %.0f: Top-%u cannot be reached (every X >= %.0f ranks all "
+                     "that are kept; shorter --nms-m or smaller --topx)",
+                     route_length_m, n, spacing_m, nms_m, kmax, max_topx, kmax);
+            nw++;
+        }
+    }
+    return nw;
+}

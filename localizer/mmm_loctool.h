@@ -120,6 +120,28 @@ MMM_NODISCARD mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *
                                               const mmm_lt_vocab_opts_t *o, mmm_vocab_t **out,
                                               uint32_t *images_found, char *err, size_t errlen);
 
+/** The MCL hypothesis spacing D_o for a map when the config leaves it unset
+ *  (*spacing_m <= 0; the tools set 0 before reading --config): the median distance between
+ *  consecutive map images (image_s_m steps > 0), capped to the paper's
+ *  MMM_MCL_DEFAULT_SPACING_M (1 m); the cap when the map has no such step. A set value is
+ *  kept.
+ *  @param[in,out] spacing_m  D_o, m
+ *  @param[out]    desc       where it came from, with the figures ("from the map: median
+ *                            image spacing 0.2 m" / "set in the config"); may be NULL
+ *  Allocates: scratch for the steps (freed; out of memory gives the cap). */
+void mmm_lt_hyp_spacing(const mmm_map_t *map, double *spacing_m, char *desc, size_t desclen);
+
+/** Warn (through log, MMM_LOG_WARN) where the protocol's scales cannot meet: D_o wider than
+ *  correct_m (a goal between two hypotheses may be farther than correct_m from both) or than
+ *  nms_m (> 0: NMS suppresses no neighbour), and a route too short for the largest Top-X
+ *  after NMS (greedy NMS keeps at most floor((N - 1) / (r + 1)) + 1 hypotheses, r =
+ *  floor(nms_m / D_o) bins, N the hypotheses of the route).
+ *  @param[in] correct_m  correctness radius, m (< 0: not checked)
+ *  @param[in] max_topx   the largest X (0: not checked)
+ *  @return warnings given. Allocates: never. */
+uint32_t mmm_lt_scale_warnings(double spacing_m, double route_length_m, double correct_m,
+                               double nms_m, uint32_t max_topx, mmm_log_fn log, void *log_user);
+
 /** Bytes of a file (0 if unreadable). */
 size_t mmm_lt_file_bytes(const char *path);
 
