@@ -172,6 +172,7 @@ int main(int argc, char **argv)
         {"quiet", no_argument, 0, 'q'},                {"help", no_argument, 0, 'h'},
         {"version", no_argument, 0, O_VER},            {0, 0, 0, 0}};
     int c;
+    opterr = 0; /* our own message: the option and what is wrong */
     while ((c = getopt_long(argc, argv, "qh", opts, NULL)) != -1) {
         int ok = 1;
         switch (c) {
@@ -194,7 +195,11 @@ int main(int argc, char **argv)
         case 'q': quiet_flag = 1; break;
         case 'h': usage(stdout); return 0;
         case O_VER: printf(PROG " 0.1.0\n"); return 0;
-        default: usage(stderr); return 2;
+        default:
+            fprintf(stderr, PROG ": error: option '%s': unknown, or its value is missing\n",
+                    argv[optind - 1]);
+            usage(stderr);
+            return 2;
         }
         if (!ok) {
             fprintf(stderr, PROG ": error: bad value '%s' (distances >= 0; --topx ascending "
@@ -245,10 +250,13 @@ int main(int argc, char **argv)
     }
     mmm_localizer_config_t cfg = mmm_localizer_config_default();
     cfg.log = logq;
+    cfg.hyp_spacing_m = 0; /* unset: from the map (mmm_lt_hyp_spacing) */
     if (cfg_path && mmm_lt_config_file(cfg_path, &cfg, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         goto done;
     }
+    char do_from[160];
+    mmm_lt_hyp_spacing(map, &cfg.hyp_spacing_m, do_from, sizeof do_from);
     if (mmm_lt_scan_log(query_log, cam_ch, pose_ch, logq, NULL, NULL, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         goto done;
@@ -271,6 +279,11 @@ int main(int argc, char **argv)
         if (map->m.image_s_m[i] > mc.route_length_m)
             mc.route_length_m = map->m.image_s_m[i];
     const uint32_t nh = mmm_mcl_count(&mc);
+    if (!quiet_flag)
+        fprintf(stderr, PROG ": MCL: D_o %g m (%s), %u hypotheses on the %g m route\n",
+                mc.spacing_m, do_from, nh, mc.route_length_m);
+    (void)mmm_lt_scale_warnings(mc.spacing_m, mc.route_length_m, prm.correct_m, prm.nms_m,
+                                prm.ntopx ? prm.topx[prm.ntopx - 1] : 0, logq, NULL);
     mmm_mcl_t mcl;
     size_t mcl_need = mmm_mcl_mem_size(&mc);
     mcl_mem = mcl_need ? malloc(mcl_need) : NULL;

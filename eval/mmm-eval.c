@@ -196,6 +196,7 @@ int main(int argc, char **argv)
         {"help", no_argument, 0, 'h'},                 {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
     int c;
+    opterr = 0; /* our own message: the option and what is wrong */
     while ((c = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
         int ok = 1;
         double d;
@@ -227,7 +228,11 @@ int main(int argc, char **argv)
         case 'v': break;
         case 'h': usage(stdout); return 0;
         case O_VER: printf(PROG " 0.1.0\n"); return 0;
-        default: usage(stderr); return 2;
+        default:
+            fprintf(stderr, PROG ": error: option '%s': unknown, or its value is missing\n",
+                    argv[optind - 1]);
+            usage(stderr);
+            return 2;
         }
         if (!ok) {
             fprintf(stderr, PROG ": error: bad value '%s' (distances >= 0; --topx ascending "
@@ -272,10 +277,13 @@ int main(int argc, char **argv)
     }
     mmm_localizer_config_t cfg = mmm_localizer_config_default();
     cfg.log = logq;
+    cfg.hyp_spacing_m = 0; /* unset: from the map (mmm_lt_hyp_spacing) */
     if (cfg_path && mmm_lt_config_file(cfg_path, &cfg, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         goto done;
     }
+    char do_from[160];
+    mmm_lt_hyp_spacing(map, &cfg.hyp_spacing_m, do_from, sizeof do_from);
     if (equalize >= 0)
         cfg.equalize = equalize;
     if (work) {
@@ -369,6 +377,11 @@ int main(int argc, char **argv)
         if (map->m.image_s_m[i] > mc.route_length_m)
             mc.route_length_m = map->m.image_s_m[i];
     uint32_t nh = mmm_mcl_count(&mc);
+    if (!quiet_flag)
+        fprintf(stderr, PROG ": MCL: D_o %g m (%s), %u hypotheses on the %g m route\n",
+                mc.spacing_m, do_from, nh, mc.route_length_m);
+    (void)mmm_lt_scale_warnings(mc.spacing_m, mc.route_length_m, prm.correct_m, prm.nms_m,
+                                prm.ntopx ? prm.topx[prm.ntopx - 1] : 0, logq, NULL);
     for (uint32_t k = 0; k < nrun; k++) {
         vpc_run_t *r = &runs[k];
         mmm_localizer_config_t lc = cfg;
@@ -388,8 +401,8 @@ int main(int argc, char **argv)
         }
         size_t need = mmm_localizer_mem_size(&lc, map);
         if (need == 0) {
-            fprintf(stderr, PROG ": warning: classifier %s cannot serve map %s: row skipped\n",
-                    r->name, map_path);
+            fprintf(stderr, PROG ": warning: classifier %s cannot serve map %s%s: row skipped\n",
+                    r->name, map_path, map->m.nclasses <= 0 ? " (it has no class)" : "");
             continue;
         }
         r->mem = malloc(need);
@@ -541,7 +554,13 @@ int main(int argc, char **argv)
         if (runs[k].ok)
             any = &runs[k].res;
     if (!any) {
-        fprintf(stderr, PROG ": error: no classifier could run on this map\n");
+        if (map->m.nclasses <= 0)
+            fprintf(stderr, PROG ": error: %s: the map has no class (C = 0, %d images): no MMM "
+                    "classifier can run on it (mmm-segment says why it is empty); only the "
+                    "full-map baselines (--vpc bow, cnn) can\n", map_path, map->m.nimages);
+        else
+            fprintf(stderr, PROG ": error: %s: none of the classifiers (%s) could run on this "
+                    "map (see the warnings above)\n", map_path, vpc_list);
         goto done;
     }
     printf("# mmm-eval: map %s (%d images, %d classes, %d class bits, %zu bytes), query %s "
@@ -553,10 +572,10 @@ int main(int argc, char **argv)
     for (uint32_t x = 0; x < prm.ntopx; x++)
         printf("%s%u", x ? "," : "", prm.topx[x]);
     char fe[160];
-    printf(" (MCL: %u hypotheses, D_o %g m, route %g m; work width %u, equalize %d, ORB %u "
+    printf(" (MCL: %u hypotheses, D_o %g m %s, route %g m; work width %u, equalize %d, ORB %u "
            "FAST %d %s, "
            "ratio %.2f, class_norm_pow %.2f, src_sigma_m %.2f%s)\n", nh, mc.spacing_m,
-           mc.route_length_m, cfg.work_width_px, cfg.equalize, cfg.orb_max_features,
+           do_from[0] == 's' ? "(set)" : "(from the map)", mc.route_length_m, cfg.work_width_px, cfg.equalize, cfg.orb_max_features,
            cfg.orb_fast_threshold, mmm_localizer_orbpre_describe(map, fe, sizeof fe),
            (double)cfg.vpc_cfg.ratio, (double)cfg.vpc_cfg.class_norm_pow,
            (double)cfg.vpc_cfg.src_sigma_m, vocab_path ? "; vocab from file" : "");
@@ -770,6 +789,9 @@ report_done:
                 "within --overlap-m of a segment image)", any->runs_total, any->left_out_seen,
                 100 * prm.min_seen_share, prm.overlap_m, any->left_out_segment,
                 100 * prm.min_segment_share);
+        if (map->m.nclasses <= 0)
+            fprintf(stderr, "; the map has no class (C = 0), so no run can pass the segment "
+                    "filter");
         if (any->runs_total == 0) {
             double s_max = s_gt[0];
             for (size_t j = 1; j < nf; j++)

@@ -211,6 +211,7 @@ int main(int argc, char **argv)
         {"help", no_argument, 0, 'h'},               {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
     int c;
+    opterr = 0; /* our own message: the option and what is wrong */
     while ((c = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
         int ok = 1;
         char *e;
@@ -233,7 +234,11 @@ int main(int argc, char **argv)
         case 'v': break;
         case 'h': usage(stdout); return 0;
         case O_VER: printf(PROG " 0.1.0\n"); return 0;
-        default: usage(stderr); return 2;
+        default:
+            fprintf(stderr, PROG ": error: option '%s': unknown, or its value is missing\n",
+                    argv[optind - 1]);
+            usage(stderr);
+            return 2;
         }
         if (!ok) {
             fprintf(stderr, PROG ": error: bad value '%s'\n", optarg);
@@ -243,8 +248,12 @@ int main(int argc, char **argv)
     }
     const mmm_vpc_ops_t *ops = mmm_vpc_find(vpc_name);
     if (!map_path || optind != argc || !ops) {
-        fprintf(stderr, PROG ": error: %s\n", !ops ? "unknown --vpc (mmm-bow, index, bow)"
-                                                  : "--map is required");
+        if (!ops)
+            fprintf(stderr, PROG ": error: unknown --vpc '%s' (known: %s)\n", vpc_name,
+                    mmm_vpc_names());
+        else
+            fprintf(stderr, PROG ": error: %s\n", optind != argc ? "unexpected argument"
+                                                              : "--map is required");
         usage(stderr);
         return 2;
     }
@@ -264,11 +273,14 @@ int main(int argc, char **argv)
     cfg.vpc = ops;
     cfg.log = logq;
     cfg.log_user = &quiet;
+    cfg.hyp_spacing_m = 0; /* unset: from the map (mmm_lt_hyp_spacing) */
     if (cfg_path && mmm_lt_config_file(cfg_path, &cfg, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         mmm_map_free(map);
         return 1;
     }
+    char do_from[160];
+    mmm_lt_hyp_spacing(map, &cfg.hyp_spacing_m, do_from, sizeof do_from);
     if (have_topk)
         cfg.top_k = top_k;
     if (have_nms)
@@ -336,8 +348,14 @@ int main(int argc, char **argv)
     }
     size_t need = mmm_localizer_mem_size(&cfg, map);
     if (need == 0) {
-        fprintf(stderr, PROG ": error: config does not fit map %s (classifier %s)\n", map_path,
-                vpc_name);
+        if (map->m.nclasses <= 0 && strcmp(vpc_name, "bow") && strcmp(vpc_name, "cnn"))
+            fprintf(stderr, PROG ": error: %s: the map has no class (C = 0, %d images): "
+                    "classifier %s has nothing to recognise (mmm-segment says why the map is "
+                    "empty; --vpc bow or cnn serve it)\n", map_path, map->m.nimages, vpc_name);
+        else
+            fprintf(stderr, PROG ": error: %s: the config does not fit the map (classifier %s, "
+                    "%d images, %d classes, %d descriptors)\n", map_path, vpc_name,
+                    map->m.nimages, map->m.nclasses, map->m.ndesc);
         goto done;
     }
     mem = malloc(need);
@@ -380,11 +398,14 @@ int main(int argc, char **argv)
     lcm_subscription_set_queue_capacity(s2, 64);
     if (!quiet) {
         char fe[160];
-        fprintf(stderr, PROG ": map %s: %d images, %d classes, route %.1f m, %u hypotheses; "
-                "classifier %s; ORB front end %s\n", map_path, map->m.nimages, map->m.nclasses,
-                map->m.route_length_m, mmm_mcl_size(mmm_localizer_mcl(&a.loc)), vpc_name,
+        fprintf(stderr, PROG ": map %s: %d images, %d classes, route %.1f m, %u hypotheses "
+                "(D_o %g m, %s); classifier %s; ORB front end %s\n", map_path, map->m.nimages,
+                map->m.nclasses, map->m.route_length_m,
+                mmm_mcl_size(mmm_localizer_mcl(&a.loc)), cfg.hyp_spacing_m, do_from, vpc_name,
                 mmm_localizer_orbpre_describe(map, fe, sizeof fe));
     }
+    (void)mmm_lt_scale_warnings(cfg.hyp_spacing_m, map->m.route_length_m, -1.0, cfg.nms_m, 0,
+                                logq, &quiet);
     int is_file = url && strncmp(url, "file://", 7) == 0;
     double last_status = now_s(), last_prog = last_status;
     for (;;) {
