@@ -81,6 +81,7 @@ int main(int argc, char **argv)
         {"verbose", no_argument, 0, 'v'},           {"help", no_argument, 0, 'h'},
         {"version", no_argument, 0, O_VER},         {0, 0, 0, 0}};
     int c;
+    opterr = 0; /* our own message: the option and what is wrong */
     while ((c = getopt_long(argc, argv, "o:qvh", opts, NULL)) != -1) {
         int ok = 1;
         switch (c) {
@@ -103,7 +104,11 @@ int main(int argc, char **argv)
         case 'v': break;
         case 'h': usage(stdout); return 0;
         case O_VER: printf(PROG " 0.1.0\n"); return 0;
-        default: usage(stderr); return 2;
+        default:
+            fprintf(stderr, PROG ": error: option '%s': unknown, or its value is missing\n",
+                    argv[optind - 1]);
+            usage(stderr);
+            return 2;
         }
         if (!ok) {
             fprintf(stderr, PROG ": error: bad value '%s'\n", optarg);

@@ -190,6 +190,7 @@ int main(int argc, char **argv)
     int nkv = 0, quiet = 0, verbose = 0, threads = -1000, lcm_queue = 1000;
     long long max_frames = -1;
     int c;
+    opterr = 0; /* our own message: the option and what is wrong */
     while ((c = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
         const char *key = NULL;
         switch (c) {
@@ -256,7 +257,11 @@ int main(int argc, char **argv)
         case 'v': verbose = 1; break;
         case 'h': usage(stdout); return 0;
         case OPT_VERSION: printf(PROG " " MMM_MAPPER_VERSION "\n"); return 0;
-        default: usage(stderr); return 2;
+        default:
+            fprintf(stderr, PROG ": error: option '%s': unknown, or its value is missing\n",
+                    argv[optind - 1]);
+            usage(stderr);
+            return 2;
         }
         if (key) {
             if (nkv == MAXKV) {
