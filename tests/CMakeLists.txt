@@ -150,6 +150,12 @@ add_dependencies(test_hostile mmm-mapper mmm-localize)
 mmm_add_test(test_offline_files SOURCES test_offline_files.c LIBS mmm_msg mmm::lcm
              LABELS unit TIMEOUT 120)
 add_dependencies(test_offline_files mmm-segment)
+# Every program's failure paths from one table: exit code, a reason on every error line, the
+# file named (tests/test_errors.c, issue 17).
+mmm_add_test(test_errors SOURCES test_errors.c LIBS mmm_localizer mmm_shim_cv mmm_msg mmm::lcm
+             LABELS unit TIMEOUT 300)
+add_dependencies(test_errors mmm-segment mmm-localize mmm-eval mmm-diag mmm-vocab mmm-cnnproto
+                 mmm-mapper mmm-import mmm-synth mmm-contact)
 
 # ---- import ------------------------------------------------------------------
 # Importer tests: run the built mmm-import and read the logs back; replay over LCM udpm
