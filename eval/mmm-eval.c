@@ -781,6 +781,11 @@ int main(int argc, char **argv)
             fprintf(stderr, PROG ": wrote %s/eval.csv, eval.json, accuracy.png\n", report);
     }
 report_done:
+    if (!none_used && 2 * any->runs_used < any->runs_total)
+        fprintf(stderr, PROG ": warning: only %u of %u test runs used (%u left out by map "
+                "viewpoint overlap, %u by segment overlap: the map's classes lie in %.0f %% of its "
+                "images): every figure rests on %u runs\n", any->runs_used, any->runs_total,
+                any->left_out_seen, any->left_out_segment, 100 * r_i, any->runs_used);
     if (none_used) {
         /* every cell is n/a: say which filter took the runs */
         fprintf(stderr, PROG ": error: no test run used (n = 0 for every classifier): %u runs on "

@@ -515,9 +515,17 @@ mmm_status_t mmm_lt_build_vocab(const mmm_map_t *map, const char *map_log,
         (*images_found)++;
     }
     (void)bad;
-    if (*images_found == 0 || total == 0) {
-        lt_err(err, errlen, "%s: no CAMERA frame on '%s' matches a map image utime (or no ORB "
-               "features)", map_log, o->cam_ch);
+    if (*images_found == 0) {
+        lt_err(err, errlen, "%s: no CAMERA frame on '%s' matches a map image utime (%u map "
+               "images)", map_log, o->cam_ch, ni);
+        st = MMM_E_DECODE;
+        goto fail;
+    }
+    if (total == 0) {
+        lt_err(err, errlen, "%s: ORB found no feature in any of the %u map images on '%s' "
+               "(%dx%d px; ORB keeps a 31 px border, so images of a few tens of px give none)",
+               map_log, *images_found, o->cam_ch, map->m.image_width_px,
+               map->m.image_height_px);
         st = MMM_E_DECODE;
         goto fail;
     }
