@@ -626,7 +626,7 @@ void mmm_lt_hyp_spacing(const mmm_map_t *map, double *spacing_m, char *desc, siz
     qsort(d, k, sizeof *d, lt_cmp_dbl);
     double med = k % 2 ? d[k / 2] : 0.5 * (d[k / 2 - 1] + d[k / 2]);
     free(d);
-    if (med < MMM_MCL_DEFAULT_SPACING_M) {
+    if (med <= MMM_MCL_DEFAULT_SPACING_M) {
         *spacing_m = med;
         lt_err(desc, desclen, "from the map: median image spacing %g m (hyp_spacing_m sets it)",
                med);

@@ -152,7 +152,7 @@ mmm_add_test(test_offline_files SOURCES test_offline_files.c LIBS mmm_msg mmm::l
 add_dependencies(test_offline_files mmm-segment)
 # Every program's failure paths from one table: exit code, a reason on every error line, the
 # file named (tests/test_errors.c, issue 17).
-mmm_add_test(test_errors SOURCES test_errors.c LIBS mmm_localizer mmm_shim_cv mmm_msg mmm::lcm
+mmm_add_test(test_errors SOURCES test_errors.c LIBS mmm_loctool mmm_localizer mmm_shim_cv mmm_msg mmm::lcm
              LABELS unit TIMEOUT 300)
 add_dependencies(test_errors mmm-segment mmm-localize mmm-eval mmm-diag mmm-vocab mmm-cnnproto
                  mmm-mapper mmm-import mmm-synth mmm-contact)

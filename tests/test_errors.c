@@ -21,6 +21,7 @@
 #include <lcm/eventlog.h>
 
 #include "mmm_loc_fixture.h"
+#include "mmm_loctool.h"
 #include "mmm_msg_edges_t.h"
 #include "mmm_test.h"
 #include "mmm_test_log.h"
@@ -351,10 +352,70 @@ static void test_errors_every_path_exits_nonzero_with_a_reason(void **state)
     assert_int_equal(failed, 0);
 }
 
+static void err_count_warn(void *user, int level, const char *msg)
+{
+    if (level == MMM_LOG_WARN) {
+        (*(int *)user)++;
+        printf("     warning: %s\n", msg);
+    }
+}
+
+/* D_o follows the map unless set; the scales that cannot meet are warned about */
+static void test_errors_hyp_spacing_follows_the_map_and_warns(void **state)
+{
+    (void)state;
+    static lf_map_t lf;
+    const double spacing[3] = {0.5, 2.0, 1.0};
+    const double want[3] = {0.5, 1.0, 1.0}; /* the median, capped at the paper's 1 m */
+    for (int k = 0; k < 3; k++) {
+        char path[700], err[512], desc[160];
+        snprintf(path, sizeof path, "%s/spacing%d.mmmmap", mmm_test_tmp_dir(), k);
+        assert_int_equal(lf_make_map(&lf, path, spacing[k]), 0);
+        mmm_map_t *map = NULL;
+        assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+        double d = 0;
+        mmm_lt_hyp_spacing(map, &d, desc, sizeof desc);
+        printf("map images %.1f m apart: D_o %g m (%s)\n", spacing[k], d, desc);
+        MMM_ASSERT_NEAR(d, want[k], 1e-12);
+        assert_non_null(strstr(desc, "median image spacing"));
+        assert_true((strstr(desc, "capped") != NULL) == (spacing[k] > 1.0));
+        d = 0.3; /* set in the config: kept */
+        mmm_lt_hyp_spacing(map, &d, desc, sizeof desc);
+        MMM_ASSERT_NEAR(d, 0.3, 1e-12);
+        assert_non_null(strstr(desc, "set"));
+        mmm_map_free(map);
+    }
+    /* D_o, route, correct, nms, largest X -> warnings */
+    const struct {
+        double d_o, route, correct, nms;
+        uint32_t x;
+        int warnings;
+    } rows[] = {
+        {1.0, 19.8, 0.6, 5.0, 10, 2},  /* D_o > correct; NMS keeps at most 4 < 10 */
+        {0.2, 19.8, 0.6, 5.0, 10, 1},  /* NMS keeps at most 4 */
+        {0.2, 19.8, 0.6, 5.0, 4, 0},   /* 4 can be reached */
+        {0.2, 199.8, 5.0, 5.0, 20, 0}, /* the demo: 39 kept */
+        {1.0, 199.8, 5.0, 5.0, 20, 0}, /* the demo at 1 m: 34 kept */
+        {2.0, 100.0, 1.0, 1.0, 0, 2},  /* D_o > correct and > nms */
+        {0.5, 10.0, -1.0, 0.0, 21, 0}, /* no NMS: 21 hypotheses */
+        {0.5, 10.0, -1.0, 0.0, 22, 1},
+    };
+    for (size_t i = 0; i < sizeof rows / sizeof rows[0]; i++) {
+        int n = 0;
+        uint32_t r = mmm_lt_scale_warnings(rows[i].d_o, rows[i].route, rows[i].correct,
+                                           rows[i].nms, rows[i].x, err_count_warn, &n);
+        printf("D_o %g route %g correct %g nms %g Top-%u: %u warnings\n", rows[i].d_o,
+               rows[i].route, rows[i].correct, rows[i].nms, rows[i].x, r);
+        assert_int_equal((int)r, rows[i].warnings);
+        assert_int_equal(n, rows[i].warnings);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_errors_every_path_exits_nonzero_with_a_reason, err_setup),
+        cmocka_unit_test(test_errors_hyp_spacing_follows_the_map_and_warns),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

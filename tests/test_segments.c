@@ -215,6 +215,54 @@ static void test_segments_train_only_keeps_training_size_presence(void **state)
     mmm_bgraph_destroy(g);
 }
 
+/* Why a selection is empty: the figures of each stage (issue 17) */
+static void test_segments_empty_selection_says_which_stage(void **state)
+{
+    (void)state;
+    uint32_t lab[21];
+    mmm_bgraph_t *g = abc_graph(lab);
+    mmm_seg_config_t c;
+    mmm_seg_config_default(&c); /* 5 trajectories, 2 boxes, 2 training-size images */
+    mmm_segments_t *s = NULL;
+    /* the R_i budget 0.3 allows 1 of the 4 images: A (3 images) passes the thresholds and
+     * then does not fit */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 0);
+    assert_int_equal(s->stats.n_candidates, 1);
+    mmm_segments_destroy(s);
+    c.max_ri = 0.0;
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 1); /* A, in images 0..2 */
+    assert_int_equal(s->stats.first_class_frame, 0);
+    assert_int_equal(s->stats.last_class_frame, 2);
+    assert_int_equal(s->stats.n_groups, 6);       /* A 3 images, B 2, C 1 */
+    assert_int_equal(s->stats.n_groups_train, 3); /* A's 120 x 100 px */
+    MMM_ASSERT_NEAR(s->stats.group_side_max_px, 100.0, 1e-3);
+    assert_int_equal(s->stats.traj_max, 6);       /* C */
+    assert_int_equal(s->stats.fail_traj, 1);      /* B: 4 < 5 */
+    assert_int_equal(s->stats.fail_boxes, 1);     /* C: 1 < 2 */
+    assert_int_equal(s->stats.fail_frames, 2);    /* B, C: no training-size image */
+    mmm_segments_destroy(s);
+    c.train_min_box_px = 101; /* after: nothing trains, no class */
+    assert_int_equal(mmm_segments_build(g, lab, &c, &s), MMM_OK);
+    assert_int_equal(s->n_classes, 0);
+    assert_int_equal(s->stats.n_candidates, 0);
+    assert_int_equal(s->stats.n_groups_train, 0);
+    assert_int_equal(s->stats.fail_frames, 3);
+    assert_int_equal(s->stats.first_class_frame, 0);
+    assert_int_equal(s->stats.last_class_frame, 0);
+    mmm_segments_destroy(s);
+    mmm_bgraph_destroy(g);
+    /* the training side for the frame size: 100 px from 640 x 480 up, scaled below */
+    assert_int_equal(mmm_seg_train_px_for_frame(640, 480), 100);
+    assert_int_equal(mmm_seg_train_px_for_frame(960, 540), 100);
+    assert_int_equal(mmm_seg_train_px_for_frame(320, 240), 50);
+    assert_int_equal(mmm_seg_train_px_for_frame(64, 32), 7);
+    assert_int_equal(mmm_seg_train_px_for_frame(1920, 240), 50);
+    assert_int_equal(mmm_seg_train_px_for_frame(4, 2), 1);
+    assert_int_equal(mmm_seg_train_px_for_frame(0, 480), 100);
+}
+
 static void test_segments_ri_budget_keeps_strongest_within_budget(void **state)
 {
     (void)state;
@@ -397,6 +445,7 @@ int main(void)
         cmocka_unit_test(test_segments_lower_thresholds_admit_more_classes_in_route_order),
         cmocka_unit_test(test_segments_overlapping_boxes_count_pixels_once),
         cmocka_unit_test(test_segments_train_only_keeps_training_size_presence),
+        cmocka_unit_test(test_segments_empty_selection_says_which_stage),
         cmocka_unit_test(test_segments_ri_budget_keeps_strongest_within_budget),
         cmocka_unit_test(test_segments_spread_serves_each_stretch_first),
         cmocka_unit_test(test_segments_invalid_config_is_rejected),
