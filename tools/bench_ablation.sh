@@ -98,14 +98,15 @@ pair() {
     local name=$1 d=$2 mlog=$3 qlog=$4; shift 4
     local e="$out/eval_$name"; mkdir -p "$e"
     local cfg="$e/cfg"; mkdir -p "$cfg"
-    : > "$cfg/paper.conf"
-    printf 'bg_frames = 100\nbg_k = 0\n' > "$cfg/bg.conf"
-    printf 'geo_box_scale = 1.5\n' > "$cfg/geo.conf"
-    printf 'none_k = 5\n' > "$cfg/nonek.conf"
+    # every row at the paper's D_o = 1 m (mmm-eval follows the map's spacing otherwise)
+    printf 'hyp_spacing_m = 1\n' > "$cfg/paper.conf"
+    printf 'hyp_spacing_m = 1\nbg_frames = 100\nbg_k = 0\n' > "$cfg/bg.conf"
+    printf 'hyp_spacing_m = 1\ngeo_box_scale = 1.5\n' > "$cfg/geo.conf"
+    printf 'hyp_spacing_m = 1\nnone_k = 5\n' > "$cfg/nonek.conf"
     local rows=()
     want base && step "$name baselines" "$e/base/eval.json" "$bin/mmm-eval" --map "$d/cnn_paper.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vocab "$d/map.vocab" --vpc bow,cnn --cnn "model=$models" \
-        --report "$e/base" -q "$@"
+        --config "$cfg/paper.conf" --report "$e/base" -q "$@"
     want base && rows+=("base:$e/base")
     local r
     for r in paper bg geo; do
@@ -115,10 +116,10 @@ pair() {
         rows+=("$r:$e/bow_$r")
     done
     want spread && step "$name bow spread" "$e/bow_spread/eval.json" "$bin/mmm-eval" --map "$d/spread.mmmmap" \
-        --query-log "$qlog" --vpc mmm-bow,index --report "$e/bow_spread" -q "$@"
+        --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/paper.conf" --report "$e/bow_spread" -q "$@"
     want spread && rows+=("spread:$e/bow_spread")
     want none && step "$name bow none" "$e/bow_none/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
-        --query-log "$qlog" --vpc mmm-bow,index --report "$e/bow_none" -q "$@"
+        --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/paper.conf" --report "$e/bow_none" -q "$@"
     want none && rows+=("none:$e/bow_none")
     want nonek && step "$name bow nonek" "$e/bow_nonek/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
         --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/nonek.conf" --report "$e/bow_nonek" -q "$@"
@@ -126,11 +127,11 @@ pair() {
     for r in paper tagged context ctxg1; do
         if [ "$r" = paper ]; then want cnnpaper || continue; else want "$r" || continue; fi
         step "$name cnn $r" "$e/cnn_$r/eval.json" "$bin/mmm-eval" --map "$d/cnn_$r.mmmmap" --map-log "$mlog" \
-            --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=2" --report "$e/cnn_$r" -q "$@"
+            --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=2" --config "$cfg/paper.conf" --report "$e/cnn_$r" -q "$@"
         rows+=("$r:$e/cnn_$r")
     done
     want multi && step "$name cnn multi" "$e/cnn_multi/eval.json" "$bin/mmm-eval" --map "$d/cnn_ctxg1.mmmmap" --map-log "$mlog" \
-        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --report "$e/cnn_multi" -q "$@"
+        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_multi" -q "$@"
     want multi && rows+=("multi:$e/cnn_multi")
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"

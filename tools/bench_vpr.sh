@@ -76,6 +76,10 @@ MAPPER_FLAGS=(--detector yolo --model "$models")
 CNNPROTO_CNN="model=$models,protos=1,context=0,grid=2" # the paper's class-mean prototypes
 EVAL_VPC=bow,mmm-bow,index,cnn,mmm-cnn
 EVAL_CNN="model=$models,crops=2"
+# the paper's hypothesis spacing D_o = 1 m for every pair (mmm-eval's default follows the map's
+# image spacing since issue 17: 0.5 m here; the figures in the README are D_o = 1 m)
+EVAL_CONF="$out/eval_paper.conf"
+printf 'hyp_spacing_m = 1\n' > "$EVAL_CONF"
 # gardens_point: 200 frames a walk, 1 m a frame; day/night ORB front end as tools/gardens.sh;
 # test runs every 2 m (about 90 overlapping runs) instead of gardens.sh's 10 m
 G_IMPORT=(--spacing-m 1)
@@ -238,14 +242,14 @@ eval_pair() {
     mkdir -p "$edir"
     run_step "$name: mmm-eval" "$edir/eval.txt" "$edir/eval.log" "$edir/eval.txt" \
         "$bin/mmm-eval" --map "$mdir/map_cnn.mmmmap" --map-log "$mlog" --query-log "$qlog" \
-        --vocab "$mdir/map.vocab" --vpc "$EVAL_VPC" --cnn "$EVAL_CNN" --report "$edir/report" "$@"
+        --vocab "$mdir/map.vocab" --vpc "$EVAL_VPC" --cnn "$EVAL_CNN" --config "$EVAL_CONF" --report "$edir/report" "$@"
     [ -f "$edir/report/eval.json" ] || die "step '$name: mmm-eval' wrote no $edir/report/eval.json (log: $edir/eval.log)"
     {
         echo
         echo "## $name"
         echo "$BOXES"
         printf '%s\n' "$header"
-        echo "# eval:    --vpc $EVAL_VPC --cnn ${EVAL_CNN/$models/models} $*"
+        echo "# eval:    --vpc $EVAL_VPC --cnn ${EVAL_CNN/$models/models} $* (hyp_spacing_m = 1)"
         mapper_check "$mdir/mapper.json" "$sp"
         segment_line "$mdir/segment.json"
         cat "$edir/eval.txt"
