@@ -40,3 +40,38 @@ target_compile_options(mmm_msg PRIVATE -w)
 if(MMM_SANITIZE OR MMM_FUZZ)
   target_compile_options(mmm_msg PRIVATE -fno-sanitize=nonnull-attribute)
 endif()
+
+# Java classes for lcm-spy (tools/mmm-spy), generated with lcm-gen -j and packed into
+# build/share/java/mmm_msg.jar when a JDK and LCM's lcm.jar (Debian: liblcm-java) are found;
+# otherwise skipped with a message (nothing else needs them).
+find_package(Java 1.8 COMPONENTS Development)
+find_file(LCM_JAR lcm.jar PATHS /usr/share/java /usr/local/share/java NO_DEFAULT_PATH)
+if(Java_JAVAC_EXECUTABLE AND Java_JAR_EXECUTABLE AND LCM_JAR)
+  set(java_src ${CMAKE_CURRENT_BINARY_DIR}/java)
+  set(java_cls ${CMAKE_CURRENT_BINARY_DIR}/java_classes)
+  set(MMM_MSG_JAR ${CMAKE_BINARY_DIR}/share/java/mmm_msg.jar)
+  set(gen_java "")
+  foreach(f ${MMM_LCM_FILES})
+    get_filename_component(n ${f} NAME_WE)
+    list(APPEND gen_java ${java_src}/mmm_msg/${n}.java)
+  endforeach()
+  add_custom_command(
+    OUTPUT ${MMM_MSG_JAR}
+    COMMAND ${CMAKE_COMMAND} -E remove_directory ${java_src}
+    COMMAND ${CMAKE_COMMAND} -E remove_directory ${java_cls}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${java_src} ${java_cls} ${CMAKE_BINARY_DIR}/share/java
+    COMMAND ${LCM_GEN} -j --jpath ${java_src} ${MMM_LCM_FILES}
+    COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -encoding UTF-8 --release 8 -cp ${LCM_JAR}
+            -d ${java_cls} ${gen_java}
+    COMMAND ${Java_JAR_EXECUTABLE} cf ${MMM_MSG_JAR} -C ${java_cls} mmm_msg
+    DEPENDS ${MMM_LCM_FILES}
+    COMMENT "lcm-gen -j + javac: ${MMM_MSG_JAR}"
+    VERBATIM)
+  add_custom_target(mmm_msg_java ALL DEPENDS ${MMM_MSG_JAR})
+  set(MMM_MSG_JAR ${MMM_MSG_JAR} PARENT_SCOPE)
+  set(LCM_JAR ${LCM_JAR} PARENT_SCOPE)
+  message(STATUS "mmm: Java classes for lcm-spy: ${MMM_MSG_JAR}")
+else()
+  message(STATUS "mmm: no JDK (javac, jar) or no LCM lcm.jar (Debian: openjdk-17-jdk-headless, "
+                 "liblcm-java): the Java classes for lcm-spy (tools/mmm-spy) are not built")
+endif()

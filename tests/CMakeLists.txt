@@ -200,3 +200,37 @@ if(MMM_FUZZ)
     target_compile_definitions(fuzz_${t} PRIVATE _GNU_SOURCE)
   endforeach()
   endif()
+
+# ---- python ------------------------------------------------------------------
+# python/ (the mmm package): pytest over python/tests, run by tests/test_python.sh with the
+# first interpreter that has numpy, lcm and pytest (skipped, saying what is missing, without
+# one). mmm-mapdump prints a map as the C reader sees it, for the reader comparison.
+add_executable(mmm-mapdump mmm_mapdump.c)
+target_link_libraries(mmm-mapdump PRIVATE mmm_mapfile mmm_core)
+mmm_warnings(mmm-mapdump)
+add_test(NAME test_python COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_python.sh)
+set_tests_properties(test_python PROPERTIES LABELS unit TIMEOUT 300 SKIP_RETURN_CODE 77
+  ENVIRONMENT "MMM_BIN_DIR=${CMAKE_BINARY_DIR}/bin;MMM_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_python")
+# python/mmm_msg/ (committed) is what lcm-gen -p makes of lcmtypes/ now
+add_test(NAME test_python_generated COMMAND ${PROJECT_SOURCE_DIR}/tools/gen_python.sh --check)
+set_tests_properties(test_python_generated PROPERTIES LABELS unit ENVIRONMENT "LCM_GEN=${LCM_GEN}")
+
+# ---- spy ---------------------------------------------------------------------
+# tools/mmm-spy under Xvfb on a private-namespace udpm bus fed by the live mapper; the
+# screenshot is kept as build/tests/tmp_spy/mmm_spy.png. MmmLogDecode decodes a recorded
+# log with lcm-spy's own type lookup (tests/test_spy.sh).
+if(MMM_MSG_JAR)
+  set(spy_cls ${CMAKE_CURRENT_BINARY_DIR}/java)
+  add_custom_command(
+    OUTPUT ${spy_cls}/MmmLogDecode.class
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${spy_cls}
+    COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -encoding UTF-8 -cp ${LCM_JAR} -d ${spy_cls}
+            ${CMAKE_CURRENT_SOURCE_DIR}/MmmLogDecode.java
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/MmmLogDecode.java
+    COMMENT "javac: MmmLogDecode (test helper)"
+    VERBATIM)
+  add_custom_target(mmm_spy_check ALL DEPENDS ${spy_cls}/MmmLogDecode.class)
+endif()
+add_test(NAME test_spy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_spy.sh)
+set_tests_properties(test_spy PROPERTIES LABELS replay TIMEOUT 300 SKIP_RETURN_CODE 77
+  ENVIRONMENT "MMM_BIN_DIR=${CMAKE_BINARY_DIR}/bin;MMM_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_spy;MMM_MSG_JAR=${MMM_MSG_JAR};LCM_JAR=${LCM_JAR};MMM_SPY_CLASSES=${CMAKE_CURRENT_BINARY_DIR}/java")

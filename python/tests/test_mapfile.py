@@ -1,0 +1,125 @@
+"""The Python map reader against the C reader (tests/mmm_mapdump.c), and corrupt maps."""
+
+import json
+import struct
+import subprocess
+import zlib
+
+import numpy as np
+import pytest
+
+import mmm
+from mmm import mapfile
+from mmm_msg import loc_t
+from conftest import program
+
+
+def c_dump(path):
+    return subprocess.run([program("mmm-mapdump"), str(path)], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True)
+
+
+def test_map_matches_c_reader(world):
+    r = c_dump(world.map)
+    assert r.returncode == 0, r.stderr
+    c = json.loads(r.stdout)
+    p = mmm.read_map(world.map)
+    assert c["nclasses"] >= 2 and c["nentries"] > 0 and len(c["desc"]) > 0, \
+        "the fixture map should have classes, entries and descriptors"
+    assert c["nclasses"] == world.segment["C"] and c["nentries"] == world.segment["entries"]
+    hexes = {"packed_classes": p["packed_classes"].hex(),
+             "desc": [bytes(row).hex() for row in p["desc"]]}
+    for k, v in c.items():
+        assert k in p, "Python reader lacks %s" % k
+        if k in hexes:
+            assert hexes[k] == v, k
+        elif isinstance(v, list):
+            a = np.asarray(p[k])
+            want = np.asarray(v, dtype=a.dtype if a.size else None)
+            assert a.shape == want.shape or (a.size == 0 and want.size == 0), k
+            assert np.array_equal(a.reshape(want.shape), want), k
+        else:
+            assert p[k] == v, k
+    missing = set(p) - set(c) - {"entry_image"}
+    assert not missing, "fields the C dump lacks: %s" % missing
+    # entry_image agrees with entry_begin
+    for i in range(p["nimages"]):
+        b, e = p["entry_begin"][i], p["entry_begin"][i + 1]
+        assert np.all(p["entry_image"][b:e] == i)
+
+
+def _reframe(payload):
+    """A well-framed file around payload (valid magic, length, checksum)."""
+    return (mapfile.MAGIC + struct.pack(">Q", len(payload))
+            + struct.pack(">I", zlib.crc32(payload) & 0xFFFFFFFF) + b"\0" * 4 + payload)
+
+
+def _corrupt(good, kind):
+    h = mapfile.HEADER_BYTES
+    payload = good[h:]
+    if kind == "magic":
+        return b"MMMMAQ" + good[6:]
+    if kind == "truncated":
+        return good[:-5]
+    if kind == "trailing":
+        return good + b"\0"
+    if kind == "header":
+        return good[:10]
+    if kind == "checksum":
+        b = bytearray(good)
+        b[h + 50] ^= 0x40
+        return bytes(b)
+    if kind == "foreign":  # another LCM type's fingerprint, re-checksummed
+        return _reframe(loc_t._get_packed_fingerprint() + payload[8:])
+    if kind == "version":  # format_version (payload offset 16) = 3, re-checksummed
+        return _reframe(payload[:16] + struct.pack(">i", 3) + payload[20:])
+    if kind == "count":  # nimages = 2^31 - 1, re-checksummed: must not loop or allocate
+        return _reframe(payload[:44] + struct.pack(">i", 0x7FFFFFFF) + payload[48:])
+    if kind == "class_bits":  # class_bits + 1, re-checksummed: inconsistent map
+        (nimages,) = struct.unpack_from(">i", payload, 44)
+        off = 48 + nimages * 36 + 4
+        (bits,) = struct.unpack_from(">i", payload, off)
+        return _reframe(payload[:off] + struct.pack(">i", bits + 1) + payload[off + 4:])
+    raise ValueError(kind)
+
+
+KINDS = ["magic", "truncated", "trailing", "header", "checksum", "foreign", "version", "count",
+         "class_bits"]
+EXPECT = {"magic": "offset 0: not an mmm map file", "truncated": "truncated at offset",
+          "trailing": "trailing bytes", "header": "the header needs 24 bytes",
+          "checksum": "offset 24: checksum mismatch", "foreign": "foreign LCM type",
+          "version": "map format version 3", "count": "not a well-formed mmm_msg.map_t",
+          "class_bits": "class_bits"}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_corrupt_map_rejected_like_c(world, tmp_path, kind):
+    good = world.map.read_bytes()
+    mmm.read_map(world.map)  # the untouched map reads
+    bad = tmp_path / ("bad_%s.mmmmap" % kind)
+    bad.write_bytes(_corrupt(good, kind))
+    with pytest.raises(mmm.MapError) as e:
+        mmm.read_map(bad)
+    msg = str(e.value)
+    assert msg.startswith(str(bad) + ": "), msg
+    assert EXPECT[kind] in msg, msg
+    r = c_dump(bad)  # the C reader refuses the same file, naming the same offset
+    assert r.returncode == 1, "C reader accepted the %s-corrupted map" % kind
+    py_reason = msg[len(str(bad)) + 2:]
+    if py_reason.startswith("offset "):
+        assert py_reason.split(":")[0] in r.stderr, (py_reason, r.stderr)
+    assert EXPECT[kind] in r.stderr, r.stderr
+
+
+def test_pack_unpack_roundtrip():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 5, 17, 300):
+        bits = mapfile.class_bits(n)
+        codes = rng.integers(0, n, size=97)
+        packed = bytearray(mapfile.packed_bytes(len(codes), bits))
+        for k, c in enumerate(codes):  # pack as mmm_map_pack does, bit by bit
+            for j in range(bits):
+                if (int(c) >> j) & 1:
+                    b = k * bits + j
+                    packed[b >> 3] |= 1 << (b & 7)
+        assert np.array_equal(mapfile.unpack_codes(bytes(packed), len(codes), bits), codes)
