@@ -3,10 +3,13 @@
 # In a private network namespace (unshare -n, loopback multicast) and under Xvfb: mmm-spy
 # watches a udpm bus on which lcm-logplayer -s 1 plays a small synthetic run (CAMERA, POSE,
 # POSE_GT, BOXES_GT) and mmm-mapper, live, publishes MMM_EDGES and MMM_STATUS; lcm-logger
-# records the same bus. Then a screenshot of the screen ($MMM_TEST_TMP/mmm_spy.png; the lead
-# looks at it), and the checks, each of which can fail:
+# records the same bus. After the playback, xdotool double-clicks the CAMERA, MMM_EDGES and
+# MMM_STATUS rows of lcm-spy's channel table, which opens a viewer of each channel's last
+# message, decoded field by field, and the viewers are tiled beside the table. Then a
+# screenshot of the screen ($MMM_TEST_TMP/mmm_spy.png, to look at), and the checks, each of
+# which can fail:
 #  - lcm-spy started with our jar (its "Found N LCM types" line; N >= the 12 mmm types),
-#    its window is on the screen, and the screenshot is not blank;
+#    its window and the three viewer windows are on the screen, the screenshot is not blank;
 #  - the recorded bus decodes with lcm-spy's own type lookup (lcm.spy.LCMTypeDatabase over
 #    the same class path, tests/MmmLogDecode.java): MMM_EDGES, MMM_STATUS and CAMERA each have
 #    the mmm type, every event decodes, CAMERA all frames played, MMM_EDGES one per frame the
@@ -26,7 +29,7 @@ cls=${MMM_SPY_CLASSES:-$here/build/tests/java}
 [ -n "$jar" ] && [ -f "$jar" ] ||
     skip "no mmm_msg.jar: cmake found no JDK or no liblcm-java (tools/setup.sh installs them)"
 [ -f "$cls/MmmLogDecode.class" ] || fail "$cls/MmmLogDecode.class not built"
-for c in java Xvfb import identify xwininfo unshare ip lcm-logplayer lcm-logger; do
+for c in java Xvfb xdotool import identify xwininfo unshare ip lcm-logplayer lcm-logger; do
     command -v "$c" >/dev/null 2>&1 || skip "$c not installed (tools/setup.sh installs it)"
 done
 unshare -n sh -c 'ip link set lo up && ip route add 224.0.0.0/4 dev lo' >/dev/null 2>&1 ||
@@ -44,7 +47,7 @@ ip route add 224.0.0.0/4 dev lo || exit 1
 URL='udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304'
 pids=""
 trap 'for p in \$pids; do kill \$p 2>/dev/null; done' EXIT
-Xvfb -displayfd 3 -screen 0 1024x640x24 -nolisten tcp 3> '$tmp/display' 2> '$tmp/xvfb.err' &
+Xvfb -displayfd 3 -screen 0 2100x1200x24 -nolisten tcp 3> '$tmp/display' 2> '$tmp/xvfb.err' &
 pids="\$pids \$!"
 for i in \$(seq 50); do [ -s '$tmp/display' ] && break; sleep 0.1; done
 [ -s '$tmp/display' ] || { echo "Xvfb did not start" >&2; exit 1; }
@@ -62,6 +65,26 @@ done
 sleep 1
 lcm-logplayer -s 1 --lcm-url="\$URL" '$tmp/in.lcmlog' > /dev/null || exit 1
 sleep 2.5
+# open the viewers of CAMERA, MMM_EDGES and MMM_STATUS (rows 2-4 of the channel table, which
+# lcm-spy sorts by name; JTable rows are 16 px under the header) and tile them
+W=\$(xdotool search --name '^LCM Spy' | head -n1)
+[ -n "\$W" ] || { echo "no lcm-spy window" >&2; exit 1; }
+xdotool windowmove \$W 0 0 windowsize \$W 800 600
+sleep 0.5
+place() { # channel x y w h: a new viewer opens at (0, 0), over the table: move it away
+    local v; v=\$(xdotool search --name "^\$1\$" | head -n1)
+    [ -n "\$v" ] && xdotool windowmove \$v \$2 \$3 windowsize \$v \$4 \$5
+}
+open_row() { # row channel x y w h
+    xdotool mousemove --window \$W 60 \$((27 + 16 * \$1)) click --repeat 2 --delay 80 1
+    sleep 1
+    place \$2 \$3 \$4 \$5 \$6
+    sleep 0.3
+}
+open_row 1 CAMERA 0 600 800 600
+open_row 2 MMM_EDGES 800 0 650 1200
+open_row 3 MMM_STATUS 1450 0 650 1200
+sleep 1.5
 xwininfo -root -tree > '$tmp/windows.txt' 2>&1
 import -window root '$tmp/mmm_spy.png' || exit 1
 kill -INT \$MAPPER; wait \$MAPPER; RC=\$?
@@ -76,6 +99,9 @@ grep -q 'Found [0-9]* LCM types' "$tmp/spy.out" || fail "lcm-spy did not start: 
 ntypes=$(sed -n 's/.*Found \([0-9]*\) LCM types.*/\1/p' "$tmp/spy.out" | head -n1)
 [ "$ntypes" -ge 12 ] || fail "lcm-spy found $ntypes LCM types, the mmm jar has 12"
 grep -q '"LCM Spy' "$tmp/windows.txt" || fail "no lcm-spy window on the screen: $(cat "$tmp/windows.txt")"
+for ch in CAMERA MMM_EDGES MMM_STATUS; do # the viewers the double-clicks opened
+    grep -q "\"$ch\": (" "$tmp/windows.txt" || fail "no lcm-spy viewer window for $ch (windows: $(grep -o '"[^"]*": (' "$tmp/windows.txt" | tr '\n' ' '))"
+done
 [ -s "$tmp/mmm_spy.png" ] || fail "no screenshot"
 sd=$(identify -format '%[fx:standard_deviation]' "$tmp/mmm_spy.png")
 awk -v s="$sd" 'BEGIN { exit !(s > 0.02) }' || fail "the screenshot is blank (sd $sd)"
