@@ -48,10 +48,12 @@ URL='udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304'
 pids=""
 trap 'for p in \$pids; do kill \$p 2>/dev/null; done' EXIT
 Xvfb -displayfd 3 -screen 0 2100x1200x24 -nolisten tcp 3> '$tmp/display' 2> '$tmp/xvfb.err' &
-pids="\$pids \$!"
-for i in \$(seq 50); do [ -s '$tmp/display' ] && break; sleep 0.1; done
+XVFB=\$!; pids="\$pids \$XVFB"
+for i in \$(seq 100); do [ -s '$tmp/display' ] && break; sleep 0.1; done
 [ -s '$tmp/display' ] || { echo "Xvfb did not start" >&2; exit 1; }
 export DISPLAY=:\$(cat '$tmp/display')
+for i in \$(seq 100); do xwininfo -root > /dev/null 2>&1 && break; sleep 0.1; done
+xwininfo -root > /dev/null 2>&1 || { echo "Xvfb on \$DISPLAY does not answer" >&2; exit 1; }
 lcm-logger -f --lcm-url="\$URL" '$tmp/bus.lcmlog' > /dev/null 2>&1 &
 LOGGER=\$!; pids="\$pids \$LOGGER"
 '$here/tools/mmm-spy' --lcm-url "\$URL" --jar '$jar' --lcm-jar '$lcm_jar' > '$tmp/spy.out' 2>&1 &
@@ -59,9 +61,12 @@ SPY=\$!; pids="\$pids \$SPY"
 '$bin/mmm-mapper' --lcm-url "\$URL" --lcm-queue 100000 --detector lcm --boxes-channel BOXES_GT \
     -q > '$tmp/mapper.json' &
 MAPPER=\$!; pids="\$pids \$MAPPER"
-for i in \$(seq 150); do
-    xwininfo -root -tree 2>/dev/null | grep -q '"LCM Spy' && break; sleep 0.1
+up=0
+for i in \$(seq 600); do # java starts slowly on a loaded machine: up to 60 s
+    xwininfo -root -tree 2>/dev/null | grep -q '"LCM Spy' && { up=1; break; }; sleep 0.1
 done
+kill -0 \$XVFB 2>/dev/null || { echo "Xvfb (\$DISPLAY) exited while lcm-spy started" >&2; exit 1; }
+[ \$up = 1 ] || { echo "the lcm-spy window did not appear within 60 s" >&2; exit 1; }
 sleep 1
 lcm-logplayer -s 1 --lcm-url="\$URL" '$tmp/in.lcmlog' > /dev/null || exit 1
 sleep 2.5
@@ -71,19 +76,22 @@ W=\$(xdotool search --name '^LCM Spy' | head -n1)
 [ -n "\$W" ] || { echo "no lcm-spy window" >&2; exit 1; }
 xdotool windowmove \$W 0 0 windowsize \$W 800 600
 sleep 0.5
-place() { # channel x y w h: a new viewer opens at (0, 0), over the table: move it away
-    local v; v=\$(xdotool search --name "^\$1\$" | head -n1)
-    [ -n "\$v" ] && xdotool windowmove \$v \$2 \$3 windowsize \$v \$4 \$5
-}
-open_row() { # row channel x y w h
+open_row() { # row channel x y w h: double-click the row, wait for the viewer (it opens at
+    # (0, 0), over the table, and slowly on a loaded machine), move it beside the table
     xdotool mousemove --window \$W 60 \$((27 + 16 * \$1)) click --repeat 2 --delay 80 1
-    sleep 1
-    place \$2 \$3 \$4 \$5 \$6
-    sleep 0.3
+    local v="" i
+    for i in \$(seq 200); do
+        v=\$(xdotool search --name "^\$2\$" 2>/dev/null | head -n1)
+        [ -n "\$v" ] && break; sleep 0.1
+    done
+    [ -n "\$v" ] || { echo "no viewer window for \$2 after its double-click" >&2; return 1; }
+    sleep 0.5
+    xdotool windowmove \$v \$3 \$4 windowsize \$v \$5 \$6
+    sleep 0.5
 }
-open_row 1 CAMERA 0 600 800 600
-open_row 2 MMM_EDGES 800 0 650 1200
-open_row 3 MMM_STATUS 1450 0 650 1200
+open_row 1 CAMERA 0 600 800 600 || exit 1
+open_row 2 MMM_EDGES 800 0 650 1200 || exit 1
+open_row 3 MMM_STATUS 1450 0 650 1200 || exit 1
 sleep 1.5
 xwininfo -root -tree > '$tmp/windows.txt' 2>&1
 import -window root '$tmp/mmm_spy.png' || exit 1

@@ -11,7 +11,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 die() { printf 'mmm-gen-python: error: %s\n' "$*" >&2; exit 1; }
 mode=write
 case "${1:-}" in
-    -h|--help) sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --check) mode=check ;;
     "") ;;
     *) echo "usage: tools/gen_python.sh [--check]" >&2; exit 2 ;;
