@@ -13,11 +13,16 @@ spread evenly over the log (default 6).
 
 import argparse
 import io
+import pathlib
 import sys
 
 import numpy as np
 
-import mmm
+try:
+    import mmm
+except ImportError:  # run from a checkout without pip install: the package is in python/
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+    import mmm
 from mmm_msg import image_t
 
 
