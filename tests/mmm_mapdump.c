@@ -115,6 +115,12 @@ int main(int argc, char **argv)
             putchar(*c);
     printf("\", \"cnn_input_px\": %d, \"cnn_pool\": %d, \"cnn_grid\": %d", m->cnn_input_px,
            m->cnn_pool, m->cnn_grid);
+    printf(",\n\"bg_desc\": [");
+    for (int32_t k = 0; k < m->nbg_desc; k++) {
+        printf("%s", k ? ", " : "");
+        put_hex(m->bg_desc[k], MMM_MAP_DESC_BYTES);
+    }
+    printf("]");
     put_u32s("entry_class", map->entry_class, m->nentries);
     put_u32s("entry_begin", map->entry_begin, m->nimages + 1);
     put_u32s("inv_begin", map->inv_begin, m->nclasses + 1);

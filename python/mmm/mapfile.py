@@ -25,7 +25,7 @@ from mmm_msg import map_t
 
 MAGIC = b"MMMMAP\x00\x01"
 HEADER_BYTES = 24
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 DESC_BYTES = 32
 CNN_LAYER_CHARS = 64  # longest cnn_layer + NUL
 CNN_POOL_CONTEXT = 2
@@ -132,13 +132,15 @@ def _prescan(payload):
                 s.ok = False
     s.skip(sl)
     s.skip(4 + 4 + 4)  # cnn_input_px, cnn_pool, cnn_grid
+    nbg = s.count()  # format 5: background descriptors
+    s.skip(nbg * DESC_BYTES)
     return s.ok and s.off == len(payload), s.off, at
 
 
 def check(m):
     """Consistency checks of mmm_map_check on a decoded map_t; returns None or the reason."""
     if min(m.nimages, m.nclasses, m.nentries, m.ninv, m.ndesc, m.nproto, m.proto_dim,
-           m.packed_bytes, m.ndesc_image, m.nproto_image) < 0:
+           m.packed_bytes, m.ndesc_image, m.nproto_image, m.nbg_desc) < 0:
         return "negative count"
     g = m.orb_gamma
     if (m.orb_pre_mode < 0 or m.orb_pre_mode > ORBPRE_PATCHNORM
@@ -298,6 +300,8 @@ def _to_dict(m):
         "cnn_input_px": m.cnn_input_px,
         "cnn_pool": m.cnn_pool,
         "cnn_grid": m.cnn_grid,
+        "bg_desc": np.frombuffer(b"".join(m.bg_desc), dtype=np.uint8).reshape(m.nbg_desc,
+                                                                               DESC_BYTES),
     }
     # derived tables, as the C reader's mmm_map_t
     d["entry_class"] = unpack_codes(m.packed_classes, m.nentries, max(m.class_bits, 1))

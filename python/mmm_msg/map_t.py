@@ -10,7 +10,7 @@ except ImportError:
 import struct
 
 class map_t(object):
-    __slots__ = ["utime_created", "format_version", "image_width_px", "image_height_px", "route_length_m", "spacing_m", "nimages", "image_utime", "image_s_m", "image_x_m", "image_y_m", "image_nentries", "nclasses", "class_bits", "nentries", "packed_bytes", "packed_classes", "entry_box_px", "class_nimages", "class_ntrajectories", "ninv", "inv_images", "class_ndesc", "ndesc", "desc", "ndesc_image", "desc_image", "proto_dim", "nproto", "proto_class", "proto", "nproto_image", "proto_image", "orb_pre_mode", "orb_clahe_clip", "orb_clahe_tiles", "orb_gamma", "orb_grid_width_px", "orb_grid_step_px", "cnn_layer", "cnn_input_px", "cnn_pool", "cnn_grid"]
+    __slots__ = ["utime_created", "format_version", "image_width_px", "image_height_px", "route_length_m", "spacing_m", "nimages", "image_utime", "image_s_m", "image_x_m", "image_y_m", "image_nentries", "nclasses", "class_bits", "nentries", "packed_bytes", "packed_classes", "entry_box_px", "class_nimages", "class_ntrajectories", "ninv", "inv_images", "class_ndesc", "ndesc", "desc", "ndesc_image", "desc_image", "proto_dim", "nproto", "proto_class", "proto", "nproto_image", "proto_image", "orb_pre_mode", "orb_clahe_clip", "orb_clahe_tiles", "orb_gamma", "orb_grid_width_px", "orb_grid_step_px", "cnn_layer", "cnn_input_px", "cnn_pool", "cnn_grid", "nbg_desc", "bg_desc"]
 
     def __init__(self):
         self.utime_created = 0
@@ -56,6 +56,8 @@ class map_t(object):
         self.cnn_input_px = 0
         self.cnn_pool = 0
         self.cnn_grid = 0
+        self.nbg_desc = 0
+        self.bg_desc = []
 
     def encode(self):
         buf = BytesIO()
@@ -95,7 +97,9 @@ class map_t(object):
         buf.write(struct.pack('>I', len(__cnn_layer_encoded)+1))
         buf.write(__cnn_layer_encoded)
         buf.write(b"\0")
-        buf.write(struct.pack(">iii", self.cnn_input_px, self.cnn_pool, self.cnn_grid))
+        buf.write(struct.pack(">iiii", self.cnn_input_px, self.cnn_pool, self.cnn_grid, self.nbg_desc))
+        for i0 in range(self.nbg_desc):
+            buf.write(bytearray(self.bg_desc[i0][:32]))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -141,14 +145,17 @@ class map_t(object):
         self.orb_pre_mode, self.orb_clahe_clip, self.orb_clahe_tiles, self.orb_gamma, self.orb_grid_width_px, self.orb_grid_step_px = struct.unpack(">ididii", buf.read(32))
         __cnn_layer_len = struct.unpack('>I', buf.read(4))[0]
         self.cnn_layer = buf.read(__cnn_layer_len)[:-1].decode('utf-8', 'replace')
-        self.cnn_input_px, self.cnn_pool, self.cnn_grid = struct.unpack(">iii", buf.read(12))
+        self.cnn_input_px, self.cnn_pool, self.cnn_grid, self.nbg_desc = struct.unpack(">iiii", buf.read(16))
+        self.bg_desc = []
+        for i0 in range(self.nbg_desc):
+            self.bg_desc.append(buf.read(32))
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if map_t in parents: return 0
-        tmphash = (0x5a481fe3bcc85d9c) & 0xffffffffffffffff
+        tmphash = (0xb4bf3074808c4b64) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)

@@ -54,7 +54,7 @@ def world(tmp_path_factory):
     w.mapper = json.loads(r.stdout)
     # small boxes train too (--train-min-px 30), so a 10 m route gives classes and descriptors
     r = run([program("mmm-segment"), "--edges", str(w.edges_log), "--camera", str(w.run_log),
-             "-o", str(w.map), "--no-baselines", "--train-min-px", "30", "--max-ri", "1", "-q"])
+             "-o", str(w.map), "--no-baselines", "--train-min-px", "30", "--max-ri", "1", "--bg-desc", "256", "-q"])
     w.segment = json.loads(r.stdout)
     r = run([program("mmm-localize"), "--map", str(w.map),
              "--lcm-url", "file://%s?speed=0" % w.run_log,

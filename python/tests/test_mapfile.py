@@ -26,9 +26,11 @@ def test_map_matches_c_reader(world):
     p = mmm.read_map(world.map)
     assert c["nclasses"] >= 2 and c["nentries"] > 0 and len(c["desc"]) > 0, \
         "the fixture map should have classes, entries and descriptors"
+    assert len(c["bg_desc"]) > 0, "the fixture map should have background descriptors"
     assert c["nclasses"] == world.segment["C"] and c["nentries"] == world.segment["entries"]
     hexes = {"packed_classes": p["packed_classes"].hex(),
-             "desc": [bytes(row).hex() for row in p["desc"]]}
+             "desc": [bytes(row).hex() for row in p["desc"]],
+             "bg_desc": [bytes(row).hex() for row in p["bg_desc"]]}
     for k, v in c.items():
         assert k in p, "Python reader lacks %s" % k
         if k in hexes:
