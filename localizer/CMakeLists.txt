@@ -4,7 +4,8 @@
 # CNN classifier set-up; they allocate) and the program mmm-localize.
 add_library(mmm_localizer STATIC
   mmm_mcl.c mmm_vpc.c mmm_vpc_mmmbow.c mmm_vpc_index.c mmm_vpc_bow.c mmm_vocab_lookup.c
-  mmm_localizer.c mmm_vpc_cnn.c mmm_vpc_mmmcnn.c)
+  mmm_localizer.c mmm_vpc_cnn.c mmm_vpc_mmmcnn.c
+  mmm_vpc_ocd.c)
 target_include_directories(mmm_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmm_localizer PUBLIC mmm_core mmm_mapfile mmm_shim_cv mmm_msg m)
 include(CheckCCompilerFlag)
@@ -29,7 +30,8 @@ mmm_warnings(mmm_vocabfile)
 # Workstation side of the localizer program (shared with eval/): mmm_lt_* (config file, log
 # scanning, frame decoding, map costs, vocabulary build) and mmm_ct_* (the CNN classifiers'
 # network, map image descriptors, class prototypes).
-add_library(mmm_loctool STATIC mmm_loctool.c mmm_cnntool.c)
+add_library(mmm_loctool STATIC mmm_loctool.c mmm_cnntool.c
+  mmm_ocdtool.c)
 target_include_directories(mmm_loctool PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmm_loctool PUBLIC mmm_localizer mmm_vocabfile mmm_mapfile mmm_shim_cv
                       mmm_core mmm_msg mmm::lcm m)
@@ -41,5 +43,5 @@ target_link_libraries(mmm-localize PRIVATE mmm_loctool mmm_localizer mmm_vocabfi
 mmm_warnings(mmm-localize)
 install(TARGETS mmm-localize RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-install(FILES mmm_mcl.h mmm_vpc.h mmm_vocab.h mmm_localizer.h
+install(FILES mmm_mcl.h mmm_vpc.h mmm_vocab.h mmm_localizer.h mmm_vpc_ocd.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)

@@ -157,12 +157,10 @@ static int ct_key_cmp(const void *a, const void *b)
     return x->utime < y->utime ? -1 : x->utime > y->utime ? 1 : (x->idx < y->idx ? -1 : 1);
 }
 
-typedef mmm_status_t (*ct_frame_fn)(void *user, uint32_t image, const mmm_img_u8_t *gray);
-
 /* call fn once per map image found in the log (first frame with that utime) */
-static mmm_status_t ct_for_map_frames(const mmm_map_t *map, const char *map_log,
-                                      const mmm_ct_opts_t *o, ct_frame_fn fn, void *user,
-                                      uint32_t *found, char *err, size_t errlen)
+mmm_status_t mmm_ct_for_map_frames(const mmm_map_t *map, const char *map_log,
+                                   const mmm_ct_opts_t *o, mmm_ct_frame_fn fn, void *user,
+                                   uint32_t *found, char *err, size_t errlen)
 {
     uint32_t ni = (uint32_t)map->m.nimages;
     ct_key_t *keys = malloc((size_t)ni * sizeof *keys);
@@ -283,7 +281,8 @@ mmm_status_t mmm_ct_image_desc(const mmm_map_t *map, const char *map_log, mmm_cv
     ct_imgdesc_t u = {net, calloc((size_t)map->m.nimages * dim, sizeof(float)), dim};
     if (!u.desc)
         return MMM_E_NOMEM;
-    mmm_status_t st = ct_for_map_frames(map, map_log, o, ct_imgdesc_fn, &u, found, err, errlen);
+    mmm_status_t st = mmm_ct_for_map_frames(map, map_log, o, ct_imgdesc_fn, &u, found, err,
+                                            errlen);
     if (st != MMM_OK) {
         free(u.desc);
         return st;
@@ -400,7 +399,7 @@ mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn
     if (!u.crop_desc || !u.crop_class || !u.crop_image || !ncls || !cap || !order || !first)
         goto fail;
     uint32_t found = 0;
-    st = ct_for_map_frames(map, map_log, o, ct_protos_fn, &u, &found, err, errlen);
+    st = mmm_ct_for_map_frames(map, map_log, o, ct_protos_fn, &u, &found, err, errlen);
     if (st != MMM_OK)
         goto fail;
     if (u.ncrop == 0) {

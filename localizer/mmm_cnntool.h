@@ -137,6 +137,21 @@ MMM_NODISCARD mmm_status_t mmm_ct_image_desc(const mmm_map_t *map, const char *m
                                              float **desc, uint32_t *found, char *err,
                                              size_t errlen);
 
+/** Callback of mmm_ct_for_map_frames: map image `image`'s frame (gray, equalised when the
+ *  options say so); the view is valid during the call. Return MMM_OK to go on. */
+typedef mmm_status_t (*mmm_ct_frame_fn)(void *user, uint32_t image, const mmm_img_u8_t *gray);
+
+/** Call fn once per map image found in the map run's log (the first CAMERA frame whose utime
+ *  is the image's), in log order: the path mmm_ct_protos takes to the class boxes' frames
+ *  (and mmm-ocdtrain's, issue 19).
+ *  @param[out] found  map images found
+ *  @return MMM_OK, MMM_E_IO (log unreadable), MMM_E_DECODE (no map image in the log),
+ *          MMM_E_NOMEM, or fn's failure. Allocates: frame buffers (freed before return). */
+MMM_NODISCARD mmm_status_t mmm_ct_for_map_frames(const mmm_map_t *map, const char *map_log,
+                                                 const mmm_ct_opts_t *o, mmm_ct_frame_fn fn,
+                                                 void *user, uint32_t *found, char *err,
+                                                 size_t errlen);
+
 #ifdef __cplusplus
 }
 #endif

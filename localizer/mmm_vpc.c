@@ -9,7 +9,7 @@
 
 static const mmm_vpc_ops_t *const vpc_builtin[] = {&mmm_vpc_ops_mmmbow, &mmm_vpc_ops_index,
                                                     &mmm_vpc_ops_bow, &mmm_vpc_ops_cnn,
-                                                    &mmm_vpc_ops_mmmcnn};
+                                                    &mmm_vpc_ops_mmmcnn, &mmm_vpc_ops_ocd};
 
 mmm_vpc_config_t mmm_vpc_config_default(void)
 {
@@ -40,7 +40,7 @@ const mmm_vpc_ops_t *mmm_vpc_find(const char *name)
     return NULL;
 }
 
-const char *mmm_vpc_names(void) { return "mmm-bow,index,bow,cnn,mmm-cnn"; }
+const char *mmm_vpc_names(void) { return "mmm-bow,index,bow,cnn,mmm-cnn,ocd"; }
 
 static int vpc_cfg_ok(const mmm_vpc_config_t *cfg)
 {

@@ -11,6 +11,7 @@ extern const mmm_vpc_ops_t mmm_vpc_ops_index;
 extern const mmm_vpc_ops_t mmm_vpc_ops_bow;
 extern const mmm_vpc_ops_t mmm_vpc_ops_cnn;    /* mmm_vpc_cnn.h (issue 8) */
 extern const mmm_vpc_ops_t mmm_vpc_ops_mmmcnn; /* mmm_vpc_cnn.h (issue 8) */
+extern const mmm_vpc_ops_t mmm_vpc_ops_ocd;    /* mmm_vpc_ocd.h (issue 19) */
 
 /** Hamming distance of two 32-byte descriptors. */
 static inline uint32_t mmm_vpc_hamming(const uint8_t *a, const uint8_t *b)

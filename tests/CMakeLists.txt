@@ -200,3 +200,10 @@ if(MMM_FUZZ)
     target_compile_definitions(fuzz_${t} PRIVATE _GNU_SOURCE)
   endforeach()
   endif()
+
+# ---- ocd ---------------------------------------------------------------------
+# MMM-OCD (issue 19): tiny YOLOv3 heads trained on a synthetic route's classes, the darknet
+# files in OpenCV DNN, the ocd classifier, clear errors on corrupt or foreign detector files.
+mmm_add_test(test_ocd SOURCES test_ocd.c LIBS mmm_ocdtrain mmm_loctool mmm_localizer mmm_mapfile
+             mmm_shim_cv mmm_core mmm::lcm m LABELS unit TIMEOUT 300)
+add_dependencies(test_ocd mmm-ocdtrain)

@@ -29,6 +29,14 @@ struct mmm_cv_dnn {
     std::vector<float> cand_score;
     std::vector<int> cand_class;
     std::vector<int> keep;
+    // heads (issue 19): the final 1x1 convs before the yolo outputs, found at create
+    uint32_t nheads = 0;
+    uint32_t head_in[MMM_CV_DNN_MAX_HEADS] = {0, 0}, head_out[MMM_CV_DNN_MAX_HEADS] = {0, 0};
+    uint32_t head_stride[MMM_CV_DNN_MAX_HEADS] = {0, 0};
+    uint32_t classes = 0;
+    std::vector<cv::String> head_conv, head_feat;
+    std::vector<cv::Mat> head_outs;
+    cv::Mat bgr3; // gray input replicated to 3 channels
 };
 
 // Darknet weights: int32 major, minor, revision, then "seen" (int64 from version 0.2 on,
@@ -68,6 +76,60 @@ static bool dnn_readable(const char *path)
     int c = std::fgetc(f);
     std::fclose(f);
     return c != EOF;
+}
+
+// The final 1x1 convolution feeding each yolo output and that convolution's input layer.
+// A net of another shape keeps nheads = 0 (the head functions then refuse it).
+static void dnn_find_heads(mmm_cv_dnn_t *d)
+{
+    d->nheads = 0;
+    if (d->out_names.empty() || d->out_names.size() > MMM_CV_DNN_MAX_HEADS)
+        return;
+    std::vector<cv::String> conv, feat;
+    uint32_t in_ch[MMM_CV_DNN_MAX_HEADS] = {0, 0}, out_ch[MMM_CV_DNN_MAX_HEADS] = {0, 0};
+    uint32_t stride[MMM_CV_DNN_MAX_HEADS] = {0, 0};
+    for (size_t k = 0; k < d->out_names.size(); k++) {
+        // the yolo (Region) layer's first input, through OpenCV's Permute/Reshape glue
+        std::vector<cv::Ptr<cv::dnn::Layer>> in =
+            d->net.getLayerInputs(d->net.getLayerId(d->out_names[k]));
+        for (int hop = 0; hop < 4 && !in.empty() && in[0]->type != "Convolution" &&
+                          in[0]->blobs.empty();
+             hop++)
+            in = d->net.getLayerInputs(d->net.getLayerId(in[0]->name));
+        if (in.size() < 1 || in[0]->type != "Convolution" || in[0]->blobs.empty())
+            return;
+        const cv::Mat &w = in[0]->blobs[0];
+        if (w.dims != 4 || w.size[2] != 1 || w.size[3] != 1)
+            return;
+        std::vector<cv::Ptr<cv::dnn::Layer>> fin =
+            d->net.getLayerInputs(d->net.getLayerId(in[0]->name));
+        if (fin.size() != 1)
+            return;
+        conv.push_back(in[0]->name);
+        feat.push_back(fin[0]->name);
+        out_ch[k] = (uint32_t)w.size[0];
+        in_ch[k] = (uint32_t)w.size[1];
+        // rows of the warm-up output: gw * gh * anchors at the square input
+        const int ncols = d->outs[k].cols, rows = d->outs[k].rows;
+        const int per_anchor = ncols, anchors = per_anchor > 0 ? (int)out_ch[k] / per_anchor : 0;
+        if (anchors <= 0 || (int)out_ch[k] != anchors * per_anchor || rows % anchors != 0)
+            return;
+        const int cells = rows / anchors;
+        int g = (int)std::lround(std::sqrt((double)cells));
+        if (g <= 0 || g * g != cells || d->input_px % g != 0)
+            return;
+        stride[k] = (uint32_t)(d->input_px / g);
+        if (k == 0)
+            d->classes = (uint32_t)(ncols - 5);
+    }
+    d->head_conv = conv;
+    d->head_feat = feat;
+    for (size_t k = 0; k < conv.size(); k++) {
+        d->head_in[k] = in_ch[k];
+        d->head_out[k] = out_ch[k];
+        d->head_stride[k] = stride[k];
+    }
+    d->nheads = (uint32_t)conv.size();
 }
 
 mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path, uint32_t input_px,
@@ -116,6 +178,7 @@ mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path, u
                 delete d;
                 return MMM_E_DECODE;
             }
+        dnn_find_heads(d);
         *out = d;
         return MMM_OK;
     } catch (const std::bad_alloc &) {
@@ -241,6 +304,122 @@ mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float o
 }
 
 /* ---- end dnn ------------------------------------------------------------------------- */
+
+/* ---- heads --------------------------------------------------------------------------- */
+
+// the network input blob for a frame, gray replicated to BGR, as mmm_cv_dnn_detect makes it
+static void dnn_blob(mmm_cv_dnn_t *d, const mmm_img_u8_t *img)
+{
+    cv::Mat src = wrap(img);
+    if (img->channels == 1) {
+        cv::cvtColor(src, d->bgr3, cv::COLOR_GRAY2BGR);
+        src = d->bgr3;
+    }
+    cv::dnn::blobFromImage(src, d->blob, 1.0 / 255.0, dnn_input_size(d, img->width, img->height),
+                           cv::Scalar(), true, false, CV_32F);
+}
+
+mmm_status_t mmm_cv_dnn_head_shapes(const mmm_cv_dnn_t *d, uint32_t w, uint32_t h,
+                              mmm_cv_dnn_heads_t *heads)
+{
+    try {
+        if (!d || !heads || d->nheads == 0 || w == 0 || h == 0)
+            return MMM_E_INVAL;
+        std::memset(heads, 0, sizeof *heads);
+        const cv::Size in = dnn_input_size(d, w, h);
+        heads->nheads = d->nheads;
+        heads->net_w_px = (uint32_t)in.width;
+        heads->net_h_px = (uint32_t)in.height;
+        for (uint32_t k = 0; k < d->nheads; k++) {
+            heads->in_ch[k] = d->head_in[k];
+            heads->out_ch[k] = d->head_out[k];
+            heads->gw[k] = (uint32_t)in.width / d->head_stride[k];
+            heads->gh[k] = (uint32_t)in.height / d->head_stride[k];
+            std::snprintf(heads->conv_name[k], sizeof heads->conv_name[k], "%s",
+                          d->head_conv[k].c_str());
+            std::snprintf(heads->feat_name[k], sizeof heads->feat_name[k], "%s",
+                          d->head_feat[k].c_str());
+        }
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_dnn_head_tensors(mmm_cv_dnn_t *d, const mmm_img_u8_t *img, uint32_t what,
+                                     float *out, size_t cap, mmm_cv_dnn_heads_t *heads,
+                                     size_t *out_n)
+{
+    try {
+        if (!d || !view_ok(img) || (img->channels != 1 && img->channels != 3) || !out_n ||
+            (cap && !out) || d->nheads == 0 ||
+            (what != MMM_CV_DNN_HEAD_INPUTS && what != MMM_CV_DNN_HEAD_OUTPUTS))
+            return MMM_E_INVAL;
+        *out_n = 0;
+        mmm_cv_dnn_heads_t hs;
+        mmm_status_t st = mmm_cv_dnn_head_shapes(d, img->width, img->height, &hs);
+        if (st != MMM_OK)
+            return st;
+        if (heads)
+            *heads = hs;
+        dnn_blob(d, img);
+        d->net.setInput(d->blob);
+        d->net.forward(d->head_outs, what == MMM_CV_DNN_HEAD_INPUTS ? d->head_feat : d->head_conv);
+        size_t need = 0;
+        for (uint32_t k = 0; k < d->nheads; k++) {
+            const cv::Mat &m = d->head_outs[k];
+            const uint32_t ch = what == MMM_CV_DNN_HEAD_INPUTS ? hs.in_ch[k] : hs.out_ch[k];
+            if (m.dims != 4 || m.type() != CV_32F || m.size[0] != 1 || m.size[1] != (int)ch ||
+                m.size[2] != (int)hs.gh[k] || m.size[3] != (int)hs.gw[k] || !m.isContinuous())
+                return MMM_E_BACKEND;
+            need += m.total();
+        }
+        *out_n = need;
+        if (need > cap)
+            return MMM_E_FULL;
+        size_t at = 0;
+        for (uint32_t k = 0; k < d->nheads; k++) {
+            const cv::Mat &m = d->head_outs[k];
+            std::memcpy(out + at, m.ptr<float>(), m.total() * sizeof(float));
+            at += m.total();
+        }
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_dnn_class_scores(mmm_cv_dnn_t *d, const mmm_img_u8_t *img, float *class_max,
+                                     uint32_t ncls)
+{
+    try {
+        if (!d || !view_ok(img) || (img->channels != 1 && img->channels != 3) || !class_max ||
+            ncls == 0 || ncls != d->classes)
+            return MMM_E_INVAL;
+        dnn_blob(d, img);
+        d->net.setInput(d->blob);
+        d->net.forward(d->outs, d->out_names);
+        for (uint32_t c = 0; c < ncls; c++)
+            class_max[c] = 0.0f;
+        for (const cv::Mat &o : d->outs) {
+            if (o.dims != 2 || o.cols != (int)ncls + 5)
+                return MMM_E_BACKEND;
+            for (int r = 0; r < o.rows; r++) {
+                const float *row = o.ptr<float>(r);
+                for (uint32_t c = 0; c < ncls; c++)
+                    if (row[5 + c] > class_max[c])
+                        class_max[c] = row[5 + c];
+            }
+        }
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+uint32_t mmm_cv_dnn_classes(const mmm_cv_dnn_t *d) { return d ? d->classes : 0; }
+
+/* ---- end heads ----------------------------------------------------------------------- */
 
 /* ---- cnn ----------------------------------------------------------------------------- */
 

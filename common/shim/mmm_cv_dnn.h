@@ -83,6 +83,65 @@ MMM_NODISCARD mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t
 
 /* ---- end dnn ------------------------------------------------------------------------- */
 
+/* ---- heads: the two YOLO heads' final 1x1 convolutions (MMM-OCD, issue 19) ----------- */
+
+#define MMM_CV_DNN_MAX_HEADS 2u        /**< tiny YOLOv3 has two detection heads */
+#define MMM_CV_DNN_HEAD_NAME_CHARS 64u /**< longest layer name + NUL */
+
+/** The detection heads of a loaded detector, in the order of its outputs (tiny YOLOv3: the
+ *  13 x 13-type head at stride 32 first, then the stride-16 one). Head k's final layer is a
+ *  1x1 convolution (conv_name[k]) from in_ch[k] channels (the output of feat_name[k]) to
+ *  out_ch[k] = 3 (5 + classes) channels, on a gw[k] x gh[k] grid for the current input. */
+typedef struct mmm_cv_dnn_heads {
+    uint32_t nheads;                 /**< 0 when the net has no such heads */
+    uint32_t net_w_px, net_h_px;     /**< network input of the last call, px */
+    uint32_t in_ch[MMM_CV_DNN_MAX_HEADS];  /**< input channels of the final 1x1 conv */
+    uint32_t out_ch[MMM_CV_DNN_MAX_HEADS]; /**< its filters */
+    uint32_t gw[MMM_CV_DNN_MAX_HEADS], gh[MMM_CV_DNN_MAX_HEADS]; /**< grid, cells */
+    char conv_name[MMM_CV_DNN_MAX_HEADS][MMM_CV_DNN_HEAD_NAME_CHARS]; /**< final conv layer */
+    char feat_name[MMM_CV_DNN_MAX_HEADS][MMM_CV_DNN_HEAD_NAME_CHARS]; /**< its input layer */
+} mmm_cv_dnn_heads_t;
+
+#define MMM_CV_DNN_HEAD_INPUTS 0u  /**< mmm_cv_dnn_head_tensors: the final convs' inputs */
+#define MMM_CV_DNN_HEAD_OUTPUTS 1u /**< ... their raw outputs (before the yolo decoding) */
+
+/** Run the detector on an image (as mmm_cv_dnn_detect preprocesses it: keep_aspect, RGB
+ *  swap, 1/255) and return, per head, the input (what = MMM_CV_DNN_HEAD_INPUTS) or the raw
+ *  output (MMM_CV_DNN_HEAD_OUTPUTS) of its final 1x1 convolution: head 0's tensor then head
+ *  1's, each channels x gh x gw floats, channel-major (OpenCV's NCHW).
+ *  @param[in]  img    1-channel gray (replicated to 3) or 3-channel BGR view; borrowed
+ *  @param[out] out    cap floats
+ *  @param[out] heads  the shapes for this input (may be NULL)
+ *  @param[out] out_n  floats written
+ *  @return MMM_OK, MMM_E_INVAL (NULL, bad view, a net without heads, what unknown),
+ *          MMM_E_FULL (cap too small: nothing written but heads/out_n), MMM_E_BACKEND.
+ *  Allocates: never in our code; OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_head_tensors(mmm_cv_dnn_t *d, const mmm_img_u8_t *img,
+                                                   uint32_t what, float *out, size_t cap,
+                                                   mmm_cv_dnn_heads_t *heads, size_t *out_n);
+
+/** The heads' shapes for a w x h frame without running anything (grid = network input /
+ *  stride, as the first call measured it; before any call: from the last forward pass at
+ *  create). Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_head_shapes(const mmm_cv_dnn_t *d, uint32_t w, uint32_t h,
+                                            mmm_cv_dnn_heads_t *heads);
+
+/** Per class, the best detection score over every box of the frame: max over the YOLO
+ *  output rows of objectness x class probability (OpenCV's class columns; OpenCV zeroes
+ *  those below its layer threshold, 0.2 in 4.6, hence scores below it read 0).
+ *  @param[in]  img        1-channel gray or 3-channel BGR view; borrowed
+ *  @param[out] class_max  ncls floats in [0, 1]
+ *  @param[in]  ncls       must equal the network's classes
+ *  @return MMM_OK, MMM_E_INVAL (NULL, bad view, ncls differs), MMM_E_BACKEND.
+ *  Allocates: never in our code; OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_class_scores(mmm_cv_dnn_t *d, const mmm_img_u8_t *img,
+                                                   float *class_max, uint32_t ncls);
+
+/** Classes of the network (columns after the 5 box/objectness columns); 0 on NULL. */
+uint32_t mmm_cv_dnn_classes(const mmm_cv_dnn_t *d);
+
+/* ---- end heads ----------------------------------------------------------------------- */
+
 /* ---- cnn: pooled tiny-YOLO activations as a place descriptor (issue 8) ----------------- */
 
 /** Opaque descriptor network: the Darknet net (own, or borrowed from an mmm_cv_dnn_t), the
