@@ -19,6 +19,7 @@
 #include "mmm_plot.h"
 #include "mmm_vocab.h"
 #include "mmm_cnntool.h" /* cnn, mmm-cnn (issue 8) */
+#include "mmm_ocdtool.h" /* ocd (issue 19) */
 
 #define PROG "mmm-eval"
 #define MAX_VPC 8
@@ -37,6 +38,9 @@ static void usage(FILE *f)
             "  --cnn OPTS           cnn/mmm-cnn settings key=value,... (model=DIR layer=leaky_11\n"
             "                       input=256 pool=max grid=2 temp=0.02 crops=0 onepass=0 protos=1\n"
             "                       maxprotos=0 classsim=max|mean; see mmm-cnnproto)\n"
+            "  --ocd OPTS           ocd (MMM-OCD) settings key=value,...: model=PREFIX (the\n"
+            "                       detector files PREFIX.cfg/.weights; default MAP.ocd, from\n"
+            "                       mmm-ocdtrain) thresh=0.3 input=N\n"
             "  --report DIR         write eval.csv, eval.json, accuracy.png there\n"
             "  --start-every-m M    test-run start spacing (100)\n"
             "  --run-length-m M     start-to-goal distance (10)\n"
@@ -98,6 +102,8 @@ static const char *row_name(const char *vpc)
         return "CNN";
     if (!strcmp(vpc, "mmm-cnn"))
         return "MMM-CNN";
+    if (!strcmp(vpc, "ocd"))
+        return "MMM-OCD";
     return vpc;
 }
 
@@ -113,6 +119,7 @@ typedef struct vpc_run {
     mmm_eval_result_t res;
     int ok;
     mmm_ct_t *cnn; /* cnn / mmm-cnn data (mmm_cnntool.h) */
+    mmm_ot_t *ocd; /* ocd detector (mmm_ocdtool.h) */
 } vpc_run_t;
 
 static double now_ms(void)
@@ -177,9 +184,11 @@ int main(int argc, char **argv)
     mmm_eval_params_t prm = mmm_eval_params_default();
     int have_overlap = 0, equalize = -1;
     const char *cnn_opts = NULL;
+    const char *ocd_opts = NULL;
     uint32_t vocab_levels = 0;
     enum { O_MAP = 256, O_MLOG, O_QLOG, O_VPC, O_VOC, O_REP, O_SE, O_RL, O_NMS, O_COR, O_OV,
-           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_CNN, O_VER, O_ALL };
+           O_TOPX, O_CT, O_CFG, O_WORK, O_CAM, O_POSE, O_GT, O_EQ, O_VL, O_CNN, O_VER, O_ALL,
+           O_OCD };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},          {"map-log", required_argument, 0, O_MLOG},
         {"query-log", required_argument, 0, O_QLOG},   {"vpc", required_argument, 0, O_VPC},
@@ -192,6 +201,7 @@ int main(int argc, char **argv)
         {"pose-channel", required_argument, 0, O_POSE}, {"gt-channel", required_argument, 0, O_GT},
         {"equalize", required_argument, 0, O_EQ},     {"vocab-levels", required_argument, 0, O_VL},
         {"cnn", required_argument, 0, O_CNN},          {"all-frames", no_argument, 0, O_ALL},
+        {"ocd", required_argument, 0, O_OCD},
         {"quiet", no_argument, 0, 'q'},                {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},                 {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
@@ -222,6 +232,7 @@ int main(int argc, char **argv)
         case O_VL: ok = parse_dbl(optarg, &d) && d >= 1 && d <= 8 && d == floor(d);
                    vocab_levels = (uint32_t)d; break;
         case O_CNN: cnn_opts = optarg; break;
+        case O_OCD: ocd_opts = optarg; break;
         case O_ALL: all_frames = 1; break;
         case 'q': quiet_flag = 1; break;
         case 'v': break;
@@ -385,6 +396,17 @@ int main(int argc, char **argv)
                 continue;
             }
             lc.vpc_cfg.extra = mmm_ct_extra(r->cnn);
+        }
+        if (!strcmp(r->name, "ocd")) {
+            /* the detector must be this map's: a missing, corrupt or foreign one is an error */
+            mmm_ot_opts_t oo = mmm_ot_opts_default();
+            oo.log = logq;
+            if ((ocd_opts && mmm_ot_opts_parse(ocd_opts, &oo, err, sizeof err) != MMM_OK) ||
+                mmm_ot_create(map, map_path, &oo, &r->ocd, err, sizeof err) != MMM_OK) {
+                fprintf(stderr, PROG ": error: classifier ocd: %s\n", err);
+                goto done;
+            }
+            lc.vpc_cfg.extra = mmm_ot_extra(r->ocd);
         }
         size_t need = mmm_localizer_mem_size(&lc, map);
         if (need == 0) {
@@ -789,6 +811,7 @@ done:
             mmm_localizer_fini(&runs[k].loc);
         mmm_eval_result_free(&runs[k].res);
         mmm_ct_destroy(runs[k].cnn);
+        mmm_ot_destroy(runs[k].ocd);
         free(runs[k].mem);
         free(runs[k].scores);
     }

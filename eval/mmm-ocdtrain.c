@@ -43,7 +43,8 @@ static void usage(FILE *f)
                "  --lr X              Adam step (0.001)\n"
                "  --val-share X       share of the images held out, (0, 1) (0.2)\n"
                "  --min-box N         training boxes need w and h >= N px (100)\n"
-               "  --negatives 0|1     also images without any class (1)\n"
+               "  --negatives 0|1     also images without any class, up to half as many (1)\n"
+               "  --max-images N      at most N images with a class box, evenly spaced (400)\n"
                "  --equalize 0|1      histogram-equalise frames (must match the localizer)\n"
                "  --camera-channel NAME (CAMERA)   --seed N (1)\n"
                "  -q, --quiet   -h, --help   --version\n"
@@ -83,7 +84,7 @@ int main(int argc, char **argv)
     mmm_ocd_train_opts_t to = mmm_ocd_train_opts_default();
     uint32_t seed = 1;
     enum { O_MAP = 256, O_LOG, O_MODEL, O_INPUT, O_EPOCHS, O_PAT, O_BATCH, O_LR, O_VAL, O_MINBOX,
-           O_NEG, O_EQ, O_CAM, O_SEED, O_VER };
+           O_NEG, O_EQ, O_CAM, O_SEED, O_VER, O_MAXIMG };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},       {"map-log", required_argument, 0, O_LOG},
         {"out", required_argument, 0, 'o'},         {"model", required_argument, 0, O_MODEL},
@@ -93,6 +94,7 @@ int main(int argc, char **argv)
         {"min-box", required_argument, 0, O_MINBOX}, {"negatives", required_argument, 0, O_NEG},
         {"equalize", required_argument, 0, O_EQ},   {"camera-channel", required_argument, 0, O_CAM},
         {"seed", required_argument, 0, O_SEED},     {"quiet", no_argument, 0, 'q'},
+        {"max-images", required_argument, 0, O_MAXIMG},
         {"help", no_argument, 0, 'h'},              {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
     int c, bad = 0;
@@ -110,6 +112,7 @@ int main(int argc, char **argv)
         case O_VAL: bad |= !parse_f(optarg, 0, 1, &to.val_share); break;
         case O_MINBOX: bad |= !parse_u32(optarg, 1, 100000, &lo.min_box_px); break;
         case O_NEG: bad |= !parse_u32(optarg, 0, 1, &lo.negatives); break;
+        case O_MAXIMG: bad |= !parse_u32(optarg, 1, 1000000, &lo.max_images); break;
         case O_EQ: {
             uint32_t e = 0;
             bad |= !parse_u32(optarg, 0, 1, &e);

@@ -130,6 +130,7 @@ mmm_ocd_load_opts_t mmm_ocd_load_opts_default(void)
     memset(&o, 0, sizeof o);
     o.min_box_px = 100;
     o.negatives = 1;
+    o.max_images = 400;
     o.frames = mmm_ct_opts_default();
     return o;
 }
@@ -251,13 +252,30 @@ mmm_status_t mmm_ocd_data_load(const mmm_map_t *map, const char *map_log, mmm_cv
         st = MMM_E_DECODE;
         goto fail;
     }
+    if (o->max_images > 0 && npos > o->max_images) {
+        /* keep max_images of the npos, evenly spaced */
+        uint32_t seen = 0, kept = 0;
+        for (uint32_t i = 0; i < ni; i++) {
+            if (!u.want[i])
+                continue;
+            const int keep = (uint64_t)(seen + 1) * o->max_images / npos >
+                             (uint64_t)seen * o->max_images / npos;
+            u.want[i] = (uint8_t)keep;
+            kept += (uint32_t)keep;
+            seen++;
+        }
+        mmm_logf(o->frames.log, o->frames.log_user, MMM_LOG_INFO,
+                 "OCD: %u of the %u map images with a class box kept (max_images)", kept, npos);
+        npos = kept;
+    }
     if (o->negatives && nneg_all > 0) {
-        uint32_t take = npos < nneg_all ? npos : nneg_all, seen = 0, taken = 0;
+        uint32_t take = npos / 2 < nneg_all ? npos / 2 : nneg_all, seen = 0, taken = 0;
         for (uint32_t i = 0; i < ni && taken < take; i++) {
             if (map->entry_begin[i + 1] != map->entry_begin[i])
                 continue;
             /* the seen-th negative is taken when it crosses a multiple of nneg_all / take */
-            if ((uint64_t)(seen + 1) * take / nneg_all > (uint64_t)seen * take / nneg_all) {
+            if (take > 0 &&
+                (uint64_t)(seen + 1) * take / nneg_all > (uint64_t)seen * take / nneg_all) {
                 u.want[i] = 1;
                 taken++;
             }
@@ -382,6 +400,38 @@ void mmm_ocd_heads_forward(const mmm_ocd_heads_t *h, const mmm_cv_dnn_heads_t *s
     }
 }
 
+/* The rows the loss needs everywhere: box and objectness (5 per anchor), dense; class rows
+ * are computed only where they are read (logit_at): the responsible cells in training, the
+ * cells with some objectness for the mAP. */
+static void forward_box_rows(const mmm_ocd_heads_t *h, const mmm_cv_dnn_heads_t *s,
+                             const float *feat, float *Z)
+{
+    const uint32_t per = 5 + h->nclasses;
+    size_t fo = 0, zo = 0;
+    for (uint32_t k = 0; k < 2; k++) {
+        const uint32_t G = s->gw[k] * s->gh[k], K = h->in_ch[k];
+        for (uint32_t a = 0; a < 3; a++) {
+            const uint32_t o = a * per;
+            conv1x1(h->w[k] + (size_t)o * K, h->b[k] + o, feat + fo, 5, K, G,
+                    Z + zo + (size_t)o * G);
+        }
+        fo += (size_t)K * G;
+        zo += (size_t)h->out_ch[k] * G;
+    }
+}
+
+/* output channel o of head k at cell g (Fk: the head's input, K x G) */
+static float logit_at(const mmm_ocd_heads_t *h, uint32_t k, uint32_t o, const float *Fk,
+                      uint32_t G, uint32_t g)
+{
+    const uint32_t K = h->in_ch[k];
+    const float *w = h->w[k] + (size_t)o * K;
+    float acc = h->b[k][o];
+    for (uint32_t i = 0; i < K; i++)
+        acc += w[i] * Fk[(size_t)i * G + g];
+    return acc;
+}
+
 /* ---- boxes, loss ------------------------------------------------------------------------ */
 
 static float iou_cwh(float ax, float ay, float aw, float ah, float bx, float by, float bw,
@@ -417,7 +467,51 @@ static double bce(float p, float t)
     return -(t * log(q) + (1 - t) * log(1 - q));
 }
 
-/* loss of one image and its gradient wrt the raw outputs Z (dZ same layout; may be NULL) */
+/* the responsible slot (head, anchor, cell) of a training box, or 0 when none */
+static int responsible(const mmm_ocd_heads_t *h, const mmm_cv_dnn_heads_t *s,
+                       const mmm_ocd_box_t *b, uint32_t *hk, uint32_t *ha, uint32_t *hg)
+{
+    if (b->cls < 0)
+        return 0;
+    const uint32_t n = best_anchor(h, b->w * (float)s->net_w_px, b->h * (float)s->net_h_px);
+    for (uint32_t k = 0; k < 2; k++)
+        for (uint32_t t = 0; t < 3; t++)
+            if (h->mask[k][t] == n) {
+                const uint32_t gw = s->gw[k], gh = s->gh[k];
+                uint32_t i = (uint32_t)(b->cx * gw), j = (uint32_t)(b->cy * gh);
+                if (i >= gw)
+                    i = gw - 1;
+                if (j >= gh)
+                    j = gh - 1;
+                *hk = k;
+                *ha = t;
+                *hg = j * gw + i;
+                return 1;
+            }
+    return 0;
+}
+
+/* class logits of the responsible slots of an image's boxes into Z */
+static void fill_class_logits(const mmm_ocd_heads_t *h, const mmm_cv_dnn_heads_t *s,
+                              const float *feat, const mmm_ocd_box_t *bx, uint32_t nb, float *Z)
+{
+    const uint32_t per = 5 + h->nclasses;
+    const size_t f1 = (size_t)h->in_ch[0] * s->gw[0] * s->gh[0];
+    const size_t z1 = (size_t)h->out_ch[0] * s->gw[0] * s->gh[0];
+    for (uint32_t b = 0; b < nb; b++) {
+        uint32_t k, a, g;
+        if (!responsible(h, s, &bx[b], &k, &a, &g))
+            continue;
+        const uint32_t G = s->gw[k] * s->gh[k];
+        const float *Fk = feat + (k ? f1 : 0);
+        float *Zk = Z + (k ? z1 : 0);
+        for (uint32_t c = 0; c < h->nclasses; c++)
+            Zk[(size_t)(a * per + 5 + c) * G + g] = logit_at(h, k, a * per + 5 + c, Fk, G, g);
+    }
+}
+
+/* loss of one image and its gradient wrt the raw outputs Z (dZ same layout; may be NULL);
+ * Z needs the box/objectness rows and the responsible slots' class logits */
 static double image_loss(const mmm_ocd_heads_t *h, const mmm_cv_dnn_heads_t *s,
                          const mmm_ocd_box_t *bx, uint32_t nb, const float *Z, float *dZ,
                          const mmm_ocd_train_opts_t *o)
@@ -547,8 +641,10 @@ double mmm_ocd_map50(const mmm_ocd_data_t *d, const mmm_ocd_heads_t *h, const ui
         goto done;
     for (uint32_t t = 0; t < n; t++) {
         const uint32_t im = idx ? idx[t] : t;
-        mmm_ocd_heads_forward(h, s, d->feat + (size_t)im * d->feat_floats, Z);
+        const float *F = d->feat + (size_t)im * d->feat_floats;
+        forward_box_rows(h, s, F, Z);
         size_t first = ndet;
+        size_t fo = 0;
         size_t zo = 0;
         for (uint32_t k = 0; k < 2; k++) {
             const uint32_t gw = s->gw[k], gh = s->gh[k], G = gw * gh;
@@ -566,7 +662,8 @@ double mmm_ocd_map50(const mmm_ocd_data_t *d, const mmm_ocd_heads_t *h, const ui
                     const float hh = expf(fminf(z0[3 * (size_t)G], 10.0f)) *
                                      h->anchors[2 * an + 1] / (float)s->net_h_px;
                     for (uint32_t c = 0; c < C; c++) {
-                        const float sc = obj * sigm(z0[(5 + (size_t)c) * G]);
+                        const float sc =
+                            obj * sigm(logit_at(h, k, a * per + 5 + c, F + fo, G, g));
                         if (sc < OCD_MIN_DET)
                             continue;
                         if (ndet == dcap) {
@@ -581,6 +678,7 @@ double mmm_ocd_map50(const mmm_ocd_data_t *d, const mmm_ocd_heads_t *h, const ui
                 }
             }
             zo += (size_t)h->out_ch[k] * G;
+            fo += (size_t)h->in_ch[k] * G;
         }
         /* per-class NMS within the image */
         qsort(D + first, ndet - first, sizeof *D, det_cmp);
@@ -778,13 +876,39 @@ mmm_status_t mmm_ocd_train(const mmm_ocd_data_t *d, mmm_ocd_heads_t *h,
             for (uint32_t t = b0; t < b1n; t++) {
                 const uint32_t im = tr[t];
                 const float *F = d->feat + (size_t)im * d->feat_floats;
-                mmm_ocd_heads_forward(h, s, F, Z);
-                eloss += image_loss(h, s, d->box + d->box_begin[im],
-                                    d->box_begin[im + 1] - d->box_begin[im], Z, dZ, o);
+                const mmm_ocd_box_t *bx = d->box + d->box_begin[im];
+                const uint32_t nb = d->box_begin[im + 1] - d->box_begin[im];
+                forward_box_rows(h, s, F, Z);
+                fill_class_logits(h, s, F, bx, nb, Z);
+                eloss += image_loss(h, s, bx, nb, Z, dZ, o);
+                /* class rows: their gradient lives at the responsible slots only */
+                for (uint32_t b = 0; b < nb; b++) {
+                    uint32_t q, a, g;
+                    if (!responsible(h, s, &bx[b], &q, &a, &g))
+                        continue;
+                    const uint32_t G = s->gw[q] * s->gh[q], K = h->in_ch[q];
+                    const float *Fq = F + (q ? (size_t)h->in_ch[0] * s->gw[0] * s->gh[0] : 0);
+                    const float *dq =
+                        dZ + (q ? (size_t)h->out_ch[0] * s->gw[0] * s->gh[0] : 0);
+                    for (uint32_t c = 0; c < h->nclasses; c++) {
+                        const uint32_t oo = a * (5 + h->nclasses) + 5 + c;
+                        float *slot = (float *)&dq[(size_t)oo * G + g];
+                        const float dz = *slot;
+                        if (dz == 0.0f)
+                            continue;
+                        *slot = 0.0f; /* taken: a second box on the slot adds nothing twice */
+                        gb[q][oo] += dz;
+                        float *gwr = gw_[q] + (size_t)oo * K;
+                        for (uint32_t kk = 0; kk < K; kk++)
+                            gwr[kk] += dz * Fq[(size_t)kk * G + g];
+                    }
+                }
                 size_t fo = 0, zo = 0;
                 for (uint32_t q = 0; q < 2; q++) {
                     const uint32_t G = s->gw[q] * s->gh[q], K = h->in_ch[q], O = h->out_ch[q];
                     for (uint32_t oo = 0; oo < O; oo++) {
+                        if (oo % (5 + h->nclasses) >= 5)
+                            continue; /* class rows: done above */
                         const float *dz = dZ + zo + (size_t)oo * G;
                         float sb = 0;
                         int any = 0;

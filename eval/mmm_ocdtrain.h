@@ -71,8 +71,11 @@ void mmm_ocd_data_destroy(mmm_ocd_data_t *d);
 /** Settings of the data loading. */
 typedef struct mmm_ocd_load_opts {
     uint32_t min_box_px;     /**< training boxes need w and h >= this (100) */
-    uint32_t negatives;      /**< 1: also images without any class box, up to as many as
-                                  the images with one, evenly spaced (0: none) */
+    uint32_t negatives;      /**< 1: also images without any class box, up to half as many
+                                  as the images with one, evenly spaced (0: none) */
+    uint32_t max_images;     /**< at most this many images with a class box, evenly spaced
+                                  over the route (400; each keeps its head inputs: about
+                                  250 kB at 256 px) */
     mmm_ct_opts_t frames;    /**< equalize, camera channel, log of the frame walk */
 } mmm_ocd_load_opts_t;
 

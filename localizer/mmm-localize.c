@@ -22,6 +22,7 @@
 #include "mmm_msg_status_t.h"
 #include "mmm_vocab.h"
 #include "mmm_cnntool.h" /* cnn, mmm-cnn (issue 8) */
+#include "mmm_ocdtool.h" /* ocd (issue 19) */
 
 #define PROG "mmm-localize"
 
@@ -39,6 +40,9 @@ static void usage(FILE *f)
             "                           layer=leaky_11 temp=0.02 crops=0); cnn reads MAP.cnn\n"
             "                           (mmm-eval writes it), mmm-cnn the map's prototypes\n"
             "                           (mmm-cnnproto)\n"
+            "  --ocd OPTS               --vpc ocd settings key=value,... (model=PREFIX: the\n"
+            "                           detector PREFIX.cfg/.weights from mmm-ocdtrain, default\n"
+            "                           MAP.ocd; thresh=0.3 input=N)\n"
             "  --camera-channel NAME    (CAMERA)   --pose-channel NAME (POSE)\n"
             "  --loc-channel NAME       (MMM_LOC)  --status-channel NAME (MMM_STATUS)\n"
             "  --config FILE            key = value localizer settings (see mmm_loctool.h)\n"
@@ -193,10 +197,11 @@ int main(int argc, char **argv)
     a.status_ch = "MMM_STATUS";
     int quiet = 0, have_topk = 0, have_nms = 0;
     const char *cnn_opts = NULL;
+    const char *ocd_opts = NULL;
     uint32_t top_k = 0;
     double nms = 0;
     enum { O_MAP = 256, O_URL, O_OUT, O_VPC, O_VOC, O_CAM, O_POSE, O_LOC, O_STAT, O_CFG, O_TOPK,
-           O_NMS, O_WORK, O_CNN, O_VER };
+           O_NMS, O_WORK, O_CNN, O_VER, O_OCD };
     static const struct option opts[] = {
         {"map", required_argument, 0, O_MAP},        {"lcm-url", required_argument, 0, O_URL},
         {"out-url", required_argument, 0, O_OUT},    {"vpc", required_argument, 0, O_VPC},
@@ -206,7 +211,7 @@ int main(int argc, char **argv)
         {"status-channel", required_argument, 0, O_STAT},
         {"config", required_argument, 0, O_CFG},     {"top-k", required_argument, 0, O_TOPK},
         {"nms-m", required_argument, 0, O_NMS},      {"work-width", required_argument, 0, O_WORK},
-        {"cnn", required_argument, 0, O_CNN},
+        {"cnn", required_argument, 0, O_CNN},        {"ocd", required_argument, 0, O_OCD},
         {"quiet", no_argument, 0, 'q'},              {"verbose", no_argument, 0, 'v'},
         {"help", no_argument, 0, 'h'},               {"version", no_argument, 0, O_VER},
         {0, 0, 0, 0}};
@@ -229,6 +234,7 @@ int main(int argc, char **argv)
         case O_NMS: nms = strtod(optarg, &e); ok = *e == 0 && e != optarg && nms >= 0; have_nms = 1; break;
         case O_WORK: work = optarg; break;
         case O_CNN: cnn_opts = optarg; break;
+        case O_OCD: ocd_opts = optarg; break;
         case 'q': quiet = 1; break;
         case 'v': break;
         case 'h': usage(stdout); return 0;
@@ -321,6 +327,7 @@ int main(int argc, char **argv)
     lcm_t *in = NULL, *out = NULL;
     void *mem = NULL;
     mmm_ct_t *cnn = NULL; /* cnn / mmm-cnn data: MAP.cnn cache or the map's prototypes */
+    mmm_ot_t *ocd = NULL; /* ocd: the detector trained for this map (mmm-ocdtrain) */
     if (mmm_ct_is_cnn(vpc_name)) {
         mmm_ct_opts_t co = mmm_ct_opts_default();
         co.equalize = cfg.equalize;
@@ -333,6 +340,17 @@ int main(int argc, char **argv)
             goto done;
         }
         cfg.vpc_cfg.extra = mmm_ct_extra(cnn);
+    }
+    if (!strcmp(vpc_name, "ocd")) {
+        mmm_ot_opts_t oo = mmm_ot_opts_default();
+        oo.log = logq;
+        oo.log_user = &quiet;
+        if ((ocd_opts && mmm_ot_opts_parse(ocd_opts, &oo, err, sizeof err) != MMM_OK) ||
+            mmm_ot_create(map, map_path, &oo, &ocd, err, sizeof err) != MMM_OK) {
+            fprintf(stderr, PROG ": error: --vpc ocd: %s\n", err);
+            goto done;
+        }
+        cfg.vpc_cfg.extra = mmm_ot_extra(ocd);
     }
     size_t need = mmm_localizer_mem_size(&cfg, map);
     if (need == 0) {
@@ -436,6 +454,7 @@ done:
     free(a.status_buf);
     mmm_vocab_free(voc);
     mmm_ct_destroy(cnn);
+    mmm_ot_destroy(ocd);
     mmm_map_free(map);
     return rc;
 }

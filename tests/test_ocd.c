@@ -72,6 +72,7 @@ typedef struct fix {
     mmm_ocd_data_t *data;
     mmm_ocd_heads_t *heads;
     mmm_ocd_train_result_t res;
+    mmm_ot_t *ot;          /* the written files, loaded once for the tests */
     int ok;
 } fix_t;
 
@@ -288,6 +289,11 @@ static int group_setup(void **state)
         print_message("write: %s\n", err);
         return -1;
     }
+    mmm_ot_opts_t oo = mmm_ot_opts_default();
+    if (mmm_ot_create(g->map, g->map_path, &oo, &g->ot, err, sizeof err) != MMM_OK) {
+        print_message("load: %s\n", err);
+        return -1;
+    }
     g->ok = 1;
     return 0;
 }
@@ -297,6 +303,7 @@ static int group_teardown(void **state)
     (void)state;
     if (!g)
         return 0;
+    mmm_ot_destroy(g->ot);
     mmm_ocd_heads_destroy(g->heads);
     mmm_ocd_data_destroy(g->data);
     mmm_cv_dnn_destroy(g->base);
@@ -366,7 +373,7 @@ static void test_ocd_data_holds_the_class_boxes(void **state)
     (void)state;
     SKIP_NO_FIX();
     const mmm_ocd_data_t *d = g->data;
-    assert_int_equal(d->n, NI); /* 21 with a box, 3 negatives (<= as many as positives) */
+    assert_int_equal(d->n, NI); /* 21 with a box, 3 negatives (<= half as many as positives) */
     assert_int_equal(d->ntrain_boxes, NOBJ);
     for (uint32_t k = 0; k < d->n; k++) {
         uint32_t i = d->image[k], nb = d->box_begin[k + 1] - d->box_begin[k];
@@ -402,14 +409,9 @@ static void test_ocd_files_load_and_match_in_process(void **state)
 {
     (void)state;
     SKIP_NO_FIX();
-    mmm_ot_opts_t o = mmm_ot_opts_default();
-    mmm_ot_t *ot = NULL;
-    char err[1200];
-    mmm_status_t st = mmm_ot_create(g->map, g->map_path, &o, &ot, err, sizeof err);
-    if (st != MMM_OK)
-        print_message("%s\n", err);
-    assert_int_equal(st, MMM_OK);
+    const mmm_ot_t *ot = g->ot; /* loaded by OpenCV DNN from the written files */
     assert_int_equal(ot->cfg.classes, NC);
+    assert_true(ot->cfg.tagged);
     assert_int_equal(mmm_cv_dnn_classes(ot->net), NC);
     const mmm_cv_dnn_heads_t *s = &g->data->shape;
     size_t zn = 0;
@@ -483,7 +485,6 @@ static void test_ocd_files_load_and_match_in_process(void **state)
     assert_true(maxd < 1e-3);
     free(z_cv);
     free(z_me);
-    mmm_ot_destroy(ot);
 }
 
 /* the classifier: a frame's bag holds its object's class; the images of that class score
@@ -492,10 +493,7 @@ static void test_ocd_classifier_scores_the_class_images(void **state)
 {
     (void)state;
     SKIP_NO_FIX();
-    mmm_ot_opts_t o = mmm_ot_opts_default();
-    mmm_ot_t *ot = NULL;
-    char err[1200];
-    assert_int_equal(mmm_ot_create(g->map, g->map_path, &o, &ot, err, sizeof err), MMM_OK);
+    const mmm_ot_t *ot = g->ot;
     const mmm_vpc_ops_t *ops = mmm_vpc_find("ocd");
     assert_non_null(ops);
     assert_non_null(strstr(mmm_vpc_names(), "ocd"));
@@ -541,7 +539,6 @@ static void test_ocd_classifier_scores_the_class_images(void **state)
     assert_null(mmm_vpc_ocd_class_scores(NULL));
     mmm_vpc_fini(&v);
     free(mem);
-    mmm_ot_destroy(ot);
 }
 
 static void expect_fail(const char *prefix, mmm_status_t want, const char *needle)
