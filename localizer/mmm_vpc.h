@@ -23,6 +23,8 @@
  *   "bow"      full-map baseline: the live image's ORB words in a vocabulary trained on all
  *              map images (mmm_vocab.h, cfg.vocab); TF-IDF L1 score sum_w min(q_w, d_w)
  *              through the inverted file, per map image.
+ *   "cnn", "mmm-cnn"  tiny-YOLO descriptors (mmm_vpc_cnn.h, issue 8); "ocd" the fine-tuned
+ *              detector's bag of classes (MMM-OCD, mmm_vpc_ocd.h, issue 19).
  * More classifiers (e.g. CNN descriptors, issue 8) plug in by providing an mmm_vpc_ops_t
  * and passing it to mmm_vpc_init; they receive the gray image and may ignore the ORB.
  *

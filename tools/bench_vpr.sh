@@ -3,8 +3,9 @@
 #   gardens_point day_left -> night_right and night_right -> day_left (map = the first), and a
 #   synthetic 2 km route, map season 0 -> query seasons 1, 2, 3 (same world seed).
 # Chain per map: mmm-import | mmm-synth -> mmm-mapper --detector yolo -> mmm-segment -> mmm-vocab
-# -> mmm-cnnproto; per pair: mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn. Prints one table per
-# pair (its fixed flags on top), then the ratio summary and the goals; writes OUT/summary.csv.
+# -> mmm-cnnproto -> mmm-ocdtrain; per pair: mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd.
+# Prints one table per pair (its fixed flags on top), then the ratio summary and the goals;
+# writes OUT/summary.csv.
 #   tools/bench_vpr.sh [--only gardens|synth] [--out DIR] [--bin DIR] [--data DIR]
 #                      [--frames N] [--seeds S[,S...]] [--reuse]
 # --out: outputs (default out/bench_vpr, git-ignored). --bin: the programs (default build/bin).
@@ -53,7 +54,7 @@ case "$only" in all|gardens|synth) ;; *) echo "$prog: --only must be gardens or 
 command -v python3 >/dev/null 2>&1 || die "python3 not found (the summary needs it)"
 mkdir -p "$out" || die "cannot create $out"
 out=$(cd "$out" && pwd); bin=$(cd "$bin" 2>/dev/null && pwd) || die "--bin: no folder $bin"
-for p in mmm-import mmm-synth mmm-mapper mmm-segment mmm-vocab mmm-cnnproto mmm-eval; do
+for p in mmm-import mmm-synth mmm-mapper mmm-segment mmm-vocab mmm-cnnproto mmm-ocdtrain mmm-eval; do
     [ -x "$bin/$p" ] || die "$bin/$p was not built (cmake -S . -B build -G Ninja && ninja -C build)"
 done
 [ -f "$models/yolov3-tiny.weights" ] && [ -f "$models/yolov3-tiny.cfg" ] ||
@@ -74,7 +75,9 @@ fi
 # tiny YOLO boxes for every map
 MAPPER_FLAGS=(--detector yolo --model "$models")
 CNNPROTO_CNN="model=$models,protos=1,context=0,grid=2" # the paper's class-mean prototypes
-EVAL_VPC=bow,mmm-bow,index,cnn,mmm-cnn
+EVAL_VPC=bow,mmm-bow,index,cnn,mmm-cnn,ocd
+# MMM-OCD (issue 19): tiny YOLO's heads fine-tuned on each map's classes (mmm-ocdtrain defaults)
+OCDTRAIN_FLAGS=(--model "$models")
 EVAL_CNN="model=$models,crops=2"
 # gardens_point: 200 frames a walk, 1 m a frame; day/night ORB front end as tools/gardens.sh;
 # test runs every 2 m (about 90 overlapping runs) instead of gardens.sh's 10 m
@@ -227,6 +230,22 @@ map_chain() {
     run_step "$tag: mmm-cnnproto" "$dir/map_cnn.mmmmap" "$dir/cnnproto.log" "$dir/cnnproto.json" \
         "$bin/mmm-cnnproto" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map_cnn.mmmmap" \
         --cnn "$CNNPROTO_CNN"
+    run_step "$tag: mmm-ocdtrain" "$dir/map_cnn.mmmmap.ocd.cfg" "$dir/ocdtrain.log" \
+        "$dir/ocdtrain.json" \
+        "$bin/mmm-ocdtrain" --map "$dir/map_cnn.mmmmap" --map-log "$log" \
+        -o "$dir/map_cnn.mmmmap.ocd" "${OCDTRAIN_FLAGS[@]}"
+}
+
+ocd_line() { # JSON
+    python3 - "$1" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+print("# ocdtrain: %s classes, %s images (%s train / %s val, %s val boxes), val mAP@0.5 %.3f "
+      "(start %.3f) at epoch %s of %s, features %.1f s, training %.1f s"
+      % (d.get("classes"), d.get("images"), d.get("train"), d.get("val"), d.get("val_boxes"),
+         d.get("val_map50", 0), d.get("start_val_map50", 0), d.get("best_epoch"),
+         d.get("epochs"), d.get("features_ms", 0) / 1e3, d.get("train_ms", 0) / 1e3))
+PY
 }
 
 # eval_pair NAME MAPDIR MAPLOG QUERYLOG SPACING_M HEADER_LINES EVAL_FLAGS...
@@ -248,6 +267,7 @@ eval_pair() {
         echo "# eval:    --vpc $EVAL_VPC --cnn ${EVAL_CNN/$models/models} $*"
         mapper_check "$mdir/mapper.json" "$sp"
         segment_line "$mdir/segment.json"
+        ocd_line "$mdir/ocdtrain.json"
         cat "$edir/eval.txt"
     }
     printf '%s\t%s\n' "$name" "$edir/report/eval.json" >> "$pairs_tsv"
@@ -349,8 +369,9 @@ def rtxt(r):
 rows = []  # pair, x, quantity, value, goal, verdict
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
-hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s" % (
-    "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN")
+hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s" % (
+    "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN",
+    "MMM-OCD")
 print(hdr)
 goals_txt = []
 for name, path in pairs:
@@ -375,8 +396,10 @@ for name, path in pairs:
     for i, x in enumerate(xs):
         b, mb, mi, c, mc = (acc(k, i) for k in ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN"))
         r1, r2, r3 = ratio(mb, b), ratio(mi, b), ratio(mc, c)
-        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s" % (
-            name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3)))
+        mo = acc("MMM-OCD", i)
+        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s" % (
+            name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo)))
+        rows.append([name, x, "MMM-OCD Top-X %", "" if mo is None else "%.1f" % (100 * mo), "", ""])
         for q, v in (("BOW", b), ("MMM-BOW", mb), ("MMM-index", mi), ("CNN", c), ("MMM-CNN", mc)):
             rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
         for q, v in (("MMM-BOW/BOW", r1), ("MMM-index/BOW", r2), ("MMM-CNN/CNN", r3)):

@@ -121,10 +121,10 @@ MMM_NODISCARD mmm_status_t mmm_cv_dnn_head_tensors(mmm_cv_dnn_t *d, const mmm_im
                                                    mmm_cv_dnn_heads_t *heads, size_t *out_n);
 
 /** The heads' shapes for a w x h frame without running anything (grid = network input /
- *  stride, as the first call measured it; before any call: from the last forward pass at
- *  create). Allocates: never. */
-MMM_NODISCARD mmm_status_t mmm_cv_dnn_head_shapes(const mmm_cv_dnn_t *d, uint32_t w, uint32_t h,
-                                            mmm_cv_dnn_heads_t *heads);
+ *  the head's stride, measured at create).
+ *  @return MMM_OK, MMM_E_INVAL (NULL, a net without heads, w or h 0). Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_head_shapes(const mmm_cv_dnn_t *d, uint32_t w,
+                                                  uint32_t h, mmm_cv_dnn_heads_t *heads);
 
 /** Per class, the best detection score over every box of the frame: max over the YOLO
  *  output rows of objectness x class probability (OpenCV's class columns; OpenCV zeroes
