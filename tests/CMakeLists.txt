@@ -75,7 +75,7 @@ foreach(t mmm_mapper mmm_localizer)
        CONTENT "$<TARGET_PROPERTY:${t},LINK_LIBRARIES>")
 endforeach()
 set(mmm_forbidden mmm_solver mmm_offline mmm_evallib mmm_loctool mmm_synth mmm_shim_render
-    mmm_import mmm_vocabfile)
+    mmm_import mmm_vocabfile mmm_ocdtrain)
 set(mmm_forbidden_files "")
 foreach(t ${mmm_forbidden})
   list(APPEND mmm_forbidden_files $<TARGET_FILE:${t}>)
