@@ -444,7 +444,10 @@ mmm_status_t mmm_ot_create(const mmm_map_t *map, const char *map_path, const mmm
     }
     ot->extra.net = ot->net;
     ot->extra.thresh = o->thresh;
-    ot->extra.model_bytes = wlen;
+    /* the map's own part of the detector: the two trained convolutions (the backbone is the
+     * mapper's tiny YOLO, unchanged, as mmm-cnn counts its prototypes and not the network) */
+    ot->extra.model_bytes = 4 * (c->layer[c->head_conv[0]].wfloats +
+                                 (c->nheads > 1 ? c->layer[c->head_conv[1]].wfloats : 0));
     ot->ms_load = ot_now_ms() - t0;
     mmm_logf(o->log, o->log_user, MMM_LOG_INFO, "OCD: %s: %u classes, input %u, loaded in %.0f ms",
              prefix, c->classes, input, ot->ms_load);

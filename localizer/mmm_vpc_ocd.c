@@ -73,7 +73,7 @@ static size_t ocd_model_bytes(const void *self)
 {
     const vpc_ocd_t *s = self;
     const mmm_msg_map_t *m = &s->map->m;
-    /* the detector files, plus the lookup: packed per-image class bags, the inverted file
+    /* the trained heads, plus the lookup: packed per-image class bags, the inverted file
      * and the per-class image counts (as "index") */
     return s->e->model_bytes + (size_t)m->packed_bytes +
            mmm_map_packed_bytes((uint32_t)m->ninv,

@@ -28,7 +28,9 @@ extern "C" {
 typedef struct mmm_vpc_ocd_extra {
     mmm_cv_dnn_t *net;   /**< fine-tuned detector, classes = the map's; kept */
     float thresh;        /**< bag threshold on the detection score, (0, 1] */
-    size_t model_bytes;  /**< bytes of the detector files (reported as the model's size) */
+    size_t model_bytes;  /**< bytes of the map's own part of the detector, the trained head
+                              convolutions (the backbone is the mapper's tiny YOLO, shared;
+                              as mmm-cnn counts prototypes, not the network) */
 } mmm_vpc_ocd_extra_t;
 
 /** The last query's per-class best detection scores (nclasses floats; view valid until

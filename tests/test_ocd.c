@@ -505,7 +505,11 @@ static void test_ocd_classifier_scores_the_class_images(void **state)
     void *mem = malloc(need);
     mmm_vpc_t v;
     assert_int_equal(mmm_vpc_init(&v, ops, g->map, &cfg, mem, need), MMM_OK);
-    assert_true(mmm_vpc_model_bytes(&v) > 1000000); /* the detector files count */
+    /* the trained heads count (24 filters on 512 + 256 channels, with biases), the shared
+     * backbone does not; plus the lookup */
+    const size_t heads_bytes = 4 * (size_t)(24 * (512 + 1) + 24 * (256 + 1));
+    assert_true(mmm_vpc_model_bytes(&v) >= heads_bytes);
+    assert_true(mmm_vpc_model_bytes(&v) < heads_bytes + 1000);
     float sc[NI];
     uint32_t hits = 0, nobj = 0;
     for (int i = 0; i < NI; i++) {
