@@ -236,7 +236,7 @@ mmm_status_t mmm_ct_for_map_frames(const mmm_map_t *map, const char *map_log,
         }
         lcm_eventlog_free_event(ev);
         if (ct_now_ms() - t_prog > 1000) {
-            mmm_logf(o->log, o->log_user, MMM_LOG_INFO, "CNN: %u / %u map images described",
+            mmm_logf(o->log, o->log_user, MMM_LOG_INFO, "%u / %u map images read from the log",
                      *found, ni);
             t_prog = ct_now_ms();
         }

@@ -95,7 +95,8 @@ MMM_NODISCARD mmm_status_t mmm_ot_map_crc(const char *map_path, uint32_t *crc, c
 typedef struct mmm_ot_opts {
     char prefix[1024];     /**< detector files PREFIX.cfg / .weights ("" = MAP.ocd) */
     float thresh;          /**< a class is in the bag when its best detection score
-                                (objectness x class probability) >= thresh (0.3) */
+                                (objectness x class probability) >= thresh (0.3; OpenCV
+                                zeroes scores below 0.2, so lower values act as 0.2) */
     uint32_t input_px;     /**< network input, longer side (0 = the cfg tie line's) */
     mmm_log_fn log;        /**< progress, warnings (may be NULL) */
     void *log_user;
