@@ -206,4 +206,4 @@ if(MMM_FUZZ)
 # files in OpenCV DNN, the ocd classifier, clear errors on corrupt or foreign detector files.
 mmm_add_test(test_ocd SOURCES test_ocd.c LIBS mmm_ocdtrain mmm_loctool mmm_localizer mmm_mapfile
              mmm_shim_cv mmm_core mmm::lcm m LABELS unit TIMEOUT 300)
-add_dependencies(test_ocd mmm-ocdtrain)
+add_dependencies(test_ocd mmm-ocdtrain mmm-eval mmm-localize)

@@ -17,6 +17,7 @@
 #include "mmm_cv_dnn.h"
 #include "mmm_map.h"
 #include "mmm_msg_image_t.h"
+#include "mmm_msg_pose_t.h"
 #include "mmm_ocdtool.h"
 #include "mmm_ocdtrain.h"
 #include "mmm_rng.h"
@@ -66,7 +67,7 @@ typedef struct fix {
     int16_t *rows[NOBJ];
     int16_t boxes[NOBJ][4];
     int32_t cls_nimg[NC], cls_ntraj[NC], cls_ndesc[NC], inv[NOBJ];
-    char map_path[1024], log_path[1024], prefix[1024];
+    char map_path[1024], log_path[1024], prefix[1024], query_path[1024];
     mmm_map_t *map;
     mmm_cv_dnn_t *base;
     mmm_ocd_data_t *data;
@@ -188,10 +189,37 @@ static int write_map_and_log(fix_t *f)
         print_message("map write: %s\n", err);
         return -1;
     }
+    static uint8_t buf[W * H + 1024];
+    /* the query run: the same frames, each after its POSE and POSE_GT at s = 5 i m */
+    lcm_eventlog_t *q = lcm_eventlog_create(f->query_path, "w");
+    if (!q)
+        return -2;
+    for (int i = 0; i < NI; i++) {
+        const int64_t ut = f->utime[i] + 50000000;
+        mmm_msg_pose_t p = {ut, i, f->s[i], f->x[i], 0, 0};
+        int n = mmm_msg_pose_t_encode(buf, 0, sizeof buf, &p);
+        if (n <= 0)
+            return -3;
+        mmm_test_log_event(q, ut, "POSE", buf, n);
+        mmm_test_log_event(q, ut, "POSE_GT", buf, n);
+        mmm_msg_image_t im;
+        memset(&im, 0, sizeof im);
+        im.utime = ut;
+        im.width = W;
+        im.height = H;
+        im.row_stride = W;
+        im.pixelformat = MMM_PIXFMT_GRAY;
+        im.size = W * H;
+        im.data = f->img[i];
+        n = mmm_msg_image_t_encode(buf, 0, sizeof buf, &im);
+        if (n <= 0)
+            return -3;
+        mmm_test_log_event(q, ut, "CAMERA", buf, n);
+    }
+    lcm_eventlog_destroy(q);
     lcm_eventlog_t *log = lcm_eventlog_create(f->log_path, "w");
     if (!log)
         return -2;
-    static uint8_t buf[W * H + 1024];
     for (int i = 0; i < NI; i++) {
         mmm_msg_image_t im;
         memset(&im, 0, sizeof im);
@@ -242,6 +270,7 @@ static int group_setup(void **state)
     snprintf(g->map_path, sizeof g->map_path, "%s/test_ocd.mmmmap", mmm_test_tmp_dir());
     snprintf(g->log_path, sizeof g->log_path, "%s/test_ocd.lcmlog", mmm_test_tmp_dir());
     snprintf(g->prefix, sizeof g->prefix, "%s/test_ocd.mmmmap.ocd", mmm_test_tmp_dir());
+    snprintf(g->query_path, sizeof g->query_path, "%s/test_ocd_query.lcmlog", mmm_test_tmp_dir());
     for (int i = 0; i < NI; i++)
         make_image(g, i);
     if (write_map_and_log(g) != 0)
@@ -301,6 +330,9 @@ static int group_setup(void **state)
 static int group_teardown(void **state)
 {
     (void)state;
+    /* this process's scratch folder holds three copies of the 35 MB weights: remove it */
+    if (mmm_test_sh("rm -rf '%s'", mmm_test_tmp_dir()) != 0)
+        print_message("warning: could not remove %s\n", mmm_test_tmp_dir());
     if (!g)
         return 0;
     mmm_ot_destroy(g->ot);
@@ -654,6 +686,62 @@ static void test_ocd_program_trains_and_reports(void **state)
                                  g->map_path, MMM_SOURCE_DIR), 1);
 }
 
+/* --vpc ocd in mmm-eval (the MMM-OCD row beside the paper's) and mmm-localize; a detector of
+ * another map stops both at start with the reason, exit 1 */
+static void test_ocd_eval_and_localize_use_the_detector(void **state)
+{
+    (void)state;
+    SKIP_NO_FIX();
+    char out[1100], errp[1100], other[900];
+    snprintf(out, sizeof out, "%s/eval_ocd.txt", mmm_test_tmp_dir());
+    snprintf(errp, sizeof errp, "%s/eval_ocd.err", mmm_test_tmp_dir());
+    int rc = mmm_test_sh("'%s/mmm-eval' -q --map '%s' --map-log '%s' --query-log '%s' --vpc ocd "
+                         "--start-every-m 20 --run-length-m 10 --nms-m 5 --correct-m 5 --topx 1,2,5 "
+                         "> '%s' 2> '%s'", mmm_test_bin_dir(), g->map_path, g->log_path,
+                         g->query_path, out, errp);
+    assert_int_equal(rc, 0);
+    assert_true(mmm_test_file_has(out, "MMM-OCD "));
+    assert_true(mmm_test_file_has(out, "# MMM-OCD     8.9  16.6  35.7  57.5  83.4"));
+    /* a detector trained for another map (here: the test's own files under another name,
+     * with the map checksum changed) */
+    snprintf(other, sizeof other, "%s/other", mmm_test_tmp_dir());
+    {
+        char a[1100], b[1100];
+        size_t cl = 0, wl = 0;
+        snprintf(a, sizeof a, "%s.cfg", g->prefix);
+        uint8_t *cb = read_all(a, &cl);
+        snprintf(a, sizeof a, "%s.weights", g->prefix);
+        uint8_t *wb = read_all(a, &wl);
+        assert_non_null(cb);
+        assert_non_null(wb);
+        char *txt = malloc(cl + 1); /* NUL-terminated copy for strstr */
+        assert_non_null(txt);
+        memcpy(txt, cb, cl);
+        txt[cl] = '\0';
+        char *at = strstr(txt, "map_crc=");
+        assert_non_null(at);
+        at[8] = at[8] == '0' ? '1' : '0';
+        snprintf(b, sizeof b, "%s.cfg", other);
+        assert_true(write_all(b, txt, cl));
+        free(txt);
+        snprintf(b, sizeof b, "%s.weights", other);
+        assert_true(write_all(b, wb, wl));
+        free(cb);
+        free(wb);
+    }
+    rc = mmm_test_sh("'%s/mmm-eval' -q --map '%s' --query-log '%s' --vpc ocd --ocd model='%s' "
+                     "> /dev/null 2> '%s'", mmm_test_bin_dir(), g->map_path, g->query_path, other,
+                     errp);
+    assert_int_equal(rc, 1);
+    assert_true(mmm_test_file_has(errp, "trained for the map with checksum"));
+    rc = mmm_test_sh("'%s/mmm-localize' -q --map '%s' --lcm-url 'file://%s?speed=0' "
+                     "--out-url 'memq://' --vpc ocd --ocd model='%s' > /dev/null 2> '%s'",
+                     mmm_test_bin_dir(), g->map_path, g->query_path, other, errp);
+    assert_int_equal(rc, 1);
+    assert_true(mmm_test_file_has(errp, "--vpc ocd"));
+    assert_true(mmm_test_file_has(errp, "trained for the map with checksum"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -664,6 +752,7 @@ int main(void)
         cmocka_unit_test(test_ocd_classifier_scores_the_class_images),
         cmocka_unit_test(test_ocd_corrupt_or_mismatched_detector_is_clear_error),
         cmocka_unit_test(test_ocd_program_trains_and_reports),
+        cmocka_unit_test(test_ocd_eval_and_localize_use_the_detector),
     };
     return cmocka_run_group_tests(tests, group_setup, group_teardown);
 }
