@@ -195,7 +195,6 @@ int main(int argc, char **argv)
         clock_gettime(CLOCK_MONOTONIC, &ts);
         feat_ms = (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6 - t0;
     }
-    logq(NULL, MMM_LOG_INFO, "features computed");
     fprintf(stderr, PROG ": %u images (%u boxes for training), %ux%u frames -> %ux%u network "
             "input, features in %.1f s\n", data->n, data->ntrain_boxes, data->frame_w,
             data->frame_h, data->shape.net_w_px, data->shape.net_h_px, feat_ms / 1e3);
