@@ -178,7 +178,11 @@ mmm_status_t mmm_cv_dnn_create(const char *cfg_path, const char *weights_path, u
                 delete d;
                 return MMM_E_DECODE;
             }
-        dnn_find_heads(d);
+        try {
+            dnn_find_heads(d); // a net of another shape keeps nheads = 0, never fails create
+        } catch (...) {
+            d->nheads = 0;
+        }
         *out = d;
         return MMM_OK;
     } catch (const std::bad_alloc &) {
