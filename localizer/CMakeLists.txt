@@ -43,5 +43,5 @@ target_link_libraries(mmm-localize PRIVATE mmm_loctool mmm_localizer mmm_vocabfi
 mmm_warnings(mmm-localize)
 install(TARGETS mmm-localize RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-install(FILES mmm_mcl.h mmm_vpc.h mmm_vocab.h mmm_localizer.h mmm_vpc_ocd.h
+install(FILES mmm_mcl.h mmm_vpc.h mmm_vocab.h mmm_localizer.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mmm)
