@@ -75,7 +75,7 @@ foreach(t mmm_mapper mmm_localizer)
        CONTENT "$<TARGET_PROPERTY:${t},LINK_LIBRARIES>")
 endforeach()
 set(mmm_forbidden mmm_solver mmm_offline mmm_evallib mmm_loctool mmm_synth mmm_shim_render
-    mmm_import mmm_vocabfile)
+    mmm_import mmm_vocabfile mmm_ocdtrain)
 set(mmm_forbidden_files "")
 foreach(t ${mmm_forbidden})
   list(APPEND mmm_forbidden_files $<TARGET_FILE:${t}>)
@@ -252,3 +252,10 @@ endif()
 add_test(NAME test_spy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_spy.sh)
 set_tests_properties(test_spy PROPERTIES LABELS replay TIMEOUT 300 SKIP_RETURN_CODE 77
   ENVIRONMENT "MMM_BIN_DIR=${CMAKE_BINARY_DIR}/bin;MMM_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_spy;MMM_MSG_JAR=${MMM_MSG_JAR};LCM_JAR=${LCM_JAR};MMM_SPY_CLASSES=${CMAKE_CURRENT_BINARY_DIR}/java")
+
+# ---- ocd ---------------------------------------------------------------------
+# MMM-OCD (issue 19): tiny YOLOv3 heads trained on a synthetic route's classes, the darknet
+# files in OpenCV DNN, the ocd classifier, clear errors on corrupt or foreign detector files.
+mmm_add_test(test_ocd SOURCES test_ocd.c LIBS mmm_ocdtrain mmm_loctool mmm_localizer mmm_mapfile
+             mmm_shim_cv mmm_core mmm::lcm m LABELS unit TIMEOUT 300)
+add_dependencies(test_ocd mmm-ocdtrain mmm-eval mmm-localize)
