@@ -3,7 +3,7 @@
 add_library(mmm_mapper STATIC
   mmm_intake.c mmm_klt.c mmm_box.c mmm_edges.c mmm_pub.c mmm_mapper.c)
 target_include_directories(mmm_mapper PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mmm_mapper PUBLIC mmm_core mmm_shim_cv mmm_msg m)
+target_link_libraries(mmm_mapper PUBLIC mmm_core mmm_shim_cv mmm_msg Threads::Threads m)
 mmm_warnings(mmm_mapper)
 
 add_executable(mmm-mapper mmm-mapper.c)

@@ -50,7 +50,12 @@ static void usage(FILE *f)
             "  --camera-channel C, --pose-channel C, --boxes-channel C,\n"
             "  --edges-channel C, --status-channel C   channel names\n"
             "  --max-frames N        stop after N processed frames\n"
-            "  --threads N           OpenCV worker threads (0 = sequential; default OpenCV's)\n"
+            "  --threads N           1: one thread (KLT, then the detector, OpenCV sequential);\n"
+            "                        2: two-stage pipeline, tiny YOLO on a second thread (same\n"
+            "                        output). Default: 2 with 2+ online CPUs, else 1\n"
+            "  --cv-threads N        OpenCV worker threads (0/1 = sequential); default: 1 with\n"
+            "                        --threads 1, 2 with --threads 2 (see README: lets the\n"
+            "                        network use the core the tracker leaves idle)\n"
             "  --lcm-queue N         LCM subscription queue capacity (default 1000)\n"
             "  -q, --quiet           no progress on stderr\n"
             "  -v, --verbose         more detail on stderr\n"
@@ -156,7 +161,8 @@ static int file_readable(const char *path)
 
 enum {
     OPT_LCM_URL = 256, OPT_OUT_URL, OPT_DETECTOR, OPT_MODEL, OPT_CONFIG, OPT_SET, OPT_CAM,
-    OPT_POSE, OPT_BOXES, OPT_EDGES, OPT_STATUS, OPT_MAXF, OPT_THREADS, OPT_LCMQ, OPT_VERSION
+    OPT_POSE, OPT_BOXES, OPT_EDGES, OPT_STATUS, OPT_MAXF, OPT_THREADS, OPT_LCMQ, OPT_VERSION,
+    OPT_CV_THREADS
 };
 
 int main(int argc, char **argv)
@@ -175,6 +181,7 @@ int main(int argc, char **argv)
         {"status-channel", required_argument, 0, OPT_STATUS},
         {"max-frames", required_argument, 0, OPT_MAXF},
         {"threads", required_argument, 0, OPT_THREADS},
+        {"cv-threads", required_argument, 0, OPT_CV_THREADS},
         {"lcm-queue", required_argument, 0, OPT_LCMQ},
         {"quiet", no_argument, 0, 'q'},
         {"verbose", no_argument, 0, 'v'},
@@ -187,7 +194,7 @@ int main(int argc, char **argv)
     enum { MAXKV = 64 };
     const char *kv_key[MAXKV], *kv_val[MAXKV];
     char *kv_own[MAXKV];
-    int nkv = 0, quiet = 0, verbose = 0, threads = -1000, lcm_queue = 1000;
+    int nkv = 0, quiet = 0, verbose = 0, threads = -1, cv_threads = -1, lcm_queue = 1000;
     long long max_frames = -1;
     int c;
     while ((c = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
@@ -232,14 +239,22 @@ int main(int argc, char **argv)
             }
             break;
         }
-        case OPT_THREADS: {
+        case OPT_THREADS:
+        case OPT_CV_THREADS: {
             char *end;
             long v = strtol(optarg, &end, 10);
-            if (*end || v < 0 || v > 256) {
-                fprintf(stderr, PROG ": error: bad --threads '%s'\n", optarg);
+            if (c == OPT_THREADS && (*end || v < 1 || v > 2)) {
+                fprintf(stderr, PROG ": error: bad --threads '%s' (1 or 2)\n", optarg);
                 return 2;
             }
-            threads = (int)v;
+            if (c == OPT_CV_THREADS && (*end || v < 0 || v > 256)) {
+                fprintf(stderr, PROG ": error: bad --cv-threads '%s' (0..256)\n", optarg);
+                return 2;
+            }
+            if (c == OPT_THREADS)
+                threads = (int)v;
+            else
+                cv_threads = (int)v;
             break;
         }
         case OPT_LCMQ: {
@@ -314,8 +329,10 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": error: invalid configuration (check capacities and constants)\n");
         return 2;
     }
-    if (threads != -1000)
-        mmm_cv_set_threads(threads);
+    if (threads < 0)
+        threads = sysconf(_SC_NPROCESSORS_ONLN) >= 2 ? 2 : 1;
+    cfg.threads = (uint32_t)threads;
+    mmm_cv_set_threads(cv_threads >= 0 ? cv_threads : threads);
 
     app_t app = {0};
     cfg.publish = publish_cb;
@@ -372,6 +389,7 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
 
     const mmm_mapper_stats_t *ms = mmm_mapper_stats(app.m);
+    const int pipeline_ahead = cfg.threads == 2 && cfg.box.kind == MMM_BOX_YOLO;
     double t_start = wall_s(), t_progress = t_start, t_idle = t_start;
     int processed = 0;
     while (!g_stop) {
@@ -381,8 +399,14 @@ int main(int argc, char **argv)
             int rc = lcm_handle_timeout(app.in, 2000);
             if (rc <= 0) /* < 0: end of log (or read error); 0: nothing more arrives */
                 break;
+            /* Pipeline: read one frame ahead (step only while 2 are queued), so the detector
+             * can take the next frame while this one finishes. The frame order and the data
+             * each frame sees are those of stepping at once (a newer frame makes the oldest
+             * ready anyway), so the output is the same. */
             do {
-                if (mmm_mapper_step(app.m, 0, &processed) != MMM_OK)
+                processed = 0;
+                if ((pipeline_ahead && mmm_mapper_queued(app.m) < 2) ||
+                    mmm_mapper_step(app.m, 0, &processed) != MMM_OK)
                     processed = 0;
             } while (processed && !(max_frames >= 0 &&
                                     ms->counter[MMM_MC_FRAMES_PROCESSED] >= (uint64_t)max_frames));

@@ -108,7 +108,26 @@ static int det_valid(float x, float y, float w, float h, float score)
 mmm_status_t mmm_box_detect(mmm_box_t *b, const mmm_img_u8_t *bgr, mmm_box_det_t *out,
                             uint32_t *out_n)
 {
-    if (!b || b->cfg.kind != MMM_BOX_YOLO || !b->dnn || !bgr || !out || !out_n)
+    if (!b)
+        return MMM_E_INVAL;
+    return mmm_box_detect_counted(b, bgr, out, out_n, &b->stats);
+}
+
+void mmm_box_add_stats(mmm_box_t *b, const mmm_box_stats_t *add)
+{
+    assert(b && add);
+    b->stats.frames_detected += add->frames_detected;
+    b->stats.boxes += add->boxes;
+    b->stats.boxes_dropped += add->boxes_dropped;
+    b->stats.boxes_unmatched += add->boxes_unmatched;
+    b->stats.boxes_invalid += add->boxes_invalid;
+    b->stats.frames_no_boxes += add->frames_no_boxes;
+}
+
+mmm_status_t mmm_box_detect_counted(mmm_box_t *b, const mmm_img_u8_t *bgr, mmm_box_det_t *out,
+                                    uint32_t *out_n, mmm_box_stats_t *stats)
+{
+    if (!b || b->cfg.kind != MMM_BOX_YOLO || !b->dnn || !bgr || !out || !out_n || !stats)
         return MMM_E_INVAL;
     *out_n = 0;
     uint32_t n = 0, over = 0;
@@ -120,7 +139,7 @@ mmm_status_t mmm_box_detect(mmm_box_t *b, const mmm_img_u8_t *bgr, mmm_box_det_t
     for (uint32_t i = 0; i < n; i++) {
         const mmm_cv_det_t *d = &b->cvdet[i];
         if (!det_valid(d->x_px, d->y_px, d->w_px, d->h_px, d->score)) {
-            b->stats.boxes_invalid++;
+            stats->boxes_invalid++;
             continue;
         }
         out[k].x_px = d->x_px;
@@ -132,9 +151,9 @@ mmm_status_t mmm_box_detect(mmm_box_t *b, const mmm_img_u8_t *bgr, mmm_box_det_t
         k++;
     }
     *out_n = k;
-    b->stats.frames_detected++;
-    b->stats.boxes += k;
-    b->stats.boxes_dropped += over;
+    stats->frames_detected++;
+    stats->boxes += k;
+    stats->boxes_dropped += over;
     return MMM_OK;
 }
 

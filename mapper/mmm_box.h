@@ -12,7 +12,10 @@
  *
  * Call sequence: mmm_box_mem_size -> mmm_box_init -> (mmm_box_offer ... mmm_box_detect /
  * mmm_box_take) ... -> mmm_box_fini.
- * Thread-safety: one object per thread.
+ * Thread-safety: one object per thread. The mapper's two-thread pipeline hands the network to
+ * its detector thread through mmm_box_detect_counted, which touches only the network, the
+ * candidate scratch and the caller's counters (never b->stats), while the mapper thread keeps
+ * to the other calls (mmm_box_due, mmm_box_reset: fields the detector does not read).
  * Allocates: mmm_box_init loads the network in the shim (heap, once); our code never
  * allocates. OpenCV DNN uses internal scratch inside the shim calls. */
 #ifndef MMM_BOX_H
@@ -124,6 +127,16 @@ int mmm_box_due(const mmm_box_t *b, int64_t frame_index);
  *  code (OpenCV DNN scratch inside the shim). */
 MMM_NODISCARD mmm_status_t mmm_box_detect(mmm_box_t *b, const mmm_img_u8_t *bgr,
                                           mmm_box_det_t *out, uint32_t *out_n);
+
+/** mmm_box_detect, counting into *stats (added to, never cleared) instead of b->stats; for a
+ *  caller that runs the detector on another thread and adds the counts later
+ *  (mmm_box_add_stats). Same results and policy as mmm_box_detect. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_box_detect_counted(mmm_box_t *b, const mmm_img_u8_t *bgr,
+                                                  mmm_box_det_t *out, uint32_t *out_n,
+                                                  mmm_box_stats_t *stats);
+
+/** Add counters gathered by mmm_box_detect_counted to b->stats. Allocates: never. */
+void mmm_box_add_stats(mmm_box_t *b, const mmm_box_stats_t *add);
 
 /** Queue a decoded BOXES message (LCM source).
  *  @param[in] msg  decoded message; copied

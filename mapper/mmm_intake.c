@@ -79,6 +79,11 @@ const mmm_fslot_t *mmm_fqueue_back(const mmm_fqueue_t *q)
     return q->head == q->tail ? NULL : &q->slot[(q->head - 1) & (q->cap - 1)];
 }
 
+const mmm_fslot_t *mmm_fqueue_at(const mmm_fqueue_t *q, uint32_t i)
+{
+    return i >= q->head - q->tail ? NULL : &q->slot[(q->tail + i) & (q->cap - 1)];
+}
+
 void mmm_fqueue_pop(mmm_fqueue_t *q)
 {
     if (q->head != q->tail)

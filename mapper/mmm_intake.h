@@ -63,6 +63,10 @@ const mmm_fslot_t *mmm_fqueue_front(const mmm_fqueue_t *q);
 /** The newest frame (NULL when empty); view valid until the next push or pop. */
 const mmm_fslot_t *mmm_fqueue_back(const mmm_fqueue_t *q);
 
+/** The i-th oldest frame (0 = front; NULL when fewer than i + 1 are queued); view valid
+ *  until the next push or pop. Allocates: never. */
+const mmm_fslot_t *mmm_fqueue_at(const mmm_fqueue_t *q, uint32_t i);
+
 /** Drop the oldest frame (no-op when empty). Allocates: never. */
 void mmm_fqueue_pop(mmm_fqueue_t *q);
 

@@ -3,6 +3,7 @@
 #include <assert.h>
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,6 +34,22 @@ static const char *const k_stage_names[MMM_MS_COUNT] = {"decode", "klt", "detect
 
 static const char k_node[] = "mmm-mapper";
 
+/* Two-stage pipeline (threads = 2, detector yolo): frame slots, each with its gray and BGR
+ * buffers and its boxes. A frame is decoded into a slot; its BGR image goes to the detector
+ * thread as a job while the mapper thread tracks it; edges are built when both are done. */
+#define PIPE_SLOTS 2u
+
+/* A detector job: filled by the mapper thread before it is submitted, the results by the
+ * detector thread before it is marked done (both under the mutex). */
+typedef struct pipe_job {
+    mmm_img_u8_t bgr;       /* the frame, in its slot (or in the queued message) */
+    uint32_t slot;          /* frame slot: boxes go to boxes[slot] */
+    mmm_status_t st;        /* result of the detector */
+    uint32_t n;             /* boxes written */
+    double ms;              /* detector time, ms (wall, on the detector thread) */
+    mmm_box_stats_t counts; /* the detector's counters of this job, added when taken */
+} pipe_job_t;
+
 struct mmm_mapper {
     mmm_mapper_config_t cfg;
     mmm_fqueue_t q;
@@ -40,9 +57,26 @@ struct mmm_mapper {
     mmm_klt_t klt;
     mmm_box_t box;
     mmm_pub_t pub;
-    uint8_t *gray;          /* max_w * max_h */
-    uint8_t *bgr;           /* max_w * max_h * 3 (detector yolo only) */
-    mmm_box_det_t *boxes;   /* [max_boxes] */
+    uint32_t nslots;        /* frame slots: 1, or PIPE_SLOTS with the pipeline */
+    uint8_t *gray[PIPE_SLOTS];        /* max_w * max_h */
+    uint8_t *bgr[PIPE_SLOTS];         /* max_w * max_h * 3 (detector yolo only) */
+    mmm_box_det_t *boxes[PIPE_SLOTS]; /* [max_boxes] */
+    uint32_t dec_count;     /* frames decoded (the next decode goes to slot dec_count % nslots) */
+    /* pipeline (threaded = 1): the detector thread and its jobs */
+    int threaded;
+    pthread_t worker;
+    pthread_mutex_t mu;
+    pthread_cond_t cv_job, cv_done;
+    pipe_job_t job[PIPE_SLOTS]; /* job seq lives in job[seq % PIPE_SLOTS] */
+    uint64_t sub_seq;       /* jobs submitted */
+    uint64_t done_seq;      /* jobs finished (the worker runs them in order) */
+    int quit;
+    /* lookahead: the next queued frame, decoded and submitted while this one finishes */
+    int la_valid;
+    int64_t la_fi;          /* its frame index */
+    uint64_t la_seq;        /* its job */
+    mmm_img_u8_t la_gray;   /* its gray view (slot or queued message) */
+    double la_ms;           /* time spent decoding it, ms (added to its decode stage) */
     mmm_edge_t *edges;      /* [max_edges] */
     uint32_t max_edges;
     int have_frame;         /* a frame was processed since the (re)start */
@@ -80,6 +114,7 @@ void mmm_mapper_config_default(mmm_mapper_config_t *cfg)
     cfg->max_height_px = 720;
     cfg->max_msg_bytes = 0;
     cfg->queue_len = 4;
+    cfg->threads = 1;
     cfg->pose_ring_len = 64;
     cfg->pose_max_gap_us = 500000;
     mmm_klt_config_default(&cfg->klt, cfg->max_width_px, cfg->max_height_px);
@@ -166,6 +201,7 @@ mmm_status_t mmm_mapper_config_set(mmm_mapper_config_t *c, const char *key, cons
     U32("max_height_px", c->max_height_px);
     U32("max_msg_bytes", c->max_msg_bytes);
     U32("queue_len", c->queue_len);
+    U32("threads", c->threads);
     U32("pose_ring_len", c->pose_ring_len);
     I64("pose_max_gap_us", c->pose_max_gap_us);
     U32("max_tracks", c->klt.max_tracks);
@@ -239,14 +275,17 @@ typedef struct derived {
     size_t slot_bytes;
     size_t gray_bytes, bgr_bytes;
     uint32_t max_edges;
+    uint32_t nslots;
 } derived_t;
 
 static int derive(const mmm_mapper_config_t *c, derived_t *d)
 {
     if (!c || c->max_width_px == 0 || c->max_height_px == 0 || c->max_width_px > 16384 ||
         c->max_height_px > 16384 || c->pose_max_gap_us < 0 || c->status_period_us <= 0 ||
-        c->log_period_us < 0 || !(c->weight_floor > 0.0f && c->weight_floor <= 1.0f))
+        c->log_period_us < 0 || !(c->weight_floor > 0.0f && c->weight_floor <= 1.0f) ||
+        c->threads < 1 || c->threads > 2)
         return 0;
+    d->nslots = c->threads == 2 && c->box.kind == MMM_BOX_YOLO ? PIPE_SLOTS : 1;
     d->klt = c->klt;
     d->klt.max_width_px = c->max_width_px;
     d->klt.max_height_px = c->max_height_px;
@@ -289,10 +328,12 @@ size_t mmm_mapper_mem_size(const mmm_mapper_config_t *cfg)
     n += mmm_klt_mem_size(&d.klt) + MMM_ARENA_ALIGN;
     n += mmm_box_mem_size(&d.box) + MMM_ARENA_ALIGN;
     n += mmm_pub_mem_size(&d.pub) + MMM_ARENA_ALIGN;
-    n += mmm_arena_need(d.gray_bytes);
-    if (d.bgr_bytes)
-        n += mmm_arena_need(d.bgr_bytes);
-    n += mmm_arena_need(cfg->box.max_boxes * sizeof(mmm_box_det_t));
+    for (uint32_t i = 0; i < d.nslots; i++) {
+        n += mmm_arena_need(d.gray_bytes);
+        if (d.bgr_bytes)
+            n += mmm_arena_need(d.bgr_bytes);
+        n += mmm_arena_need(cfg->box.max_boxes * sizeof(mmm_box_det_t));
+    }
     n += mmm_arena_need((size_t)d.max_edges * sizeof(mmm_edge_t));
     return n;
 }
@@ -318,6 +359,118 @@ static void count_log(mmm_mapper_t *m, mmm_mapper_counter_t c, int level, const 
     mmm_logf(m->cfg.log, m->cfg.log_user, level, "%s (%s = %llu; %llu similar lines suppressed)",
              msg, k_counter_names[c], (unsigned long long)m->st.counter[c],
              (unsigned long long)supp);
+}
+
+/* ---- pipeline: the detector thread ------------------------------------------------------ */
+
+static double now_ms(void);
+
+static void *pipe_worker(void *arg)
+{
+    mmm_mapper_t *m = arg;
+    pthread_mutex_lock(&m->mu);
+    for (;;) {
+        while (!m->quit && m->done_seq == m->sub_seq)
+            pthread_cond_wait(&m->cv_job, &m->mu);
+        if (m->done_seq == m->sub_seq) /* quit, nothing left */
+            break;
+        const uint64_t seq = m->done_seq;
+        pipe_job_t *j = &m->job[seq % PIPE_SLOTS];
+        pthread_mutex_unlock(&m->mu);
+        /* Only this thread touches the network and the candidate scratch while jobs run;
+         * the counts go to the job, the mapper thread adds them when it takes the boxes. */
+        const double t0 = now_ms();
+        memset(&j->counts, 0, sizeof j->counts);
+        j->n = 0;
+        j->st = mmm_box_detect_counted(&m->box, &j->bgr, m->boxes[j->slot], &j->n, &j->counts);
+        j->ms = now_ms() - t0;
+        pthread_mutex_lock(&m->mu);
+        m->done_seq = seq + 1;
+        pthread_cond_broadcast(&m->cv_done);
+    }
+    pthread_mutex_unlock(&m->mu);
+    return NULL;
+}
+
+static mmm_status_t pipe_start(mmm_mapper_t *m)
+{
+    if (pthread_mutex_init(&m->mu, NULL))
+        return MMM_E_BACKEND;
+    if (pthread_cond_init(&m->cv_job, NULL)) {
+        pthread_mutex_destroy(&m->mu);
+        return MMM_E_BACKEND;
+    }
+    if (pthread_cond_init(&m->cv_done, NULL)) {
+        pthread_cond_destroy(&m->cv_job);
+        pthread_mutex_destroy(&m->mu);
+        return MMM_E_BACKEND;
+    }
+    m->sub_seq = m->done_seq = 0;
+    m->quit = 0;
+    m->la_valid = 0;
+    if (pthread_create(&m->worker, NULL, pipe_worker, m)) {
+        pthread_cond_destroy(&m->cv_done);
+        pthread_cond_destroy(&m->cv_job);
+        pthread_mutex_destroy(&m->mu);
+        return MMM_E_BACKEND;
+    }
+    m->threaded = 1;
+    return MMM_OK;
+}
+
+/* Hand the frame in `slot` to the detector thread; returns the job's sequence number. At
+ * most PIPE_SLOTS jobs are ever outstanding (this frame's and the lookahead's). */
+static uint64_t pipe_submit(mmm_mapper_t *m, const mmm_img_u8_t *bgr, uint32_t slot)
+{
+    pthread_mutex_lock(&m->mu);
+    assert(m->sub_seq - m->done_seq < PIPE_SLOTS);
+    const uint64_t seq = m->sub_seq;
+    pipe_job_t *j = &m->job[seq % PIPE_SLOTS];
+    m->st.pipe_jobs++;
+    j->bgr = *bgr;
+    j->slot = slot;
+    m->sub_seq = seq + 1;
+    pthread_cond_signal(&m->cv_job);
+    pthread_mutex_unlock(&m->mu);
+    return seq;
+}
+
+/* Wait until job `seq` is done; its results are then safe to read. */
+static const pipe_job_t *pipe_wait(mmm_mapper_t *m, uint64_t seq)
+{
+    pthread_mutex_lock(&m->mu);
+    while (m->done_seq <= seq)
+        pthread_cond_wait(&m->cv_done, &m->mu);
+    pthread_mutex_unlock(&m->mu);
+    return &m->job[seq % PIPE_SLOTS];
+}
+
+/* Forget the lookahead frame (it was evicted from the queue, or is not the next one after
+ * all): wait for its job and drop the results, counters included, so the counters stay those
+ * of the one-thread run. */
+static void pipe_discard_la(mmm_mapper_t *m)
+{
+    if (!m->la_valid)
+        return;
+    (void)pipe_wait(m, m->la_seq);
+    m->la_valid = 0;
+    m->st.pipe_discarded++;
+}
+
+static void pipe_stop(mmm_mapper_t *m)
+{
+    if (!m->threaded)
+        return;
+    pipe_discard_la(m);
+    pthread_mutex_lock(&m->mu);
+    m->quit = 1;
+    pthread_cond_signal(&m->cv_job);
+    pthread_mutex_unlock(&m->mu);
+    pthread_join(m->worker, NULL);
+    pthread_cond_destroy(&m->cv_done);
+    pthread_cond_destroy(&m->cv_job);
+    pthread_mutex_destroy(&m->mu);
+    m->threaded = 0;
 }
 
 /* ---- init ---------------------------------------------------------------------------- */
@@ -359,11 +512,16 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
     p = carve(&a, mmm_pub_mem_size(&d.pub), &n);
     if (!p || (st = mmm_pub_init(&m->pub, &d.pub, p, n)) != MMM_OK)
         return MMM_E_NOMEM;
-    m->gray = mmm_arena_alloc(&a, d.gray_bytes);
-    m->bgr = d.bgr_bytes ? mmm_arena_alloc(&a, d.bgr_bytes) : NULL;
-    m->boxes = mmm_arena_alloc(&a, cfg->box.max_boxes * sizeof(mmm_box_det_t));
+    m->nslots = d.nslots;
+    for (uint32_t i = 0; i < d.nslots; i++) {
+        m->gray[i] = mmm_arena_alloc(&a, d.gray_bytes);
+        m->bgr[i] = d.bgr_bytes ? mmm_arena_alloc(&a, d.bgr_bytes) : NULL;
+        m->boxes[i] = mmm_arena_alloc(&a, cfg->box.max_boxes * sizeof(mmm_box_det_t));
+        if (!m->gray[i] || (d.bgr_bytes && !m->bgr[i]) || !m->boxes[i])
+            return MMM_E_NOMEM;
+    }
     m->edges = mmm_arena_alloc(&a, (size_t)d.max_edges * sizeof(mmm_edge_t));
-    if (!m->gray || (d.bgr_bytes && !m->bgr) || !m->boxes || !m->edges)
+    if (!m->edges)
         return MMM_E_NOMEM;
     m->max_edges = d.max_edges;
 
@@ -403,6 +561,12 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
         mmm_klt_fini(&m->klt);
         return st;
     }
+    if (d.nslots > 1 && (st = pipe_start(m)) != MMM_OK) {
+        mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR, "cannot start the detector thread");
+        mmm_box_fini(&m->box);
+        mmm_klt_fini(&m->klt);
+        return st;
+    }
     m->st.counter[MMM_MC_QUEUE_CAP] = cfg->queue_len;
     m->st.counter[MMM_MC_TRACKS_CAP] = d.klt.max_tracks;
     *out = m;
@@ -413,6 +577,7 @@ void mmm_mapper_fini(mmm_mapper_t *m)
 {
     if (!m)
         return;
+    pipe_stop(m);
     mmm_box_fini(&m->box);
     mmm_klt_fini(&m->klt);
 }
@@ -438,6 +603,8 @@ mmm_status_t mmm_mapper_on_camera(mmm_mapper_t *m, const void *buf, size_t len)
                   v.width, v.height, m->cfg.max_width_px, m->cfg.max_height_px);
         return MMM_OK;
     }
+    if (m->la_valid && mmm_fqueue_count(&m->q) == m->q.cap && len <= m->q.slot_bytes)
+        pipe_discard_la(m); /* the push evicts the lookahead frame and reuses its slot */
     int evicted = 0;
     mmm_status_t st = mmm_fqueue_push(&m->q, buf, len, v.utime, frame_index, &evicted);
     if (st == MMM_E_FULL) {
@@ -570,10 +737,18 @@ static void restart_stream(mmm_mapper_t *m)
     m->cur_w = m->cur_h = 0;
 }
 
-/* Decode/convert the frame; sets *gray (and *bgr when want_bgr). Returns 0 when the frame was
- * counted bad. */
+/* Decode/convert the frame into frame slot `slot`; sets *gray (and *bgr when want_bgr).
+ * Returns 0 when the frame was counted bad; with `quiet` (the lookahead) nothing is counted
+ * or logged: the frame is decoded again when its turn comes, and counted then. */
+#define FP_BAD(...)                                                                          \
+    do {                                                                                     \
+        if (!quiet)                                                                          \
+            count_log(__VA_ARGS__);                                                          \
+        return 0;                                                                            \
+    } while (0)
+
 static int frame_pixels(mmm_mapper_t *m, const mmm_camview_t *v, int64_t fi, int want_bgr,
-                        mmm_img_u8_t *gray, mmm_img_u8_t *bgr)
+                        uint32_t slot, int quiet, mmm_img_u8_t *gray, mmm_img_u8_t *bgr)
 {
     const uint32_t W = m->cfg.max_width_px, H = m->cfg.max_height_px;
     uint32_t ch = mmm_pixfmt_channels(v->pixelformat);
@@ -584,23 +759,19 @@ static int frame_pixels(mmm_mapper_t *m, const mmm_camview_t *v, int64_t fi, int
         h = (uint32_t)v->height;
     } else if (compressed) {
         if (mmm_cv_probe(v->data, (size_t)v->size, &w, &h) != MMM_OK) {
-            count_log(m, MMM_MC_BAD_DECODE, MMM_LOG_WARN, "frame %lld: corrupt %s data (%d bytes)",
-                      (long long)fi, mmm_pixfmt_name(v->pixelformat), v->size);
-            return 0;
+            FP_BAD(m, MMM_MC_BAD_DECODE, MMM_LOG_WARN, "frame %lld: corrupt %s data (%d bytes)",
+                   (long long)fi, mmm_pixfmt_name(v->pixelformat), v->size);
         }
     } else {
-        count_log(m, MMM_MC_BAD_PIXFMT, MMM_LOG_WARN,
-                  "frame %lld: unsupported pixel format %d (%s)", (long long)fi,
-                  v->pixelformat, mmm_pixfmt_name(v->pixelformat));
-        return 0;
+        FP_BAD(m, MMM_MC_BAD_PIXFMT, MMM_LOG_WARN, "frame %lld: unsupported pixel format %d (%s)",
+               (long long)fi, v->pixelformat, mmm_pixfmt_name(v->pixelformat));
     }
     if (w == 0 || h == 0 || w > W || h > H) {
-        count_log(m, MMM_MC_REJECTED_OVERSIZE, MMM_LOG_WARN,
-                  "frame %lld is %ux%u px, capacity %ux%u: rejected", (long long)fi, w, h, W, H);
-        return 0;
+        FP_BAD(m, MMM_MC_REJECTED_OVERSIZE, MMM_LOG_WARN,
+               "frame %lld is %ux%u px, capacity %ux%u: rejected", (long long)fi, w, h, W, H);
     }
-    mmm_img_u8_mut_t g = {w, h, w, 1, m->gray};
-    mmm_img_u8_mut_t c = {w, h, w * 3, 3, m->bgr};
+    mmm_img_u8_mut_t g = {w, h, w, 1, m->gray[slot]};
+    mmm_img_u8_mut_t c = {w, h, w * 3, 3, m->bgr[slot]};
     mmm_status_t st = MMM_OK;
     if (ch) {
         mmm_img_u8_t src = {w, h, (uint32_t)v->row_stride, ch, v->data};
@@ -619,6 +790,9 @@ static int frame_pixels(mmm_mapper_t *m, const mmm_camview_t *v, int64_t fi, int
             }
         }
     } else if (want_bgr) {
+        /* A damaged JPEG can decode in part and leave rows untouched: start from black, so
+         * the frame never shows what the slot held before (the same in either mode). */
+        memset(c.data, 0, (size_t)w * h * 3);
         st = mmm_cv_decode(v->data, (size_t)v->size, &c, (size_t)W * H * 3);
         if (st == MMM_OK) {
             *bgr = (mmm_img_u8_t){c.width, c.height, c.stride, 3, c.data};
@@ -629,20 +803,50 @@ static int frame_pixels(mmm_mapper_t *m, const mmm_camview_t *v, int64_t fi, int
             *gray = (mmm_img_u8_t){g.width, g.height, g.stride, 1, g.data};
         }
     } else {
+        memset(g.data, 0, (size_t)w * h);
         st = mmm_cv_decode(v->data, (size_t)v->size, &g, (size_t)W * H);
         *gray = (mmm_img_u8_t){g.width, g.height, g.stride, 1, g.data};
     }
     if (st == MMM_E_FULL) {
-        count_log(m, MMM_MC_REJECTED_OVERSIZE, MMM_LOG_WARN, "frame %lld larger than capacity",
-                  (long long)fi);
-        return 0;
+        FP_BAD(m, MMM_MC_REJECTED_OVERSIZE, MMM_LOG_WARN, "frame %lld larger than capacity",
+               (long long)fi);
     }
     if (st != MMM_OK) {
-        count_log(m, MMM_MC_BAD_DECODE, MMM_LOG_WARN, "frame %lld: %s data does not decode (%s)",
-                  (long long)fi, mmm_pixfmt_name(v->pixelformat), mmm_status_str(st));
-        return 0;
+        FP_BAD(m, MMM_MC_BAD_DECODE, MMM_LOG_WARN, "frame %lld: %s data does not decode (%s)",
+               (long long)fi, mmm_pixfmt_name(v->pixelformat), mmm_status_str(st));
     }
     return 1;
+}
+#undef FP_BAD
+
+/* Pipeline: decode the next queued frame (queue position 1) into the free slot and submit it
+ * to the detector while this frame finishes, so the detector goes from one frame to the next
+ * without waiting for this thread's edges, publishing and decoding. Only the common case is
+ * taken ahead (newer utime, same size, detector due, decodes cleanly); any other frame is
+ * left to its turn, so every count and log line comes exactly as in the one-thread run. */
+static void pipe_lookahead(mmm_mapper_t *m, int64_t cur_utime)
+{
+    const mmm_fslot_t *n = mmm_fqueue_at(&m->q, 1);
+    if (!n || m->la_valid)
+        return;
+    const double a = now_ms();
+    mmm_camview_t v;
+    if (mmm_camview_parse(n->bytes, n->len, &v) != MMM_OK || v.utime <= cur_utime ||
+        !mmm_box_due(&m->box, n->frame_index))
+        return;
+    const uint32_t slot = m->dec_count % m->nslots;
+    mmm_img_u8_t gray, bgr;
+    memset(&bgr, 0, sizeof bgr);
+    if (!frame_pixels(m, &v, n->frame_index, 1, slot, 1, &gray, &bgr) ||
+        gray.width != m->cur_w || gray.height != m->cur_h)
+        return;
+    m->dec_count++;
+    m->la_seq = pipe_submit(m, &bgr, slot);
+    m->st.pipe_ahead++;
+    m->la_valid = 1;
+    m->la_fi = n->frame_index;
+    m->la_gray = gray;
+    m->la_ms = now_ms() - a;
 }
 
 static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
@@ -654,6 +858,8 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
         return;
     }
     const int64_t fi = s->frame_index;
+    if (m->la_valid && m->la_fi != fi)
+        pipe_discard_la(m);
     if (m->have_frame && v.utime == m->last_utime) {
         count_log(m, MMM_MC_UTIME_BACKWARDS, MMM_LOG_WARN,
                   "frame %lld repeats utime %lld: dropped", (long long)fi, (long long)v.utime);
@@ -668,8 +874,24 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     const int want_bgr = m->cfg.box.kind == MMM_BOX_YOLO && mmm_box_due(&m->box, fi);
     mmm_img_u8_t gray, bgr;
     memset(&bgr, 0, sizeof bgr);
-    if (!frame_pixels(m, &v, fi, want_bgr, &gray, &bgr))
-        return;
+    int have_job = 0;      /* the detector thread works on this frame */
+    uint64_t job = 0;
+    double decode_ahead_ms = 0.0;
+    if (m->la_valid) { /* decoded and submitted while the previous frame finished */
+        gray = m->la_gray;
+        job = m->la_seq;
+        have_job = 1;
+        decode_ahead_ms = m->la_ms;
+        m->la_valid = 0;
+    } else {
+        const uint32_t slot = m->dec_count++ % m->nslots;
+        if (!frame_pixels(m, &v, fi, want_bgr, slot, 0, &gray, &bgr))
+            return;
+        if (m->threaded && want_bgr) {
+            job = pipe_submit(m, &bgr, slot);
+            have_job = 1;
+        }
+    }
     if (m->cur_w && (gray.width != m->cur_w || gray.height != m->cur_h))
         count_log(m, MMM_MC_SIZE_CHANGE, MMM_LOG_WARN,
                   "frame %lld size changed from %ux%u to %ux%u px: tracker restarted",
@@ -680,6 +902,8 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     if (st != MMM_OK) {
         count_log(m, MMM_MC_BACKEND_ERROR, MMM_LOG_ERROR, "frame %lld: KLT failed (%s)",
                   (long long)fi, mmm_status_str(st));
+        if (have_job) /* the one-thread run never detects here: drop the results */
+            (void)pipe_wait(m, job);
         return;
     }
     m->cur_w = gray.width;
@@ -687,10 +911,24 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     m->have_frame = 1;
     m->last_utime = v.utime;
     double t2 = now_ms();
+    if (m->threaded)
+        pipe_lookahead(m, v.utime);
+    const double t2b = now_ms();
 
     uint32_t nboxes = 0;
-    if (want_bgr) {
-        st = mmm_box_detect(&m->box, &bgr, m->boxes, &nboxes);
+    const mmm_box_det_t *boxes = m->boxes[0];
+    double detect_ms = -1.0;
+    if (have_job) {
+        const pipe_job_t *j = pipe_wait(m, job);
+        mmm_box_add_stats(&m->box, &j->counts);
+        boxes = m->boxes[j->slot];
+        detect_ms = j->ms;
+        nboxes = j->st == MMM_OK ? j->n : 0;
+        if (j->st != MMM_OK)
+            count_log(m, MMM_MC_BACKEND_ERROR, MMM_LOG_ERROR, "frame %lld: detector failed (%s)",
+                      (long long)fi, mmm_status_str(j->st));
+    } else if (want_bgr) {
+        st = mmm_box_detect(&m->box, &bgr, m->boxes[0], &nboxes);
         if (st != MMM_OK) {
             nboxes = 0;
             count_log(m, MMM_MC_BACKEND_ERROR, MMM_LOG_ERROR, "frame %lld: detector failed (%s)",
@@ -698,7 +936,7 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
         }
     } else if (m->cfg.box.kind == MMM_BOX_LCM) {
         uint64_t un0 = m->box.stats.boxes_unmatched;
-        if (mmm_box_take(&m->box, v.utime, m->boxes, &nboxes) != MMM_OK)
+        if (mmm_box_take(&m->box, v.utime, m->boxes[0], &nboxes) != MMM_OK)
             nboxes = 0;
         if (m->box.stats.boxes_unmatched > un0) {
             m->st.counter[MMM_MC_BOXES_UNMATCHED] += m->box.stats.boxes_unmatched - un0 - 1;
@@ -709,7 +947,7 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     double t3 = now_ms();
 
     uint32_t nedges = 0, dropped = 0;
-    st = mmm_edges_build(&m->klt, m->boxes, nboxes, m->cfg.scheme, m->cfg.weight_floor,
+    st = mmm_edges_build(&m->klt, boxes, nboxes, m->cfg.scheme, m->cfg.weight_floor,
                          m->edges, m->max_edges, &nedges, &dropped);
     if (st == MMM_E_FULL) {
         m->st.counter[MMM_MC_EDGES_DROPPED] += dropped - 1;
@@ -737,7 +975,7 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     };
     const void *buf;
     size_t len;
-    st = mmm_pub_edges(&m->pub, &f, m->boxes, nboxes, m->edges, nedges, &buf, &len);
+    st = mmm_pub_edges(&m->pub, &f, boxes, nboxes, m->edges, nedges, &buf, &len);
     if (st == MMM_OK && m->cfg.publish &&
         m->cfg.publish(m->cfg.publish_user, m->cfg.edges_channel, buf, len))
         count_log(m, MMM_MC_PUBLISH_FAIL, MMM_LOG_WARN, "publishing %s failed",
@@ -754,7 +992,11 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     m->st.counter[MMM_MC_BOXES_OUT] += nboxes;
     m->st.counter[MMM_MC_EDGES_OUT] += nedges;
     m->st.tracks_live_sum += mmm_klt_track_count(&m->klt);
-    const double d[MMM_MS_COUNT] = {t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4};
+    /* With the pipeline, decode includes this frame's share decoded ahead, and detect is the
+     * detector thread's own time on it (the stages overlap: they do not add up to the wall
+     * time per frame); the next frame's lookahead is counted with that frame. */
+    const double d[MMM_MS_COUNT] = {t1 - t0 + decode_ahead_ms, t2 - t1,
+                                    detect_ms >= 0.0 ? detect_ms : t3 - t2b, t4 - t3, t5 - t4};
     for (int i = 0; i < MMM_MS_COUNT; i++) {
         m->st.stage_ms_total[i] += d[i];
         m->period_ms[i] += d[i];

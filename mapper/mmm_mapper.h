@@ -28,7 +28,17 @@
  * Call sequence: mmm_mapper_config_default -> [mmm_mapper_config_set ...] ->
  * mmm_mapper_mem_size -> mmm_mapper_init -> (on_camera | on_pose | on_boxes | step)... ->
  * mmm_mapper_finish -> mmm_mapper_fini.
- * Thread-safety: one object per thread; calls must not overlap.
+ * Two threads (`threads = 2`, detector yolo): mmm_mapper_init starts one detector thread
+ * (joined by mmm_mapper_fini) and sizes two frame slots (gray, BGR, boxes). A frame is decoded
+ * into a slot and its BGR image handed to the detector thread while the calling thread runs
+ * KLT on it; when the next frame is already queued, it is decoded into the other slot and
+ * handed over too before this frame's boxes are awaited, so the detector runs back to back.
+ * Edges, pose and publishing stay on the calling thread, in frame order. The output (every
+ * MMM_EDGES and MMM_STATUS byte but the stage timings) is the one-thread run's: a frame taken
+ * ahead and then evicted from the queue is dropped with its counts, and frames that would
+ * log or count anything are only decoded in their turn.
+ * Thread-safety: one object per thread; calls must not overlap (the detector thread is
+ * internal).
  * Allocates: never in this library (one caller block, divided by an arena at init). The
  * shims allocate inside OpenCV: the KLT pyramids and the network once at init, and OpenCV's
  * own per-call scratch (documented in mmm_cv_klt.h, mmm_cv_dnn.h). */
@@ -63,6 +73,9 @@ typedef struct mmm_mapper_config {
     uint32_t max_height_px;     /**< [max_height_px] px (720) */
     uint32_t max_msg_bytes;     /**< [max_msg_bytes] largest CAMERA message; 0 = w*h*4 + 64 KiB */
     uint32_t queue_len;         /**< [queue_len] queued raw frames, power of two (4) */
+    uint32_t threads;           /**< [threads] 1 = one thread: KLT, then the detector; 2 = a
+                                     two-stage pipeline with tiny YOLO on a second thread
+                                     (detector yolo only; else as 1). Same output (1) */
     uint32_t pose_ring_len;     /**< [pose_ring_len] poses kept, power of two (64) */
     int64_t pose_max_gap_us;    /**< [pose_max_gap_us] hold the nearest pose this long (0.5 s) */
     mmm_klt_config_t klt;       /**< [max_tracks klt_max_corners klt_quality klt_min_distance_px
@@ -134,6 +147,9 @@ typedef struct mmm_mapper_stats {
     double stage_ms_total[MMM_MS_COUNT]; /**< ms summed over every processed frame */
     uint64_t tracks_live_sum;       /**< sum over processed frames of live tracks */
     uint64_t status_sent;           /**< MMM_STATUS messages published */
+    uint64_t pipe_jobs;             /**< frames detected on the detector thread (threads = 2) */
+    uint64_t pipe_ahead;            /**< of them, decoded and submitted ahead (lookahead) */
+    uint64_t pipe_discarded;        /**< frames taken ahead, then evicted or passed over */
 } mmm_mapper_stats_t;
 
 typedef struct mmm_mapper mmm_mapper_t;
