@@ -50,7 +50,8 @@ static void usage(FILE *f)
             "  --camera-channel C, --pose-channel C, --boxes-channel C,\n"
             "  --edges-channel C, --status-channel C   channel names\n"
             "  --max-frames N        stop after N processed frames\n"
-            "  --threads N           1: one thread (KLT, then the detector, OpenCV sequential);\n"
+            "  --threads N           1 (or 0): one thread (KLT, then the detector, OpenCV\n"
+            "                        sequential);\n"
             "                        2: two-stage pipeline, tiny YOLO on a second thread (same\n"
             "                        output). Default: 2 with 2+ online CPUs, else 1\n"
             "  --cv-threads N        OpenCV worker threads (0/1 = sequential); default: 1 with\n"
@@ -243,8 +244,8 @@ int main(int argc, char **argv)
         case OPT_CV_THREADS: {
             char *end;
             long v = strtol(optarg, &end, 10);
-            if (c == OPT_THREADS && (*end || v < 1 || v > 2)) {
-                fprintf(stderr, PROG ": error: bad --threads '%s' (1 or 2)\n", optarg);
+            if (c == OPT_THREADS && (*end || v < 0 || v > 2)) {
+                fprintf(stderr, PROG ": error: bad --threads '%s' (0, 1 or 2)\n", optarg);
                 return 2;
             }
             if (c == OPT_CV_THREADS && (*end || v < 0 || v > 256)) {
@@ -324,15 +325,19 @@ int main(int argc, char **argv)
             }
         }
     }
+    if (threads < 0)
+        threads = sysconf(_SC_NPROCESSORS_ONLN) >= 2 ? 2 : 1;
+    /* OpenCV: sequential on one thread; with the pipeline, 2 workers, so a layer of the
+     * network can use the core the tracker leaves idle while it waits (OpenCV runs a
+     * parallel loop started while another one runs on the calling thread alone, so the two
+     * threads never wait for each other inside OpenCV). */
+    cfg.threads = threads == 2 ? 2u : 1u;
+    mmm_cv_set_threads(cv_threads >= 0 ? cv_threads : threads);
     size_t need = mmm_mapper_mem_size(&cfg);
     if (!need) {
         fprintf(stderr, PROG ": error: invalid configuration (check capacities and constants)\n");
         return 2;
     }
-    if (threads < 0)
-        threads = sysconf(_SC_NPROCESSORS_ONLN) >= 2 ? 2 : 1;
-    cfg.threads = (uint32_t)threads;
-    mmm_cv_set_threads(cv_threads >= 0 ? cv_threads : threads);
 
     app_t app = {0};
     cfg.publish = publish_cb;

@@ -57,8 +57,9 @@ target_link_options(test_mapper PRIVATE
   -Wl,--wrap=mmm_cv_klt_push -Wl,--wrap=mmm_cv_klt_track -Wl,--wrap=mmm_cv_klt_detect
   -Wl,--wrap=mmm_cv_decode -Wl,--wrap=mmm_cv_probe -Wl,--wrap=mmm_cv_convert
   -Wl,--wrap=mmm_cv_dnn_detect)
-mmm_add_test(test_mapper_threads SOURCES test_mapper_threads.c LIBS mmm_mapper LABELS unit
-             TIMEOUT 600)
+mmm_add_test(test_mapper_threads SOURCES test_mapper_threads.c LIBS mmm_mapper mmm::lcm
+             LABELS unit TIMEOUT 600)
+add_dependencies(test_mapper_threads mmm-mapper)
 mmm_add_test(test_mapper_replay SOURCES test_mapper_replay.c LIBS mmm_mapper mmm::lcm
              LABELS replay TIMEOUT 900)
 add_dependencies(test_mapper_replay mmm-mapper)

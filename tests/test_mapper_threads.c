@@ -23,6 +23,7 @@
 #include "mmm_cv_klt.h"
 #include "mmm_mapper.h"
 #include "mmm_mapper_fixture.h"
+#include "mmm_test_log.h"
 #include "mmm_msg_edges_t.h"
 #include "mmm_msg_status_t.h"
 
@@ -467,6 +468,81 @@ static void test_mapper_threads_lcm_boxes_stay_on_one_thread(void **state)
     script_free(&s2);
 }
 
+/* Read a log's events (channel, bytes) into *o, in order. */
+static void read_log(const char *path, outlog_t *o)
+{
+    lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+    assert_non_null(log);
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log))) {
+        (void)sink(o, ev->channel, ev->data, (size_t)ev->datalen);
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+}
+
+/* mmm-mapper on a file:// log: --threads 2 (which reads one frame ahead) writes the same
+ * MMM_EDGES and MMM_STATUS (but for timings) as --threads 1. */
+static void test_mapper_threads_program_same_log(void **state)
+{
+    (void)state;
+    char dir[1100], bin[1200], in[1200], out[2][1200];
+    if (!have_model(dir, sizeof dir)) {
+        print_message("skip: no tiny YOLO model in %s (tools/setup.sh installs it)\n", dir);
+        skip();
+    }
+    snprintf(bin, sizeof bin, "%s/mmm-mapper", mmm_test_bin_dir());
+    FILE *fb = fopen(bin, "rb");
+    if (!fb) {
+        print_message("skip: %s not built\n", bin);
+        skip();
+    }
+    fclose(fb);
+    snprintf(in, sizeof in, "%s/threads_in.lcmlog", mmm_test_tmp_dir());
+    script_t s = {0};
+    synthetic_script(&s, 24);
+    lcm_eventlog_t *log = lcm_eventlog_create(in, "w");
+    assert_non_null(log);
+    for (size_t i = 0; i < s.n; i++)
+        if (s.ev[i].kind == 0)
+            mmm_test_log_event(log, (int64_t)i * 1000, s.ev[i].chan, s.ev[i].buf,
+                               (int)s.ev[i].len);
+    lcm_eventlog_destroy(log);
+    script_free(&s);
+    outlog_t o[2] = {{0}, {0}};
+    for (int k = 0; k < 2; k++) {
+        snprintf(out[k], sizeof out[k], "%s/threads_out%d.lcmlog", mmm_test_tmp_dir(), k + 1);
+        assert_int_equal(mmm_test_sh("'%s' --lcm-url 'file://%s?speed=0' --out-url "
+                                     "'file://%s?mode=w' --detector yolo --model '%s' --set "
+                                     "max_width_px=320 --set max_height_px=240 --set "
+                                     "yolo_input_px=160 --threads %d -q > /dev/null 2>&1",
+                                     bin, in, out[k], dir, k + 1),
+                         0);
+        read_log(out[k], &o[k]);
+    }
+    print_message("mmm-mapper: %zu messages with --threads 1, %zu with --threads 2\n", o[0].n,
+                  o[1].n);
+    assert_true(o[0].n >= 20);
+    assert_int_equal(o[0].n, o[1].n);
+    for (size_t i = 0; i < o[0].n; i++) {
+        assert_string_equal(o[0].chan[i], o[1].chan[i]);
+        if (!strcmp(o[0].chan[i], "MMM_EDGES")) {
+            assert_int_equal(o[0].len[i], o[1].len[i]);
+            assert_memory_equal(o[0].buf[i], o[1].buf[i], o[0].len[i]);
+        } else {
+            int l1, l2;
+            uint8_t *a = status_untimed(o[0].buf[i], o[0].len[i], &l1);
+            uint8_t *b = status_untimed(o[1].buf[i], o[1].len[i], &l2);
+            assert_int_equal(l1, l2);
+            assert_memory_equal(a, b, (size_t)l1);
+            free(a);
+            free(b);
+        }
+    }
+    outlog_free(&o[0]);
+    outlog_free(&o[1]);
+}
+
 /* Config: threads is 1 or 2. */
 static void test_mapper_threads_config(void **state)
 {
@@ -495,6 +571,7 @@ int main(void)
         cmocka_unit_test(test_mapper_threads_lcm_boxes_stay_on_one_thread),
         cmocka_unit_test(test_mapper_threads_same_output_yolo_synthetic),
         cmocka_unit_test(test_mapper_threads_same_output_yolo_gardens),
+        cmocka_unit_test(test_mapper_threads_program_same_log),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

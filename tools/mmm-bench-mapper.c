@@ -10,13 +10,23 @@
  * (mmm_cv_klt_bench_bare) gives the overhead ratio (--reps pairs, alternating order: best of each
  * and the median pair ratio). --rss-at prints the peak RSS after those
  * frame counts (synthetic frames are made on the fly, so the input costs no memory).
- * stdout: one JSON line. */
+ * --threads N runs the mapper on N threads (1: KLT then the detector; 2: the two-stage
+ * pipeline), OpenCV on as many unless --cv-threads says otherwise.
+ * --compare 1,2 (modes T or T:CV, e.g. 1:1,2:2,1:2) runs every mode --reps times on the same
+ * frames, alternating the order (1 2, 2 1, ...), fed as a log replay (a frame is processed
+ * when the next one arrives, so the pipeline can take it ahead): one JSON line per run with
+ * wall frames/s, CPU ms per frame (all threads) and the 1-minute load average before and
+ * after, then a summary line (median of each mode, and whether every mode published the same
+ * MMM_EDGES bytes).
+ * stdout: one JSON line (--compare: one per run and a summary). */
 #include <getopt.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <lcm/eventlog.h>
 
@@ -59,6 +69,168 @@ static int discard(void *u, const char *c, const void *b, size_t l)
     (void)b;
     (void)l;
     return 0;
+}
+
+/* --compare: FNV-1a over every MMM_EDGES message (bytes and lengths), in order. */
+static int hash_edges(void *u, const char *c, const void *b, size_t l)
+{
+    uint64_t *h = u;
+    if (strcmp(c, "MMM_EDGES"))
+        return 0;
+    const uint8_t *p = b;
+    for (size_t i = 0; i < l; i++)
+        *h = (*h ^ p[i]) * 1099511628211ull;
+    *h = (*h ^ (uint64_t)l) * 1099511628211ull;
+    return 0;
+}
+
+static double load1(void)
+{
+    double l = -1.0;
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f) {
+        if (fscanf(f, "%lf", &l) != 1)
+            l = -1.0;
+        fclose(f);
+    }
+    return l;
+}
+
+typedef struct run_result {
+    double fps, cpu_ms, load_before, load_after;
+    uint64_t hash, frames;
+    double ms[MMM_MS_COUNT];
+    uint64_t ahead;
+} run_result_t;
+
+/* One run of prepared frames through a fresh mapper on `threads` threads, OpenCV on
+ * `cv_threads`; fed as a log replay. Returns 0, or 1 on failure (message printed). */
+static int run_once(const mmm_mapper_config_t *base, uint32_t threads, int cv_threads,
+                    uint8_t *const *msg, const size_t *len, uint32_t n, run_result_t *r)
+{
+    mmm_mapper_config_t cfg = *base;
+    cfg.threads = threads;
+    uint64_t h = 1469598103934665603ull;
+    cfg.publish = hash_edges;
+    cfg.publish_user = &h;
+    mmm_cv_set_threads(cv_threads);
+    size_t need = mmm_mapper_mem_size(&cfg);
+    void *mem = need ? malloc(need) : NULL;
+    mmm_mapper_t *m;
+    if (!mem || mmm_mapper_init(&m, &cfg, mem, need) != MMM_OK) {
+        fprintf(stderr, PROG ": error: mapper init failed (threads %u)\n", threads);
+        free(mem);
+        return 1;
+    }
+    r->load_before = load1();
+    double t0 = now_s(), c0 = cpu_s();
+    for (uint32_t t = 0; t < n; t++) {
+        int done = 1;
+        if (mmm_mapper_on_camera(m, msg[t], len[t]) != MMM_OK)
+            return 1;
+        while (done)
+            if (mmm_mapper_step(m, 0, &done) != MMM_OK)
+                return 1;
+    }
+    if (mmm_mapper_finish(m, 1) != MMM_OK)
+        return 1;
+    double wall = now_s() - t0, cpu = cpu_s() - c0;
+    r->load_after = load1();
+    const mmm_mapper_stats_t *st = mmm_mapper_stats(m);
+    r->frames = st->counter[MMM_MC_FRAMES_PROCESSED];
+    double nf = r->frames ? (double)r->frames : 1.0;
+    r->fps = nf / wall;
+    r->cpu_ms = 1e3 * cpu / nf;
+    r->hash = h;
+    r->ahead = st->pipe_ahead;
+    for (int i = 0; i < MMM_MS_COUNT; i++)
+        r->ms[i] = st->stage_ms_total[i] / nf;
+    mmm_mapper_fini(m);
+    free(mem);
+    return 0;
+}
+
+static double median(double *v, int n)
+{
+    for (int i = 1; i < n; i++)
+        for (int j = i; j > 0 && v[j] < v[j - 1]; j--) {
+            double t = v[j];
+            v[j] = v[j - 1];
+            v[j - 1] = t;
+        }
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+enum { MAX_MODES = 6 };
+
+/* --compare: every mode `reps` times, alternating the order. */
+static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, const char *modes,
+                         int reps, uint8_t *const *msg, const size_t *len, uint32_t n)
+{
+    uint32_t th[MAX_MODES];
+    int cv[MAX_MODES], nm = 0;
+    const char *p = modes;
+    while (*p && nm < MAX_MODES) {
+        char *e;
+        long t = strtol(p, &e, 10);
+        long c = t;
+        if (e == p || t < 1 || t > 2)
+            goto bad;
+        if (*e == ':') {
+            p = e + 1;
+            c = strtol(p, &e, 10);
+            if (e == p || c < 0 || c > 64)
+                goto bad;
+        }
+        th[nm] = (uint32_t)t;
+        cv[nm++] = (int)c;
+        if (*e == ',')
+            e++;
+        else if (*e)
+            goto bad;
+        p = e;
+    }
+    if (nm < 1 || *p)
+        goto bad;
+    double fps[MAX_MODES][BENCH_MAX_REPS], cpu[MAX_MODES][BENCH_MAX_REPS];
+    uint64_t hash0 = 0;
+    int same = 1;
+    for (int rep = 0; rep < reps; rep++)
+        for (int k = 0; k < nm; k++) {
+            int i = rep % 2 ? nm - 1 - k : k; /* alternate the order */
+            run_result_t r;
+            if (run_once(cfg, th[i], cv[i], msg, len, n, &r))
+                return 1;
+            if (rep == 0 && k == 0)
+                hash0 = r.hash;
+            else if (r.hash != hash0)
+                same = 0;
+            fps[i][rep] = r.fps;
+            cpu[i][rep] = r.cpu_ms;
+            printf("{\"label\":\"%s\",\"rep\":%d,\"threads\":%u,\"cv_threads\":%d,"
+                   "\"frames\":%llu,\"fps\":%.2f,\"cpu_ms_per_frame\":%.2f,"
+                   "\"load_before\":%.2f,\"load_after\":%.2f,\"taken_ahead\":%llu,"
+                   "\"edges_hash\":\"%016llx\",\"ms\":{",
+                   label, rep, th[i], cv[i], (unsigned long long)r.frames, r.fps, r.cpu_ms,
+                   r.load_before, r.load_after, (unsigned long long)r.ahead,
+                   (unsigned long long)r.hash);
+            for (int s = 0; s < MMM_MS_COUNT; s++)
+                printf("%s\"%s\":%.3f", s ? "," : "", mmm_mapper_stage_name((mmm_mapper_stage_t)s),
+                       r.ms[s]);
+            printf("}}\n");
+            fflush(stdout);
+        }
+    printf("{\"label\":\"%s\",\"summary\":true,\"reps\":%d,\"same_edges\":%s,\"modes\":[",
+           label, reps, same ? "true" : "false");
+    for (int i = 0; i < nm; i++)
+        printf("%s{\"threads\":%u,\"cv_threads\":%d,\"fps_median\":%.2f,"
+               "\"cpu_ms_per_frame_median\":%.2f}",
+               i ? "," : "", th[i], cv[i], median(fps[i], reps), median(cpu[i], reps));
+    printf("]}\n");
+    return same ? 0 : 1;
+bad:
+    fprintf(stderr, PROG ": error: bad --compare '%s' (e.g. 1,2 or 1:1,2:2,2:1)\n", modes);
+    return 2;
 }
 
 /* Multi-scale blob texture (box means of random fields at 2, 6, 18, 54 px). */
@@ -210,12 +382,14 @@ int main(int argc, char **argv)
         {"raw", no_argument, 0, 'r'},             {"rss-at", required_argument, 0, 'R'},
         {"set", required_argument, 0, 'S'},       {"threads", required_argument, 0, 't'},
         {"label", required_argument, 0, 'L'},     {"help", no_argument, 0, 'h'},
-        {"reps", required_argument, 0, 'P'},
+        {"reps", required_argument, 0, 'P'},      {"cv-threads", required_argument, 0, 'C'},
+        {"compare", required_argument, 0, 'X'},
         {"version", no_argument, 0, 'V'},         {0, 0, 0, 0},
     };
     const char *logpath = NULL, *label = "run";
     uint32_t W = 640, H = 480, synth = 0, maxn = 100000;
-    int bare = 0, raw = 0, threads = -1000, reps = 3;
+    int bare = 0, raw = 0, threads = 1, cv_threads = -1, reps = 3;
+    const char *compare = NULL;
     long rss_at[8];
     int nrss = 0;
     mmm_mapper_config_t cfg;
@@ -232,7 +406,15 @@ int main(int argc, char **argv)
         case 'n': maxn = (uint32_t)strtoul(optarg, NULL, 10); break;
         case 'b': bare = 1; break;
         case 'r': raw = 1; break;
-        case 't': threads = atoi(optarg); break;
+        case 't':
+            threads = atoi(optarg);
+            if (threads < 1 || threads > 2) {
+                fprintf(stderr, PROG ": error: --threads must be 1 or 2\n");
+                return 2;
+            }
+            break;
+        case 'C': cv_threads = atoi(optarg); break;
+        case 'X': compare = optarg; break;
         case 'L': label = optarg; break;
         case 'P':
             reps = atoi(optarg);
@@ -278,7 +460,12 @@ int main(int argc, char **argv)
         case 'h':
             printf("usage: " PROG " (--log FILE | --synthetic N) [--width W --height H] "
                    "[--detector none|yolo] [--model DIR] [--frames N] [--bare] [--raw] "
-                   "[--rss-at N,M] [--set KEY=VALUE] [--threads N] [--label S] [--reps N]\n");
+                   "[--rss-at N,M] [--set KEY=VALUE] [--threads 1|2] [--cv-threads N] "
+                   "[--compare MODES] [--label S] [--reps N]\n"
+                   "  --threads 1|2     mapper threads (2: detector on a second thread)\n"
+                   "  --cv-threads N    OpenCV threads (default: as --threads)\n"
+                   "  --compare MODES   e.g. 1,2 or 1:1,2:2,2:1 (threads:cv_threads): each mode "
+                   "--reps times, alternating\n");
             return 0;
         case 'V': printf(PROG " 0.1.0\n"); return 0;
         default: return 2;
@@ -288,8 +475,8 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": error: --log or --synthetic is required\n");
         return 2;
     }
-    if (threads != -1000)
-        mmm_cv_set_threads(threads);
+    mmm_cv_set_threads(cv_threads >= 0 ? cv_threads : threads);
+    cfg.threads = (uint32_t)threads;
     char tmp[32];
     snprintf(tmp, sizeof tmp, "%u", W);
     if (mmm_mapper_config_set(&cfg, "max_width_px", tmp) != MMM_OK)
@@ -329,6 +516,17 @@ int main(int argc, char **argv)
     if (nframes == 0) {
         fprintf(stderr, PROG ": error: no frames\n");
         return 1;
+    }
+    if (compare) {
+        if (!fr.n) {
+            fprintf(stderr, PROG ": error: --compare needs prepared frames (not --rss-at)\n");
+            return 2;
+        }
+        printf("# %s: %u frames %ux%u; load average before: %.2f; %ld online CPUs\n", label,
+               fr.n, W, H, load1(), sysconf(_SC_NPROCESSORS_ONLN));
+        int rc = compare_modes(&cfg, label, compare, reps, fr.msg, fr.len, fr.n);
+        printf("# %s: load average after: %.2f\n", label, load1());
+        return rc;
     }
     size_t need = mmm_mapper_mem_size(&cfg);
     void *mem = need ? malloc(need) : NULL;
