@@ -162,10 +162,12 @@ static uint64_t compare_modes(const mmm_mapper_config_t *c, const script_t *s, c
 {
     outlog_t o1 = {0}, o2 = {0};
     mmm_mapper_stats_t s1, s2;
-    /* each mode with the OpenCV threads mmm-mapper gives it: 1 and 2 */
+    /* each mode with the OpenCV threads mmm-mapper gives it: 1 and 2 (MMM_TEST_PIPE_CV_THREADS
+     * overrides the second: tools/tsan.sh runs with 1, where only our two threads run) */
+    const char *e = getenv("MMM_TEST_PIPE_CV_THREADS");
     mmm_cv_set_threads(1);
     run(c, 1, s, &o1, &s1);
-    mmm_cv_set_threads(2);
+    mmm_cv_set_threads(e && *e ? atoi(e) : 2);
     run(c, 2, s, &o2, &s2);
     mmm_cv_set_threads(1);
     print_message("%s: %zu messages (1 thread) / %zu (2 threads); %llu frames, %llu boxes, "
@@ -510,13 +512,17 @@ static void test_mapper_threads_program_same_log(void **state)
     lcm_eventlog_destroy(log);
     script_free(&s);
     outlog_t o[2] = {{0}, {0}};
+    const char *e = getenv("MMM_TEST_PIPE_CV_THREADS");
+    char cvt[32] = "";
+    if (e && *e)
+        snprintf(cvt, sizeof cvt, "--cv-threads %d", atoi(e));
     for (int k = 0; k < 2; k++) {
         snprintf(out[k], sizeof out[k], "%s/threads_out%d.lcmlog", mmm_test_tmp_dir(), k + 1);
         assert_int_equal(mmm_test_sh("'%s' --lcm-url 'file://%s?speed=0' --out-url "
                                      "'file://%s?mode=w' --detector yolo --model '%s' --set "
                                      "max_width_px=320 --set max_height_px=240 --set "
-                                     "yolo_input_px=160 --threads %d -q > /dev/null 2>&1",
-                                     bin, in, out[k], dir, k + 1),
+                                     "yolo_input_px=160 --threads %d %s -q > /dev/null 2>&1",
+                                     bin, in, out[k], dir, k + 1, k ? cvt : ""),
                          0);
         read_log(out[k], &o[k]);
     }

@@ -6,7 +6,9 @@
 # the same KLT work by bare OpenCV calls (overhead ratio, CPU time); peak RSS after 1000 and
 # 10000 frames; gardens_point day_left / night_right at full size through mmm-mapper (live
 # tracks, boxes, edges per frame), leaving /tmp/day_left_edges.lcmlog and
-# /tmp/night_right_edges.lcmlog (yolo). Single OpenCV thread ("one core"). The machine is
+# /tmp/night_right_edges.lcmlog (yolo). Single OpenCV thread ("one core"), except the
+# two-thread section: the mapper on 1 thread (OpenCV sequential) and on 2 (pipeline, OpenCV 2
+# threads; also 1 thread with OpenCV 2, the old "two cores"), alternating in one run. The machine is
 # shared: the load (uptime) is printed before and after, and CPU-time figures (cpu_ms_per_frame,
 # fps_cpu) are given next to wall-clock ones.
 set -euo pipefail
@@ -60,6 +62,14 @@ if [ -n "$day" ]; then
     $B --log "$day" --frames "$frames" --label day_left_none_default
 else
     echo "## gardens_point: skipped (no /tmp/day_left.lcmlog and no $data/gardens_point + mmm-import)"
+fi
+
+echo "## two threads against one, tiny YOLO on every frame, 640x480, up to 1500 tracks (same run,"
+echo "## alternating; modes threads:opencv_threads; fps = wall, cpu_ms_per_frame = all threads)"
+C="$bin/mmm-bench-mapper --width 640 --height 480 --reps 3 --compare 1:1,2:2,1:2"
+$C --synthetic "$frames" $T1500 --detector yolo --model "$models" --label synth_yolo_threads
+if [ -n "$day" ]; then
+    $C --log "$day" --frames "$frames" $T1500 --detector yolo --model "$models" --label day_left_yolo_threads
 fi
 
 echo "## peak RSS, synthetic raw gray 640x480, detector none, max_tracks 300 (frames made on the fly)"

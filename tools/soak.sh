@@ -4,8 +4,10 @@
 # no frame was lost without being counted.
 #   tools/soak.sh [--frames N] [--rate HZ] [--transport file|udpm] [--every E] [--chunk C]
 #                 [--build DIR] [--width W --height H] [--jpeg Q] [--set KEY=VALUE ...]
+#                 [--detector none|yolo] [--model DIR] [--threads 0|1|2]
 # Defaults: 100000 frames at 30 Hz (33 333 us apart), every 10000, chunks of 2000 frames,
-# build/, 320x240 MJPEG quality 70, detector none, OpenCV sequential (--threads 0).
+# build/, 320x240 MJPEG quality 70, detector none, OpenCV sequential (--threads 0);
+# --detector yolo --threads 2 soaks the two-thread pipeline (model: models/).
 # --rate 0: frames carry 30 Hz timestamps but are read as fast as the mapper can (speed=0).
 # How: mmm-synth writes the stream in chunks (advancing --start-utime) that are appended to one
 # regular log file, which mmm-mapper reads as 'file://LOG?speed=1' (LCM's file provider paces
@@ -21,6 +23,7 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 frames=100000; rate=30; every=10000; chunk=2000; build="$here/build"; w=320; h=240; jpeg=70
+detector=none; model="$here/models"; threads=0
 sets=()
 usage() { awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; }
 args=("$@"); transport=file
@@ -37,12 +40,16 @@ while [ $# -gt 0 ]; do
         --height) h=$2; shift ;;
         --jpeg) jpeg=$2; shift ;;
         --set) sets+=(--set "$2"); shift ;;
+        --detector) detector=$2; shift ;;
+        --model) model=$2; shift ;;
+        --threads) threads=$2; shift ;;
         -h|--help) usage; exit 0 ;;
         *) usage >&2; exit 2 ;;
     esac
     shift
 done
-for v in "$frames" "$rate" "$every" "$chunk" "$w" "$h" "$jpeg"; do
+case "$detector" in none|yolo) ;; *) echo "mmm-soak: error: --detector none|yolo" >&2; exit 2 ;; esac
+for v in "$frames" "$rate" "$every" "$chunk" "$w" "$h" "$jpeg" "$threads"; do
     [[ "$v" =~ ^[0-9]+$ ]] || { echo "mmm-soak: error: '$v' is not a whole number" >&2; exit 2; }
 done
 [ "$frames" -gt 0 ] && [ "$every" -gt 0 ] && [ "$chunk" -gt 0 ] && [ "$rate" -le 1000 ] ||
@@ -119,11 +126,11 @@ feed_udpm() {
 }
 
 echo "mmm-soak: $frames frames ${w}x${h} MJPEG q$jpeg, $transport, rate $rate Hz (speed=$speed," \
-     "timestamps $hz Hz), chunks of $chunk, detector none, --threads 0; $(nproc) cores," \
+     "timestamps $hz Hz), chunks of $chunk, detector $detector, --threads $threads; $(nproc) cores," \
      "load $(cut -d' ' -f1-3 /proc/loadavg)"
 /usr/bin/time -f '%M %e %U %S' -o "$tmp/time.txt" \
     "$bin/mmm-mapper" --lcm-url "$in_url" --out-url "file:///dev/null?mode=w" \
-    --detector none --threads 0 "${sets[@]}" > "$tmp/summary.json" 2> "$tmp/mapper.err" &
+    --detector "$detector" --model "$model" --threads "$threads" ${sets[@]+"${sets[@]}"} > "$tmp/summary.json" 2> "$tmp/mapper.err" &
 time_pid=$!
 for _ in $(seq 100); do
     mapper_pid=$(cat "/proc/$time_pid/task/$time_pid/children" 2>/dev/null | awk '{print $1}')

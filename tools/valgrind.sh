@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# valgrind memcheck over a subset: test_core, test_map, test_msg, test_mc and a short
-# mmm-mapper run (--detector none) on a tiny synthetic log. Any memcheck error fails.
+# valgrind memcheck over a subset: test_core, test_map, test_msg, test_mc and short
+# mmm-mapper runs on a tiny synthetic log (--detector none; and tiny YOLO with --threads 2
+# when models/ holds it). Any memcheck error fails.
 #   tools/valgrind.sh [--build DIR]   (default build/, the plain build of tools/test.sh; configured/built if needed)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -8,7 +9,7 @@ build="$here/build"
 while [ $# -gt 0 ]; do
     case "$1" in
         --build) build=$2; shift ;;
-        -h|--help) sed -n '2,4p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,5p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "usage: tools/valgrind.sh [--build DIR]" >&2; exit 2 ;;
     esac
     shift
@@ -37,4 +38,15 @@ if "${vg[@]}" "$build/bin/mmm-mapper" --lcm-url "file://$tmp/tiny.lcmlog?speed=0
         > "$tmp/mapper.log" 2>&1; then r="no errors"
 else r="ERRORS (log below)"; fail=1; cat "$tmp/mapper.log" >&2; fi
 printf '%-12s %8d %s\n' mmm-mapper $(( $(date +%s) - s )) "$r"
+# the two-thread pipeline (tiny YOLO on the detector thread), when the model is installed
+if [ -s "$here/models/yolov3-tiny.weights" ]; then
+    s=$(date +%s)
+    if "${vg[@]}" "$build/bin/mmm-mapper" --lcm-url "file://$tmp/tiny.lcmlog?speed=0" \
+            --out-url "file://$tmp/out2.lcmlog?mode=w" --detector yolo --model "$here/models" \
+            --set yolo_input_px=64 --threads 2 -q > "$tmp/mapper2.log" 2>&1; then r="no errors"
+    else r="ERRORS (log below)"; fail=1; cat "$tmp/mapper2.log" >&2; fi
+    printf '%-12s %8d %s\n' mapper-2thr $(( $(date +%s) - s )) "$r"
+else
+    echo "mapper-2thr: skipped (no models/yolov3-tiny.weights)"
+fi
 exit $fail
