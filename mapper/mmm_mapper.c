@@ -47,6 +47,7 @@ typedef struct pipe_job {
     mmm_status_t st;        /* result of the detector */
     uint32_t n;             /* boxes written */
     double ms;              /* detector time, ms (wall, on the detector thread) */
+    double cpu_ms;          /* the detector thread's CPU time on it, ms */
     mmm_box_stats_t counts; /* the detector's counters of this job, added when taken */
 } pipe_job_t;
 
@@ -365,6 +366,13 @@ static void count_log(mmm_mapper_t *m, mmm_mapper_counter_t c, int level, const 
 
 static double now_ms(void);
 
+static double thread_cpu_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
 static void *pipe_worker(void *arg)
 {
     mmm_mapper_t *m = arg;
@@ -379,11 +387,12 @@ static void *pipe_worker(void *arg)
         pthread_mutex_unlock(&m->mu);
         /* Only this thread touches the network and the candidate scratch while jobs run;
          * the counts go to the job, the mapper thread adds them when it takes the boxes. */
-        const double t0 = now_ms();
+        const double t0 = now_ms(), c0 = thread_cpu_ms();
         memset(&j->counts, 0, sizeof j->counts);
         j->n = 0;
         j->st = mmm_box_detect_counted(&m->box, &j->bgr, m->boxes[j->slot], &j->n, &j->counts);
         j->ms = now_ms() - t0;
+        j->cpu_ms = thread_cpu_ms() - c0;
         pthread_mutex_lock(&m->mu);
         m->done_seq = seq + 1;
         pthread_cond_broadcast(&m->cv_done);
@@ -923,6 +932,7 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
         mmm_box_add_stats(&m->box, &j->counts);
         boxes = m->boxes[j->slot];
         detect_ms = j->ms;
+        m->st.detect_thread_cpu_ms += j->cpu_ms;
         nboxes = j->st == MMM_OK ? j->n : 0;
         if (j->st != MMM_OK)
             count_log(m, MMM_MC_BACKEND_ERROR, MMM_LOG_ERROR, "frame %lld: detector failed (%s)",

@@ -150,6 +150,7 @@ typedef struct mmm_mapper_stats {
     uint64_t pipe_jobs;             /**< frames detected on the detector thread (threads = 2) */
     uint64_t pipe_ahead;            /**< of them, decoded and submitted ahead (lookahead) */
     uint64_t pipe_discarded;        /**< frames taken ahead, then evicted or passed over */
+    double detect_thread_cpu_ms;    /**< CPU time of the detector thread in its jobs, ms */
 } mmm_mapper_stats_t;
 
 typedef struct mmm_mapper mmm_mapper_t;

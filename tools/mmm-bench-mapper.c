@@ -101,7 +101,15 @@ typedef struct run_result {
     uint64_t hash, frames;
     double ms[MMM_MS_COUNT];
     uint64_t ahead;
+    double main_cpu_ms, det_cpu_ms, bound_fps;
 } run_result_t;
+
+static double thread_cpu_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
 
 /* One run of prepared frames through a fresh mapper on `threads` threads, OpenCV on
  * `cv_threads`; fed as a log replay. Returns 0, or 1 on failure (message printed). */
@@ -123,7 +131,7 @@ static int run_once(const mmm_mapper_config_t *base, uint32_t threads, int cv_th
         return 1;
     }
     r->load_before = load1();
-    double t0 = now_s(), c0 = cpu_s();
+    double t0 = now_s(), c0 = cpu_s(), tc0 = thread_cpu_s();
     for (uint32_t t = 0; t < n; t++) {
         int done = 1;
         if (mmm_mapper_on_camera(m, msg[t], len[t]) != MMM_OK)
@@ -134,7 +142,7 @@ static int run_once(const mmm_mapper_config_t *base, uint32_t threads, int cv_th
     }
     if (mmm_mapper_finish(m, 1) != MMM_OK)
         return 1;
-    double wall = now_s() - t0, cpu = cpu_s() - c0;
+    double wall = now_s() - t0, cpu = cpu_s() - c0, tcpu = thread_cpu_s() - tc0;
     r->load_after = load1();
     const mmm_mapper_stats_t *st = mmm_mapper_stats(m);
     r->frames = st->counter[MMM_MC_FRAMES_PROCESSED];
@@ -143,6 +151,22 @@ static int run_once(const mmm_mapper_config_t *base, uint32_t threads, int cv_th
     r->cpu_ms = 1e3 * cpu / nf;
     r->hash = h;
     r->ahead = st->pipe_ahead;
+    r->main_cpu_ms = 1e3 * tcpu / nf;
+    r->det_cpu_ms = st->detect_thread_cpu_ms / nf;
+    /* Frames/s that 2 idle cores would allow at most, from CPU times (less load-sensitive
+     * than wall time): one thread, OpenCV sequential: all the CPU time on one core; two: the
+     * longer of the two threads' own CPU time, and at least half the process's (OpenCV's
+     * workers add to it). An upper bound: waits and hand-overs are not in it. */
+    if (threads == 1 && cv_threads > 1) {
+        r->bound_fps = -1.0; /* OpenCV's own parallel share is not known: no estimate */
+    } else {
+        double b = threads == 1 ? r->cpu_ms : r->main_cpu_ms;
+        if (threads != 1 && r->det_cpu_ms > b)
+            b = r->det_cpu_ms;
+        if (threads != 1 && r->cpu_ms / 2.0 > b)
+            b = r->cpu_ms / 2.0;
+        r->bound_fps = b > 0 ? 1e3 / b : 0.0;
+    }
     for (int i = 0; i < MMM_MS_COUNT; i++)
         r->ms[i] = st->stage_ms_total[i] / nf;
     mmm_mapper_fini(m);
@@ -192,7 +216,8 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
     }
     if (nm < 1 || *p)
         goto bad;
-    double fps[MAX_MODES][BENCH_MAX_REPS], cpu[MAX_MODES][BENCH_MAX_REPS];
+    double fps[MAX_MODES][BENCH_MAX_REPS], cpu[MAX_MODES][BENCH_MAX_REPS],
+        bound[MAX_MODES][BENCH_MAX_REPS];
     uint64_t hash0 = 0;
     int same = 1;
     for (int rep = 0; rep < reps; rep++)
@@ -207,11 +232,15 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
                 same = 0;
             fps[i][rep] = r.fps;
             cpu[i][rep] = r.cpu_ms;
+            bound[i][rep] = r.bound_fps;
             printf("{\"label\":\"%s\",\"rep\":%d,\"threads\":%u,\"cv_threads\":%d,"
                    "\"frames\":%llu,\"fps\":%.2f,\"cpu_ms_per_frame\":%.2f,"
+                   "\"main_thread_cpu_ms\":%.2f,\"detector_thread_cpu_ms\":%.2f,"
+                   "\"fps_bound_2_idle_cores\":%.2f,"
                    "\"load_before\":%.2f,\"load_after\":%.2f,\"taken_ahead\":%llu,"
                    "\"edges_hash\":\"%016llx\",\"ms\":{",
                    label, rep, th[i], cv[i], (unsigned long long)r.frames, r.fps, r.cpu_ms,
+                   r.main_cpu_ms, r.det_cpu_ms, r.bound_fps,
                    r.load_before, r.load_after, (unsigned long long)r.ahead,
                    (unsigned long long)r.hash);
             for (int s = 0; s < MMM_MS_COUNT; s++)
@@ -224,8 +253,9 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
            label, reps, same ? "true" : "false");
     for (int i = 0; i < nm; i++)
         printf("%s{\"threads\":%u,\"cv_threads\":%d,\"fps_median\":%.2f,"
-               "\"cpu_ms_per_frame_median\":%.2f}",
-               i ? "," : "", th[i], cv[i], median(fps[i], reps), median(cpu[i], reps));
+               "\"cpu_ms_per_frame_median\":%.2f,\"fps_bound_2_idle_cores_median\":%.2f}",
+               i ? "," : "", th[i], cv[i], median(fps[i], reps), median(cpu[i], reps),
+               median(bound[i], reps));
     printf("]}\n");
     return same ? 0 : 1;
 bad:
