@@ -2,31 +2,38 @@
  *
  * Bookkeeping that keeps the passes cheap:
  *  - cluster ids are stable across outer iterations (a split keeps the id for one part);
- *  - a logical clock ticks on every accepted change; lc[c] is the tick of cluster c's last
- *    change; every neighbouring pair carries the tick at which it was last examined, so a pair
- *    is examined again only when one of its clusters changed after that (a pass depends on
- *    the two clusters only, so this skips nothing that could succeed);
+ *  - a pair is examined again only when one of its clusters changed since its last pass (a
+ *    pass depends on the two clusters only, so this skips nothing that could succeed);
  *  - pairs are only formed across attractive edges: with none between A and B, any exchange
  *    gains less than splitting the moved sets off on their own (covered by the passes against
  *    a new, empty cluster) and a join loses;
  *  - own[v] (sum of costs from v into its own cluster) is kept up to date on every accepted
  *    change, so a pass scans only the smaller cluster to find the border and its gains;
  *    vertices first reached during the move sequence get their gain lazily;
- *  - per-vertex pass data sits in one 32-byte record, the heap holds (gain, vertex) pairs. */
+ *  - per-vertex pass data sits in one 32-byte record, the heap holds (gain, vertex) pairs;
+ *  - "changed" is tracked by a version per cluster id, bumped on every change of the cluster
+ *    (and when a freed id is reused); a pair remembers the two versions of its last pass. So
+ *    whether a pass runs, and what it does, depends on its two clusters only: passes on
+ *    disjoint clusters can run on different threads (mmm_kl.h);
+ *  - labels are relaxed atomics: a pass reads a neighbour's label only to test membership in
+ *    its own two clusters, which a pass on other clusters never changes;
+ *  - free cluster ids are gathered (smallest on top) between steps, never during one. */
 #include "mmm_kl.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define KL_NIL UINT32_MAX
+#define KL_NEVER UINT32_MAX /* version: never examined */
 #define KL_ARITY 4u /* heap fan-out: shallower sift-ups, which dominate */
 
 typedef struct kl_vx {
     double own;    /* sum of costs into its own cluster */
     double gain;   /* objective decrease if moved to the other set (valid when seen) */
     uint32_t hpos; /* heap position or KL_NIL */
-    uint32_t mark; /* 2*vstamp: gain set in the current pass; 2*vstamp+1: also moved */
+    uint32_t mark; /* 2*stamp: gain set in the current pass; 2*stamp+1: also moved */
 } kl_vx_t;
 
 typedef struct kl_he {
@@ -34,28 +41,55 @@ typedef struct kl_he {
     uint32_t v;
 } kl_he_t;
 
+/* Per-thread pass scratch and figures. */
+typedef struct kl_thr {
+    kl_he_t *heap;  /* max-heap of candidate vertices */
+    uint32_t *mlog; /* move log of the current pass */
+    mmm_kl_stats_t st;
+    uint32_t applied;
+} kl_thr_t;
+
 struct mmm_kl_ws {
     uint32_t max_v;
     size_t max_pairs;
-    kl_vx_t *vx;              /* per vertex */
-    uint32_t *lab;            /* per vertex: cluster id (dense, for the neighbour scans) */
-    uint32_t *lab_save;       /* labels before the current outer iteration */
-    uint32_t *cnext, *cprev;  /* cluster member lists (per vertex) */
-    uint32_t *chead, *csize;  /* per cluster id */
-    uint32_t *lc;             /* per cluster id: tick of the last change */
-    uint32_t *newexam;        /* per cluster id: tick+1 of the last new-cluster pass, 0 never */
-    uint32_t *freeids;        /* stack of empty cluster ids */
-    kl_he_t *heap;            /* max-heap of candidate vertices */
-    uint32_t *mlog;           /* move log of the current pass */
-    uint32_t *cst;            /* per cluster: stamp for neighbour enumeration and claims */
-    uint32_t *stack, *newlab; /* component relabelling */
-    uint32_t *pa[2], *pb[2], *pt[2]; /* neighbouring pairs (sorted) and their exam tick+1 */
-    uint32_t vstamp, cstamp, clock;
+    uint32_t nthr;             /* threads the workspace has scratch for */
+    kl_vx_t *vx;               /* per vertex */
+    _Atomic uint32_t *lab;     /* per vertex: cluster id */
+    uint32_t *lab_save;        /* labels before the current outer iteration */
+    uint32_t *cnext, *cprev;   /* cluster member lists (per vertex) */
+    uint32_t *chead, *csize;   /* per cluster id */
+    uint32_t *ver;             /* per cluster id: bumped on every change */
+    uint32_t *newexam;         /* per cluster id: version at its last new-cluster pass */
+    uint32_t *freeids;         /* stack of empty cluster ids, smallest on top */
+    uint32_t *cst;             /* per cluster: stamp for neighbour enumeration */
+    uint32_t *stack, *newlab;  /* component relabelling */
+    uint32_t *pa[2], *pb[2];   /* neighbouring pairs (a < b, sorted) */
+    uint32_t *pva[2], *pvb[2]; /* versions of a and b at the pair's last pass */
+    uint32_t *opoff;           /* [max_v+1] per cluster: offsets of its pairs in oplist */
+    uint32_t *oplist;          /* [2*max_pairs] pairs of each cluster, in pair order */
+    uint32_t *opcur;           /* per cluster: how many of its pairs are done */
+    uint32_t *ready;           /* [max_pairs] queue of runnable pairs */
+    uint32_t *newc, *newb;     /* step 2: cluster and the empty id it is paired with */
+    kl_thr_t thr[MMM_MC_THREADS_MAX];
+    uint32_t vstamp, cstamp;
     uint32_t nfree;
 };
 
-mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
+static inline uint32_t kl_lab(const mmm_kl_ws_t *ws, uint32_t v)
 {
+    return atomic_load_explicit(&ws->lab[v], memory_order_relaxed);
+}
+
+static inline void kl_setlab(mmm_kl_ws_t *ws, uint32_t v, uint32_t l)
+{
+    atomic_store_explicit(&ws->lab[v], l, memory_order_relaxed);
+}
+
+mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edges,
+                                      uint32_t threads)
+{
+    if (threads == 0 || threads > MMM_MC_THREADS_MAX)
+        return NULL;
     mmm_kl_ws_t *ws = calloc(1, sizeof(*ws));
     if (!ws)
         return NULL;
@@ -63,29 +97,41 @@ mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
     size_t np = max_half_edges / 2 + 1;
     ws->max_v = max_vertices;
     ws->max_pairs = np;
+    ws->nthr = threads;
     ws->vx = calloc(nv, sizeof(kl_vx_t));
-    ws->lab = malloc(nv * sizeof(uint32_t));
+    ws->lab = malloc(nv * sizeof(*ws->lab));
     ws->lab_save = malloc(nv * sizeof(uint32_t));
     ws->cnext = malloc(nv * sizeof(uint32_t));
     ws->cprev = malloc(nv * sizeof(uint32_t));
     ws->chead = malloc(nv * sizeof(uint32_t));
     ws->csize = malloc(nv * sizeof(uint32_t));
-    ws->lc = malloc(nv * sizeof(uint32_t));
+    ws->ver = malloc(nv * sizeof(uint32_t));
     ws->newexam = malloc(nv * sizeof(uint32_t));
     ws->freeids = malloc(nv * sizeof(uint32_t));
-    ws->heap = malloc(nv * sizeof(kl_he_t));
-    ws->mlog = malloc(nv * sizeof(uint32_t));
     ws->cst = calloc(nv, sizeof(uint32_t));
     ws->stack = malloc(nv * sizeof(uint32_t));
     ws->newlab = malloc(nv * sizeof(uint32_t));
+    ws->opoff = malloc((nv + 1) * sizeof(uint32_t));
+    ws->oplist = malloc(2 * np * sizeof(uint32_t));
+    ws->opcur = malloc(nv * sizeof(uint32_t));
+    ws->ready = malloc(np * sizeof(uint32_t));
+    ws->newc = malloc(nv * sizeof(uint32_t));
+    ws->newb = malloc(nv * sizeof(uint32_t));
     int ok = ws->vx && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
-             ws->csize && ws->lc && ws->newexam && ws->freeids && ws->heap && ws->mlog && ws->cst &&
-             ws->stack && ws->newlab;
+             ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
+             ws->newlab && ws->opoff && ws->oplist && ws->opcur && ws->ready && ws->newc &&
+             ws->newb;
+    for (uint32_t t = 0; t < threads && ok; t++) {
+        ws->thr[t].heap = malloc(nv * sizeof(kl_he_t));
+        ws->thr[t].mlog = malloc(nv * sizeof(uint32_t));
+        ok = ws->thr[t].heap && ws->thr[t].mlog;
+    }
     for (int b = 0; b < 2 && ok; b++) {
         ws->pa[b] = malloc(np * sizeof(uint32_t));
         ws->pb[b] = malloc(np * sizeof(uint32_t));
-        ws->pt[b] = malloc(np * sizeof(uint32_t));
-        ok = ws->pa[b] && ws->pb[b] && ws->pt[b];
+        ws->pva[b] = malloc(np * sizeof(uint32_t));
+        ws->pvb[b] = malloc(np * sizeof(uint32_t));
+        ok = ws->pa[b] && ws->pb[b] && ws->pva[b] && ws->pvb[b];
     }
     if (!ok) {
         mmm_kl_ws_destroy(ws);
@@ -94,6 +140,11 @@ mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
     for (size_t i = 0; i < nv; i++)
         ws->vx[i].hpos = KL_NIL;
     return ws;
+}
+
+mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
+{
+    return mmm_kl_ws_create_threads(max_vertices, max_half_edges, 1);
 }
 
 void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
@@ -107,48 +158,55 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->cprev);
     free(ws->chead);
     free(ws->csize);
-    free(ws->lc);
+    free(ws->ver);
     free(ws->newexam);
     free(ws->freeids);
-    free(ws->heap);
-    free(ws->mlog);
     free(ws->cst);
     free(ws->stack);
     free(ws->newlab);
+    free(ws->opoff);
+    free(ws->oplist);
+    free(ws->opcur);
+    free(ws->ready);
+    free(ws->newc);
+    free(ws->newb);
+    for (uint32_t t = 0; t < MMM_MC_THREADS_MAX; t++) {
+        free(ws->thr[t].heap);
+        free(ws->thr[t].mlog);
+    }
     for (int b = 0; b < 2; b++) {
         free(ws->pa[b]);
         free(ws->pb[b]);
-        free(ws->pt[b]);
+        free(ws->pva[b]);
+        free(ws->pvb[b]);
     }
     free(ws);
 }
 
-/* ---- 4-ary max-heap of (gain, vertex) on (gain desc, vertex asc) ---- */
+/* ---- 4-ary max-heap of (gain, vertex) on (gain desc, vertex asc), per thread ---- */
 
 static inline int kl_better(kl_he_t x, kl_he_t y)
 {
     return x.g > y.g || (x.g == y.g && x.v < y.v);
 }
 
-static void kl_sift_up(mmm_kl_ws_t *ws, uint32_t i)
+static void kl_sift_up(kl_vx_t *vx, kl_he_t *h, uint32_t i)
 {
-    kl_he_t *h = ws->heap;
     kl_he_t e = h[i];
     while (i > 0) {
         uint32_t p = (i - 1) / KL_ARITY;
         if (!kl_better(e, h[p]))
             break;
         h[i] = h[p];
-        ws->vx[h[i].v].hpos = i;
+        vx[h[i].v].hpos = i;
         i = p;
     }
     h[i] = e;
-    ws->vx[e.v].hpos = i;
+    vx[e.v].hpos = i;
 }
 
-static void kl_sift_down(mmm_kl_ws_t *ws, uint32_t i, uint32_t size)
+static void kl_sift_down(kl_vx_t *vx, kl_he_t *h, uint32_t i, uint32_t size)
 {
-    kl_he_t *h = ws->heap;
     kl_he_t e = h[i];
     for (;;) {
         uint32_t c0 = KL_ARITY * i + 1, c = c0;
@@ -161,33 +219,24 @@ static void kl_sift_down(mmm_kl_ws_t *ws, uint32_t i, uint32_t size)
         if (!kl_better(h[c], e))
             break;
         h[i] = h[c];
-        ws->vx[h[i].v].hpos = i;
+        vx[h[i].v].hpos = i;
         i = c;
     }
     h[i] = e;
-    ws->vx[e.v].hpos = i;
+    vx[e.v].hpos = i;
 }
 
-static uint32_t kl_pop(mmm_kl_ws_t *ws, uint32_t *size)
+static uint32_t kl_pop(kl_vx_t *vx, kl_he_t *h, uint32_t *size)
 {
-    uint32_t v = ws->heap[0].v;
-    ws->vx[v].hpos = KL_NIL;
+    uint32_t v = h[0].v;
+    vx[v].hpos = KL_NIL;
     (*size)--;
     if (*size > 0) {
-        ws->heap[0] = ws->heap[*size];
-        ws->vx[ws->heap[0].v].hpos = 0;
-        kl_sift_down(ws, 0, *size);
+        h[0] = h[*size];
+        vx[h[0].v].hpos = 0;
+        kl_sift_down(vx, h, 0, *size);
     }
     return v;
-}
-
-/* Append without ordering (heapify later). */
-static inline void kl_append(mmm_kl_ws_t *ws, uint32_t v, uint32_t *size)
-{
-    ws->heap[*size].g = ws->vx[v].gain;
-    ws->heap[*size].v = v;
-    ws->vx[v].hpos = *size;
-    (*size)++;
 }
 
 /* ---- cluster member lists ---- */
@@ -213,16 +262,6 @@ static inline void kl_list_del(mmm_kl_ws_t *ws, uint32_t c, uint32_t v)
     ws->csize[c]--;
 }
 
-static uint32_t kl_next_vstamp(mmm_kl_ws_t *ws, uint32_t n)
-{
-    if (ws->vstamp >= (UINT32_MAX >> 1)) {
-        for (uint32_t v = 0; v < n; v++)
-            ws->vx[v].mark = 0;
-        ws->vstamp = 0;
-    }
-    return ++ws->vstamp;
-}
-
 static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
 {
     if (ws->cstamp == UINT32_MAX) {
@@ -232,7 +271,16 @@ static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
     return ++ws->cstamp;
 }
 
-/* Rebuild member lists and the free-id stack (smallest free id on top) from the labels. */
+/* Gather the free-id stack (smallest free id on top) from the cluster sizes. */
+static void kl_gather_free(uint32_t n, mmm_kl_ws_t *ws)
+{
+    ws->nfree = 0;
+    for (uint32_t c = n; c-- > 0;)
+        if (ws->csize[c] == 0)
+            ws->freeids[ws->nfree++] = c;
+}
+
+/* Rebuild member lists and the free-id stack from the labels. */
 static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
 {
     for (uint32_t c = 0; c < n; c++) {
@@ -240,23 +288,19 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
         ws->csize[c] = 0;
     }
     for (uint32_t v = n; v-- > 0;)
-        kl_list_add(ws, ws->lab[v], v);
-    ws->nfree = 0;
-    for (uint32_t c = n; c-- > 0;)
-        if (ws->csize[c] == 0)
-            ws->freeids[ws->nfree++] = c;
+        kl_list_add(ws, kl_lab(ws, v), v);
+    kl_gather_free(n, ws);
 }
 
 /* own[v] from scratch. */
 static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
     kl_vx_t *vx = ws->vx;
-    const uint32_t *lab = ws->lab;
     for (uint32_t v = 0; v < g->n; v++) {
         double s = 0.0;
-        const uint32_t l = lab[v];
+        const uint32_t l = kl_lab(ws, v);
         for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
-            if (lab[g->nbr[j]] == l)
+            if (kl_lab(ws, g->nbr[j]) == l)
                 s += g->w[j];
         vx[v].own = s;
     }
@@ -266,12 +310,11 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 {
     double sum = 0.0, comp = 0.0;
-    const uint32_t *lab = ws->lab;
     for (uint32_t i = 0; i < g->n; i++) {
-        const uint32_t li = lab[i];
+        const uint32_t li = kl_lab(ws, i);
         for (size_t j = g->off[i]; j < g->off[i + 1]; j++) {
             uint32_t b = g->nbr[j];
-            if (b > i && lab[b] != li) {
+            if (b > i && kl_lab(ws, b) != li) {
                 double y = g->w[j] - comp;
                 double t = sum + y;
                 comp = (t - sum) - y;
@@ -283,11 +326,10 @@ static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 }
 
 /* Split every label class into its connected components. One component keeps the id; the
- * others get free ids and the change is ticked. Rebuilds lists and the free stack. */
+ * others get free ids; both versions are bumped. Rebuilds lists and the free stack. */
 static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
     const uint32_t n = g->n;
-    uint32_t *lab = ws->lab;
     uint32_t *nl = ws->newlab;
     for (uint32_t v = 0; v < n; v++)
         nl[v] = KL_NIL;
@@ -295,17 +337,16 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     for (uint32_t s = 0; s < n; s++) {
         if (nl[s] != KL_NIL)
             continue;
-        uint32_t l = lab[s], c = l, sp = 0;
+        uint32_t l = kl_lab(ws, s), c = l, sp = 0;
         if (ws->cst[l] != cs) {
             ws->cst[l] = cs;
         } else {
             /* a second component of l: a fresh id (csize is exact, so the stack is) */
             c = ws->freeids[--ws->nfree];
             ws->cst[c] = cs;
-            ws->clock++;
-            ws->lc[c] = ws->clock;
-            ws->lc[l] = ws->clock;
-            ws->newexam[c] = 0;
+            ws->ver[c]++;
+            ws->ver[l]++;
+            ws->newexam[c] = KL_NEVER;
         }
         nl[s] = c;
         ws->stack[sp++] = s;
@@ -313,14 +354,15 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
             uint32_t x = ws->stack[--sp];
             for (size_t j = g->off[x]; j < g->off[x + 1]; j++) {
                 uint32_t y = g->nbr[j];
-                if (nl[y] == KL_NIL && lab[y] == l) {
+                if (nl[y] == KL_NIL && kl_lab(ws, y) == l) {
                     nl[y] = c;
                     ws->stack[sp++] = y;
                 }
             }
         }
     }
-    memcpy(lab, nl, (size_t)n * sizeof(uint32_t));
+    for (uint32_t v = 0; v < n; v++)
+        kl_setlab(ws, v, nl[v]);
     kl_rebuild_lists(n, ws);
 }
 
@@ -332,15 +374,16 @@ static inline void kl_seen(kl_vx_t *x, uint32_t stamp)
     }
 }
 
-/* Two-set KL pass between clusters a and b (b_new: b is a fresh empty cluster). Applies the
- * better of the best move prefix and the join when it gains more than eps.
+/* Two-set KL pass between clusters a and b (b_new: b is a fresh empty cluster), on thread
+ * scratch t with a stamp no other pass of this outer iteration uses. Applies the better of
+ * the best move prefix and the join when it gains more than eps. Reads and writes only the
+ * vertices of a and b (and tests other vertices' labels against a and b).
  * Returns 0 nothing applied, 1 moves applied, 2 joined. */
 static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
-                   uint32_t a, uint32_t b, int b_new, mmm_kl_stats_t *kst)
+                   kl_thr_t *t, uint32_t stamp, uint32_t a, uint32_t b, int b_new)
 {
-    const uint32_t stamp = kl_next_vstamp(ws, g->n);
     kl_vx_t *vx = ws->vx;
-    uint32_t *lab = ws->lab;
+    kl_he_t *heap = t->heap;
     const size_t *off = g->off;
     const uint32_t *nbr = g->nbr;
     const double *w = g->w;
@@ -349,7 +392,9 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
     if (b_new) {
         for (uint32_t v = ws->chead[a]; v != KL_NIL; v = ws->cnext[v]) {
             kl_seen(&vx[v], stamp);
-            kl_append(ws, v, &hs);
+            heap[hs].g = vx[v].gain;
+            heap[hs].v = v;
+            vx[v].hpos = hs++;
         }
     } else {
         /* scan the smaller cluster: its border, the other side's border, all their gains */
@@ -357,7 +402,7 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         for (uint32_t v = ws->chead[sa]; v != KL_NIL; v = ws->cnext[v]) {
             int border = 0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                if (lab[nbr[j]] != so)
+                if (kl_lab(ws, nbr[j]) != so)
                     continue;
                 kl_vx_t *x = &vx[nbr[j]];
                 const double c = w[j];
@@ -370,44 +415,45 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
                 x->gain += c;
                 join += c;
                 if (x->hpos == KL_NIL) {
-                    ws->heap[hs].v = nbr[j];
+                    heap[hs].v = nbr[j];
                     x->hpos = hs++;
                 }
             }
             if (border) {
-                ws->heap[hs].v = v;
+                heap[hs].v = v;
                 vx[v].hpos = hs++;
             }
         }
         for (uint32_t i = 0; i < hs; i++)
-            ws->heap[i].g = vx[ws->heap[i].v].gain;
+            heap[i].g = vx[heap[i].v].gain;
     }
     for (uint32_t i = hs / KL_ARITY + 1; i-- > 0;)
         if (i < hs)
-            kl_sift_down(ws, i, hs);
+            kl_sift_down(vx, heap, i, hs);
 
     uint32_t nm = 0, best_i = 0;
     double cum = 0.0, best = 0.0;
     const uint32_t inner_max = s->inner_max ? s->inner_max : UINT32_MAX;
     const uint32_t patience = s->patience ? s->patience : UINT32_MAX;
+    const uint32_t moved = (stamp << 1) | 1u;
     while (hs > 0 && nm < inner_max && nm - best_i <= patience) {
-        uint32_t v = kl_pop(ws, &hs);
-        uint32_t from = lab[v], to = (from == a) ? b : a;
+        uint32_t v = kl_pop(vx, heap, &hs);
+        uint32_t from = kl_lab(ws, v), to = (from == a) ? b : a;
         cum += vx[v].gain;
-        lab[v] = to;
-        vx[v].mark = (stamp << 1) | 1u;
-        ws->mlog[nm++] = v;
+        kl_setlab(ws, v, to);
+        vx[v].mark = moved;
+        t->mlog[nm++] = v;
         if (cum > best) {
             best = cum;
             best_i = nm;
         }
         for (size_t j = off[v]; j < off[v + 1]; j++) {
             const uint32_t u = nbr[j];
-            const uint32_t lw = lab[u];
+            const uint32_t lw = kl_lab(ws, u);
             if (lw != a && lw != b)
                 continue;
             kl_vx_t *x = &vx[u];
-            if (x->mark == ((stamp << 1) | 1u))
+            if (x->mark == moved)
                 continue;
             kl_seen(x, stamp);
             /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
@@ -415,28 +461,28 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
             x->gain += d;
             if (x->hpos == KL_NIL) {
                 if (lw == from) { /* x is on the border now */
-                    ws->heap[hs].g = x->gain;
-                    ws->heap[hs].v = u;
+                    heap[hs].g = x->gain;
+                    heap[hs].v = u;
                     x->hpos = hs++;
-                    kl_sift_up(ws, hs - 1);
+                    kl_sift_up(vx, heap, hs - 1);
                 }
                 continue;
             }
-            ws->heap[x->hpos].g = x->gain;
+            heap[x->hpos].g = x->gain;
             if (d > 0.0)
-                kl_sift_up(ws, x->hpos);
+                kl_sift_up(vx, heap, x->hpos);
             else if (d < 0.0)
-                kl_sift_down(ws, x->hpos, hs);
+                kl_sift_down(vx, heap, x->hpos, hs);
         }
     }
     for (uint32_t i = 0; i < hs; i++)
-        vx[ws->heap[i].v].hpos = KL_NIL;
-    kst->pairs_tried++;
-    kst->moves_tried += nm;
+        vx[heap[i].v].hpos = KL_NIL;
+    t->st.pairs_tried++;
+    t->st.moves_tried += nm;
     /* back to the labels before the pass */
     for (uint32_t i = 0; i < nm; i++) {
-        uint32_t v = ws->mlog[i];
-        lab[v] = (lab[v] == a) ? b : a;
+        uint32_t v = t->mlog[i];
+        kl_setlab(ws, v, kl_lab(ws, v) == a ? b : a);
     }
 
     const double eps = s->epsilon;
@@ -445,7 +491,7 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                if (lab[nbr[j]] == bg) {
+                if (kl_lab(ws, nbr[j]) == bg) {
                     vx[v].own += w[j];
                     vx[nbr[j]].own += w[j];
                 }
@@ -454,26 +500,24 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         uint32_t v = ws->chead[sm];
         while (v != KL_NIL) {
             uint32_t nx = ws->cnext[v];
-            lab[v] = bg;
+            kl_setlab(ws, v, bg);
             kl_list_add(ws, bg, v);
             v = nx;
         }
         ws->chead[sm] = KL_NIL;
         ws->csize[sm] = 0;
-        ws->freeids[ws->nfree++] = sm;
-        ws->clock++;
-        ws->lc[bg] = ws->clock;
-        ws->lc[sm] = ws->clock;
-        kst->joins_applied++;
+        ws->ver[bg]++;
+        ws->ver[sm]++;
+        t->st.joins_applied++;
         return 2;
     }
     if (best > eps) {
         for (uint32_t i = 0; i < best_i; i++) {
-            uint32_t v = ws->mlog[i];
-            uint32_t from = lab[v], to = (from == a) ? b : a;
+            uint32_t v = t->mlog[i];
+            uint32_t from = kl_lab(ws, v), to = (from == a) ? b : a;
             double nown = 0.0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                const uint32_t lw = lab[nbr[j]];
+                const uint32_t lw = kl_lab(ws, nbr[j]);
                 if (lw == from) {
                     vx[nbr[j]].own -= w[j];
                 } else if (lw == to) {
@@ -482,18 +526,13 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
                 }
             }
             vx[v].own = nown;
-            lab[v] = to;
+            kl_setlab(ws, v, to);
             kl_list_del(ws, from, v);
             kl_list_add(ws, to, v);
         }
-        ws->clock++;
-        ws->lc[a] = ws->clock;
-        ws->lc[b] = ws->clock;
-        if (ws->csize[a] == 0)
-            ws->freeids[ws->nfree++] = a;
-        if (ws->csize[b] == 0)
-            ws->freeids[ws->nfree++] = b;
-        kst->moves_applied++;
+        ws->ver[a]++;
+        ws->ver[b]++;
+        t->st.moves_applied++;
         return 1;
     }
     return 0;
@@ -522,12 +561,189 @@ static void kl_sort_u32(uint32_t *v, size_t n)
     }
 }
 
+/* ---- the passes of one outer iteration, on a team of threads ---- */
+
+typedef struct kl_team {
+    const mmm_mc_csr_t *g;
+    const mmm_kl_settings_t *s;
+    mmm_kl_ws_t *ws;
+    uint32_t nthreads;
+    pthread_mutex_t mu;
+    pthread_cond_t cv_job;   /* a new step for the helpers, or quit */
+    pthread_cond_t cv_ready; /* a pair became runnable, or the step ended */
+    pthread_cond_t cv_idle;  /* a helper left the step */
+    uint32_t gen;            /* step counter */
+    int quit;
+    int kind;                /* 1 = pairs (step 1), 2 = new clusters (step 2) */
+    uint32_t busy;           /* helpers inside the current step */
+    /* step 1 */
+    const uint32_t *pa, *pb;
+    uint32_t *pva, *pvb;
+    size_t np, qhead, qtail, ndone;
+    /* step 1 and 2 */
+    uint32_t stamp0;         /* pass i uses stamp stamp0 + i */
+    /* step 2 */
+    uint32_t nnew;
+    atomic_uint nextnew;
+} kl_team_t;
+
+/* Step 1, pair p on thread scratch t: skip or pass. */
+static void kl_do_pair(kl_team_t *tm, kl_thr_t *t, size_t p)
+{
+    mmm_kl_ws_t *ws = tm->ws;
+    const uint32_t a = tm->pa[p], b = tm->pb[p];
+    if (ws->csize[a] == 0 || ws->csize[b] == 0)
+        return;
+    if (tm->pva[p] == ws->ver[a] && tm->pvb[p] == ws->ver[b])
+        return; /* examined, and neither changed since */
+    tm->pva[p] = ws->ver[a];
+    tm->pvb[p] = ws->ver[b];
+    t->applied += kl_pair(tm->g, tm->s, ws, t, tm->stamp0 + (uint32_t)p, a, b, 0) != 0;
+}
+
+/* Called with mu held: pair p is done; queue the pairs it was holding back. */
+static void kl_pair_done(kl_team_t *tm, size_t p)
+{
+    mmm_kl_ws_t *ws = tm->ws;
+    const uint32_t cl[2] = {tm->pa[p], tm->pb[p]};
+    int woke = 0;
+    for (int i = 0; i < 2; i++) {
+        const uint32_t c = cl[i];
+        const uint32_t k = ++ws->opcur[c];
+        if (ws->opoff[c] + k >= ws->opoff[c + 1])
+            continue;
+        const uint32_t q = ws->oplist[ws->opoff[c] + k];
+        const uint32_t o = (tm->pa[q] == c) ? tm->pb[q] : tm->pa[q];
+        if (ws->oplist[ws->opoff[o] + ws->opcur[o]] == q) {
+            ws->ready[tm->qtail++] = q;
+            woke = 1;
+        }
+    }
+    tm->ndone++;
+    if (woke || tm->ndone == tm->np)
+        pthread_cond_broadcast(&tm->cv_ready);
+}
+
+static void kl_step_pairs(kl_team_t *tm, kl_thr_t *t)
+{
+    pthread_mutex_lock(&tm->mu);
+    for (;;) {
+        while (tm->qhead == tm->qtail && tm->ndone < tm->np)
+            pthread_cond_wait(&tm->cv_ready, &tm->mu);
+        if (tm->qhead == tm->qtail)
+            break;
+        size_t p = tm->ws->ready[tm->qhead++];
+        pthread_mutex_unlock(&tm->mu);
+        kl_do_pair(tm, t, p);
+        pthread_mutex_lock(&tm->mu);
+        kl_pair_done(tm, p);
+    }
+    pthread_mutex_unlock(&tm->mu);
+}
+
+static void kl_step_new(kl_team_t *tm, kl_thr_t *t)
+{
+    mmm_kl_ws_t *ws = tm->ws;
+    for (;;) {
+        uint32_t i = atomic_fetch_add(&tm->nextnew, 1u);
+        if (i >= tm->nnew)
+            break;
+        t->applied +=
+            kl_pair(tm->g, tm->s, ws, t, tm->stamp0 + i, ws->newc[i], ws->newb[i], 1) != 0;
+    }
+}
+
+typedef struct kl_helper {
+    kl_team_t *tm;
+    kl_thr_t *t;
+} kl_helper_t;
+
+static void *kl_helper_main(void *arg)
+{
+    kl_helper_t *h = arg;
+    kl_team_t *tm = h->tm;
+    uint32_t seen = 0;
+    pthread_mutex_lock(&tm->mu);
+    for (;;) {
+        while (!tm->quit && tm->gen == seen)
+            pthread_cond_wait(&tm->cv_job, &tm->mu);
+        if (tm->quit)
+            break;
+        seen = tm->gen;
+        int kind = tm->kind;
+        pthread_mutex_unlock(&tm->mu);
+        if (kind == 1)
+            kl_step_pairs(tm, h->t);
+        else
+            kl_step_new(tm, h->t);
+        pthread_mutex_lock(&tm->mu);
+        tm->busy--;
+        pthread_cond_broadcast(&tm->cv_idle);
+    }
+    pthread_mutex_unlock(&tm->mu);
+    return NULL;
+}
+
+/* Run a step on all threads (the caller is thread 0) and wait for its end. */
+static void kl_team_step(kl_team_t *tm, int kind)
+{
+    if (tm->nthreads > 1) {
+        pthread_mutex_lock(&tm->mu);
+        tm->kind = kind;
+        tm->busy = tm->nthreads - 1;
+        tm->gen++;
+        pthread_cond_broadcast(&tm->cv_job);
+        pthread_mutex_unlock(&tm->mu);
+    }
+    if (kind == 1)
+        kl_step_pairs(tm, &tm->ws->thr[0]);
+    else
+        kl_step_new(tm, &tm->ws->thr[0]);
+    if (tm->nthreads > 1) {
+        pthread_mutex_lock(&tm->mu);
+        while (tm->busy > 0)
+            pthread_cond_wait(&tm->cv_idle, &tm->mu);
+        pthread_mutex_unlock(&tm->mu);
+    }
+}
+
+/* Step 1: the per-cluster pair lists and the initially runnable pairs. */
+static void kl_prepare_pairs(kl_team_t *tm, uint32_t n)
+{
+    mmm_kl_ws_t *ws = tm->ws;
+    uint32_t *opoff = ws->opoff;
+    memset(opoff, 0, ((size_t)n + 1) * sizeof(uint32_t));
+    for (size_t p = 0; p < tm->np; p++) {
+        opoff[tm->pa[p] + 1]++;
+        opoff[tm->pb[p] + 1]++;
+    }
+    for (uint32_t c = 0; c < n; c++) {
+        opoff[c + 1] += opoff[c];
+        ws->opcur[c] = 0;
+    }
+    for (size_t p = 0; p < tm->np; p++) { /* opcur as fill cursor, then reset */
+        ws->oplist[opoff[tm->pa[p]] + ws->opcur[tm->pa[p]]++] = (uint32_t)p;
+        ws->oplist[opoff[tm->pb[p]] + ws->opcur[tm->pb[p]]++] = (uint32_t)p;
+    }
+    for (uint32_t c = 0; c < n; c++)
+        ws->opcur[c] = 0;
+    tm->qhead = tm->qtail = tm->ndone = 0;
+    for (size_t p = 0; p < tm->np; p++) {
+        const uint32_t a = tm->pa[p], b = tm->pb[p];
+        if (ws->oplist[opoff[a]] == p && ws->oplist[opoff[b]] == p)
+            ws->ready[tm->qtail++] = (uint32_t)p;
+    }
+}
+
 mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
                         uint32_t *labels, uint32_t *out_k, mmm_kl_stats_t *stats)
 {
     if (!g || !s || !ws || !out_k || (g->n && (!labels || !g->off)))
         return MMM_E_INVAL;
     if (!(s->epsilon >= 0.0) || !isfinite(s->epsilon))
+        return MMM_E_INVAL;
+    const uint32_t nthreads = s->threads > 1 ? s->threads : 1;
+    if (nthreads > ws->nthr)
         return MMM_E_INVAL;
     const uint32_t n = g->n;
     if (n > ws->max_v)
@@ -546,35 +762,69 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         return MMM_OK;
     }
     kl_vx_t *vx = ws->vx;
-    uint32_t *lab = ws->lab;
-    ws->clock = 0;
     for (uint32_t v = 0; v < n; v++) {
-        lab[v] = labels[v];
+        kl_setlab(ws, v, labels[v]);
         vx[v].hpos = KL_NIL;
-        ws->lc[v] = 0;
-        ws->newexam[v] = 0;
+        vx[v].mark = 0;
+        ws->ver[v] = 0;
+        ws->newexam[v] = KL_NEVER;
     }
+    for (uint32_t t = 0; t < nthreads; t++)
+        memset(&ws->thr[t].st, 0, sizeof(ws->thr[t].st));
+    ws->vstamp = 0;
     kl_rebuild_lists(n, ws);
     kl_split(g, ws);
     kl_own_all(g, ws);
     double obj = kl_objective(g, ws);
     st.objective_before = obj;
     const uint32_t outer_max = s->outer_max ? s->outer_max : MMM_MC_KL_OUTER_DEFAULT;
+
+    kl_team_t tm;
+    memset(&tm, 0, sizeof(tm));
+    tm.g = g;
+    tm.s = s;
+    tm.ws = ws;
+    tm.nthreads = nthreads;
+    atomic_init(&tm.nextnew, 0u);
+    kl_helper_t helpers[MMM_MC_THREADS_MAX];
+    pthread_t th[MMM_MC_THREADS_MAX];
+    uint32_t started = 0;
+    mmm_status_t ret = MMM_OK;
+    if (nthreads > 1) {
+        pthread_mutex_init(&tm.mu, NULL);
+        pthread_cond_init(&tm.cv_job, NULL);
+        pthread_cond_init(&tm.cv_ready, NULL);
+        pthread_cond_init(&tm.cv_idle, NULL);
+        for (uint32_t t = 1; t < nthreads; t++) {
+            helpers[t].tm = &tm;
+            helpers[t].t = &ws->thr[t];
+            if (pthread_create(&th[t], NULL, kl_helper_main, &helpers[t]) != 0) {
+                ret = MMM_E_BACKEND;
+                break;
+            }
+            started++;
+        }
+        tm.nthreads = started + 1;
+    } else {
+        pthread_mutex_init(&tm.mu, NULL);
+        pthread_cond_init(&tm.cv_ready, NULL);
+    }
+
     int cur = 0;
     size_t np_prev = 0;
-
-    for (uint32_t it = 0; it < outer_max; it++) {
+    for (uint32_t it = 0; it < outer_max && ret == MMM_OK; it++) {
         if (s->stop && atomic_load_explicit(s->stop, memory_order_relaxed))
             break;
-        if (ws->clock > UINT32_MAX - 4u * n - 4u)
-            break; /* tick space exhausted (never in practice) */
         st.outer_iterations++;
-        memcpy(ws->lab_save, lab, (size_t)n * sizeof(uint32_t));
+        for (uint32_t v = 0; v < n; v++)
+            ws->lab_save[v] = kl_lab(ws, v);
 
-        /* neighbouring pairs (a < b) across attractive edges, sorted, with the tick of
+        /* neighbouring pairs (a < b) across attractive edges, sorted, with the versions of
          * their last examination carried over from the previous iteration's list */
-        uint32_t *pa = ws->pa[cur], *pb = ws->pb[cur], *pt = ws->pt[cur];
-        const uint32_t *qa = ws->pa[cur ^ 1], *qb = ws->pb[cur ^ 1], *qt = ws->pt[cur ^ 1];
+        uint32_t *pa = ws->pa[cur], *pb = ws->pb[cur];
+        uint32_t *pva = ws->pva[cur], *pvb = ws->pvb[cur];
+        const uint32_t *qa = ws->pa[cur ^ 1], *qb = ws->pb[cur ^ 1];
+        const uint32_t *qva = ws->pva[cur ^ 1], *qvb = ws->pvb[cur ^ 1];
         size_t np = 0, q = 0;
         for (uint32_t c = 0; c < n; c++) {
             if (ws->csize[c] == 0)
@@ -583,7 +833,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             size_t p0 = np;
             for (uint32_t v = ws->chead[c]; v != KL_NIL; v = ws->cnext[v]) {
                 for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
-                    uint32_t b = lab[g->nbr[j]];
+                    uint32_t b = kl_lab(ws, g->nbr[j]);
                     if (b > c && ws->cst[b] != cs && g->w[j] > 0.0) {
                         ws->cst[b] = cs;
                         pb[np++] = b;
@@ -595,46 +845,89 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 pa[p] = c;
                 while (q < np_prev && (qa[q] < c || (qa[q] == c && qb[q] < pb[p])))
                     q++;
-                pt[p] = (q < np_prev && qa[q] == c && qb[q] == pb[p]) ? qt[q] : 0;
+                const int had = q < np_prev && qa[q] == c && qb[q] == pb[p];
+                pva[p] = had ? qva[q] : KL_NEVER;
+                pvb[p] = had ? qvb[q] : KL_NEVER;
             }
         }
-        uint32_t applied = 0;
-        for (size_t p = 0; p < np; p++) {
-            uint32_t a = pa[p], b = pb[p];
-            if (ws->csize[a] == 0 || ws->csize[b] == 0)
-                continue;
-            if (pt[p] != 0 && ws->lc[a] < pt[p] && ws->lc[b] < pt[p])
-                continue; /* examined, and neither changed since */
-            pt[p] = ws->clock + 1;
-            applied += kl_pair(g, s, ws, a, b, 0, &st) != 0;
+        /* unique stamps for this iteration's passes (np pairs + at most n new-cluster ones) */
+        if ((uint64_t)ws->vstamp + np + n + 2 >= (UINT32_MAX >> 1)) {
+            for (uint32_t v = 0; v < n; v++)
+                vx[v].mark = 0;
+            ws->vstamp = 0;
         }
-        /* moves into a new, empty cluster */
+        for (uint32_t t = 0; t < tm.nthreads; t++)
+            ws->thr[t].applied = 0;
+        /* step 1: pairs */
+        tm.pa = pa;
+        tm.pb = pb;
+        tm.pva = pva;
+        tm.pvb = pvb;
+        tm.np = np;
+        tm.stamp0 = ws->vstamp + 1;
+        ws->vstamp += (uint32_t)np;
+        kl_prepare_pairs(&tm, n);
+        if (np > 0)
+            kl_team_step(&tm, 1);
+        /* step 2: moves into a new, empty cluster, for every cluster changed since */
+        kl_gather_free(n, ws);
+        tm.nnew = 0;
         for (uint32_t c = 0; c < n; c++) {
             if (ws->csize[c] < 2 || ws->nfree == 0)
                 continue;
-            if (ws->newexam[c] != 0 && ws->lc[c] < ws->newexam[c])
+            if (ws->newexam[c] == ws->ver[c])
                 continue;
-            ws->newexam[c] = ws->clock + 1;
+            ws->newexam[c] = ws->ver[c];
             uint32_t b = ws->freeids[--ws->nfree];
-            ws->newexam[b] = 0;
-            int r = kl_pair(g, s, ws, c, b, 1, &st);
-            if (r == 0)
-                ws->freeids[ws->nfree++] = b;
-            applied += r != 0;
+            ws->ver[b]++;
+            ws->newexam[b] = KL_NEVER;
+            ws->newc[tm.nnew] = c;
+            ws->newb[tm.nnew] = b;
+            tm.nnew++;
         }
+        tm.stamp0 = ws->vstamp + 1;
+        ws->vstamp += tm.nnew;
+        atomic_store(&tm.nextnew, 0u);
+        if (tm.nnew > 0)
+            kl_team_step(&tm, 2);
+        uint32_t applied = 0;
+        for (uint32_t t = 0; t < tm.nthreads; t++)
+            applied += ws->thr[t].applied;
         if (!applied)
             break;
+        kl_gather_free(n, ws);
         kl_split(g, ws);
         kl_own_all(g, ws); /* drop rounding drift of the incremental sums */
         double obj_new = kl_objective(g, ws);
         if (!(obj_new < obj - s->epsilon)) {
             /* not an improvement (rounding): undo this iteration and stop */
-            memcpy(lab, ws->lab_save, (size_t)n * sizeof(uint32_t));
+            for (uint32_t v = 0; v < n; v++)
+                kl_setlab(ws, v, ws->lab_save[v]);
             break;
         }
         obj = obj_new;
         np_prev = np;
         cur ^= 1;
+    }
+    if (nthreads > 1) {
+        pthread_mutex_lock(&tm.mu);
+        tm.quit = 1;
+        pthread_cond_broadcast(&tm.cv_job);
+        pthread_mutex_unlock(&tm.mu);
+        for (uint32_t t = 1; t <= started; t++)
+            pthread_join(th[t], NULL);
+        pthread_cond_destroy(&tm.cv_job);
+        pthread_cond_destroy(&tm.cv_idle);
+    }
+    pthread_cond_destroy(&tm.cv_ready);
+    pthread_mutex_destroy(&tm.mu);
+    if (ret != MMM_OK)
+        return ret;
+    for (uint32_t t = 0; t < nthreads; t++) {
+        st.pairs_tried += ws->thr[t].st.pairs_tried;
+        st.moves_tried += ws->thr[t].st.moves_tried;
+        st.moves_applied += ws->thr[t].st.moves_applied;
+        st.joins_applied += ws->thr[t].st.joins_applied;
     }
     st.objective_after = obj;
     /* labels 0..k-1 in order of each cluster's smallest vertex */
@@ -642,7 +935,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     for (uint32_t c = 0; c < n; c++)
         map[c] = KL_NIL;
     for (uint32_t v = 0; v < n; v++) {
-        uint32_t l = lab[v];
+        uint32_t l = kl_lab(ws, v);
         if (map[l] == KL_NIL)
             map[l] = k++;
         labels[v] = map[l];

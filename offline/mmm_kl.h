@@ -15,6 +15,13 @@
  * labelling from before it is restored and the run ends. So the result is never worse than
  * the input.
  *
+ * Parallel passes (settings.threads > 1): a pass reads and changes only the two clusters it
+ * is given (neighbouring vertices are only tested for membership in them), so the passes of
+ * step 1 form a dependency graph - a pass waits for the earlier passes (in pair order) that
+ * share a cluster with it - and the passes of step 2 are all independent. Passes whose
+ * clusters are disjoint run on different threads; the outcome is exactly the one of running
+ * them one after the other in pair order, so the result is the same for every thread count.
+ *
  * Call sequence: mmm_kl_ws_create -> mmm_kl_run ... -> mmm_kl_ws_destroy.
  * Thread-safety: a workspace is used by one thread at a time. Allocates: only
  * mmm_kl_ws_create (heap). */
@@ -41,6 +48,9 @@ typedef struct mmm_kl_settings {
     double epsilon;      /**< minimum improvement that counts (>= 0) */
     const atomic_int *stop; /**< optional; when *stop != 0 the run ends after the current
                                  outer iteration (result still valid); borrowed */
+    uint32_t threads;    /**< threads for the passes of one run (0 or 1 = the calling thread
+                              only; at most the workspace's thread count). The result does not
+                              depend on it (see below). */
 } mmm_kl_settings_t;
 
 /** Figures of one run. */
@@ -59,9 +69,15 @@ typedef struct mmm_kl_stats {
 typedef struct mmm_kl_ws mmm_kl_ws_t;
 
 /** Create a workspace for graphs of at most max_vertices vertices and max_half_edges
- *  half-edges. @return the workspace (mmm_kl_ws_destroy), or NULL when out of memory.
- *  Allocates: heap, about 92 bytes per vertex + 12 per half-edge. */
+ *  half-edges, for one thread. @return the workspace (mmm_kl_ws_destroy), or NULL when out of
+ *  memory. Allocates: heap, about 100 bytes per vertex + 24 per half-edge. */
 mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges);
+
+/** Same, for runs with up to `threads` threads (1..64): adds a heap and a move log of
+ *  16 bytes per vertex for each thread beyond the first.
+ *  @return the workspace, or NULL when out of memory or threads is 0 or > 64. */
+mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edges,
+                                      uint32_t threads);
 
 /** Free a workspace. @param[in] ws owned; NULL is fine. Allocates: never. */
 void mmm_kl_ws_destroy(mmm_kl_ws_t *ws);
@@ -74,8 +90,10 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws);
  *                         smallest vertex, each label class connected
  *  @param[out]    out_k   number of clusters
  *  @param[out]    stats   figures; may be NULL
- *  @return MMM_OK, MMM_E_INVAL (NULL args, label >= n, negative epsilon), MMM_E_NOMEM (g bigger
- *          than the workspace). Allocates: never. */
+ *  @return MMM_OK, MMM_E_INVAL (NULL args, label >= n, negative epsilon, more threads than
+ *          the workspace has), MMM_E_NOMEM (g bigger than the workspace), MMM_E_BACKEND
+ *          (a thread could not be started). Allocates: never (starts threads-1 threads,
+ *          joined before return). */
 MMM_NODISCARD mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
                                       mmm_kl_ws_t *ws, uint32_t *labels, uint32_t *out_k,
                                       mmm_kl_stats_t *stats);

@@ -15,6 +15,7 @@
 #include "mmm_mc_internal.h"
 
 #define MC_NIL UINT32_MAX
+#define MC_TEAM_MIN_V 1000u /* smallest sub-problem whose KL passes use all threads */
 
 static double mc_now_ms(void)
 {
@@ -53,8 +54,9 @@ typedef struct mc_worker {
     int started;
 } mc_worker_t;
 
-/* Solve one sub-problem into its slots; returns MMM_OK or the failing status. */
-static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t k)
+/* Solve one sub-problem into its slots, KL on kl_threads threads (wk->kws must have them);
+ * returns MMM_OK or the failing status. */
+static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t k, uint32_t kl_threads)
 {
     mc_job_t *job = wk->job;
     const mmm_mc_settings_t *s = job->s;
@@ -69,7 +71,7 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t k)
     if (s->run_kl && kc < g.n) {
         memcpy(wk->save, lab, (size_t)g.n * sizeof(uint32_t));
         mmm_kl_settings_t ks = {s->kl_outer_max, s->kl_inner_max, s->kl_patience, s->epsilon,
-                                &job->stop};
+                                &job->stop, kl_threads};
         uint32_t kk = 0;
         mmm_kl_stats_t kst;
         st = mmm_kl_run(&g, &ks, wk->kws, lab, &kk, &kst);
@@ -103,7 +105,7 @@ static void mc_work(mc_worker_t *wk)
         if (i >= job->nsub)
             break;
         uint32_t k = job->order[i];
-        mmm_status_t st = mc_solve_one(wk, k);
+        mmm_status_t st = mc_solve_one(wk, k, 1);
         if (st != MMM_OK) {
             int zero = 0;
             atomic_compare_exchange_strong(&job->err, &zero, (int)st);
@@ -317,9 +319,18 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     r.largest_subproblem = nsub ? vbeg[order[0] + 1] - vbeg[order[0]] : (n ? 1 : 0);
     r.time_decompose_ms = mc_now_ms() - t0;
 
-    nthreads = s->threads ? s->threads : MMM_MC_THREADS_DEFAULT;
-    if (nthreads > nsub)
-        nthreads = nsub ? nsub : 1;
+    const uint32_t team_threads = s->threads ? s->threads : MMM_MC_THREADS_DEFAULT;
+    /* giant sub-problems (a quarter or more of all sub-problem edges, >= MC_TEAM_MIN_V
+     * vertices) come first in `order`; they are solved one at a time with the KL passes on
+     * all threads, the rest one sub-problem per thread. Either way the labels are the same. */
+    uint32_t nteam = 0;
+    if (team_threads > 1)
+        while (nteam < nsub && vbeg[order[nteam] + 1] - vbeg[order[nteam]] >= MC_TEAM_MIN_V &&
+               4 * (off[vbeg[order[nteam] + 1]] - off[vbeg[order[nteam]]]) >= nh)
+            nteam++;
+    nthreads = team_threads;
+    if (nthreads > nsub - nteam)
+        nthreads = nsub - nteam ? nsub - nteam : 1;
     wk = calloc(nthreads, sizeof(mc_worker_t));
     if (!wk)
         goto nomem;
@@ -345,12 +356,33 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     for (uint32_t t = 0; t < nthreads; t++) {
         wk[t].job = &job;
         wk[t].gws = mmm_gaec_ws_create(vmax, hmax);
-        wk[t].kws = mmm_kl_ws_create(vmax, hmax);
+        wk[t].kws = (t == 0 && nteam > 0)
+                        ? mmm_kl_ws_create_threads(vmax, hmax, team_threads)
+                        : mmm_kl_ws_create(vmax, hmax);
         wk[t].save = malloc((vmax ? vmax : 1) * sizeof(uint32_t));
         if (!wk[t].gws || !wk[t].kws || !wk[t].save)
             goto nomem;
     }
-    for (uint32_t t = 1; t < nthreads; t++) {
+    for (uint32_t i = 0; i < nteam && st == MMM_OK; i++) {
+        if (atomic_load(&job.stop))
+            break;
+        uint32_t k = order[atomic_fetch_add(&job.next, 1u)];
+        mmm_status_t st1 = mc_solve_one(&wk[0], k, team_threads);
+        if (st1 != MMM_OK) {
+            int zero = 0;
+            atomic_compare_exchange_strong(&job.err, &zero, (int)st1);
+            atomic_store(&job.stop, 1);
+            break;
+        }
+        atomic_fetch_add(&job.done_h, (unsigned long long)(off[vbeg[k + 1]] - off[vbeg[k]]));
+        atomic_fetch_add(&job.done, 1u);
+        if (s->progress &&
+            s->progress(s->progress_user, (double)atomic_load(&job.done_h) / (double)(nh + 1))) {
+            atomic_store(&job.stop, 1);
+            r.stopped_early = 1;
+        }
+    }
+    for (uint32_t t = 1; t < nthreads && st == MMM_OK; t++) {
         if (pthread_create(&wk[t].th, NULL, mc_thread, &wk[t]) != 0) {
             mmm_logf(s->log, s->log_user, MMM_LOG_ERROR, "multicut: cannot start a thread");
             atomic_store(&job.stop, 1);
@@ -371,7 +403,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                 unsigned i = atomic_fetch_add(&job.next, 1u);
                 if (i >= nsub)
                     break;
-                mmm_status_t st1 = mc_solve_one(&wk[0], order[i]);
+                mmm_status_t st1 = mc_solve_one(&wk[0], order[i], 1);
                 if (st1 != MMM_OK) {
                     int zero = 0;
                     atomic_compare_exchange_strong(&job.err, &zero, (int)st1);

@@ -41,7 +41,7 @@ static void build_csr(small_csr_t *s, uint32_t n, uint32_t m, const uint32_t *u,
     s->g.w = s->w;
 }
 
-static const mmm_kl_settings_t k_settings = {0, 0, 0, 1e-9, NULL};
+static const mmm_kl_settings_t k_settings = {0, 0, 0, 1e-9, NULL, 1};
 
 static int setup(void **state)
 {
