@@ -10,14 +10,19 @@
  *  - own[v] (sum of costs from v into its own cluster) is kept up to date on every accepted
  *    change, so a pass scans only the smaller cluster to find the border and its gains;
  *    vertices first reached during the move sequence get their gain lazily;
- *  - per-vertex pass data sits in one 32-byte record, the heap holds (gain, vertex) pairs;
- *  - "changed" is tracked by a version per cluster id, bumped on every change of the cluster
- *    (and when a freed id is reused); a pair remembers the two versions of its last pass. So
- *    whether a pass runs, and what it does, depends on its two clusters only: passes on
- *    disjoint clusters can run on different threads (mmm_kl.h);
- *  - labels are relaxed atomics: a pass reads a neighbour's label only to test membership in
- *    its own two clusters, which a pass on other clusters never changes;
- *  - free cluster ids are gathered (smallest on top) between steps, never during one. */
+ *  - a pass only reads the shared state (labels, own, member lists) and writes its tentative
+ *    gains, heap positions and marks into the scratch of its thread; what it found (nothing,
+ *    a join, or a prefix of its move log) is applied afterwards by one thread;
+ *  - "changed" is tracked by a version per cluster id, bumped on every change of the cluster;
+ *    a pair remembers the two versions of its last pass.
+ *
+ * Threads (mmm_kl.h): the pairs of step 1 are taken in windows of consecutive pairs; the passes
+ * a window needs, judged on the state at its start, are computed in parallel, then one thread
+ * walks the window in pair order, decides again with the current state whether each pair
+ * needs a pass, uses the computed outcome when the versions of both clusters are still those
+ * it was computed on (a pass depends on its two clusters only) and recomputes it otherwise.
+ * That is exactly the one-thread order of events, so the labels do not depend on the thread
+ * count. Step 2's passes touch disjoint clusters: all computed in parallel, applied in order. */
 #include "mmm_kl.h"
 
 #include <math.h>
@@ -27,34 +32,49 @@
 
 #define KL_NIL UINT32_MAX
 #define KL_NEVER UINT32_MAX /* version: never examined */
-#define KL_ARITY 4u /* heap fan-out: shallower sift-ups, which dominate */
+#define KL_ARITY 4u         /* heap fan-out: shallower sift-ups, which dominate */
+#define KL_WAVE_PER_THREAD 4u /* passes computed ahead per thread in a window */
+#define KL_WAVE_MAX (KL_WAVE_PER_THREAD * MMM_MC_THREADS_MAX)
+#define KL_NOTDONE 255u /* outcome: not computed (recompute when applying) */
 
-typedef struct kl_vx {
-    double own;    /* sum of costs into its own cluster */
+/* Per-vertex pass scratch of one thread. */
+typedef struct kl_pv {
     double gain;   /* objective decrease if moved to the other set (valid when seen) */
     uint32_t hpos; /* heap position or KL_NIL */
     uint32_t mark; /* 2*stamp: gain set in the current pass; 2*stamp+1: also moved */
-} kl_vx_t;
+} kl_pv_t;
 
 typedef struct kl_he {
     double g;
     uint32_t v;
 } kl_he_t;
 
-/* Per-thread pass scratch and figures. */
+/* Per-thread scratch. */
 typedef struct kl_thr {
-    kl_he_t *heap;  /* max-heap of candidate vertices */
-    uint32_t *mlog; /* move log of the current pass */
-    mmm_kl_stats_t st;
-    uint32_t applied;
+    kl_pv_t *pv;     /* per vertex */
+    kl_he_t *heap;   /* max-heap of candidate vertices */
+    uint32_t *mlog;  /* move log of the current pass */
+    uint32_t *rbuf;  /* move prefixes of the outcomes computed in the current window */
+    size_t rlen;     /* used part of rbuf (capacity: max_v) */
+    uint32_t vstamp; /* pass stamp */
 } kl_thr_t;
+
+/* Outcome of one pass. */
+typedef struct kl_out {
+    uint32_t kind;   /* 0 nothing, 1 moves, 2 join, KL_NOTDONE */
+    uint32_t va, vb; /* versions of the two clusters it was computed on */
+    uint32_t len;    /* moves of the prefix (kind 1) */
+    uint32_t nm;     /* tentative moves of the pass */
+    uint32_t thr;    /* thread whose rbuf holds the prefix */
+    size_t off;      /* offset of the prefix in that rbuf */
+} kl_out_t;
 
 struct mmm_kl_ws {
     uint32_t max_v;
     size_t max_pairs;
     uint32_t nthr;             /* threads the workspace has scratch for */
-    kl_vx_t *vx;               /* per vertex */
-    _Atomic uint32_t *lab;     /* per vertex: cluster id */
+    double *own;               /* per vertex */
+    uint32_t *lab;             /* per vertex: cluster id */
     uint32_t *lab_save;        /* labels before the current outer iteration */
     uint32_t *cnext, *cprev;   /* cluster member lists (per vertex) */
     uint32_t *chead, *csize;   /* per cluster id */
@@ -65,25 +85,14 @@ struct mmm_kl_ws {
     uint32_t *stack, *newlab;  /* component relabelling */
     uint32_t *pa[2], *pb[2];   /* neighbouring pairs (a < b, sorted) */
     uint32_t *pva[2], *pvb[2]; /* versions of a and b at the pair's last pass */
-    uint32_t *opoff;           /* [max_v+1] per cluster: offsets of its pairs in oplist */
-    uint32_t *oplist;          /* [2*max_pairs] pairs of each cluster, in pair order */
-    uint32_t *opcur;           /* per cluster: how many of its pairs are done */
-    uint32_t *ready;           /* [max_pairs] queue of runnable pairs */
     uint32_t *newc, *newb;     /* step 2: cluster and the empty id it is paired with */
+    kl_out_t *newout;          /* step 2 outcomes, per entry */
+    kl_out_t wout[KL_WAVE_MAX]; /* step 1 outcomes of the current window */
+    uint32_t wpair[KL_WAVE_MAX]; /* pair of each of them */
     kl_thr_t thr[MMM_MC_THREADS_MAX];
-    uint32_t vstamp, cstamp;
+    uint32_t cstamp;
     uint32_t nfree;
 };
-
-static inline uint32_t kl_lab(const mmm_kl_ws_t *ws, uint32_t v)
-{
-    return atomic_load_explicit(&ws->lab[v], memory_order_relaxed);
-}
-
-static inline void kl_setlab(mmm_kl_ws_t *ws, uint32_t v, uint32_t l)
-{
-    atomic_store_explicit(&ws->lab[v], l, memory_order_relaxed);
-}
 
 mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edges,
                                       uint32_t threads)
@@ -98,8 +107,8 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->max_v = max_vertices;
     ws->max_pairs = np;
     ws->nthr = threads;
-    ws->vx = calloc(nv, sizeof(kl_vx_t));
-    ws->lab = malloc(nv * sizeof(*ws->lab));
+    ws->own = malloc(nv * sizeof(double));
+    ws->lab = malloc(nv * sizeof(uint32_t));
     ws->lab_save = malloc(nv * sizeof(uint32_t));
     ws->cnext = malloc(nv * sizeof(uint32_t));
     ws->cprev = malloc(nv * sizeof(uint32_t));
@@ -111,20 +120,21 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->cst = calloc(nv, sizeof(uint32_t));
     ws->stack = malloc(nv * sizeof(uint32_t));
     ws->newlab = malloc(nv * sizeof(uint32_t));
-    ws->opoff = malloc((nv + 1) * sizeof(uint32_t));
-    ws->oplist = malloc(2 * np * sizeof(uint32_t));
-    ws->opcur = malloc(nv * sizeof(uint32_t));
-    ws->ready = malloc(np * sizeof(uint32_t));
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
-    int ok = ws->vx && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
+    ws->newout = malloc(nv * sizeof(kl_out_t));
+    int ok = ws->own && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
              ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
-             ws->newlab && ws->opoff && ws->oplist && ws->opcur && ws->ready && ws->newc &&
-             ws->newb;
+             ws->newlab && ws->newc && ws->newb && ws->newout;
     for (uint32_t t = 0; t < threads && ok; t++) {
-        ws->thr[t].heap = malloc(nv * sizeof(kl_he_t));
-        ws->thr[t].mlog = malloc(nv * sizeof(uint32_t));
-        ok = ws->thr[t].heap && ws->thr[t].mlog;
+        kl_thr_t *th = &ws->thr[t];
+        th->pv = calloc(nv, sizeof(kl_pv_t));
+        th->heap = malloc(nv * sizeof(kl_he_t));
+        th->mlog = malloc(nv * sizeof(uint32_t));
+        th->rbuf = malloc(nv * sizeof(uint32_t));
+        ok = th->pv && th->heap && th->mlog && th->rbuf;
+        for (size_t i = 0; ok && i < nv; i++)
+            th->pv[i].hpos = KL_NIL;
     }
     for (int b = 0; b < 2 && ok; b++) {
         ws->pa[b] = malloc(np * sizeof(uint32_t));
@@ -137,8 +147,6 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
         mmm_kl_ws_destroy(ws);
         return NULL;
     }
-    for (size_t i = 0; i < nv; i++)
-        ws->vx[i].hpos = KL_NIL;
     return ws;
 }
 
@@ -151,7 +159,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
 {
     if (!ws)
         return;
-    free(ws->vx);
+    free(ws->own);
     free(ws->lab);
     free(ws->lab_save);
     free(ws->cnext);
@@ -164,15 +172,14 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->cst);
     free(ws->stack);
     free(ws->newlab);
-    free(ws->opoff);
-    free(ws->oplist);
-    free(ws->opcur);
-    free(ws->ready);
     free(ws->newc);
     free(ws->newb);
+    free(ws->newout);
     for (uint32_t t = 0; t < MMM_MC_THREADS_MAX; t++) {
+        free(ws->thr[t].pv);
         free(ws->thr[t].heap);
         free(ws->thr[t].mlog);
+        free(ws->thr[t].rbuf);
     }
     for (int b = 0; b < 2; b++) {
         free(ws->pa[b]);
@@ -190,7 +197,7 @@ static inline int kl_better(kl_he_t x, kl_he_t y)
     return x.g > y.g || (x.g == y.g && x.v < y.v);
 }
 
-static void kl_sift_up(kl_vx_t *vx, kl_he_t *h, uint32_t i)
+static void kl_sift_up(kl_pv_t *pv, kl_he_t *h, uint32_t i)
 {
     kl_he_t e = h[i];
     while (i > 0) {
@@ -198,14 +205,14 @@ static void kl_sift_up(kl_vx_t *vx, kl_he_t *h, uint32_t i)
         if (!kl_better(e, h[p]))
             break;
         h[i] = h[p];
-        vx[h[i].v].hpos = i;
+        pv[h[i].v].hpos = i;
         i = p;
     }
     h[i] = e;
-    vx[e.v].hpos = i;
+    pv[e.v].hpos = i;
 }
 
-static void kl_sift_down(kl_vx_t *vx, kl_he_t *h, uint32_t i, uint32_t size)
+static void kl_sift_down(kl_pv_t *pv, kl_he_t *h, uint32_t i, uint32_t size)
 {
     kl_he_t e = h[i];
     for (;;) {
@@ -219,22 +226,22 @@ static void kl_sift_down(kl_vx_t *vx, kl_he_t *h, uint32_t i, uint32_t size)
         if (!kl_better(h[c], e))
             break;
         h[i] = h[c];
-        vx[h[i].v].hpos = i;
+        pv[h[i].v].hpos = i;
         i = c;
     }
     h[i] = e;
-    vx[e.v].hpos = i;
+    pv[e.v].hpos = i;
 }
 
-static uint32_t kl_pop(kl_vx_t *vx, kl_he_t *h, uint32_t *size)
+static uint32_t kl_pop(kl_pv_t *pv, kl_he_t *h, uint32_t *size)
 {
     uint32_t v = h[0].v;
-    vx[v].hpos = KL_NIL;
+    pv[v].hpos = KL_NIL;
     (*size)--;
     if (*size > 0) {
         h[0] = h[*size];
-        vx[h[0].v].hpos = 0;
-        kl_sift_down(vx, h, 0, *size);
+        pv[h[0].v].hpos = 0;
+        kl_sift_down(pv, h, 0, *size);
     }
     return v;
 }
@@ -271,6 +278,16 @@ static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
     return ++ws->cstamp;
 }
 
+static uint32_t kl_next_vstamp(kl_thr_t *t, uint32_t n)
+{
+    if (t->vstamp >= (UINT32_MAX >> 1)) {
+        for (uint32_t v = 0; v < n; v++)
+            t->pv[v].mark = 0;
+        t->vstamp = 0;
+    }
+    return ++t->vstamp;
+}
+
 /* Gather the free-id stack (smallest free id on top) from the cluster sizes. */
 static void kl_gather_free(uint32_t n, mmm_kl_ws_t *ws)
 {
@@ -288,21 +305,21 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
         ws->csize[c] = 0;
     }
     for (uint32_t v = n; v-- > 0;)
-        kl_list_add(ws, kl_lab(ws, v), v);
+        kl_list_add(ws, ws->lab[v], v);
     kl_gather_free(n, ws);
 }
 
 /* own[v] from scratch. */
 static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
-    kl_vx_t *vx = ws->vx;
+    const uint32_t *lab = ws->lab;
     for (uint32_t v = 0; v < g->n; v++) {
         double s = 0.0;
-        const uint32_t l = kl_lab(ws, v);
+        const uint32_t l = lab[v];
         for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
-            if (kl_lab(ws, g->nbr[j]) == l)
+            if (lab[g->nbr[j]] == l)
                 s += g->w[j];
-        vx[v].own = s;
+        ws->own[v] = s;
     }
 }
 
@@ -310,11 +327,12 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 {
     double sum = 0.0, comp = 0.0;
+    const uint32_t *lab = ws->lab;
     for (uint32_t i = 0; i < g->n; i++) {
-        const uint32_t li = kl_lab(ws, i);
+        const uint32_t li = lab[i];
         for (size_t j = g->off[i]; j < g->off[i + 1]; j++) {
             uint32_t b = g->nbr[j];
-            if (b > i && kl_lab(ws, b) != li) {
+            if (b > i && lab[b] != li) {
                 double y = g->w[j] - comp;
                 double t = sum + y;
                 comp = (t - sum) - y;
@@ -330,6 +348,7 @@ static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
     const uint32_t n = g->n;
+    uint32_t *lab = ws->lab;
     uint32_t *nl = ws->newlab;
     for (uint32_t v = 0; v < n; v++)
         nl[v] = KL_NIL;
@@ -337,7 +356,7 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     for (uint32_t s = 0; s < n; s++) {
         if (nl[s] != KL_NIL)
             continue;
-        uint32_t l = kl_lab(ws, s), c = l, sp = 0;
+        uint32_t l = lab[s], c = l, sp = 0;
         if (ws->cst[l] != cs) {
             ws->cst[l] = cs;
         } else {
@@ -354,36 +373,38 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
             uint32_t x = ws->stack[--sp];
             for (size_t j = g->off[x]; j < g->off[x + 1]; j++) {
                 uint32_t y = g->nbr[j];
-                if (nl[y] == KL_NIL && kl_lab(ws, y) == l) {
+                if (nl[y] == KL_NIL && lab[y] == l) {
                     nl[y] = c;
                     ws->stack[sp++] = y;
                 }
             }
         }
     }
-    for (uint32_t v = 0; v < n; v++)
-        kl_setlab(ws, v, nl[v]);
+    memcpy(lab, nl, (size_t)n * sizeof(uint32_t));
     kl_rebuild_lists(n, ws);
 }
 
-static inline void kl_seen(kl_vx_t *x, uint32_t stamp)
+static inline void kl_seen(kl_pv_t *x, double own, uint32_t stamp)
 {
     if ((x->mark >> 1) != stamp) {
         x->mark = stamp << 1;
-        x->gain = -x->own;
+        x->gain = -own;
     }
 }
 
-/* Two-set KL pass between clusters a and b (b_new: b is a fresh empty cluster), on thread
- * scratch t with a stamp no other pass of this outer iteration uses. Applies the better of
- * the best move prefix and the join when it gains more than eps. Reads and writes only the
- * vertices of a and b (and tests other vertices' labels against a and b).
- * Returns 0 nothing applied, 1 moves applied, 2 joined. */
-static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
-                   kl_thr_t *t, uint32_t stamp, uint32_t a, uint32_t b, int b_new)
+/* Two-set KL pass between clusters a and b (b_new: b is a fresh empty cluster) on thread
+ * scratch t; reads the shared state only. Outcome: 2 when the join gains more than eps and
+ * more than the best move prefix, 1 when the best prefix (t->mlog[0..*out_len)) gains more
+ * than eps, else 0; *out_nm = tentative moves. */
+static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
+                        const mmm_kl_ws_t *ws, kl_thr_t *t, uint32_t a, uint32_t b, int b_new,
+                        uint32_t *out_len, uint32_t *out_nm)
 {
-    kl_vx_t *vx = ws->vx;
+    const uint32_t stamp = kl_next_vstamp(t, g->n);
+    kl_pv_t *pv = t->pv;
     kl_he_t *heap = t->heap;
+    const double *own = ws->own;
+    const uint32_t *lab = ws->lab;
     const size_t *off = g->off;
     const uint32_t *nbr = g->nbr;
     const double *w = g->w;
@@ -391,10 +412,10 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
     double join = 0.0;
     if (b_new) {
         for (uint32_t v = ws->chead[a]; v != KL_NIL; v = ws->cnext[v]) {
-            kl_seen(&vx[v], stamp);
-            heap[hs].g = vx[v].gain;
+            kl_seen(&pv[v], own[v], stamp);
+            heap[hs].g = pv[v].gain;
             heap[hs].v = v;
-            vx[v].hpos = hs++;
+            pv[v].hpos = hs++;
         }
     } else {
         /* scan the smaller cluster: its border, the other side's border, all their gains */
@@ -402,34 +423,35 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         for (uint32_t v = ws->chead[sa]; v != KL_NIL; v = ws->cnext[v]) {
             int border = 0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                if (kl_lab(ws, nbr[j]) != so)
+                const uint32_t u = nbr[j];
+                if (lab[u] != so)
                     continue;
-                kl_vx_t *x = &vx[nbr[j]];
+                kl_pv_t *x = &pv[u];
                 const double c = w[j];
                 if (!border) {
-                    kl_seen(&vx[v], stamp);
+                    kl_seen(&pv[v], own[v], stamp);
                     border = 1;
                 }
-                kl_seen(x, stamp);
-                vx[v].gain += c;
+                kl_seen(x, own[u], stamp);
+                pv[v].gain += c;
                 x->gain += c;
                 join += c;
                 if (x->hpos == KL_NIL) {
-                    heap[hs].v = nbr[j];
+                    heap[hs].v = u;
                     x->hpos = hs++;
                 }
             }
             if (border) {
                 heap[hs].v = v;
-                vx[v].hpos = hs++;
+                pv[v].hpos = hs++;
             }
         }
         for (uint32_t i = 0; i < hs; i++)
-            heap[i].g = vx[heap[i].v].gain;
+            heap[i].g = pv[heap[i].v].gain;
     }
     for (uint32_t i = hs / KL_ARITY + 1; i-- > 0;)
         if (i < hs)
-            kl_sift_down(vx, heap, i, hs);
+            kl_sift_down(pv, heap, i, hs);
 
     uint32_t nm = 0, best_i = 0;
     double cum = 0.0, best = 0.0;
@@ -437,11 +459,10 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
     const uint32_t patience = s->patience ? s->patience : UINT32_MAX;
     const uint32_t moved = (stamp << 1) | 1u;
     while (hs > 0 && nm < inner_max && nm - best_i <= patience) {
-        uint32_t v = kl_pop(vx, heap, &hs);
-        uint32_t from = kl_lab(ws, v), to = (from == a) ? b : a;
-        cum += vx[v].gain;
-        kl_setlab(ws, v, to);
-        vx[v].mark = moved;
+        const uint32_t v = kl_pop(pv, heap, &hs);
+        const uint32_t from = lab[v]; /* v is unmoved: its label is its side */
+        cum += pv[v].gain;
+        pv[v].mark = moved;
         t->mlog[nm++] = v;
         if (cum > best) {
             best = cum;
@@ -449,13 +470,13 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         }
         for (size_t j = off[v]; j < off[v + 1]; j++) {
             const uint32_t u = nbr[j];
-            const uint32_t lw = kl_lab(ws, u);
+            const uint32_t lw = lab[u];
             if (lw != a && lw != b)
                 continue;
-            kl_vx_t *x = &vx[u];
+            kl_pv_t *x = &pv[u];
             if (x->mark == moved)
                 continue;
-            kl_seen(x, stamp);
+            kl_seen(x, own[u], stamp);
             /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
             const double d = (lw == from) ? 2.0 * w[j] : -2.0 * w[j];
             x->gain += d;
@@ -464,78 +485,108 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
                     heap[hs].g = x->gain;
                     heap[hs].v = u;
                     x->hpos = hs++;
-                    kl_sift_up(vx, heap, hs - 1);
+                    kl_sift_up(pv, heap, hs - 1);
                 }
                 continue;
             }
             heap[x->hpos].g = x->gain;
             if (d > 0.0)
-                kl_sift_up(vx, heap, x->hpos);
+                kl_sift_up(pv, heap, x->hpos);
             else if (d < 0.0)
-                kl_sift_down(vx, heap, x->hpos, hs);
+                kl_sift_down(pv, heap, x->hpos, hs);
         }
     }
     for (uint32_t i = 0; i < hs; i++)
-        vx[heap[i].v].hpos = KL_NIL;
-    t->st.pairs_tried++;
-    t->st.moves_tried += nm;
-    /* back to the labels before the pass */
-    for (uint32_t i = 0; i < nm; i++) {
-        uint32_t v = t->mlog[i];
-        kl_setlab(ws, v, kl_lab(ws, v) == a ? b : a);
-    }
-
+        pv[heap[i].v].hpos = KL_NIL;
+    *out_nm = nm;
+    *out_len = 0;
     const double eps = s->epsilon;
-    if (!b_new && join > best && join > eps) {
+    if (!b_new && join > best && join > eps)
+        return 2;
+    if (best > eps) {
+        *out_len = best_i;
+        return 1;
+    }
+    return 0;
+}
+
+/* Apply an outcome of kl_pass to the shared state (one thread). */
+static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_t b,
+                     uint32_t kind, const uint32_t *list, uint32_t len, mmm_kl_stats_t *st)
+{
+    const size_t *off = g->off;
+    const uint32_t *nbr = g->nbr;
+    const double *w = g->w;
+    uint32_t *lab = ws->lab;
+    double *own = ws->own;
+    if (kind == 2) {
         /* join the smaller cluster into the larger */
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                if (kl_lab(ws, nbr[j]) == bg) {
-                    vx[v].own += w[j];
-                    vx[nbr[j]].own += w[j];
+                if (lab[nbr[j]] == bg) {
+                    own[v] += w[j];
+                    own[nbr[j]] += w[j];
                 }
             }
         }
         uint32_t v = ws->chead[sm];
         while (v != KL_NIL) {
             uint32_t nx = ws->cnext[v];
-            kl_setlab(ws, v, bg);
+            lab[v] = bg;
             kl_list_add(ws, bg, v);
             v = nx;
         }
         ws->chead[sm] = KL_NIL;
         ws->csize[sm] = 0;
-        ws->ver[bg]++;
-        ws->ver[sm]++;
-        t->st.joins_applied++;
-        return 2;
-    }
-    if (best > eps) {
-        for (uint32_t i = 0; i < best_i; i++) {
-            uint32_t v = t->mlog[i];
-            uint32_t from = kl_lab(ws, v), to = (from == a) ? b : a;
+        st->joins_applied++;
+    } else {
+        for (uint32_t i = 0; i < len; i++) {
+            const uint32_t v = list[i];
+            const uint32_t from = lab[v], to = (from == a) ? b : a;
             double nown = 0.0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                const uint32_t lw = kl_lab(ws, nbr[j]);
+                const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
-                    vx[nbr[j]].own -= w[j];
+                    own[nbr[j]] -= w[j];
                 } else if (lw == to) {
-                    vx[nbr[j]].own += w[j];
+                    own[nbr[j]] += w[j];
                     nown += w[j];
                 }
             }
-            vx[v].own = nown;
-            kl_setlab(ws, v, to);
+            own[v] = nown;
+            lab[v] = to;
             kl_list_del(ws, from, v);
             kl_list_add(ws, to, v);
         }
-        ws->ver[a]++;
-        ws->ver[b]++;
-        t->st.moves_applied++;
-        return 1;
+        st->moves_applied++;
     }
-    return 0;
+    ws->ver[a]++;
+    ws->ver[b]++;
+}
+
+/* Compute a pass into an outcome record; the prefix goes into t->rbuf when it fits. */
+static void kl_compute(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
+                       uint32_t ti, uint32_t a, uint32_t b, int b_new, kl_out_t *o)
+{
+    kl_thr_t *t = &ws->thr[ti];
+    uint32_t len = 0, nm = 0;
+    uint32_t kind = kl_pass(g, s, ws, t, a, b, b_new, &len, &nm);
+    o->va = ws->ver[a];
+    o->vb = ws->ver[b];
+    o->nm = nm;
+    o->len = len;
+    o->thr = ti;
+    o->off = t->rlen;
+    if (kind == 1) {
+        if (t->rlen + len > ws->max_v) {
+            o->kind = KL_NOTDONE;
+            return;
+        }
+        memcpy(t->rbuf + t->rlen, t->mlog, (size_t)len * sizeof(uint32_t));
+        t->rlen += len;
+    }
+    o->kind = kind;
 }
 
 static int kl_cmp_u32(const void *x, const void *y)
@@ -561,7 +612,7 @@ static void kl_sort_u32(uint32_t *v, size_t n)
     }
 }
 
-/* ---- the passes of one outer iteration, on a team of threads ---- */
+/* ---- a team of threads computing the passes of a window (or of step 2) ---- */
 
 typedef struct kl_team {
     const mmm_mc_csr_t *g;
@@ -569,93 +620,36 @@ typedef struct kl_team {
     mmm_kl_ws_t *ws;
     uint32_t nthreads;
     pthread_mutex_t mu;
-    pthread_cond_t cv_job;   /* a new step for the helpers, or quit */
-    pthread_cond_t cv_ready; /* a pair became runnable, or the step ended */
-    pthread_cond_t cv_idle;  /* a helper left the step */
-    uint32_t gen;            /* step counter */
+    pthread_cond_t cv_job;  /* a new job for the helpers, or quit */
+    pthread_cond_t cv_idle; /* a helper finished the job */
+    uint32_t gen;           /* job counter */
     int quit;
-    int kind;                /* 1 = pairs (step 1), 2 = new clusters (step 2) */
-    uint32_t busy;           /* helpers inside the current step */
-    /* step 1 */
-    const uint32_t *pa, *pb;
-    uint32_t *pva, *pvb;
-    size_t np, qhead, qtail, ndone;
-    /* step 1 and 2 */
-    uint32_t stamp0;         /* pass i uses stamp stamp0 + i */
-    /* step 2 */
-    uint32_t nnew;
-    atomic_uint nextnew;
+    uint32_t busy; /* helpers inside the current job */
+    int kind;      /* 1 = window of step 1, 2 = step 2 */
+    const uint32_t *pa, *pb; /* step 1 pairs */
+    uint32_t njobs;
+    atomic_uint next;
 } kl_team_t;
 
-/* Step 1, pair p on thread scratch t: skip or pass. */
-static void kl_do_pair(kl_team_t *tm, kl_thr_t *t, size_t p)
+static void kl_team_work(kl_team_t *tm, uint32_t ti)
 {
     mmm_kl_ws_t *ws = tm->ws;
-    const uint32_t a = tm->pa[p], b = tm->pb[p];
-    if (ws->csize[a] == 0 || ws->csize[b] == 0)
-        return;
-    if (tm->pva[p] == ws->ver[a] && tm->pvb[p] == ws->ver[b])
-        return; /* examined, and neither changed since */
-    tm->pva[p] = ws->ver[a];
-    tm->pvb[p] = ws->ver[b];
-    t->applied += kl_pair(tm->g, tm->s, ws, t, tm->stamp0 + (uint32_t)p, a, b, 0) != 0;
-}
-
-/* Called with mu held: pair p is done; queue the pairs it was holding back. */
-static void kl_pair_done(kl_team_t *tm, size_t p)
-{
-    mmm_kl_ws_t *ws = tm->ws;
-    const uint32_t cl[2] = {tm->pa[p], tm->pb[p]};
-    int woke = 0;
-    for (int i = 0; i < 2; i++) {
-        const uint32_t c = cl[i];
-        const uint32_t k = ++ws->opcur[c];
-        if (ws->opoff[c] + k >= ws->opoff[c + 1])
-            continue;
-        const uint32_t q = ws->oplist[ws->opoff[c] + k];
-        const uint32_t o = (tm->pa[q] == c) ? tm->pb[q] : tm->pa[q];
-        if (ws->oplist[ws->opoff[o] + ws->opcur[o]] == q) {
-            ws->ready[tm->qtail++] = q;
-            woke = 1;
+    for (;;) {
+        const uint32_t i = atomic_fetch_add(&tm->next, 1u);
+        if (i >= tm->njobs)
+            break;
+        if (tm->kind == 1) {
+            const uint32_t p = ws->wpair[i];
+            kl_compute(tm->g, tm->s, ws, ti, tm->pa[p], tm->pb[p], 0, &ws->wout[i]);
+        } else {
+            kl_compute(tm->g, tm->s, ws, ti, ws->newc[i], ws->newb[i], 1, &ws->newout[i]);
         }
-    }
-    tm->ndone++;
-    if (woke || tm->ndone == tm->np)
-        pthread_cond_broadcast(&tm->cv_ready);
-}
-
-static void kl_step_pairs(kl_team_t *tm, kl_thr_t *t)
-{
-    pthread_mutex_lock(&tm->mu);
-    for (;;) {
-        while (tm->qhead == tm->qtail && tm->ndone < tm->np)
-            pthread_cond_wait(&tm->cv_ready, &tm->mu);
-        if (tm->qhead == tm->qtail)
-            break;
-        size_t p = tm->ws->ready[tm->qhead++];
-        pthread_mutex_unlock(&tm->mu);
-        kl_do_pair(tm, t, p);
-        pthread_mutex_lock(&tm->mu);
-        kl_pair_done(tm, p);
-    }
-    pthread_mutex_unlock(&tm->mu);
-}
-
-static void kl_step_new(kl_team_t *tm, kl_thr_t *t)
-{
-    mmm_kl_ws_t *ws = tm->ws;
-    for (;;) {
-        uint32_t i = atomic_fetch_add(&tm->nextnew, 1u);
-        if (i >= tm->nnew)
-            break;
-        t->applied +=
-            kl_pair(tm->g, tm->s, ws, t, tm->stamp0 + i, ws->newc[i], ws->newb[i], 1) != 0;
     }
 }
 
 typedef struct kl_helper {
     kl_team_t *tm;
-    kl_thr_t *t;
+    uint32_t ti;
 } kl_helper_t;
 
 static void *kl_helper_main(void *arg)
@@ -670,36 +664,35 @@ static void *kl_helper_main(void *arg)
         if (tm->quit)
             break;
         seen = tm->gen;
-        int kind = tm->kind;
         pthread_mutex_unlock(&tm->mu);
-        if (kind == 1)
-            kl_step_pairs(tm, h->t);
-        else
-            kl_step_new(tm, h->t);
+        kl_team_work(tm, h->ti);
         pthread_mutex_lock(&tm->mu);
         tm->busy--;
-        pthread_cond_broadcast(&tm->cv_idle);
+        if (tm->busy == 0)
+            pthread_cond_signal(&tm->cv_idle);
     }
     pthread_mutex_unlock(&tm->mu);
     return NULL;
 }
 
-/* Run a step on all threads (the caller is thread 0) and wait for its end. */
-static void kl_team_step(kl_team_t *tm, int kind)
+/* Compute njobs passes on all threads (the caller is thread 0); returns when all are done. */
+static void kl_team_run(kl_team_t *tm, int kind, uint32_t njobs)
 {
-    if (tm->nthreads > 1) {
+    for (uint32_t t = 0; t < tm->nthreads; t++)
+        tm->ws->thr[t].rlen = 0;
+    tm->kind = kind;
+    tm->njobs = njobs;
+    atomic_store(&tm->next, 0u);
+    const int par = tm->nthreads > 1 && njobs > 1;
+    if (par) {
         pthread_mutex_lock(&tm->mu);
-        tm->kind = kind;
         tm->busy = tm->nthreads - 1;
         tm->gen++;
         pthread_cond_broadcast(&tm->cv_job);
         pthread_mutex_unlock(&tm->mu);
     }
-    if (kind == 1)
-        kl_step_pairs(tm, &tm->ws->thr[0]);
-    else
-        kl_step_new(tm, &tm->ws->thr[0]);
-    if (tm->nthreads > 1) {
+    kl_team_work(tm, 0);
+    if (par) {
         pthread_mutex_lock(&tm->mu);
         while (tm->busy > 0)
             pthread_cond_wait(&tm->cv_idle, &tm->mu);
@@ -707,32 +700,30 @@ static void kl_team_step(kl_team_t *tm, int kind)
     }
 }
 
-/* Step 1: the per-cluster pair lists and the initially runnable pairs. */
-static void kl_prepare_pairs(kl_team_t *tm, uint32_t n)
+/* Use a computed outcome (or recompute it on thread 0 when it is stale or was not kept) and
+ * apply it. Returns 1 if something was applied. */
+static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out_t *o,
+                  mmm_kl_stats_t *st)
 {
     mmm_kl_ws_t *ws = tm->ws;
-    uint32_t *opoff = ws->opoff;
-    memset(opoff, 0, ((size_t)n + 1) * sizeof(uint32_t));
-    for (size_t p = 0; p < tm->np; p++) {
-        opoff[tm->pa[p] + 1]++;
-        opoff[tm->pb[p] + 1]++;
+    uint32_t kind, len, nm;
+    const uint32_t *list;
+    if (o && o->kind != KL_NOTDONE && o->va == ws->ver[a] && o->vb == ws->ver[b]) {
+        kind = o->kind;
+        len = o->len;
+        nm = o->nm;
+        list = ws->thr[o->thr].rbuf + o->off;
+    } else {
+        /* the prefix stays in thread 0's move log, which no kept outcome points into */
+        kind = kl_pass(tm->g, tm->s, ws, &ws->thr[0], a, b, b_new, &len, &nm);
+        list = ws->thr[0].mlog;
     }
-    for (uint32_t c = 0; c < n; c++) {
-        opoff[c + 1] += opoff[c];
-        ws->opcur[c] = 0;
-    }
-    for (size_t p = 0; p < tm->np; p++) { /* opcur as fill cursor, then reset */
-        ws->oplist[opoff[tm->pa[p]] + ws->opcur[tm->pa[p]]++] = (uint32_t)p;
-        ws->oplist[opoff[tm->pb[p]] + ws->opcur[tm->pb[p]]++] = (uint32_t)p;
-    }
-    for (uint32_t c = 0; c < n; c++)
-        ws->opcur[c] = 0;
-    tm->qhead = tm->qtail = tm->ndone = 0;
-    for (size_t p = 0; p < tm->np; p++) {
-        const uint32_t a = tm->pa[p], b = tm->pb[p];
-        if (ws->oplist[opoff[a]] == p && ws->oplist[opoff[b]] == p)
-            ws->ready[tm->qtail++] = (uint32_t)p;
-    }
+    st->pairs_tried++;
+    st->moves_tried += nm;
+    if (kind == 0)
+        return 0;
+    kl_apply(tm->g, ws, a, b, kind, list, len, st);
+    return 1;
 }
 
 mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
@@ -761,17 +752,19 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             *stats = st;
         return MMM_OK;
     }
-    kl_vx_t *vx = ws->vx;
+    uint32_t *lab = ws->lab;
     for (uint32_t v = 0; v < n; v++) {
-        kl_setlab(ws, v, labels[v]);
-        vx[v].hpos = KL_NIL;
-        vx[v].mark = 0;
+        lab[v] = labels[v];
         ws->ver[v] = 0;
         ws->newexam[v] = KL_NEVER;
     }
-    for (uint32_t t = 0; t < nthreads; t++)
-        memset(&ws->thr[t].st, 0, sizeof(ws->thr[t].st));
-    ws->vstamp = 0;
+    for (uint32_t t = 0; t < nthreads; t++) {
+        for (uint32_t v = 0; v < n; v++) {
+            ws->thr[t].pv[v].hpos = KL_NIL;
+            ws->thr[t].pv[v].mark = 0;
+        }
+        ws->thr[t].vstamp = 0;
+    }
     kl_rebuild_lists(n, ws);
     kl_split(g, ws);
     kl_own_all(g, ws);
@@ -784,8 +777,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     tm.g = g;
     tm.s = s;
     tm.ws = ws;
-    tm.nthreads = nthreads;
-    atomic_init(&tm.nextnew, 0u);
+    tm.nthreads = 1;
+    atomic_init(&tm.next, 0u);
     kl_helper_t helpers[MMM_MC_THREADS_MAX];
     pthread_t th[MMM_MC_THREADS_MAX];
     uint32_t started = 0;
@@ -793,11 +786,10 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     if (nthreads > 1) {
         pthread_mutex_init(&tm.mu, NULL);
         pthread_cond_init(&tm.cv_job, NULL);
-        pthread_cond_init(&tm.cv_ready, NULL);
         pthread_cond_init(&tm.cv_idle, NULL);
         for (uint32_t t = 1; t < nthreads; t++) {
             helpers[t].tm = &tm;
-            helpers[t].t = &ws->thr[t];
+            helpers[t].ti = t;
             if (pthread_create(&th[t], NULL, kl_helper_main, &helpers[t]) != 0) {
                 ret = MMM_E_BACKEND;
                 break;
@@ -805,10 +797,9 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             started++;
         }
         tm.nthreads = started + 1;
-    } else {
-        pthread_mutex_init(&tm.mu, NULL);
-        pthread_cond_init(&tm.cv_ready, NULL);
     }
+    /* passes computed ahead per window: one at a time on one thread (nothing to gain) */
+    const uint32_t wave = tm.nthreads > 1 ? KL_WAVE_PER_THREAD * tm.nthreads : 1;
 
     int cur = 0;
     size_t np_prev = 0;
@@ -816,8 +807,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         if (s->stop && atomic_load_explicit(s->stop, memory_order_relaxed))
             break;
         st.outer_iterations++;
-        for (uint32_t v = 0; v < n; v++)
-            ws->lab_save[v] = kl_lab(ws, v);
+        memcpy(ws->lab_save, lab, (size_t)n * sizeof(uint32_t));
 
         /* neighbouring pairs (a < b) across attractive edges, sorted, with the versions of
          * their last examination carried over from the previous iteration's list */
@@ -833,7 +823,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             size_t p0 = np;
             for (uint32_t v = ws->chead[c]; v != KL_NIL; v = ws->cnext[v]) {
                 for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
-                    uint32_t b = kl_lab(ws, g->nbr[j]);
+                    uint32_t b = lab[g->nbr[j]];
                     if (b > c && ws->cst[b] != cs && g->w[j] > 0.0) {
                         ws->cst[b] = cs;
                         pb[np++] = b;
@@ -850,49 +840,61 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 pvb[p] = had ? qvb[q] : KL_NEVER;
             }
         }
-        /* unique stamps for this iteration's passes (np pairs + at most n new-cluster ones) */
-        if ((uint64_t)ws->vstamp + np + n + 2 >= (UINT32_MAX >> 1)) {
-            for (uint32_t v = 0; v < n; v++)
-                vx[v].mark = 0;
-            ws->vstamp = 0;
-        }
-        for (uint32_t t = 0; t < tm.nthreads; t++)
-            ws->thr[t].applied = 0;
-        /* step 1: pairs */
         tm.pa = pa;
         tm.pb = pb;
-        tm.pva = pva;
-        tm.pvb = pvb;
-        tm.np = np;
-        tm.stamp0 = ws->vstamp + 1;
-        ws->vstamp += (uint32_t)np;
-        kl_prepare_pairs(&tm, n);
-        if (np > 0)
-            kl_team_step(&tm, 1);
+        uint32_t applied = 0;
+        /* step 1: windows of consecutive pairs */
+        size_t p0 = 0;
+        while (p0 < np) {
+            uint32_t nw = 0;
+            size_t p1 = p0;
+            for (; p1 < np && nw < wave; p1++) {
+                const uint32_t a = pa[p1], b = pb[p1];
+                if (ws->csize[a] == 0 || ws->csize[b] == 0)
+                    continue;
+                if (pva[p1] == ws->ver[a] && pvb[p1] == ws->ver[b])
+                    continue;
+                ws->wpair[nw++] = (uint32_t)p1;
+            }
+            kl_team_run(&tm, 1, nw);
+            uint32_t wi = 0;
+            for (size_t p = p0; p < p1; p++) {
+                const uint32_t a = pa[p], b = pb[p];
+                kl_out_t *o = NULL;
+                if (wi < nw && ws->wpair[wi] == p)
+                    o = &ws->wout[wi++];
+                if (ws->csize[a] == 0 || ws->csize[b] == 0)
+                    continue;
+                if (pva[p] == ws->ver[a] && pvb[p] == ws->ver[b])
+                    continue; /* examined, and neither changed since */
+                pva[p] = ws->ver[a];
+                pvb[p] = ws->ver[b];
+                applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st);
+            }
+            p0 = p1;
+        }
         /* step 2: moves into a new, empty cluster, for every cluster changed since */
         kl_gather_free(n, ws);
-        tm.nnew = 0;
+        uint32_t nnew = 0;
         for (uint32_t c = 0; c < n; c++) {
             if (ws->csize[c] < 2 || ws->nfree == 0)
                 continue;
             if (ws->newexam[c] == ws->ver[c])
                 continue;
-            ws->newexam[c] = ws->ver[c];
-            uint32_t b = ws->freeids[--ws->nfree];
+            const uint32_t b = ws->freeids[--ws->nfree];
             ws->ver[b]++;
             ws->newexam[b] = KL_NEVER;
-            ws->newc[tm.nnew] = c;
-            ws->newb[tm.nnew] = b;
-            tm.nnew++;
+            ws->newc[nnew] = c;
+            ws->newb[nnew] = b;
+            nnew++;
         }
-        tm.stamp0 = ws->vstamp + 1;
-        ws->vstamp += tm.nnew;
-        atomic_store(&tm.nextnew, 0u);
-        if (tm.nnew > 0)
-            kl_team_step(&tm, 2);
-        uint32_t applied = 0;
-        for (uint32_t t = 0; t < tm.nthreads; t++)
-            applied += ws->thr[t].applied;
+        kl_team_run(&tm, 2, nnew);
+        for (uint32_t i = 0; i < nnew; i++) {
+            const uint32_t c = ws->newc[i];
+            /* the version before the pass: a change by it makes the cluster due again */
+            ws->newexam[c] = ws->ver[c];
+            applied += (uint32_t)kl_use(&tm, c, ws->newb[i], 1, &ws->newout[i], &st);
+        }
         if (!applied)
             break;
         kl_gather_free(n, ws);
@@ -901,8 +903,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         double obj_new = kl_objective(g, ws);
         if (!(obj_new < obj - s->epsilon)) {
             /* not an improvement (rounding): undo this iteration and stop */
-            for (uint32_t v = 0; v < n; v++)
-                kl_setlab(ws, v, ws->lab_save[v]);
+            memcpy(lab, ws->lab_save, (size_t)n * sizeof(uint32_t));
             break;
         }
         obj = obj_new;
@@ -918,24 +919,17 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             pthread_join(th[t], NULL);
         pthread_cond_destroy(&tm.cv_job);
         pthread_cond_destroy(&tm.cv_idle);
+        pthread_mutex_destroy(&tm.mu);
     }
-    pthread_cond_destroy(&tm.cv_ready);
-    pthread_mutex_destroy(&tm.mu);
     if (ret != MMM_OK)
         return ret;
-    for (uint32_t t = 0; t < nthreads; t++) {
-        st.pairs_tried += ws->thr[t].st.pairs_tried;
-        st.moves_tried += ws->thr[t].st.moves_tried;
-        st.moves_applied += ws->thr[t].st.moves_applied;
-        st.joins_applied += ws->thr[t].st.joins_applied;
-    }
     st.objective_after = obj;
     /* labels 0..k-1 in order of each cluster's smallest vertex */
     uint32_t *map = ws->newlab, k = 0;
     for (uint32_t c = 0; c < n; c++)
         map[c] = KL_NIL;
     for (uint32_t v = 0; v < n; v++) {
-        uint32_t l = kl_lab(ws, v);
+        uint32_t l = lab[v];
         if (map[l] == KL_NIL)
             map[l] = k++;
         labels[v] = map[l];

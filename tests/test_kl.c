@@ -1,4 +1,5 @@
 /* test_kl.c - Kernighan-Lin with joins: moves, joins, splits, never worse than its input. */
+#include <stdlib.h>
 #include <string.h>
 
 #include "mmm_gaec.h"
@@ -209,6 +210,149 @@ static void test_kl_stop_flag_keeps_input(void **state)
     assert_int_equal(k, 3);
 }
 
+/* A banded random graph (clusters along the band), n vertices, each joined to up to `deg`
+ * of the next 24 vertices; heap CSR. */
+typedef struct big_graph {
+    uint32_t n, m;
+    uint32_t *u, *v;
+    double *c;
+    size_t *off;
+    uint32_t *nbr;
+    double *w;
+    mmm_mc_csr_t g;
+} big_graph_t;
+
+static void big_graph_make(big_graph_t *b, uint32_t n, uint32_t deg, uint64_t seed)
+{
+    mmm_rng_t r;
+    mmm_rng_seed(&r, seed);
+    b->n = n;
+    b->m = 0;
+    b->u = malloc((size_t)n * deg * sizeof(uint32_t));
+    b->v = malloc((size_t)n * deg * sizeof(uint32_t));
+    b->c = malloc((size_t)n * deg * sizeof(double));
+    b->off = calloc((size_t)n + 1, sizeof(size_t));
+    assert_non_null(b->u);
+    assert_non_null(b->v);
+    assert_non_null(b->c);
+    assert_non_null(b->off);
+    for (uint32_t i = 0; i < n; i++) {
+        for (uint32_t k = 0; k < deg; k++) {
+            uint32_t j = i + 1 + mmm_rng_below(&r, 24);
+            if (j >= n)
+                continue;
+            b->u[b->m] = i;
+            b->v[b->m] = j;
+            /* attractive inside blocks of ~40 along the band, mostly repulsive across */
+            double mean = (i / 40 == j / 40) ? 0.6 : -0.5;
+            b->c[b->m++] = mean + mmm_rng_normal(&r);
+        }
+    }
+    for (uint32_t e = 0; e < b->m; e++) {
+        b->off[b->u[e] + 1]++;
+        b->off[b->v[e] + 1]++;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        b->off[i + 1] += b->off[i];
+    b->nbr = malloc(2 * (size_t)b->m * sizeof(uint32_t));
+    b->w = malloc(2 * (size_t)b->m * sizeof(double));
+    size_t *cur = malloc((size_t)n * sizeof(size_t));
+    assert_non_null(b->nbr);
+    assert_non_null(b->w);
+    assert_non_null(cur);
+    memcpy(cur, b->off, (size_t)n * sizeof(size_t));
+    for (uint32_t e = 0; e < b->m; e++) {
+        b->nbr[cur[b->u[e]]] = b->v[e];
+        b->w[cur[b->u[e]]++] = b->c[e];
+        b->nbr[cur[b->v[e]]] = b->u[e];
+        b->w[cur[b->v[e]]++] = b->c[e];
+    }
+    free(cur);
+    b->g.n = n;
+    b->g.off = b->off;
+    b->g.nbr = b->nbr;
+    b->g.w = b->w;
+}
+
+static void big_graph_free(big_graph_t *b)
+{
+    free(b->u);
+    free(b->v);
+    free(b->c);
+    free(b->off);
+    free(b->nbr);
+    free(b->w);
+}
+
+/* Passes on several threads: the same labels, clusters and figures as on one thread. */
+static void test_kl_threads_do_not_change_the_result(void **state)
+{
+    (void)state;
+    const uint32_t n = 3000;
+    for (uint64_t seed = 1; seed <= 3; seed++) {
+        big_graph_t b;
+        big_graph_make(&b, n, 6, 77 + seed);
+        mmm_gaec_ws_t *gws = mmm_gaec_ws_create(n, 2 * (size_t)b.m);
+        mmm_kl_ws_t *kws = mmm_kl_ws_create_threads(n, 2 * (size_t)b.m, 4);
+        assert_non_null(gws);
+        assert_non_null(kws);
+        uint32_t *lab0 = malloc(n * sizeof(uint32_t)), *lab = malloc(n * sizeof(uint32_t));
+        uint32_t *ref = malloc(n * sizeof(uint32_t));
+        assert_non_null(lab0);
+        assert_non_null(lab);
+        assert_non_null(ref);
+        uint32_t k = 0, kref = 0;
+        assert_int_equal(mmm_gaec_run(&b.g, gws, lab0, &k), MMM_OK);
+        mmm_kl_stats_t sref, st;
+        for (uint32_t t = 1; t <= 4; t++) {
+            mmm_kl_settings_t ks = k_settings;
+            ks.threads = t;
+            memcpy(lab, lab0, n * sizeof(uint32_t));
+            assert_int_equal(mmm_kl_run(&b.g, &ks, kws, lab, &k, &st), MMM_OK);
+            if (t == 1) {
+                memcpy(ref, lab, n * sizeof(uint32_t));
+                kref = k;
+                sref = st;
+                assert_true(st.objective_after < st.objective_before - 1e-6);
+                assert_true(st.moves_applied + st.joins_applied > 0);
+                int valid = 0;
+                uint32_t comps = 0;
+                assert_int_equal(mmm_mc_check(n, b.m, b.u, b.v, lab, &valid, &comps), MMM_OK);
+                assert_int_equal(valid, 1);
+                assert_int_equal(comps, k);
+                MMM_ASSERT_NEAR(mmm_mc_csr_objective(&b.g, lab), st.objective_after, 1e-9);
+                continue;
+            }
+            assert_memory_equal(lab, ref, n * sizeof(uint32_t));
+            assert_int_equal(k, kref);
+            assert_true(st.objective_after == sref.objective_after);
+            assert_true(st.pairs_tried == sref.pairs_tried);
+            assert_true(st.moves_tried == sref.moves_tried);
+            assert_int_equal(st.moves_applied, sref.moves_applied);
+            assert_int_equal(st.joins_applied, sref.joins_applied);
+            assert_int_equal(st.outer_iterations, sref.outer_iterations);
+        }
+        printf("# seed %llu: KLj %.6f -> %.6f, %u outer iterations, same on 1-4 threads\n",
+               (unsigned long long)seed, sref.objective_before, sref.objective_after,
+               sref.outer_iterations);
+        /* a workspace made for fewer threads refuses more */
+        mmm_kl_ws_t *one = mmm_kl_ws_create(n, 2 * (size_t)b.m);
+        assert_non_null(one);
+        mmm_kl_settings_t ks = k_settings;
+        ks.threads = 2;
+        assert_int_equal(mmm_kl_run(&b.g, &ks, one, lab, &k, NULL), MMM_E_INVAL);
+        mmm_kl_ws_destroy(one);
+        free(lab0);
+        free(lab);
+        free(ref);
+        mmm_kl_ws_destroy(kws);
+        mmm_gaec_ws_destroy(gws);
+        big_graph_free(&b);
+    }
+    assert_null(mmm_kl_ws_create_threads(4, 8, 0));
+    assert_null(mmm_kl_ws_create_threads(4, 8, MMM_MC_THREADS_MAX + 1));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -220,6 +364,7 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(test_kl_invalid_input_rejected, setup, teardown),
         cmocka_unit_test_setup_teardown(test_kl_stop_flag_keeps_input, setup, teardown),
+        cmocka_unit_test(test_kl_threads_do_not_change_the_result),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
