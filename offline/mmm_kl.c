@@ -22,7 +22,8 @@
  * needs a pass, uses the computed outcome when the versions of both clusters are still those
  * it was computed on (a pass depends on its two clusters only) and recomputes it otherwise.
  * That is exactly the one-thread order of events, so the labels do not depend on the thread
- * count. Step 2's passes touch disjoint clusters: all computed in parallel, applied in order. */
+ * count. Step 2's passes touch disjoint clusters: all computed in parallel, then applied in
+ * cluster order with the free ids handed out as on one thread. */
 #include "mmm_kl.h"
 
 #include <math.h>
@@ -539,6 +540,7 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
         }
         ws->chead[sm] = KL_NIL;
         ws->csize[sm] = 0;
+        ws->freeids[ws->nfree++] = sm;
         st->joins_applied++;
     } else {
         for (uint32_t i = 0; i < len; i++) {
@@ -559,6 +561,10 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
             kl_list_del(ws, from, v);
             kl_list_add(ws, to, v);
         }
+        if (ws->csize[a] == 0)
+            ws->freeids[ws->nfree++] = a;
+        if (ws->csize[b] == 0)
+            ws->freeids[ws->nfree++] = b;
         st->moves_applied++;
     }
     ws->ver[a]++;
@@ -708,7 +714,8 @@ static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out
     mmm_kl_ws_t *ws = tm->ws;
     uint32_t kind, len, nm;
     const uint32_t *list;
-    if (o && o->kind != KL_NOTDONE && o->va == ws->ver[a] && o->vb == ws->ver[b]) {
+    /* a pass into an empty cluster does not depend on that cluster's id */
+    if (o && o->kind != KL_NOTDONE && o->va == ws->ver[a] && (b_new || o->vb == ws->ver[b])) {
         kind = o->kind;
         len = o->len;
         nm = o->nm;
@@ -873,31 +880,42 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             }
             p0 = p1;
         }
-        /* step 2: moves into a new, empty cluster, for every cluster changed since */
-        kl_gather_free(n, ws);
+        /* step 2: moves into a new, empty cluster, for every cluster changed since. The
+         * passes are computed against one empty id; which empty id a cluster then gets
+         * (smallest free on top, handed back when the pass finds nothing) does not change
+         * what its pass finds. */
         uint32_t nnew = 0;
-        for (uint32_t c = 0; c < n; c++) {
+        if (ws->nfree > 0) {
+            const uint32_t b0 = ws->freeids[ws->nfree - 1];
+            for (uint32_t c = 0; c < n; c++) {
+                if (ws->csize[c] < 2 || ws->newexam[c] == ws->ver[c])
+                    continue;
+                ws->newc[nnew] = c;
+                ws->newb[nnew] = b0;
+                nnew++;
+            }
+        }
+        kl_team_run(&tm, 2, nnew);
+        for (uint32_t c = 0, i = 0; c < n; c++) {
+            const kl_out_t *o = NULL;
+            if (i < nnew && ws->newc[i] == c)
+                o = &ws->newout[i++];
             if (ws->csize[c] < 2 || ws->nfree == 0)
                 continue;
             if (ws->newexam[c] == ws->ver[c])
                 continue;
+            /* the version before the pass: a change by it makes the cluster due again */
+            ws->newexam[c] = ws->ver[c];
             const uint32_t b = ws->freeids[--ws->nfree];
             ws->ver[b]++;
             ws->newexam[b] = KL_NEVER;
-            ws->newc[nnew] = c;
-            ws->newb[nnew] = b;
-            nnew++;
-        }
-        kl_team_run(&tm, 2, nnew);
-        for (uint32_t i = 0; i < nnew; i++) {
-            const uint32_t c = ws->newc[i];
-            /* the version before the pass: a change by it makes the cluster due again */
-            ws->newexam[c] = ws->ver[c];
-            applied += (uint32_t)kl_use(&tm, c, ws->newb[i], 1, &ws->newout[i], &st);
+            const int r = kl_use(&tm, c, b, 1, o, &st);
+            if (!r)
+                ws->freeids[ws->nfree++] = b;
+            applied += (uint32_t)r;
         }
         if (!applied)
             break;
-        kl_gather_free(n, ws);
         kl_split(g, ws);
         kl_own_all(g, ws); /* drop rounding drift of the incremental sums */
         double obj_new = kl_objective(g, ws);
