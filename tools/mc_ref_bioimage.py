@@ -7,6 +7,7 @@ Usage: mc_ref_bioimage.py INSTANCE [--threads N] [--plain] [--reps R]
   --plain    GAEC + KL on the whole graph (no decomposition; one thread)
   --reps R   solve R times in this process, print every run (default 1)
 
+The parsed instance is cached beside it as INSTANCE.npz (reused when present).
 Prints one line per run: "objective=<sum of cut costs> time_ms=<optimize() wall time>".
 Only optimize() is timed (not loading or graph building). Parallel edges' costs are summed.
 """
@@ -19,6 +20,12 @@ import numpy as np
 
 
 def load(path):
+    cache = path + ".npz"
+    try:
+        z = np.load(cache)
+        return int(z["n"]), z["u"], z["v"], z["c"]
+    except (OSError, KeyError, ValueError):
+        pass
     opener = gzip.open if path.endswith(".gz") else open
     with opener(path, "rt") as f:
         head = f.readline().split()
@@ -26,7 +33,13 @@ def load(path):
         data = np.loadtxt(f, dtype=np.float64, ndmin=2, comments="#")
     if data.shape[0] != m:
         sys.exit(f"mc_ref_bioimage.py: error: {path}: header says {m} edges, read {data.shape[0]}")
-    return n, data[:, 0].astype(np.uint64), data[:, 1].astype(np.uint64), data[:, 2]
+    u, v, c = data[:, 0].astype(np.uint64), data[:, 1].astype(np.uint64), data[:, 2].copy()
+    try:
+        with open(cache, "wb") as f:
+            np.savez(f, n=n, u=u, v=v, c=c)
+    except OSError:
+        pass
+    return n, u, v, c
 
 
 def main():
