@@ -1,6 +1,7 @@
 /* test_mc.c - multicut problem, loader, objective, validity and the full solver
  * (decomposition + GAEC + KLj), against brute force on tiny graphs and on the shared
  * benchmark instances. */
+#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
@@ -355,7 +356,7 @@ static const char *instance_path(const char *name)
     return access(path, R_OK) == 0 ? path : NULL;
 }
 
-static void solve_instance_checked(const char *name, double best_reference)
+static double solve_instance_checked(const char *name, double best_reference)
 {
     const char *path = instance_path(name);
     if (!path) {
@@ -412,6 +413,7 @@ static void solve_instance_checked(const char *name, double best_reference)
     free(l1);
     free(l2);
     mmm_mc_problem_destroy(p);
+    return r1.objective;
 }
 
 static void test_mc_solve_tracks_1e4_valid_and_deterministic(void **state)
@@ -423,7 +425,62 @@ static void test_mc_solve_tracks_1e4_valid_and_deterministic(void **state)
 static void test_mc_solve_tracks_1e5_valid_and_deterministic(void **state)
 {
     (void)state;
-    solve_instance_checked("tracks_1e5.txt.gz", -19790.130685);
+    double obj = solve_instance_checked("tracks_1e5.txt.gz", -19790.130685);
+    /* no regression: the objective of the sequential KLj before its passes ran on threads */
+    assert_true(obj <= -19807.370384 + 1e-6);
+}
+
+/* One giant positive component (>= 1000 vertices, all the edges): its KL passes run on all
+ * threads; the labels must not depend on the thread count. */
+static void test_mc_solve_giant_component_same_on_any_thread_count(void **state)
+{
+    (void)state;
+    const uint32_t n = 2500, deg = 6;
+    uint32_t *u = malloc((size_t)n * deg * sizeof(uint32_t));
+    uint32_t *v = malloc((size_t)n * deg * sizeof(uint32_t));
+    double *c = malloc((size_t)n * deg * sizeof(double));
+    uint32_t *l1 = malloc(n * sizeof(uint32_t)), *l2 = malloc(n * sizeof(uint32_t));
+    assert_non_null(u);
+    assert_non_null(v);
+    assert_non_null(c);
+    assert_non_null(l1);
+    assert_non_null(l2);
+    mmm_rng_t r;
+    mmm_rng_seed(&r, 4242);
+    uint32_t m = 0;
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t k = 0; k < deg; k++) {
+            uint32_t j = i + 1 + mmm_rng_below(&r, 24);
+            if (j >= n)
+                continue;
+            u[m] = i;
+            v[m] = j;
+            c[m++] = ((i / 40 == j / 40) ? 0.6 : -0.5) + mmm_rng_normal(&r);
+        }
+    mmm_mc_settings_t s;
+    mmm_mc_settings_default(&s);
+    s.threads = 1;
+    mmm_mc_result_t r1, r2;
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r1), MMM_OK);
+    assert_true(r1.largest_subproblem >= 1000);
+    assert_true(r1.objective < r1.objective_gaec - 1e-6);
+    for (uint32_t t = 2; t <= 3; t++) {
+        s.threads = t;
+        assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l2, &r2), MMM_OK);
+        assert_memory_equal(l1, l2, n * sizeof(uint32_t));
+        assert_true(r1.objective == r2.objective);
+        assert_true(r1.kl_moves == r2.kl_moves);
+    }
+    int valid = 0;
+    assert_int_equal(mmm_mc_check(n, m, u, v, l1, &valid, NULL), MMM_OK);
+    assert_int_equal(valid, 1);
+    printf("# giant component of %u vertices: GAEC %.6f, KLj %.6f, same on 1-3 threads\n",
+           r1.largest_subproblem, r1.objective_gaec, r1.objective);
+    free(u);
+    free(v);
+    free(c);
+    free(l1);
+    free(l2);
 }
 
 int main(void)
@@ -440,6 +497,7 @@ int main(void)
         cmocka_unit_test(test_mc_solve_progress_can_stop),
         cmocka_unit_test(test_mc_solve_tracks_1e4_valid_and_deterministic),
         cmocka_unit_test(test_mc_solve_tracks_1e5_valid_and_deterministic),
+        cmocka_unit_test(test_mc_solve_giant_component_same_on_any_thread_count),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
