@@ -23,7 +23,8 @@
  * them one after the other in pair order, so the result is the same for every thread count.
  *
  * Call sequence: mmm_kl_ws_create -> mmm_kl_run ... -> mmm_kl_ws_destroy.
- * Thread-safety: a workspace is used by one thread at a time. Allocates: only
+ * Thread-safety: a workspace is used by one mmm_kl_run at a time (which may start its own
+ * threads, see above). Allocates: only
  * mmm_kl_ws_create (heap). */
 #ifndef MMM_KL_H
 #define MMM_KL_H
@@ -70,11 +71,11 @@ typedef struct mmm_kl_ws mmm_kl_ws_t;
 
 /** Create a workspace for graphs of at most max_vertices vertices and max_half_edges
  *  half-edges, for one thread. @return the workspace (mmm_kl_ws_destroy), or NULL when out of
- *  memory. Allocates: heap, about 100 bytes per vertex + 24 per half-edge. */
+ *  memory. Allocates: heap, about 140 bytes per vertex + 16 per half-edge. */
 mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges);
 
-/** Same, for runs with up to `threads` threads (1..64): adds a heap and a move log of
- *  16 bytes per vertex for each thread beyond the first.
+/** Same, for runs with up to `threads` threads (1..64): adds pass scratch of 40 bytes per
+ *  vertex for each thread beyond the first.
  *  @return the workspace, or NULL when out of memory or threads is 0 or > 64. */
 mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edges,
                                       uint32_t threads);

@@ -7,9 +7,11 @@
  *
  * Solver (mmm_mc_solve): split into the connected components of the positive-cost edge graph
  * (independent sub-problems: some optimal multicut cuts every edge between two of them),
- * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h). Sub-problems
- * run on `threads` workers; each writes its labels into its own fixed slots, so the result does
- * not depend on thread timing. Every solve is validated (labels == connected components of the
+ * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h). A giant
+ * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first, alone,
+ * with its KL passes on all `threads` threads (mmm_kl.h: same result as on one); the others run
+ * on `threads` workers, one sub-problem each, and each writes its labels into its own fixed
+ * slots. So the labels depend neither on thread timing nor on the thread count. Every solve is validated (labels == connected components of the
  * uncut edges) and is never worse than GAEC's.
  *
  * Call sequence: [mmm_mc_load_plain -> ] mmm_mc_solve -> [mmm_mc_objective, mmm_mc_check]
@@ -42,7 +44,7 @@ extern "C" {
 
 /** Solver settings. Fill with mmm_mc_settings_default, then override. */
 typedef struct mmm_mc_settings {
-    uint32_t threads;      /**< worker threads for independent sub-problems (0 = 2; <= 64) */
+    uint32_t threads;      /**< worker threads (0 = 2; <= 64); the result does not depend on it */
     uint32_t kl_outer_max; /**< KL outer iterations per sub-problem (0 = default 100) */
     uint32_t kl_inner_max; /**< KL moves tried per two-cluster pass (0 = unlimited) */
     uint32_t kl_patience;  /**< KL: moves without a new best before a pass ends
@@ -120,7 +122,9 @@ MMM_NODISCARD mmm_status_t mmm_mc_settings_check(const mmm_mc_settings_t *s);
  *          (thread start failed, or the internal validity check failed: a bug, logged).
  *  Allocates: heap, freed before return: 24 bytes per edge inside a sub-problem, about 40 per
  *  vertex, and per thread a GAEC + KL workspace sized for the largest sub-problem (mmm_gaec.h,
- *  mmm_kl.h); on tracks_1e7 (10^7 edges) about 210 MB. Starts threads-1 threads. */
+ *  mmm_kl.h; the first one's KL workspace has per-thread scratch when there is a giant
+ *  sub-problem); on tracks_1e7 (10^7 edges) about 210 MB. Starts threads-1 worker threads, and
+ *  for each giant sub-problem threads-1 KL threads (all joined before return). */
 MMM_NODISCARD mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges,
                                         const uint32_t *edge_u, const uint32_t *edge_v,
                                         const double *cost, const mmm_mc_settings_t *s,
