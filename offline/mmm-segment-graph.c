@@ -75,7 +75,7 @@ static void gc_usage(FILE *f, const char *prog)
     fprintf(f,
             "Usage: %s --graph FILE [--labels OUT] [--threads N] [--no-kl] [--kl-outer N] [-q] "
             "[-v]\n"
-            "       [--kl-patience N]\n"
+            "       [--kl-patience N] [--kl-team]\n"
             "Solve a minimum-cost multicut instance (line 1 \"n m\", then \"u v cost\" per edge;\n"
             ".gz is read through gzip) by decomposition + GAEC + Kernighan-Lin with joins.\n"
             "Prints objective=... components=... time_ms=... (and more key=value figures).\n"
@@ -86,6 +86,7 @@ static void gc_usage(FILE *f, const char *prog)
             "  --kl-outer N     KL outer iterations (default %u)\n"
             "  --kl-patience N  end a KL pass after N moves without a new best (default 0 =\n"
             "                   full depth; faster, usually slightly worse objective)\n"
+            "  --kl-team        KL passes of a giant sub-problem on all threads (same labels)\n"
             "  -q, --quiet      no progress or warnings\n"
             "  -v, --verbose    solver details on stderr\n"
             "  -h, --help       this help\n"
@@ -176,6 +177,7 @@ int mmm_segment_graph_main(int argc, char **argv)
         OPT_NO_KL,
         OPT_KL_OUTER,
         OPT_KL_PATIENCE,
+        OPT_KL_TEAM,
         OPT_THREADS,
         OPT_LABELS,
         OPT_GRAPH
@@ -187,6 +189,7 @@ int mmm_segment_graph_main(int argc, char **argv)
         {"no-kl", no_argument, NULL, OPT_NO_KL},
         {"kl-outer", required_argument, NULL, OPT_KL_OUTER},
         {"kl-patience", required_argument, NULL, OPT_KL_PATIENCE},
+        {"kl-team", no_argument, NULL, OPT_KL_TEAM},
         {"quiet", no_argument, NULL, 'q'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
@@ -214,6 +217,9 @@ int mmm_segment_graph_main(int argc, char **argv)
             break;
         case OPT_NO_KL:
             s.run_kl = 0;
+            break;
+        case OPT_KL_TEAM:
+            s.kl_team = 1;
             break;
         case OPT_KL_OUTER:
             if (gc_parse_u32(optarg, &s.kl_outer_max) != 0 || s.kl_outer_max < 1) {

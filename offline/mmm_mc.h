@@ -9,7 +9,8 @@
  * (independent sub-problems: some optimal multicut cuts every edge between two of them),
  * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h). A giant
  * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first, alone,
- * with its KL passes on all `threads` threads (mmm_kl.h: same result as on one); the others run
+ * with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h: same
+ * result as on one); the others run
  * on `threads` workers, one sub-problem each, and each writes its labels into its own fixed
  * slots. So the labels depend neither on thread timing nor on the thread count. Every solve is validated (labels == connected components of the
  * uncut edges) and is never worse than GAEC's.
@@ -50,6 +51,9 @@ typedef struct mmm_mc_settings {
     uint32_t kl_patience;  /**< KL: moves without a new best before a pass ends
                                 (0 = full depth, the default; see mmm_kl.h) */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
+    int kl_team;           /**< 1 = a giant sub-problem's KL passes on all threads (see above;
+                                same labels; measured slower than one thread on this loaded
+                                2-core machine, so 0 = off is the default) */
     double epsilon;        /**< minimum improvement that counts (>= 0, finite) */
     /** Optional; called from the calling thread, between sub-problems and about every 20 ms
      *  while waiting for the workers, with the fraction of sub-problem edges solved (0..1).

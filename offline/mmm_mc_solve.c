@@ -324,7 +324,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
      * vertices) come first in `order`; they are solved one at a time with the KL passes on
      * all threads, the rest one sub-problem per thread. Either way the labels are the same. */
     uint32_t nteam = 0;
-    if (team_threads > 1)
+    if (s->kl_team && team_threads > 1)
         while (nteam < nsub && vbeg[order[nteam] + 1] - vbeg[order[nteam]] >= MC_TEAM_MIN_V &&
                4 * (off[vbeg[order[nteam] + 1]] - off[vbeg[order[nteam]]]) >= nh)
             nteam++;

@@ -460,6 +460,7 @@ static void test_mc_solve_giant_component_same_on_any_thread_count(void **state)
     mmm_mc_settings_t s;
     mmm_mc_settings_default(&s);
     s.threads = 1;
+    s.kl_team = 1;
     mmm_mc_result_t r1, r2;
     assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r1), MMM_OK);
     assert_true(r1.largest_subproblem >= 1000);
@@ -471,6 +472,9 @@ static void test_mc_solve_giant_component_same_on_any_thread_count(void **state)
         assert_true(r1.objective == r2.objective);
         assert_true(r1.kl_moves == r2.kl_moves);
     }
+    s.kl_team = 0; /* the giant sub-problem's KL on one thread: the same labels */
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l2, &r2), MMM_OK);
+    assert_memory_equal(l1, l2, n * sizeof(uint32_t));
     int valid = 0;
     assert_int_equal(mmm_mc_check(n, m, u, v, l1, &valid, NULL), MMM_OK);
     assert_int_equal(valid, 1);

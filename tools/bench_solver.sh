@@ -12,6 +12,7 @@
 #
 # Usage: tools/bench_solver.sh [--seeds "1 2 3 4 5 6 7 8"] [--edges N] [--reps R] [--threads T]
 #                              [--work DIR] [--bin DIR] [--python PY] [--plain] [--setup]
+#                              [--team]
 #   --seeds    gen_tracks seeds (default "1 2 3 4 5 6 7 8"; seed 1 = tracks_1e6)
 #   --edges    target edges per instance (default 1000000)
 #   --reps     alternations per instance, medians reported (default 3)
@@ -21,6 +22,7 @@
 #   --python   python with bioimage_cpp (default WORK/venv/bin/python)
 #   --plain    also bioimage-cpp GAEC + KL without decomposition (1 thread; objective column)
 #   --setup    create WORK/venv and pip-install bioimage-cpp and numpy first
+#   --team     ours with --kl-team (a giant component's KL passes on all threads)
 set -eu
 here=$(cd "$(dirname "$0")/.." && pwd)
 seeds="1 2 3 4 5 6 7 8"
@@ -32,6 +34,7 @@ bin="$here/build/bin"
 py=""
 plain=0
 setup=0
+team=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --seeds) seeds=$2; shift 2 ;;
@@ -43,7 +46,8 @@ while [ $# -gt 0 ]; do
     --python) py=$2; shift 2 ;;
     --plain) plain=1; shift ;;
     --setup) setup=1; shift ;;
-    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+    --team) team=--kl-team; shift ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "bench_solver.sh: error: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -69,7 +73,7 @@ median() { tr ' ' '\n' | awk 'NF' | sort -g | awk '{a[NR]=$1} END {if (NR==0) pr
 tmp=$(mktemp -d /tmp/bench_solver_run.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT INT TERM
 
-echo "# bench_solver: ours = mmm-segment --graph --threads $threads; ref = bioimage-cpp $("$py" -c 'import importlib.metadata as m; print(m.version("bioimage-cpp"))') decomposed GAEC+KL, $threads threads"
+echo "# bench_solver: ours = mmm-segment --graph --threads $threads $team; ref = bioimage-cpp $("$py" -c 'import importlib.metadata as m; print(m.version("bioimage-cpp"))') decomposed GAEC+KL, $threads threads"
 echo "# $(nproc) cores, $reps alternations per instance (ours then ref), medians; load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
 hdr="| instance | V | E | largest | objective ours | objective ref | ours - ref |"
 sep="|---|---|---|---|---|---|---|"
@@ -88,7 +92,7 @@ for s in $seeds; do
   while [ "$r" -lt "$reps" ]; do
     r=$((r + 1))
     loads="$loads $(load)"
-    "$seg" --graph "$f" --threads "$threads" -q > "$tmp/ours" 2> "$tmp/ours.err" ||
+    "$seg" --graph "$f" --threads "$threads" $team -q > "$tmp/ours" 2> "$tmp/ours.err" ||
       { cat "$tmp/ours.err" >&2; exit 1; }
     to="$to $(kv "$tmp/ours" time_ms)"
     oo=$(kv "$tmp/ours" objective)
