@@ -2,60 +2,104 @@
  *
  * Bookkeeping that keeps the passes cheap:
  *  - cluster ids are stable across outer iterations (a split keeps the id for one part);
- *  - a logical clock ticks on every accepted change; lc[c] is the tick of cluster c's last
- *    change; every neighbouring pair carries the tick at which it was last examined, so a pair
- *    is examined again only when one of its clusters changed after that (a pass depends on
- *    the two clusters only, so this skips nothing that could succeed);
+ *  - a pair is examined again only when one of its clusters changed since its last pass (a
+ *    pass depends on the two clusters only, so this skips nothing that could succeed);
  *  - pairs are only formed across attractive edges: with none between A and B, any exchange
  *    gains less than splitting the moved sets off on their own (covered by the passes against
  *    a new, empty cluster) and a join loses;
  *  - own[v] (sum of costs from v into its own cluster) is kept up to date on every accepted
  *    change, so a pass scans only the smaller cluster to find the border and its gains;
  *    vertices first reached during the move sequence get their gain lazily;
- *  - per-vertex pass data sits in one 32-byte record, the heap holds (gain, vertex) pairs. */
+ *  - a pass only reads the shared state (labels, own, member lists) and writes its tentative
+ *    gains, heap positions and marks into the scratch of its thread; what it found (nothing,
+ *    a join, or a prefix of its move log) is applied afterwards by one thread;
+ *  - "changed" is tracked by a version per cluster id, bumped on every change of the cluster;
+ *    a pair remembers the two versions of its last pass.
+ *
+ * Threads (mmm_kl.h): the pairs of step 1 are taken in windows of consecutive pairs; the passes
+ * a window needs, judged on the state at its start, are computed in parallel, then one thread
+ * walks the window in pair order, decides again with the current state whether each pair
+ * needs a pass, uses the computed outcome when the versions of both clusters are still those
+ * it was computed on (a pass depends on its two clusters only) and recomputes it otherwise.
+ * That is exactly the one-thread order of events, so the labels do not depend on the thread
+ * count. Step 2's passes touch disjoint clusters: all computed in parallel, then applied in
+ * cluster order with the free ids handed out as on one thread. */
 #include "mmm_kl.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define KL_NIL UINT32_MAX
-#define KL_ARITY 4u /* heap fan-out: shallower sift-ups, which dominate */
+#define KL_NEVER UINT32_MAX /* version: never examined */
+#define KL_ARITY 4u         /* heap fan-out: shallower sift-ups, which dominate */
+#define KL_WAVE_PER_THREAD 4u /* passes computed ahead per thread in a window */
+#define KL_WAVE_MAX (KL_WAVE_PER_THREAD * MMM_MC_THREADS_MAX)
+#define KL_NOTDONE 255u /* outcome: not computed (recompute when applying) */
 
-typedef struct kl_vx {
-    double own;    /* sum of costs into its own cluster */
+/* Per-vertex pass scratch of one thread. */
+typedef struct kl_pv {
     double gain;   /* objective decrease if moved to the other set (valid when seen) */
     uint32_t hpos; /* heap position or KL_NIL */
-    uint32_t mark; /* 2*vstamp: gain set in the current pass; 2*vstamp+1: also moved */
-} kl_vx_t;
+    uint32_t mark; /* 2*stamp: gain set in the current pass; 2*stamp+1: also moved */
+} kl_pv_t;
 
 typedef struct kl_he {
     double g;
     uint32_t v;
 } kl_he_t;
 
+/* Per-thread scratch. */
+typedef struct kl_thr {
+    kl_pv_t *pv;     /* per vertex */
+    kl_he_t *heap;   /* max-heap of candidate vertices */
+    uint32_t *mlog;  /* move log of the current pass */
+    uint32_t *rbuf;  /* move prefixes of the outcomes computed in the current window */
+    size_t rlen;     /* used part of rbuf (capacity: max_v) */
+    uint32_t vstamp; /* pass stamp */
+} kl_thr_t;
+
+/* Outcome of one pass. */
+typedef struct kl_out {
+    uint32_t kind;   /* 0 nothing, 1 moves, 2 join, KL_NOTDONE */
+    uint32_t va, vb; /* versions of the two clusters it was computed on */
+    uint32_t len;    /* moves of the prefix (kind 1) */
+    uint32_t nm;     /* tentative moves of the pass */
+    uint32_t thr;    /* thread whose rbuf holds the prefix */
+    size_t off;      /* offset of the prefix in that rbuf */
+} kl_out_t;
+
 struct mmm_kl_ws {
     uint32_t max_v;
     size_t max_pairs;
-    kl_vx_t *vx;              /* per vertex */
-    uint32_t *lab;            /* per vertex: cluster id (dense, for the neighbour scans) */
-    uint32_t *lab_save;       /* labels before the current outer iteration */
-    uint32_t *cnext, *cprev;  /* cluster member lists (per vertex) */
-    uint32_t *chead, *csize;  /* per cluster id */
-    uint32_t *lc;             /* per cluster id: tick of the last change */
-    uint32_t *newexam;        /* per cluster id: tick+1 of the last new-cluster pass, 0 never */
-    uint32_t *freeids;        /* stack of empty cluster ids */
-    kl_he_t *heap;            /* max-heap of candidate vertices */
-    uint32_t *mlog;           /* move log of the current pass */
-    uint32_t *cst;            /* per cluster: stamp for neighbour enumeration and claims */
-    uint32_t *stack, *newlab; /* component relabelling */
-    uint32_t *pa[2], *pb[2], *pt[2]; /* neighbouring pairs (sorted) and their exam tick+1 */
-    uint32_t vstamp, cstamp, clock;
+    uint32_t nthr;             /* threads the workspace has scratch for */
+    double *own;               /* per vertex */
+    uint32_t *lab;             /* per vertex: cluster id */
+    uint32_t *lab_save;        /* labels before the current outer iteration */
+    uint32_t *cnext, *cprev;   /* cluster member lists (per vertex) */
+    uint32_t *chead, *csize;   /* per cluster id */
+    uint32_t *ver;             /* per cluster id: bumped on every change */
+    uint32_t *newexam;         /* per cluster id: version at its last new-cluster pass */
+    uint32_t *freeids;         /* stack of empty cluster ids, smallest on top */
+    uint32_t *cst;             /* per cluster: stamp for neighbour enumeration */
+    uint32_t *stack, *newlab;  /* component relabelling */
+    uint32_t *pa[2], *pb[2];   /* neighbouring pairs (a < b, sorted) */
+    uint32_t *pva[2], *pvb[2]; /* versions of a and b at the pair's last pass */
+    uint32_t *newc, *newb;     /* step 2: cluster and the empty id it is paired with */
+    kl_out_t *newout;          /* step 2 outcomes, per entry */
+    kl_out_t wout[KL_WAVE_MAX]; /* step 1 outcomes of the current window */
+    uint32_t wpair[KL_WAVE_MAX]; /* pair of each of them */
+    kl_thr_t thr[MMM_MC_THREADS_MAX];
+    uint32_t cstamp;
     uint32_t nfree;
 };
 
-mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
+mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edges,
+                                      uint32_t threads)
 {
+    if (threads == 0 || threads > MMM_MC_THREADS_MAX)
+        return NULL;
     mmm_kl_ws_t *ws = calloc(1, sizeof(*ws));
     if (!ws)
         return NULL;
@@ -63,92 +107,114 @@ mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
     size_t np = max_half_edges / 2 + 1;
     ws->max_v = max_vertices;
     ws->max_pairs = np;
-    ws->vx = calloc(nv, sizeof(kl_vx_t));
+    ws->nthr = threads;
+    ws->own = malloc(nv * sizeof(double));
     ws->lab = malloc(nv * sizeof(uint32_t));
     ws->lab_save = malloc(nv * sizeof(uint32_t));
     ws->cnext = malloc(nv * sizeof(uint32_t));
     ws->cprev = malloc(nv * sizeof(uint32_t));
     ws->chead = malloc(nv * sizeof(uint32_t));
     ws->csize = malloc(nv * sizeof(uint32_t));
-    ws->lc = malloc(nv * sizeof(uint32_t));
+    ws->ver = malloc(nv * sizeof(uint32_t));
     ws->newexam = malloc(nv * sizeof(uint32_t));
     ws->freeids = malloc(nv * sizeof(uint32_t));
-    ws->heap = malloc(nv * sizeof(kl_he_t));
-    ws->mlog = malloc(nv * sizeof(uint32_t));
     ws->cst = calloc(nv, sizeof(uint32_t));
     ws->stack = malloc(nv * sizeof(uint32_t));
     ws->newlab = malloc(nv * sizeof(uint32_t));
-    int ok = ws->vx && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
-             ws->csize && ws->lc && ws->newexam && ws->freeids && ws->heap && ws->mlog && ws->cst &&
-             ws->stack && ws->newlab;
+    ws->newc = malloc(nv * sizeof(uint32_t));
+    ws->newb = malloc(nv * sizeof(uint32_t));
+    ws->newout = malloc(nv * sizeof(kl_out_t));
+    int ok = ws->own && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
+             ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
+             ws->newlab && ws->newc && ws->newb && ws->newout;
+    for (uint32_t t = 0; t < threads && ok; t++) {
+        kl_thr_t *th = &ws->thr[t];
+        th->pv = calloc(nv, sizeof(kl_pv_t));
+        th->heap = malloc(nv * sizeof(kl_he_t));
+        th->mlog = malloc(nv * sizeof(uint32_t));
+        th->rbuf = malloc(nv * sizeof(uint32_t));
+        ok = th->pv && th->heap && th->mlog && th->rbuf;
+        for (size_t i = 0; ok && i < nv; i++)
+            th->pv[i].hpos = KL_NIL;
+    }
     for (int b = 0; b < 2 && ok; b++) {
         ws->pa[b] = malloc(np * sizeof(uint32_t));
         ws->pb[b] = malloc(np * sizeof(uint32_t));
-        ws->pt[b] = malloc(np * sizeof(uint32_t));
-        ok = ws->pa[b] && ws->pb[b] && ws->pt[b];
+        ws->pva[b] = malloc(np * sizeof(uint32_t));
+        ws->pvb[b] = malloc(np * sizeof(uint32_t));
+        ok = ws->pa[b] && ws->pb[b] && ws->pva[b] && ws->pvb[b];
     }
     if (!ok) {
         mmm_kl_ws_destroy(ws);
         return NULL;
     }
-    for (size_t i = 0; i < nv; i++)
-        ws->vx[i].hpos = KL_NIL;
     return ws;
+}
+
+mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges)
+{
+    return mmm_kl_ws_create_threads(max_vertices, max_half_edges, 1);
 }
 
 void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
 {
     if (!ws)
         return;
-    free(ws->vx);
+    free(ws->own);
     free(ws->lab);
     free(ws->lab_save);
     free(ws->cnext);
     free(ws->cprev);
     free(ws->chead);
     free(ws->csize);
-    free(ws->lc);
+    free(ws->ver);
     free(ws->newexam);
     free(ws->freeids);
-    free(ws->heap);
-    free(ws->mlog);
     free(ws->cst);
     free(ws->stack);
     free(ws->newlab);
+    free(ws->newc);
+    free(ws->newb);
+    free(ws->newout);
+    for (uint32_t t = 0; t < MMM_MC_THREADS_MAX; t++) {
+        free(ws->thr[t].pv);
+        free(ws->thr[t].heap);
+        free(ws->thr[t].mlog);
+        free(ws->thr[t].rbuf);
+    }
     for (int b = 0; b < 2; b++) {
         free(ws->pa[b]);
         free(ws->pb[b]);
-        free(ws->pt[b]);
+        free(ws->pva[b]);
+        free(ws->pvb[b]);
     }
     free(ws);
 }
 
-/* ---- 4-ary max-heap of (gain, vertex) on (gain desc, vertex asc) ---- */
+/* ---- 4-ary max-heap of (gain, vertex) on (gain desc, vertex asc), per thread ---- */
 
 static inline int kl_better(kl_he_t x, kl_he_t y)
 {
     return x.g > y.g || (x.g == y.g && x.v < y.v);
 }
 
-static void kl_sift_up(mmm_kl_ws_t *ws, uint32_t i)
+static void kl_sift_up(kl_pv_t *pv, kl_he_t *h, uint32_t i)
 {
-    kl_he_t *h = ws->heap;
     kl_he_t e = h[i];
     while (i > 0) {
         uint32_t p = (i - 1) / KL_ARITY;
         if (!kl_better(e, h[p]))
             break;
         h[i] = h[p];
-        ws->vx[h[i].v].hpos = i;
+        pv[h[i].v].hpos = i;
         i = p;
     }
     h[i] = e;
-    ws->vx[e.v].hpos = i;
+    pv[e.v].hpos = i;
 }
 
-static void kl_sift_down(mmm_kl_ws_t *ws, uint32_t i, uint32_t size)
+static void kl_sift_down(kl_pv_t *pv, kl_he_t *h, uint32_t i, uint32_t size)
 {
-    kl_he_t *h = ws->heap;
     kl_he_t e = h[i];
     for (;;) {
         uint32_t c0 = KL_ARITY * i + 1, c = c0;
@@ -161,33 +227,24 @@ static void kl_sift_down(mmm_kl_ws_t *ws, uint32_t i, uint32_t size)
         if (!kl_better(h[c], e))
             break;
         h[i] = h[c];
-        ws->vx[h[i].v].hpos = i;
+        pv[h[i].v].hpos = i;
         i = c;
     }
     h[i] = e;
-    ws->vx[e.v].hpos = i;
+    pv[e.v].hpos = i;
 }
 
-static uint32_t kl_pop(mmm_kl_ws_t *ws, uint32_t *size)
+static uint32_t kl_pop(kl_pv_t *pv, kl_he_t *h, uint32_t *size)
 {
-    uint32_t v = ws->heap[0].v;
-    ws->vx[v].hpos = KL_NIL;
+    uint32_t v = h[0].v;
+    pv[v].hpos = KL_NIL;
     (*size)--;
     if (*size > 0) {
-        ws->heap[0] = ws->heap[*size];
-        ws->vx[ws->heap[0].v].hpos = 0;
-        kl_sift_down(ws, 0, *size);
+        h[0] = h[*size];
+        pv[h[0].v].hpos = 0;
+        kl_sift_down(pv, h, 0, *size);
     }
     return v;
-}
-
-/* Append without ordering (heapify later). */
-static inline void kl_append(mmm_kl_ws_t *ws, uint32_t v, uint32_t *size)
-{
-    ws->heap[*size].g = ws->vx[v].gain;
-    ws->heap[*size].v = v;
-    ws->vx[v].hpos = *size;
-    (*size)++;
 }
 
 /* ---- cluster member lists ---- */
@@ -213,16 +270,6 @@ static inline void kl_list_del(mmm_kl_ws_t *ws, uint32_t c, uint32_t v)
     ws->csize[c]--;
 }
 
-static uint32_t kl_next_vstamp(mmm_kl_ws_t *ws, uint32_t n)
-{
-    if (ws->vstamp >= (UINT32_MAX >> 1)) {
-        for (uint32_t v = 0; v < n; v++)
-            ws->vx[v].mark = 0;
-        ws->vstamp = 0;
-    }
-    return ++ws->vstamp;
-}
-
 static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
 {
     if (ws->cstamp == UINT32_MAX) {
@@ -232,7 +279,26 @@ static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
     return ++ws->cstamp;
 }
 
-/* Rebuild member lists and the free-id stack (smallest free id on top) from the labels. */
+static uint32_t kl_next_vstamp(kl_thr_t *t, uint32_t n)
+{
+    if (t->vstamp >= (UINT32_MAX >> 1)) {
+        for (uint32_t v = 0; v < n; v++)
+            t->pv[v].mark = 0;
+        t->vstamp = 0;
+    }
+    return ++t->vstamp;
+}
+
+/* Gather the free-id stack (smallest free id on top) from the cluster sizes. */
+static void kl_gather_free(uint32_t n, mmm_kl_ws_t *ws)
+{
+    ws->nfree = 0;
+    for (uint32_t c = n; c-- > 0;)
+        if (ws->csize[c] == 0)
+            ws->freeids[ws->nfree++] = c;
+}
+
+/* Rebuild member lists and the free-id stack from the labels. */
 static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
 {
     for (uint32_t c = 0; c < n; c++) {
@@ -241,16 +307,12 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
     }
     for (uint32_t v = n; v-- > 0;)
         kl_list_add(ws, ws->lab[v], v);
-    ws->nfree = 0;
-    for (uint32_t c = n; c-- > 0;)
-        if (ws->csize[c] == 0)
-            ws->freeids[ws->nfree++] = c;
+    kl_gather_free(n, ws);
 }
 
 /* own[v] from scratch. */
 static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
-    kl_vx_t *vx = ws->vx;
     const uint32_t *lab = ws->lab;
     for (uint32_t v = 0; v < g->n; v++) {
         double s = 0.0;
@@ -258,7 +320,7 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
         for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
             if (lab[g->nbr[j]] == l)
                 s += g->w[j];
-        vx[v].own = s;
+        ws->own[v] = s;
     }
 }
 
@@ -283,7 +345,7 @@ static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 }
 
 /* Split every label class into its connected components. One component keeps the id; the
- * others get free ids and the change is ticked. Rebuilds lists and the free stack. */
+ * others get free ids; both versions are bumped. Rebuilds lists and the free stack. */
 static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
     const uint32_t n = g->n;
@@ -302,10 +364,9 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
             /* a second component of l: a fresh id (csize is exact, so the stack is) */
             c = ws->freeids[--ws->nfree];
             ws->cst[c] = cs;
-            ws->clock++;
-            ws->lc[c] = ws->clock;
-            ws->lc[l] = ws->clock;
-            ws->newexam[c] = 0;
+            ws->ver[c]++;
+            ws->ver[l]++;
+            ws->newexam[c] = KL_NEVER;
         }
         nl[s] = c;
         ws->stack[sp++] = s;
@@ -324,23 +385,27 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     kl_rebuild_lists(n, ws);
 }
 
-static inline void kl_seen(kl_vx_t *x, uint32_t stamp)
+static inline void kl_seen(kl_pv_t *x, double own, uint32_t stamp)
 {
     if ((x->mark >> 1) != stamp) {
         x->mark = stamp << 1;
-        x->gain = -x->own;
+        x->gain = -own;
     }
 }
 
-/* Two-set KL pass between clusters a and b (b_new: b is a fresh empty cluster). Applies the
- * better of the best move prefix and the join when it gains more than eps.
- * Returns 0 nothing applied, 1 moves applied, 2 joined. */
-static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
-                   uint32_t a, uint32_t b, int b_new, mmm_kl_stats_t *kst)
+/* Two-set KL pass between clusters a and b (b_new: b is a fresh empty cluster) on thread
+ * scratch t; reads the shared state only. Outcome: 2 when the join gains more than eps and
+ * more than the best move prefix, 1 when the best prefix (t->mlog[0..*out_len)) gains more
+ * than eps, else 0; *out_nm = tentative moves. */
+static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
+                        const mmm_kl_ws_t *ws, kl_thr_t *t, uint32_t a, uint32_t b, int b_new,
+                        uint32_t *out_len, uint32_t *out_nm)
 {
-    const uint32_t stamp = kl_next_vstamp(ws, g->n);
-    kl_vx_t *vx = ws->vx;
-    uint32_t *lab = ws->lab;
+    const uint32_t stamp = kl_next_vstamp(t, g->n);
+    kl_pv_t *pv = t->pv;
+    kl_he_t *heap = t->heap;
+    const double *own = ws->own;
+    const uint32_t *lab = ws->lab;
     const size_t *off = g->off;
     const uint32_t *nbr = g->nbr;
     const double *w = g->w;
@@ -348,8 +413,10 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
     double join = 0.0;
     if (b_new) {
         for (uint32_t v = ws->chead[a]; v != KL_NIL; v = ws->cnext[v]) {
-            kl_seen(&vx[v], stamp);
-            kl_append(ws, v, &hs);
+            kl_seen(&pv[v], own[v], stamp);
+            heap[hs].g = pv[v].gain;
+            heap[hs].v = v;
+            pv[v].hpos = hs++;
         }
     } else {
         /* scan the smaller cluster: its border, the other side's border, all their gains */
@@ -357,46 +424,47 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         for (uint32_t v = ws->chead[sa]; v != KL_NIL; v = ws->cnext[v]) {
             int border = 0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
-                if (lab[nbr[j]] != so)
+                const uint32_t u = nbr[j];
+                if (lab[u] != so)
                     continue;
-                kl_vx_t *x = &vx[nbr[j]];
+                kl_pv_t *x = &pv[u];
                 const double c = w[j];
                 if (!border) {
-                    kl_seen(&vx[v], stamp);
+                    kl_seen(&pv[v], own[v], stamp);
                     border = 1;
                 }
-                kl_seen(x, stamp);
-                vx[v].gain += c;
+                kl_seen(x, own[u], stamp);
+                pv[v].gain += c;
                 x->gain += c;
                 join += c;
                 if (x->hpos == KL_NIL) {
-                    ws->heap[hs].v = nbr[j];
+                    heap[hs].v = u;
                     x->hpos = hs++;
                 }
             }
             if (border) {
-                ws->heap[hs].v = v;
-                vx[v].hpos = hs++;
+                heap[hs].v = v;
+                pv[v].hpos = hs++;
             }
         }
         for (uint32_t i = 0; i < hs; i++)
-            ws->heap[i].g = vx[ws->heap[i].v].gain;
+            heap[i].g = pv[heap[i].v].gain;
     }
     for (uint32_t i = hs / KL_ARITY + 1; i-- > 0;)
         if (i < hs)
-            kl_sift_down(ws, i, hs);
+            kl_sift_down(pv, heap, i, hs);
 
     uint32_t nm = 0, best_i = 0;
     double cum = 0.0, best = 0.0;
     const uint32_t inner_max = s->inner_max ? s->inner_max : UINT32_MAX;
     const uint32_t patience = s->patience ? s->patience : UINT32_MAX;
+    const uint32_t moved = (stamp << 1) | 1u;
     while (hs > 0 && nm < inner_max && nm - best_i <= patience) {
-        uint32_t v = kl_pop(ws, &hs);
-        uint32_t from = lab[v], to = (from == a) ? b : a;
-        cum += vx[v].gain;
-        lab[v] = to;
-        vx[v].mark = (stamp << 1) | 1u;
-        ws->mlog[nm++] = v;
+        const uint32_t v = kl_pop(pv, heap, &hs);
+        const uint32_t from = lab[v]; /* v is unmoved: its label is its side */
+        cum += pv[v].gain;
+        pv[v].mark = moved;
+        t->mlog[nm++] = v;
         if (cum > best) {
             best = cum;
             best_i = nm;
@@ -406,48 +474,60 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
             const uint32_t lw = lab[u];
             if (lw != a && lw != b)
                 continue;
-            kl_vx_t *x = &vx[u];
-            if (x->mark == ((stamp << 1) | 1u))
+            kl_pv_t *x = &pv[u];
+            if (x->mark == moved)
                 continue;
-            kl_seen(x, stamp);
+            kl_seen(x, own[u], stamp);
             /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
             const double d = (lw == from) ? 2.0 * w[j] : -2.0 * w[j];
             x->gain += d;
             if (x->hpos == KL_NIL) {
                 if (lw == from) { /* x is on the border now */
-                    ws->heap[hs].g = x->gain;
-                    ws->heap[hs].v = u;
+                    heap[hs].g = x->gain;
+                    heap[hs].v = u;
                     x->hpos = hs++;
-                    kl_sift_up(ws, hs - 1);
+                    kl_sift_up(pv, heap, hs - 1);
                 }
                 continue;
             }
-            ws->heap[x->hpos].g = x->gain;
+            heap[x->hpos].g = x->gain;
             if (d > 0.0)
-                kl_sift_up(ws, x->hpos);
+                kl_sift_up(pv, heap, x->hpos);
             else if (d < 0.0)
-                kl_sift_down(ws, x->hpos, hs);
+                kl_sift_down(pv, heap, x->hpos, hs);
         }
     }
     for (uint32_t i = 0; i < hs; i++)
-        vx[ws->heap[i].v].hpos = KL_NIL;
-    kst->pairs_tried++;
-    kst->moves_tried += nm;
-    /* back to the labels before the pass */
-    for (uint32_t i = 0; i < nm; i++) {
-        uint32_t v = ws->mlog[i];
-        lab[v] = (lab[v] == a) ? b : a;
-    }
-
+        pv[heap[i].v].hpos = KL_NIL;
+    *out_nm = nm;
+    *out_len = 0;
     const double eps = s->epsilon;
-    if (!b_new && join > best && join > eps) {
+    if (!b_new && join > best && join > eps)
+        return 2;
+    if (best > eps) {
+        *out_len = best_i;
+        return 1;
+    }
+    return 0;
+}
+
+/* Apply an outcome of kl_pass to the shared state (one thread). */
+static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_t b,
+                     uint32_t kind, const uint32_t *list, uint32_t len, mmm_kl_stats_t *st)
+{
+    const size_t *off = g->off;
+    const uint32_t *nbr = g->nbr;
+    const double *w = g->w;
+    uint32_t *lab = ws->lab;
+    double *own = ws->own;
+    if (kind == 2) {
         /* join the smaller cluster into the larger */
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 if (lab[nbr[j]] == bg) {
-                    vx[v].own += w[j];
-                    vx[nbr[j]].own += w[j];
+                    own[v] += w[j];
+                    own[nbr[j]] += w[j];
                 }
             }
         }
@@ -461,42 +541,58 @@ static int kl_pair(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_
         ws->chead[sm] = KL_NIL;
         ws->csize[sm] = 0;
         ws->freeids[ws->nfree++] = sm;
-        ws->clock++;
-        ws->lc[bg] = ws->clock;
-        ws->lc[sm] = ws->clock;
-        kst->joins_applied++;
-        return 2;
-    }
-    if (best > eps) {
-        for (uint32_t i = 0; i < best_i; i++) {
-            uint32_t v = ws->mlog[i];
-            uint32_t from = lab[v], to = (from == a) ? b : a;
+        st->joins_applied++;
+    } else {
+        for (uint32_t i = 0; i < len; i++) {
+            const uint32_t v = list[i];
+            const uint32_t from = lab[v], to = (from == a) ? b : a;
             double nown = 0.0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
-                    vx[nbr[j]].own -= w[j];
+                    own[nbr[j]] -= w[j];
                 } else if (lw == to) {
-                    vx[nbr[j]].own += w[j];
+                    own[nbr[j]] += w[j];
                     nown += w[j];
                 }
             }
-            vx[v].own = nown;
+            own[v] = nown;
             lab[v] = to;
             kl_list_del(ws, from, v);
             kl_list_add(ws, to, v);
         }
-        ws->clock++;
-        ws->lc[a] = ws->clock;
-        ws->lc[b] = ws->clock;
         if (ws->csize[a] == 0)
             ws->freeids[ws->nfree++] = a;
         if (ws->csize[b] == 0)
             ws->freeids[ws->nfree++] = b;
-        kst->moves_applied++;
-        return 1;
+        st->moves_applied++;
     }
-    return 0;
+    ws->ver[a]++;
+    ws->ver[b]++;
+}
+
+/* Compute a pass into an outcome record; the prefix goes into t->rbuf when it fits. */
+static void kl_compute(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
+                       uint32_t ti, uint32_t a, uint32_t b, int b_new, kl_out_t *o)
+{
+    kl_thr_t *t = &ws->thr[ti];
+    uint32_t len = 0, nm = 0;
+    uint32_t kind = kl_pass(g, s, ws, t, a, b, b_new, &len, &nm);
+    o->va = ws->ver[a];
+    o->vb = ws->ver[b];
+    o->nm = nm;
+    o->len = len;
+    o->thr = ti;
+    o->off = t->rlen;
+    if (kind == 1) {
+        if (t->rlen + len > ws->max_v) {
+            o->kind = KL_NOTDONE;
+            return;
+        }
+        memcpy(t->rbuf + t->rlen, t->mlog, (size_t)len * sizeof(uint32_t));
+        t->rlen += len;
+    }
+    o->kind = kind;
 }
 
 static int kl_cmp_u32(const void *x, const void *y)
@@ -522,12 +618,130 @@ static void kl_sort_u32(uint32_t *v, size_t n)
     }
 }
 
+/* ---- a team of threads computing the passes of a window (or of step 2) ---- */
+
+typedef struct kl_team {
+    const mmm_mc_csr_t *g;
+    const mmm_kl_settings_t *s;
+    mmm_kl_ws_t *ws;
+    uint32_t nthreads;
+    pthread_mutex_t mu;
+    pthread_cond_t cv_job;  /* a new job for the helpers, or quit */
+    pthread_cond_t cv_idle; /* a helper finished the job */
+    uint32_t gen;           /* job counter */
+    int quit;
+    uint32_t busy; /* helpers inside the current job */
+    int kind;      /* 1 = window of step 1, 2 = step 2 */
+    const uint32_t *pa, *pb; /* step 1 pairs */
+    uint32_t njobs;
+    atomic_uint next;
+} kl_team_t;
+
+static void kl_team_work(kl_team_t *tm, uint32_t ti)
+{
+    mmm_kl_ws_t *ws = tm->ws;
+    for (;;) {
+        const uint32_t i = atomic_fetch_add(&tm->next, 1u);
+        if (i >= tm->njobs)
+            break;
+        if (tm->kind == 1) {
+            const uint32_t p = ws->wpair[i];
+            kl_compute(tm->g, tm->s, ws, ti, tm->pa[p], tm->pb[p], 0, &ws->wout[i]);
+        } else {
+            kl_compute(tm->g, tm->s, ws, ti, ws->newc[i], ws->newb[i], 1, &ws->newout[i]);
+        }
+    }
+}
+
+typedef struct kl_helper {
+    kl_team_t *tm;
+    uint32_t ti;
+} kl_helper_t;
+
+static void *kl_helper_main(void *arg)
+{
+    kl_helper_t *h = arg;
+    kl_team_t *tm = h->tm;
+    uint32_t seen = 0;
+    pthread_mutex_lock(&tm->mu);
+    for (;;) {
+        while (!tm->quit && tm->gen == seen)
+            pthread_cond_wait(&tm->cv_job, &tm->mu);
+        if (tm->quit)
+            break;
+        seen = tm->gen;
+        pthread_mutex_unlock(&tm->mu);
+        kl_team_work(tm, h->ti);
+        pthread_mutex_lock(&tm->mu);
+        tm->busy--;
+        if (tm->busy == 0)
+            pthread_cond_signal(&tm->cv_idle);
+    }
+    pthread_mutex_unlock(&tm->mu);
+    return NULL;
+}
+
+/* Compute njobs passes on all threads (the caller is thread 0); returns when all are done. */
+static void kl_team_run(kl_team_t *tm, int kind, uint32_t njobs)
+{
+    for (uint32_t t = 0; t < tm->nthreads; t++)
+        tm->ws->thr[t].rlen = 0;
+    tm->kind = kind;
+    tm->njobs = njobs;
+    atomic_store(&tm->next, 0u);
+    const int par = tm->nthreads > 1 && njobs > 1;
+    if (par) {
+        pthread_mutex_lock(&tm->mu);
+        tm->busy = tm->nthreads - 1;
+        tm->gen++;
+        pthread_cond_broadcast(&tm->cv_job);
+        pthread_mutex_unlock(&tm->mu);
+    }
+    kl_team_work(tm, 0);
+    if (par) {
+        pthread_mutex_lock(&tm->mu);
+        while (tm->busy > 0)
+            pthread_cond_wait(&tm->cv_idle, &tm->mu);
+        pthread_mutex_unlock(&tm->mu);
+    }
+}
+
+/* Use a computed outcome (or recompute it on thread 0 when it is stale or was not kept) and
+ * apply it. Returns 1 if something was applied. */
+static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out_t *o,
+                  mmm_kl_stats_t *st)
+{
+    mmm_kl_ws_t *ws = tm->ws;
+    uint32_t kind, len, nm;
+    const uint32_t *list;
+    /* a pass into an empty cluster does not depend on that cluster's id */
+    if (o && o->kind != KL_NOTDONE && o->va == ws->ver[a] && (b_new || o->vb == ws->ver[b])) {
+        kind = o->kind;
+        len = o->len;
+        nm = o->nm;
+        list = ws->thr[o->thr].rbuf + o->off;
+    } else {
+        /* the prefix stays in thread 0's move log, which no kept outcome points into */
+        kind = kl_pass(tm->g, tm->s, ws, &ws->thr[0], a, b, b_new, &len, &nm);
+        list = ws->thr[0].mlog;
+    }
+    st->pairs_tried++;
+    st->moves_tried += nm;
+    if (kind == 0)
+        return 0;
+    kl_apply(tm->g, ws, a, b, kind, list, len, st);
+    return 1;
+}
+
 mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
                         uint32_t *labels, uint32_t *out_k, mmm_kl_stats_t *stats)
 {
     if (!g || !s || !ws || !out_k || (g->n && (!labels || !g->off)))
         return MMM_E_INVAL;
     if (!(s->epsilon >= 0.0) || !isfinite(s->epsilon))
+        return MMM_E_INVAL;
+    const uint32_t nthreads = s->threads > 1 ? s->threads : 1;
+    if (nthreads > ws->nthr)
         return MMM_E_INVAL;
     const uint32_t n = g->n;
     if (n > ws->max_v)
@@ -545,14 +759,18 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             *stats = st;
         return MMM_OK;
     }
-    kl_vx_t *vx = ws->vx;
     uint32_t *lab = ws->lab;
-    ws->clock = 0;
     for (uint32_t v = 0; v < n; v++) {
         lab[v] = labels[v];
-        vx[v].hpos = KL_NIL;
-        ws->lc[v] = 0;
-        ws->newexam[v] = 0;
+        ws->ver[v] = 0;
+        ws->newexam[v] = KL_NEVER;
+    }
+    for (uint32_t t = 0; t < nthreads; t++) {
+        for (uint32_t v = 0; v < n; v++) {
+            ws->thr[t].pv[v].hpos = KL_NIL;
+            ws->thr[t].pv[v].mark = 0;
+        }
+        ws->thr[t].vstamp = 0;
     }
     kl_rebuild_lists(n, ws);
     kl_split(g, ws);
@@ -560,21 +778,50 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     double obj = kl_objective(g, ws);
     st.objective_before = obj;
     const uint32_t outer_max = s->outer_max ? s->outer_max : MMM_MC_KL_OUTER_DEFAULT;
+
+    kl_team_t tm;
+    memset(&tm, 0, sizeof(tm));
+    tm.g = g;
+    tm.s = s;
+    tm.ws = ws;
+    tm.nthreads = 1;
+    atomic_init(&tm.next, 0u);
+    kl_helper_t helpers[MMM_MC_THREADS_MAX];
+    pthread_t th[MMM_MC_THREADS_MAX];
+    uint32_t started = 0;
+    mmm_status_t ret = MMM_OK;
+    if (nthreads > 1) {
+        pthread_mutex_init(&tm.mu, NULL);
+        pthread_cond_init(&tm.cv_job, NULL);
+        pthread_cond_init(&tm.cv_idle, NULL);
+        for (uint32_t t = 1; t < nthreads; t++) {
+            helpers[t].tm = &tm;
+            helpers[t].ti = t;
+            if (pthread_create(&th[t], NULL, kl_helper_main, &helpers[t]) != 0) {
+                ret = MMM_E_BACKEND;
+                break;
+            }
+            started++;
+        }
+        tm.nthreads = started + 1;
+    }
+    /* passes computed ahead per window: one at a time on one thread (nothing to gain) */
+    const uint32_t wave = tm.nthreads > 1 ? KL_WAVE_PER_THREAD * tm.nthreads : 1;
+
     int cur = 0;
     size_t np_prev = 0;
-
-    for (uint32_t it = 0; it < outer_max; it++) {
+    for (uint32_t it = 0; it < outer_max && ret == MMM_OK; it++) {
         if (s->stop && atomic_load_explicit(s->stop, memory_order_relaxed))
             break;
-        if (ws->clock > UINT32_MAX - 4u * n - 4u)
-            break; /* tick space exhausted (never in practice) */
         st.outer_iterations++;
         memcpy(ws->lab_save, lab, (size_t)n * sizeof(uint32_t));
 
-        /* neighbouring pairs (a < b) across attractive edges, sorted, with the tick of
+        /* neighbouring pairs (a < b) across attractive edges, sorted, with the versions of
          * their last examination carried over from the previous iteration's list */
-        uint32_t *pa = ws->pa[cur], *pb = ws->pb[cur], *pt = ws->pt[cur];
-        const uint32_t *qa = ws->pa[cur ^ 1], *qb = ws->pb[cur ^ 1], *qt = ws->pt[cur ^ 1];
+        uint32_t *pa = ws->pa[cur], *pb = ws->pb[cur];
+        uint32_t *pva = ws->pva[cur], *pvb = ws->pvb[cur];
+        const uint32_t *qa = ws->pa[cur ^ 1], *qb = ws->pb[cur ^ 1];
+        const uint32_t *qva = ws->pva[cur ^ 1], *qvb = ws->pvb[cur ^ 1];
         size_t np = 0, q = 0;
         for (uint32_t c = 0; c < n; c++) {
             if (ws->csize[c] == 0)
@@ -595,32 +842,77 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 pa[p] = c;
                 while (q < np_prev && (qa[q] < c || (qa[q] == c && qb[q] < pb[p])))
                     q++;
-                pt[p] = (q < np_prev && qa[q] == c && qb[q] == pb[p]) ? qt[q] : 0;
+                const int had = q < np_prev && qa[q] == c && qb[q] == pb[p];
+                pva[p] = had ? qva[q] : KL_NEVER;
+                pvb[p] = had ? qvb[q] : KL_NEVER;
             }
         }
+        tm.pa = pa;
+        tm.pb = pb;
         uint32_t applied = 0;
-        for (size_t p = 0; p < np; p++) {
-            uint32_t a = pa[p], b = pb[p];
-            if (ws->csize[a] == 0 || ws->csize[b] == 0)
-                continue;
-            if (pt[p] != 0 && ws->lc[a] < pt[p] && ws->lc[b] < pt[p])
-                continue; /* examined, and neither changed since */
-            pt[p] = ws->clock + 1;
-            applied += kl_pair(g, s, ws, a, b, 0, &st) != 0;
+        /* step 1: windows of consecutive pairs */
+        size_t p0 = 0;
+        while (p0 < np) {
+            uint32_t nw = 0;
+            size_t p1 = p0;
+            for (; p1 < np && nw < wave; p1++) {
+                const uint32_t a = pa[p1], b = pb[p1];
+                if (ws->csize[a] == 0 || ws->csize[b] == 0)
+                    continue;
+                if (pva[p1] == ws->ver[a] && pvb[p1] == ws->ver[b])
+                    continue;
+                ws->wpair[nw++] = (uint32_t)p1;
+            }
+            kl_team_run(&tm, 1, nw);
+            uint32_t wi = 0;
+            for (size_t p = p0; p < p1; p++) {
+                const uint32_t a = pa[p], b = pb[p];
+                kl_out_t *o = NULL;
+                if (wi < nw && ws->wpair[wi] == p)
+                    o = &ws->wout[wi++];
+                if (ws->csize[a] == 0 || ws->csize[b] == 0)
+                    continue;
+                if (pva[p] == ws->ver[a] && pvb[p] == ws->ver[b])
+                    continue; /* examined, and neither changed since */
+                pva[p] = ws->ver[a];
+                pvb[p] = ws->ver[b];
+                applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st);
+            }
+            p0 = p1;
         }
-        /* moves into a new, empty cluster */
-        for (uint32_t c = 0; c < n; c++) {
+        /* step 2: moves into a new, empty cluster, for every cluster changed since. The
+         * passes are computed against one empty id; which empty id a cluster then gets
+         * (smallest free on top, handed back when the pass finds nothing) does not change
+         * what its pass finds. */
+        uint32_t nnew = 0;
+        if (ws->nfree > 0) {
+            const uint32_t b0 = ws->freeids[ws->nfree - 1];
+            for (uint32_t c = 0; c < n; c++) {
+                if (ws->csize[c] < 2 || ws->newexam[c] == ws->ver[c])
+                    continue;
+                ws->newc[nnew] = c;
+                ws->newb[nnew] = b0;
+                nnew++;
+            }
+        }
+        kl_team_run(&tm, 2, nnew);
+        for (uint32_t c = 0, i = 0; c < n; c++) {
+            const kl_out_t *o = NULL;
+            if (i < nnew && ws->newc[i] == c)
+                o = &ws->newout[i++];
             if (ws->csize[c] < 2 || ws->nfree == 0)
                 continue;
-            if (ws->newexam[c] != 0 && ws->lc[c] < ws->newexam[c])
+            if (ws->newexam[c] == ws->ver[c])
                 continue;
-            ws->newexam[c] = ws->clock + 1;
-            uint32_t b = ws->freeids[--ws->nfree];
-            ws->newexam[b] = 0;
-            int r = kl_pair(g, s, ws, c, b, 1, &st);
-            if (r == 0)
+            /* the version before the pass: a change by it makes the cluster due again */
+            ws->newexam[c] = ws->ver[c];
+            const uint32_t b = ws->freeids[--ws->nfree];
+            ws->ver[b]++;
+            ws->newexam[b] = KL_NEVER;
+            const int r = kl_use(&tm, c, b, 1, o, &st);
+            if (!r)
                 ws->freeids[ws->nfree++] = b;
-            applied += r != 0;
+            applied += (uint32_t)r;
         }
         if (!applied)
             break;
@@ -636,6 +928,19 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         np_prev = np;
         cur ^= 1;
     }
+    if (nthreads > 1) {
+        pthread_mutex_lock(&tm.mu);
+        tm.quit = 1;
+        pthread_cond_broadcast(&tm.cv_job);
+        pthread_mutex_unlock(&tm.mu);
+        for (uint32_t t = 1; t <= started; t++)
+            pthread_join(th[t], NULL);
+        pthread_cond_destroy(&tm.cv_job);
+        pthread_cond_destroy(&tm.cv_idle);
+        pthread_mutex_destroy(&tm.mu);
+    }
+    if (ret != MMM_OK)
+        return ret;
     st.objective_after = obj;
     /* labels 0..k-1 in order of each cluster's smallest vertex */
     uint32_t *map = ws->newlab, k = 0;
