@@ -228,7 +228,9 @@ static void test_mapwrite_orb_descriptors_are_capped_per_class(void **state)
 }
 
 /* Total class descriptors of the fixture map for one orb_box_scale (uncapped budgets). */
-static int32_t fixture_ndesc(double box_scale)
+/* The fixture's graph, object labels and classes (every image its points are in, no R_i
+ * budget, 50 px training boxes); the caller frees all three. */
+static mmm_segments_t *fixture_classes(mmm_bgraph_t **g_out, uint32_t **lab_out)
 {
     seg_fix_t f;
     seg_fix_default(&f);
@@ -242,6 +244,16 @@ static int32_t fixture_ndesc(double box_scale)
     sc.train_min_box_px = 50;
     mmm_segments_t *s = NULL;
     assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
+    *g_out = g;
+    *lab_out = lab;
+    return s;
+}
+
+static int32_t fixture_ndesc(double box_scale)
+{
+    mmm_bgraph_t *g = NULL;
+    uint32_t *lab = NULL;
+    mmm_segments_t *s = fixture_classes(&g, &lab);
     mmm_mapwrite_config_t c;
     mmm_mapwrite_config_default(&c);
     c.orb_per_class = 100000;
@@ -283,18 +295,9 @@ static void test_mapwrite_box_scale_describes_the_surroundings(void **state)
  * class descriptors and the order of the file's fields. */
 static int32_t fixture_nbg(int only_boxes, uint8_t *first_out)
 {
-    seg_fix_t f;
-    seg_fix_default(&f);
-    mmm_bgraph_t *g = fixture_graph(&f);
-    uint32_t *lab = calloc(g->n_vertices, sizeof *lab);
-    object_labels(g, lab);
-    mmm_seg_config_t sc;
-    mmm_seg_config_default(&sc);
-    sc.train_only = 0;
-    sc.max_ri = 0.0;
-    sc.train_min_box_px = 50;
-    mmm_segments_t *s = NULL;
-    assert_int_equal(mmm_segments_build(g, lab, &sc, &s), MMM_OK);
+    mmm_bgraph_t *g = NULL;
+    uint32_t *lab = NULL;
+    mmm_segments_t *s = fixture_classes(&g, &lab);
     mmm_mapwrite_config_t c;
     mmm_mapwrite_config_default(&c);
     c.bg_desc = 300;
