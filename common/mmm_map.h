@@ -19,6 +19,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "mmm_msg_map_t.h"
 #include "mmm_status.h"
@@ -105,6 +106,16 @@ void mmm_map_free(mmm_map_t *map);
 
 /** Bytes the map takes on disk (header + payload). */
 size_t mmm_map_file_bytes(const mmm_msg_map_t *m);
+
+/** Hamming distance of two MMM_MAP_DESC_BYTES (32-byte) ORB descriptors. Allocates: never. */
+static inline uint32_t mmm_map_desc_hamming(const uint8_t *a, const uint8_t *b)
+{
+    uint64_t x[4], y[4];
+    memcpy(x, a, 32);
+    memcpy(y, b, 32);
+    return (uint32_t)(__builtin_popcountll(x[0] ^ y[0]) + __builtin_popcountll(x[1] ^ y[1]) +
+                      __builtin_popcountll(x[2] ^ y[2]) + __builtin_popcountll(x[3] ^ y[3]));
+}
 
 #ifdef __cplusplus
 }

@@ -13,14 +13,10 @@ extern const mmm_vpc_ops_t mmm_vpc_ops_cnn;    /* mmm_vpc_cnn.h (issue 8) */
 extern const mmm_vpc_ops_t mmm_vpc_ops_mmmcnn; /* mmm_vpc_cnn.h (issue 8) */
 extern const mmm_vpc_ops_t mmm_vpc_ops_ocd;    /* mmm_vpc_ocd.h (issue 19) */
 
-/** Hamming distance of two 32-byte descriptors. */
+/** Hamming distance of two 32-byte descriptors (the map's, common/mmm_map.h). */
 static inline uint32_t mmm_vpc_hamming(const uint8_t *a, const uint8_t *b)
 {
-    uint64_t x[4], y[4];
-    memcpy(x, a, 32);
-    memcpy(y, b, 32);
-    return (uint32_t)(__builtin_popcountll(x[0] ^ y[0]) + __builtin_popcountll(x[1] ^ y[1]) +
-                      __builtin_popcountll(x[2] ^ y[2]) + __builtin_popcountll(x[3] ^ y[3]));
+    return mmm_map_desc_hamming(a, b);
 }
 
 /** Within-class localisation shared by mmm-bow and mmm-cnn: a score located at route position

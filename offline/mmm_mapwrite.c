@@ -228,18 +228,6 @@ static mmm_status_t mw_background(mmm_mapwrite_t *w, uint32_t frame, const mmm_i
     return MMM_OK;
 }
 
-static uint32_t mw_hamming(const uint8_t *a, const uint8_t *b)
-{
-    uint32_t h = 0;
-    for (int i = 0; i < MMM_MAP_DESC_BYTES; i += 8) {
-        uint64_t x, y;
-        memcpy(&x, a + i, 8);
-        memcpy(&y, b + i, 8);
-        h += (uint32_t)__builtin_popcountll(x ^ y);
-    }
-    return h;
-}
-
 mmm_status_t mmm_mapwrite_add_image(mmm_mapwrite_t *w, uint32_t frame, const mmm_img_u8_t *img)
 {
     if (!w || !img || frame >= w->g->n_frames || w->finished)
@@ -461,7 +449,7 @@ mmm_status_t mmm_mapwrite_finish(mmm_mapwrite_t *w, const mmm_msg_map_t **out_ma
         const uint8_t *bd = w->bg + (size_t)b * MMM_MAP_DESC_BYTES;
         uint32_t near = UINT32_MAX;
         for (uint32_t k = 0; k < nd && near >= w->cfg.bg_min_hamming; k++) {
-            uint32_t h = mw_hamming(bd, w->desc_store + (size_t)k * MMM_MAP_DESC_BYTES);
+            uint32_t h = mmm_map_desc_hamming(bd, w->desc_store + (size_t)k * MMM_MAP_DESC_BYTES);
             if (h < near)
                 near = h;
         }

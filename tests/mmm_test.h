@@ -12,6 +12,19 @@
 
 #include <cmocka.h>
 
+/** 1 in a build with AddressSanitizer (GCC's __SANITIZE_ADDRESS__ or clang's feature), else 0:
+ *  tests that count allocations or measure RSS adapt to its allocator. */
+#if defined(__SANITIZE_ADDRESS__)
+#define MMM_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define MMM_TEST_ASAN 1
+#endif
+#endif
+#ifndef MMM_TEST_ASAN
+#define MMM_TEST_ASAN 0
+#endif
+
 /** |a - b| <= tol, with both values printed on failure. */
 #define MMM_ASSERT_NEAR(a, b, tol)                                                           \
     do {                                                                                     \

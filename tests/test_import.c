@@ -413,20 +413,9 @@ static void test_import_folder_memory_does_not_grow_with_frames(void **state)
     evlog_free(&lg);
     print_message("peak RSS: 10 frames %ld kB, 2000 frames %ld kB\n", rss10, rss2000);
     /* streaming: only the name list grows (about 100 bytes a name). Under ASan its allocator
-     * maps size-class regions as they fill (measured 2.6-3.1 MB more at 2000 frames, with and
-     * without the video importer linked in), so the plain build holds the 2 MB bound and the
+     * maps size-class regions as they fill (2.6-3.1 MB more at 2000 frames measured), so the plain build holds the 2 MB bound and the
      * sanitized one a 4 MB bound; a leaked frame (57 kB here) breaks either at once. */
-#if defined(__SANITIZE_ADDRESS__)
-    const long slack_kb = 4096;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-    const long slack_kb = 4096;
-#else
-    const long slack_kb = 2048;
-#endif
-#else
-    const long slack_kb = 2048;
-#endif
+    const long slack_kb = MMM_TEST_ASAN ? 4096 : 2048;
     assert_true(rss2000 <= rss10 + slack_kb);
     unlink(logp);
     assert_int_equal(mmm_test_sh("rm -rf '%s' '%s'", small, big), 0);

@@ -22,11 +22,7 @@
 
 #include <lcm/eventlog.h>
 
-#if defined(__SANITIZE_ADDRESS__)
-#define LT_COUNTING 0
-#else
-#define LT_COUNTING 1
-#endif
+#define LT_COUNTING (!MMM_TEST_ASAN)
 
 static volatile int g_count;
 static volatile long g_allocs;

@@ -27,16 +27,7 @@
 
 /* ---- allocation counting ------------------------------------------------------------ */
 
-#if defined(__SANITIZE_ADDRESS__)
-#define MMM_COUNT_ALLOCS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define MMM_COUNT_ALLOCS 0
-#endif
-#endif
-#ifndef MMM_COUNT_ALLOCS
-#define MMM_COUNT_ALLOCS 1
-#endif
+#define MMM_COUNT_ALLOCS (!MMM_TEST_ASAN)
 
 static _Thread_local int g_count_on;
 static _Thread_local int g_in_shim;

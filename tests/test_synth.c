@@ -251,7 +251,7 @@ static void test_synth_memory_is_fixed_along_the_route(void **state)
                   cap, (unsigned long long)dropped);
     assert_true(peak <= cap);
     assert_int_equal(dropped, 0);
-#if defined(__SANITIZE_ADDRESS__)
+#if MMM_TEST_ASAN
     print_message("RSS check skipped under AddressSanitizer (its quarantine holds freed memory)\n");
     (void)rss_early;
 #else
