@@ -51,6 +51,7 @@ mmm_ct_opts_t mmm_ct_opts_default(void)
     o.max_protos = 0;
     o.class_sim = MMM_VPC_CNN_CLASS_MAX;
     o.min_box_px = 100;
+    o.grow = 1.0f;
     o.equalize = 0;
     o.use_cache = 1;
     o.map_protos = 1;
@@ -122,13 +123,18 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = ct_u32(v, 0, 1000000, &o->max_protos);
         else if (!strcmp(k, "minbox"))
             ok = ct_u32(v, 1, 100000, &o->min_box_px);
-        else if (!strcmp(k, "cache"))
+        else if (!strcmp(k, "grow")) {
+            char *e;
+            double d = strtod(v, &e);
+            ok = e != v && !*e && d >= 1 && d <= 100;
+            o->grow = (float)d;
+        } else if (!strcmp(k, "cache"))
             ok = ct_u32(v, 0, 1, &u), o->use_cache = (int)u;
         else if (!strcmp(k, "mapprotos"))
             ok = ct_u32(v, 0, 1, &u), o->map_protos = (int)u;
         else {
             ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
-                   "crops protos maxprotos classsim minbox cache mapprotos)", k);
+                   "crops protos maxprotos classsim minbox grow cache mapprotos)", k);
             return MMM_E_INVAL;
         }
         if (!ok) {
@@ -297,6 +303,7 @@ typedef struct ct_protos {
     const mmm_map_t *map;
     mmm_cv_cnn_t *net;
     uint32_t dim, min_box;
+    float grow;           /* region = box scaled about its centre */
     float *crop_desc;     /* ncrop_cap * dim */
     int32_t *crop_class;  /* ncrop_cap */
     int32_t *crop_image;  /* ncrop_cap: map image of the crop */
@@ -314,6 +321,18 @@ static mmm_status_t ct_protos_fn(void *user, uint32_t image, const mmm_img_u8_t 
         if (u->ncrop == u->ncrop_cap)
             return MMM_E_FULL; /* cannot happen: capacity = entries */
         int32_t roi[4] = {b[0], b[1], b[2], b[3]};
+        if (u->grow > 1.0f) {
+            /* the box scaled about its centre, clipped to the frame */
+            double cx = b[0] + 0.5 * b[2], cy = b[1] + 0.5 * b[3];
+            double hw = 0.5 * b[2] * u->grow, hh = 0.5 * b[3] * u->grow;
+            double x0 = fmax(0.0, cx - hw), y0 = fmax(0.0, cy - hh);
+            double x1 = fmin((double)gray->width, cx + hw);
+            double y1 = fmin((double)gray->height, cy + hh);
+            roi[0] = (int32_t)x0;
+            roi[1] = (int32_t)y0;
+            roi[2] = (int32_t)(x1 - x0);
+            roi[3] = (int32_t)(y1 - y0);
+        }
         mmm_status_t st = mmm_cv_cnn_describe(u->net, gray, roi,
                                               u->crop_desc + (size_t)u->ncrop * u->dim, u->dim);
         if (st == MMM_E_INVAL)
@@ -392,7 +411,7 @@ mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn
     const uint32_t dim = mmm_cv_cnn_dim(net), nc = (uint32_t)map->m.nclasses;
     uint32_t ne = (uint32_t)map->m.nentries;
     const int tagged = o->protos_per_class != 1;
-    ct_protos_t u = {map, net, dim, o->min_box_px, NULL, NULL, NULL, 0, ne};
+    ct_protos_t u = {map, net, dim, o->min_box_px, o->grow, NULL, NULL, NULL, 0, ne};
     u.crop_desc = malloc(((size_t)ne + 1) * dim * sizeof(float));
     u.crop_class = malloc(((size_t)ne + 1) * sizeof(int32_t));
     u.crop_image = malloc(((size_t)ne + 1) * sizeof(int32_t));

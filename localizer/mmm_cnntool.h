@@ -52,6 +52,8 @@ typedef struct mmm_ct_opts {
     uint32_t class_sim;         /**< mmm-cnn class similarity: MMM_VPC_CNN_CLASS_MAX (max
                                      over the class's prototypes) or _MEAN (their mean) */
     uint32_t min_box_px;        /**< training crops need w and h >= this (100) */
+    float grow;                 /**< prototype region: the class box scaled by this about
+                                     its centre, clipped to the image (1 = the box) */
     int equalize;               /**< histogram-equalise map frames (as the localizer) */
     int use_cache;              /**< read/write MAP.cnn (1) */
     int map_protos;             /**< 1 = use the map's prototypes when they fit (1) */
@@ -65,7 +67,8 @@ mmm_ct_opts_t mmm_ct_opts_default(void);
 
 /** Apply "key=value,key=value" settings: model, layer, input, pool (max|sum), grid, temp,
  *  crops, onepass (0|1: live crops from one pass; the map's prototypes may not be), context
- *  (0|1: crops, the prototypes' too, pooled from one pass of the whole image), protos (per class), maxprotos (total budget), classsim (max|mean), minbox,
+ *  (0|1: crops, the prototypes' too, pooled from one pass of the whole image), protos (per class), maxprotos (total budget), classsim (max|mean), minbox, grow
+ *  (prototype region = box scaled about its centre),
  *  cache (0|1), mapprotos (0|1).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */

@@ -13,7 +13,10 @@
 #     plus none_k 5: a frame's class evidence weighted by its votes V as V / (V + 5));
 #   MMM-CNN (mmm-cnnproto): paper (protos=1,context=0,grid=2: the class mean); tagged
 #     (protos=0); context (context=1); ctxg1 (context=1,protos=0,grid=1, mmm-cnnproto's default
-#     since this ablation); multi (ctxg1 with mmm-cnn crops=5: the live image at three scales).
+#     since this ablation); multi (ctxg1 with mmm-cnn crops=5: the live image at three scales);
+#     grow (multi with each prototype pooled over its class box grown 4 times about its centre,
+#     grow=4: the class with its surroundings; 4 was picked on the Gardens pairs, the
+#     synthetic worlds are the check).
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
 #                           [--seeds "1 2"] [--seasons "3 1"] [--reuse] [--rows LIST]
 #   --rows LIST: only these rows (comma-separated names as above, plus base for the BOW and
@@ -80,7 +83,8 @@ make_map() {
         -o "$d/map.vocab" -q
     local v
     for v in "paper:,protos=1,context=0,grid=2" "tagged:,protos=0,context=0,grid=2" \
-             "context:,protos=1,context=1,grid=2" "ctxg1:,context=1,protos=0,grid=1"; do
+             "context:,protos=1,context=1,grid=2" "ctxg1:,context=1,protos=0,grid=1" \
+             "grow:,context=1,protos=0,grid=1,grow=4"; do
         # the paper's prototypes carry the baselines' map (base); ctxg1 also serves multi
         case "${v%%:*}" in
             paper) want paper || want base || continue ;;
@@ -133,6 +137,9 @@ pair() {
     want multi && step "$name cnn multi" "$e/cnn_multi/eval.json" "$bin/mmm-eval" --map "$d/cnn_ctxg1.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_multi" -q "$@"
     want multi && rows+=("multi:$e/cnn_multi")
+    want grow && step "$name cnn grow" "$e/cnn_grow/eval.json" "$bin/mmm-eval" --map "$d/cnn_grow.mmmmap" --map-log "$mlog" \
+        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_grow" -q "$@"
+    want grow && rows+=("grow:$e/cnn_grow")
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"
     python3 - "$name" "$csv" "${rows[@]}" <<'PY'
