@@ -810,9 +810,38 @@ static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
                                        sizeof err), MMM_OK);
         MMM_ASSERT_NEAR(dot(P + (size_t)1 * x->dim, x->proto + (size_t)1 * x->dim, x->dim), 1.0,
                         1e-4); /* prototype 1 = class 0 in image 1 = the fixture's crop 1 */
-        free(P);
-        free(PC);
-        free(PI);
+        /* grow=100: each prototype pools its class box scaled about its centre, clipped to
+         * the frame; class 1's box (the top-left quarter) becomes the whole image 1, so its
+         * prototype is image 1's whole-image descriptor and no longer its box crop */
+        {
+            mmm_ct_opts_t og = mmm_ct_opts_default();
+            assert_int_equal(mmm_ct_opts_parse("protos=4,grow=100", &og, err, sizeof err),
+                             MMM_OK);
+            float *G = NULL;
+            int32_t *GC = NULL, *GI = NULL;
+            uint32_t ng = 0, cg = 0;
+            assert_int_equal(mmm_ct_protos(map, lpath, x->net, &og, &G, &GC, &GI, &ng, &cg, err,
+                                           sizeof err), MMM_OK);
+            assert_int_equal(ng, 6);
+            assert_int_equal(GC[4], 1);
+            assert_int_equal(GI[4], 1);
+            float *whole = malloc((size_t)x->dim * sizeof *whole);
+            assert_non_null(whole);
+            mmm_img_u8_t v1 = {LF_W, LF_H, LF_W, 1, x->f.img[1]};
+            assert_int_equal(mmm_cv_cnn_describe(x->net, &v1, NULL, whole, x->dim), MMM_OK);
+            MMM_ASSERT_NEAR(dot(G + (size_t)4 * x->dim, whole, x->dim), 1.0, 1e-4);
+            assert_true(dot(P + (size_t)4 * x->dim, whole, x->dim) < 0.999);
+            free(whole);
+            free(P);
+            free(PC);
+            free(PI);
+            free(G);
+            free(GC);
+            free(GI);
+            /* below 1 or not a number: refused */
+            assert_int_equal(mmm_ct_opts_parse("grow=0.5", &og, err, sizeof err), MMM_E_INVAL);
+            assert_int_equal(mmm_ct_opts_parse("grow=x", &og, err, sizeof err), MMM_E_INVAL);
+        }
         /* no box of training size: a clear error */
         assert_int_equal(mmm_ct_opts_parse("minbox=1000", &o, err, sizeof err), MMM_OK);
         assert_int_equal(mmm_ct_protos(map, lpath, x->net, &o, &P, &PC, &PI, &np, &cw, err,
