@@ -67,7 +67,7 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         return MMM_E_INVAL;
     if (m->nimages < 0 || m->nclasses < 0 || m->nentries < 0 || m->ninv < 0 || m->ndesc < 0 ||
         m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0 || m->ndesc_image < 0 ||
-        m->nproto_image < 0 || m->nbg_desc < 0) {
+        m->nproto_image < 0 || m->nbg_desc < 0 || m->nbg_proto < 0) {
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
@@ -183,6 +183,10 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
             seterr(err, errlen, "prototype %d: image %d out of range", k, m->proto_image[k]);
             return MMM_E_DECODE;
         }
+    if (m->nbg_proto > 0 && m->proto_dim == 0) {
+        seterr(err, errlen, "%d background prototypes of dimension 0", m->nbg_proto);
+        return MMM_E_DECODE;
+    }
     return MMM_OK;
 }
 
@@ -380,7 +384,7 @@ static int64_t sc_count(scan_t *s)
 /* Payload offsets of map_t's main count fields, recorded by map_prescan so that an
  * inconsistency found after the decode can name where the counts lie in the file. */
 typedef struct map_counts_at {
-    size_t nimages, nclasses, nentries, ninv, ndesc, nproto;
+    size_t nimages, nclasses, nentries, ninv, ndesc, nproto, nbg_proto;
 } map_counts_at_t;
 
 static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts_at_t *at)
@@ -426,6 +430,9 @@ static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts
     sc_skip(&s, 4 + 4 + 4); /* cnn_input_px, cnn_pool, cnn_grid */
     int64_t nbg = sc_count(&s);
     sc_skip(&s, (uint64_t)nbg * 32);
+    at->nbg_proto = s.off; /* format 6 */
+    int64_t nbgp = sc_count(&s);
+    sc_skip(&s, (uint64_t)nbgp * (uint64_t)dim * 4);
     *bad_off = s.off;
     return s.ok && s.off == len;
 }
@@ -467,6 +474,22 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
         seterr(err, errlen, "offset %d: checksum mismatch (corrupt file)", MMM_MAP_HEADER_BYTES);
         return MMM_E_DECODE;
     }
+    /* format 5: format 6's encoding without its last count (nbg_proto), under another
+     * fingerprint: read a copy with this build's fingerprint and nbg_proto = 0 appended */
+    uint8_t *up = NULL;
+    const size_t n_file = (size_t)n;
+    int32_t want_version = MMM_MAP_FORMAT_VERSION;
+    if (n >= 8 && get_be(buf, 8) == MMM_MAP_FORMAT5_FINGERPRINT) {
+        up = malloc((size_t)n + 4);
+        if (!up)
+            return MMM_E_NOMEM;
+        memcpy(up, buf, (size_t)n);
+        put_be(up, (uint64_t)__mmm_msg_map_t_get_hash(), 8);
+        put_be(up + n, 0, 4);
+        buf = up;
+        n += 4;
+        want_version = 5;
+    }
     if (n >= 8 && get_be(buf, 8) != (uint64_t)__mmm_msg_map_t_get_hash()) {
         /* every format so far starts fingerprint, utime_created, format_version: name an
          * older map's version, so the user knows to rebuild it rather than suspect the file */
@@ -474,26 +497,33 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
         if (v >= 1 && v < MMM_MAP_FORMAT_VERSION)
             seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t of this build "
                    "(fingerprint %016llx; the version field reads %d: a map of an older format? "
-                   "this build reads format %d: rebuild the map with mmm-segment)",
+                   "this build reads formats %d and %d: rebuild the map with mmm-segment)",
                    MMM_MAP_HEADER_BYTES, (unsigned long long)get_be(buf, 8), (int)v,
-                   MMM_MAP_FORMAT_VERSION);
+                   MMM_MAP_FORMAT_OLDEST_READ, MMM_MAP_FORMAT_VERSION);
         else
             seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t (foreign LCM type, "
                    "fingerprint %016llx)", MMM_MAP_HEADER_BYTES,
                    (unsigned long long)get_be(buf, 8));
-        return MMM_E_DECODE;
+        return MMM_E_DECODE; /* up is NULL: a format-5 copy carries this build's fingerprint */
     }
     size_t bad_off = 0;
     map_counts_at_t at;
     if (!map_prescan(buf, (size_t)n, &bad_off, &at)) {
+        free(up);
+        if (bad_off > n_file) /* in the count appended to a format-5 payload */
+            bad_off = n_file;
         seterr(err, errlen, "offset %zu: payload is not a well-formed mmm_msg.map_t (a count "
                "exceeds the bytes that follow, or trailing bytes)", MMM_MAP_HEADER_BYTES + bad_off);
         return MMM_E_DECODE;
     }
     mmm_map_t *map = calloc(1, sizeof *map);
-    if (!map)
+    if (!map) {
+        free(up);
         return MMM_E_NOMEM;
+    }
     int dec = mmm_msg_map_t_decode(buf, 0, (int)n, &map->m);
+    free(up);
+    buf = up = NULL;
     if (dec != (int)n) {
         if (dec >= 0)
             mmm_msg_map_t_decode_cleanup(&map->m);
@@ -506,17 +536,26 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
     if (mmm_map_check(&map->m, why, sizeof why) != MMM_OK) {
         mmm_map_free(map);
         const size_t h = MMM_MAP_HEADER_BYTES;
-        seterr(err, errlen, "inconsistent map: %s (count fields at offsets: nimages %zu, "
-               "nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu)", why,
-               h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv, h + at.ndesc,
-               h + at.nproto);
+        if (want_version == 5)
+            seterr(err, errlen, "inconsistent map (format 5): %s (count fields at offsets: "
+                   "nimages %zu, nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu)",
+                   why, h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv,
+                   h + at.ndesc, h + at.nproto);
+        else
+            seterr(err, errlen, "inconsistent map: %s (count fields at offsets: nimages %zu, "
+                   "nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu, nbg_proto "
+                   "%zu)", why, h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv,
+                   h + at.ndesc, h + at.nproto, h + at.nbg_proto);
         return MMM_E_DECODE;
     }
-    if (map->m.format_version != MMM_MAP_FORMAT_VERSION) {
+    if (map->m.format_version != want_version) {
         int v = map->m.format_version;
         mmm_map_free(map);
-        seterr(err, errlen, "map format version %d, this build reads %d", v,
-               MMM_MAP_FORMAT_VERSION);
+        if (want_version == 5)
+            seterr(err, errlen, "map format version %d in a format-5 encoding", v);
+        else
+            seterr(err, errlen, "map format version %d, this build reads %d", v,
+                   MMM_MAP_FORMAT_VERSION);
         return MMM_E_DECODE;
     }
     const mmm_msg_map_t *m = &map->m;

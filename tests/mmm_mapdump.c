@@ -121,6 +121,14 @@ int main(int argc, char **argv)
         put_hex(m->bg_desc[k], MMM_MAP_DESC_BYTES);
     }
     printf("]");
+    printf(",\n\"bg_proto\": [");
+    for (int32_t k = 0; k < m->nbg_proto; k++) {
+        printf("%s[", k ? ", " : "");
+        for (int32_t j = 0; j < m->proto_dim; j++)
+            printf("%s%.9g", j ? ", " : "", (double)m->bg_proto[k][j]);
+        printf("]");
+    }
+    printf("]");
     put_u32s("entry_class", map->entry_class, m->nentries);
     put_u32s("entry_begin", map->entry_begin, m->nimages + 1);
     put_u32s("inv_begin", map->inv_begin, m->nclasses + 1);

@@ -265,10 +265,10 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     assert_true(n > 40 && n < sizeof buf);
-    /* proto_image[0] is the 4 bytes (big-endian) before the format-4/5 tail (32 bytes of ORB
-     * front end, 5 of empty cnn_layer, 12 of CNN numbers, 4 of nbg_desc = 0): make it 7, fix
-     * the CRC */
-    enum { TAIL = 32 + 5 + 12 + 4 };
+    /* proto_image[0] is the 4 bytes (big-endian) before the format-4..6 tail (32 bytes of ORB
+     * front end, 5 of empty cnn_layer, 12 of CNN numbers, 4 of nbg_desc = 0, 4 of
+     * nbg_proto = 0): make it 7, fix the CRC */
+    enum { TAIL = 32 + 5 + 12 + 4 + 4 };
     buf[n - 1 - TAIL] = 7;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
@@ -309,9 +309,10 @@ static void test_map_background_round_trip_and_range(void **state)
     mmm_map_free(map);
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
-    /* nbg_desc is the 4 bytes before the 3 x 32 descriptor bytes at the end: promise 4 */
-    assert_int_equal(buf[n - 96 - 1], 3);
-    buf[n - 96 - 1] = 4;
+    /* nbg_desc is the 4 bytes before the 3 x 32 descriptor bytes, which the 4 bytes of
+     * nbg_proto = 0 end: promise 4 */
+    assert_int_equal(buf[n - 4 - 96 - 1], 3);
+    buf[n - 4 - 96 - 1] = 4;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
@@ -319,6 +320,119 @@ static void test_map_background_round_trip_and_range(void **state)
     f.m.nbg_desc = -1;
     assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
     assert_non_null(strstr(err, "negative count"));
+}
+
+/* format 6: background CNN prototypes round-trip; a count that promises more than follows is
+ * refused by the prescan, a negative one and one without a dimension by the check (the file's
+ * message names the count's offset) */
+static void test_map_bg_proto_round_trip_and_range(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f); /* proto_dim 4, one class prototype */
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "bgp.mmmmap");
+    float bgp[2][4] = {{0.5f, -0.25f, 0.125f, 1.0f}, {-1.0f, 0.0f, 3.0e-8f, 2.5f}};
+    float *rows[2] = {bgp[0], bgp[1]};
+    f.m.nbg_proto = 2;
+    f.m.bg_proto = rows;
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.format_version, 6);
+    assert_int_equal(map->m.nbg_proto, 2);
+    assert_int_equal(map->m.proto_dim, 4);
+    for (int k = 0; k < 2; k++)
+        assert_memory_equal(map->m.bg_proto[k], bgp[k], sizeof bgp[k]);
+    MMM_ASSERT_NEAR(map->m.proto[0][1], 0.5, 0); /* the class prototype is untouched */
+    mmm_map_free(map);
+    /* nbg_proto is the 4 bytes before the 2 x 4 floats at the end: promise 3 */
+    uint8_t buf[8192];
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
+    assert_int_equal(buf[n - 32 - 1], 2);
+    buf[n - 32 - 1] = 3;
+    fix_header(buf, n);
+    map = NULL;
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "count exceeds"));
+    f.m.nbg_proto = -1;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "negative count"));
+    /* background prototypes without a dimension: refused by the writer, and in a file (made
+     * from a map without them by setting its last count) by the reader, naming the offset */
+    f.m.nproto = 0;
+    f.m.proto_dim = 0;
+    f.m.nbg_proto = 2;
+    assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "2 background prototypes of dimension 0"));
+    f.m.nbg_proto = 0;
+    n = write_and_read_back(&f.m, path, buf, sizeof buf);
+    assert_int_equal(buf[n - 1], 0);
+    buf[n - 1] = 2;
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "2 background prototypes of dimension 0"));
+    char at[64];
+    snprintf(at, sizeof at, "nbg_proto %zu)", n - 4);
+    assert_non_null(strstr(err, at));
+    remove(path);
+}
+
+/* format 5 (format 6's encoding without nbg_proto, its own fingerprint) still reads, as
+ * nbg_proto = 0; its fingerprint with another version field is refused */
+static void test_map_reads_format5(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    uint8_t bg[32], *bgrow[1] = {bg};
+    memset(bg, 0x3c, sizeof bg);
+    f.m.nbg_desc = 1;
+    f.m.bg_desc = bgrow;
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "v5.mmmmap");
+    uint8_t buf[8192];
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
+    const size_t h = MMM_MAP_HEADER_BYTES;
+    /* format 6 -> 5: the format-5 fingerprint, version 5, no trailing nbg_proto */
+    assert_memory_equal(buf + n - 4, "\0\0\0\0", 4);
+    n -= 4;
+    for (int i = 0; i < 8; i++)
+        buf[h + (size_t)i] = (uint8_t)(MMM_MAP_FORMAT5_FINGERPRINT >> (56 - 8 * i));
+    buf[h + 19] = 5;
+    fix_header(buf, n);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.format_version, 5);
+    assert_int_equal(map->m.nbg_proto, 0);
+    assert_int_equal(map->m.nbg_desc, 1);
+    assert_memory_equal(map->m.bg_desc[0], bg, 32);
+    assert_int_equal(map->m.nclasses, 3);
+    assert_int_equal(map->entry_class[2], 1);
+    MMM_ASSERT_NEAR(map->m.proto[0][1], 0.5, 0);
+    mmm_map_free(map);
+    /* a format-5 payload cut short: the prescan's offset lies in the file */
+    fix_header(buf, n - 3);
+    map = NULL;
+    assert_int_equal(mmm_map_parse(buf, n - 3, &map, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "count exceeds"));
+    fix_header(buf, n);
+    /* the format-5 fingerprint with version 6 */
+    buf[h + 19] = 6;
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "format version 6 in a format-5 encoding"));
+    /* format 4 (another fingerprint): refused, named */
+    buf[h + 0] ^= 0x5a;
+    buf[h + 19] = 4;
+    fix_header(buf, n);
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "older format"));
+    assert_non_null(strstr(err, "reads formats 5 and 6"));
+    remove(path);
 }
 
 static void test_map_orb_front_end_round_trip_and_range(void **state)
@@ -374,8 +488,8 @@ static void test_map_orb_front_end_round_trip_and_range(void **state)
      * LCM decodes it */
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
-    size_t nul = n - 4 - 12 - 1; /* the layer's NUL, before the three CNN numbers and the
-                                    empty background (nbg_desc 0) */
+    size_t nul = n - 4 - 4 - 12 - 1; /* the layer's NUL, before the three CNN numbers and
+                                        the empty backgrounds (nbg_desc, nbg_proto 0) */
     assert_int_equal(buf[nul], 0);
     assert_int_equal(buf[nul - 1], '1');
     buf[nul] = 'x';
@@ -447,6 +561,8 @@ int main(void)
         cmocka_unit_test(test_map_older_format_named),
         cmocka_unit_test(test_map_orb_front_end_round_trip_and_range),
         cmocka_unit_test(test_map_background_round_trip_and_range),
+        cmocka_unit_test(test_map_bg_proto_round_trip_and_range),
+        cmocka_unit_test(test_map_reads_format5),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -12,8 +12,10 @@ same order: header length, magic, payload length (truncated or trailing bytes), 
 LCM fingerprint, a walk over the encoding that checks every count against the bytes that
 follow (so a crafted count never makes the decoder loop or allocate), the decode itself, the
 consistency checks of ``mmm_map_check`` (counts, class codes, indices, ORB front end and CNN
-descriptor ranges), and last the format version. A failure raises :class:`MapError`, whose
-message names the file, the byte offset where one is known, and the reason.
+descriptor ranges), and last the format version. Like the C reader it also reads format 5 (the
+encoding without format 6's last count, ``nbg_proto``, which then reads as 0). A failure
+raises :class:`MapError`, whose message names the file, the byte offset where one is known,
+and the reason.
 """
 
 import struct
@@ -25,7 +27,11 @@ from mmm_msg import map_t
 
 MAGIC = b"MMMMAP\x00\x01"
 HEADER_BYTES = 24
-FORMAT_VERSION = 5
+FORMAT_VERSION = 6
+FORMAT_OLDEST_READ = 5
+# map_t's LCM fingerprint in format 5, whose encoding is format 6's without the last count
+# (nbg_proto): the reader reads it as format 6 with nbg_proto = 0
+FORMAT5_FINGERPRINT = struct.pack(">Q", 0x697E60E9011896C9)
 DESC_BYTES = 32
 CNN_LAYER_CHARS = 64  # longest cnn_layer + NUL
 CNN_POOL_CONTEXT = 2
@@ -134,13 +140,16 @@ def _prescan(payload):
     s.skip(4 + 4 + 4)  # cnn_input_px, cnn_pool, cnn_grid
     nbg = s.count()  # format 5: background descriptors
     s.skip(nbg * DESC_BYTES)
+    at["nbg_proto"] = s.off  # format 6: background CNN prototypes
+    nbgp = s.count()
+    s.skip(nbgp * dim * 4)
     return s.ok and s.off == len(payload), s.off, at
 
 
 def check(m):
     """Consistency checks of mmm_map_check on a decoded map_t; returns None or the reason."""
     if min(m.nimages, m.nclasses, m.nentries, m.ninv, m.ndesc, m.nproto, m.proto_dim,
-           m.packed_bytes, m.ndesc_image, m.nproto_image, m.nbg_desc) < 0:
+           m.packed_bytes, m.ndesc_image, m.nproto_image, m.nbg_desc, m.nbg_proto) < 0:
         return "negative count"
     g = m.orb_gamma
     if (m.orb_pre_mode < 0 or m.orb_pre_mode > ORBPRE_PATCHNORM
@@ -203,6 +212,8 @@ def check(m):
     for k, i in enumerate(m.proto_image):
         if i < 0 or i >= m.nimages:
             return "prototype %d: image %d out of range" % (k, i)
+    if m.nbg_proto > 0 and m.proto_dim == 0:
+        return "%d background prototypes of dimension 0" % m.nbg_proto
     return None
 
 
@@ -230,21 +241,25 @@ def parse_map(data):
     if zlib.crc32(payload) & 0xFFFFFFFF != crc:
         raise MapError("offset %d: checksum mismatch (corrupt file)" % HEADER_BYTES)
     fp = map_t._get_packed_fingerprint()
+    want_version, n_file = FORMAT_VERSION, n
+    if n >= 8 and payload[:8] == FORMAT5_FINGERPRINT:
+        payload = fp + payload[8:] + b"\0" * 4  # as format 6 with nbg_proto = 0
+        want_version = 5
     if n >= 8 and payload[:8] != fp:
         v = struct.unpack_from(">i", payload, 16)[0] if n >= 20 else 0
         if 1 <= v < FORMAT_VERSION:
             raise MapError("offset %d: payload is not an mmm_msg.map_t of this build "
                            "(fingerprint %s; the version field reads %d: a map of an older "
-                           "format? this reader reads format %d: rebuild the map with "
+                           "format? this reader reads formats %d and %d: rebuild the map with "
                            "mmm-segment)" % (HEADER_BYTES, payload[:8].hex(), v,
-                                             FORMAT_VERSION))
+                                             FORMAT_OLDEST_READ, FORMAT_VERSION))
         raise MapError("offset %d: payload is not an mmm_msg.map_t (foreign LCM type, "
                        "fingerprint %s)" % (HEADER_BYTES, payload[:8].hex()))
     ok, bad_off, at = _prescan(payload)
     if not ok:
         raise MapError("offset %d: payload is not a well-formed mmm_msg.map_t (a count "
                        "exceeds the bytes that follow, or trailing bytes)"
-                       % (HEADER_BYTES + bad_off))
+                       % (HEADER_BYTES + min(bad_off, n_file)))
     try:
         m = map_t.decode(payload)
     except (ValueError, struct.error) as e:
@@ -252,9 +267,14 @@ def parse_map(data):
                        "encoding: %s)" % (HEADER_BYTES, e)) from None
     why = check(m)
     if why is not None:
-        raise MapError("inconsistent map: %s (count fields at offsets: %s)" % (
-            why, ", ".join("%s %d" % (k, HEADER_BYTES + v) for k, v in at.items())))
-    if m.format_version != FORMAT_VERSION:
+        if want_version == 5:
+            at.pop("nbg_proto")
+        raise MapError("inconsistent map%s: %s (count fields at offsets: %s)" % (
+            " (format 5)" if want_version == 5 else "", why,
+            ", ".join("%s %d" % (k, HEADER_BYTES + v) for k, v in at.items())))
+    if m.format_version != want_version:
+        if want_version == 5:
+            raise MapError("map format version %d in a format-5 encoding" % m.format_version)
         raise MapError("map format version %d, this reader reads %d"
                        % (m.format_version, FORMAT_VERSION))
     return _to_dict(m)
@@ -302,6 +322,7 @@ def _to_dict(m):
         "cnn_grid": m.cnn_grid,
         "bg_desc": np.frombuffer(b"".join(m.bg_desc), dtype=np.uint8).reshape(m.nbg_desc,
                                                                                DESC_BYTES),
+        "bg_proto": np.array(m.bg_proto, dtype=np.float32).reshape(m.nbg_proto, m.proto_dim),
     }
     # derived tables, as the C reader's mmm_map_t
     d["entry_class"] = unpack_codes(m.packed_classes, m.nentries, max(m.class_bits, 1))

@@ -10,7 +10,7 @@ except ImportError:
 import struct
 
 class map_t(object):
-    __slots__ = ["utime_created", "format_version", "image_width_px", "image_height_px", "route_length_m", "spacing_m", "nimages", "image_utime", "image_s_m", "image_x_m", "image_y_m", "image_nentries", "nclasses", "class_bits", "nentries", "packed_bytes", "packed_classes", "entry_box_px", "class_nimages", "class_ntrajectories", "ninv", "inv_images", "class_ndesc", "ndesc", "desc", "ndesc_image", "desc_image", "proto_dim", "nproto", "proto_class", "proto", "nproto_image", "proto_image", "orb_pre_mode", "orb_clahe_clip", "orb_clahe_tiles", "orb_gamma", "orb_grid_width_px", "orb_grid_step_px", "cnn_layer", "cnn_input_px", "cnn_pool", "cnn_grid", "nbg_desc", "bg_desc"]
+    __slots__ = ["utime_created", "format_version", "image_width_px", "image_height_px", "route_length_m", "spacing_m", "nimages", "image_utime", "image_s_m", "image_x_m", "image_y_m", "image_nentries", "nclasses", "class_bits", "nentries", "packed_bytes", "packed_classes", "entry_box_px", "class_nimages", "class_ntrajectories", "ninv", "inv_images", "class_ndesc", "ndesc", "desc", "ndesc_image", "desc_image", "proto_dim", "nproto", "proto_class", "proto", "nproto_image", "proto_image", "orb_pre_mode", "orb_clahe_clip", "orb_clahe_tiles", "orb_gamma", "orb_grid_width_px", "orb_grid_step_px", "cnn_layer", "cnn_input_px", "cnn_pool", "cnn_grid", "nbg_desc", "bg_desc", "nbg_proto", "bg_proto"]
 
     def __init__(self):
         self.utime_created = 0
@@ -58,6 +58,8 @@ class map_t(object):
         self.cnn_grid = 0
         self.nbg_desc = 0
         self.bg_desc = []
+        self.nbg_proto = 0
+        self.bg_proto = []
 
     def encode(self):
         buf = BytesIO()
@@ -100,6 +102,9 @@ class map_t(object):
         buf.write(struct.pack(">iiii", self.cnn_input_px, self.cnn_pool, self.cnn_grid, self.nbg_desc))
         for i0 in range(self.nbg_desc):
             buf.write(bytearray(self.bg_desc[i0][:32]))
+        buf.write(struct.pack(">i", self.nbg_proto))
+        for i0 in range(self.nbg_proto):
+            buf.write(struct.pack('>%df' % self.proto_dim, *self.bg_proto[i0][:self.proto_dim]))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -149,13 +154,17 @@ class map_t(object):
         self.bg_desc = []
         for i0 in range(self.nbg_desc):
             self.bg_desc.append(buf.read(32))
+        self.nbg_proto = struct.unpack(">i", buf.read(4))[0]
+        self.bg_proto = []
+        for i0 in range(self.nbg_proto):
+            self.bg_proto.append(struct.unpack('>%df' % self.proto_dim, buf.read(self.proto_dim * 4)))
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if map_t in parents: return 0
-        tmphash = (0xb4bf3074808c4b64) & 0xffffffffffffffff
+        tmphash = (0x5a4fecf482e421) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)

@@ -10,7 +10,7 @@ import pytest
 
 import mmm
 from mmm import mapfile
-from mmm_msg import loc_t
+from mmm_msg import loc_t, map_t
 from conftest import program
 
 
@@ -111,6 +111,70 @@ def test_corrupt_map_rejected_like_c(world, tmp_path, kind):
     if py_reason.startswith("offset "):
         assert py_reason.split(":")[0] in r.stderr, (py_reason, r.stderr)
     assert EXPECT[kind] in r.stderr, r.stderr
+
+
+def _with_bg_proto(good, rows):
+    """The map file good with proto_dim = len(rows[0]) and bg_proto = rows (format 6)."""
+    m = map_t.decode(good[mapfile.HEADER_BYTES:])
+    assert m.nproto == 0, "the fixture map has no class prototypes (no mmm-cnnproto)"
+    m.proto_dim, m.nbg_proto, m.bg_proto = len(rows[0]), len(rows), [list(r) for r in rows]
+    return _reframe(m.encode())
+
+
+def test_bg_proto_matches_c_reader(world, tmp_path):
+    rows = [[0.5, -0.25, 0.125], [1.0, 0.0, -1.0]]
+    path = tmp_path / "bgp.mmmmap"
+    path.write_bytes(_with_bg_proto(world.map.read_bytes(), rows))
+    p = mmm.read_map(path)
+    assert p["format_version"] == mapfile.FORMAT_VERSION == 6
+    assert p["bg_proto"].shape == (2, 3) and p["bg_proto"].dtype == np.float32
+    assert np.array_equal(p["bg_proto"], np.array(rows, dtype=np.float32))
+    r = c_dump(path)
+    assert r.returncode == 0, r.stderr
+    c = json.loads(r.stdout)
+    assert np.array_equal(np.array(c["bg_proto"], dtype=np.float32), p["bg_proto"])
+    # nbg_proto (the 4 bytes before the 2 x 3 floats at the end) promising 3: both refuse at
+    # the same offset
+    good = path.read_bytes()
+    payload = good[mapfile.HEADER_BYTES:]
+    at = len(payload) - 24 - 4
+    assert struct.unpack_from(">i", payload, at)[0] == 2
+    bad = tmp_path / "bgp_bad.mmmmap"
+    bad.write_bytes(_reframe(payload[:at] + struct.pack(">i", 3) + payload[at + 4:]))
+    with pytest.raises(mmm.MapError) as e:
+        mmm.read_map(bad)
+    assert "not a well-formed mmm_msg.map_t" in str(e.value)
+    r = c_dump(bad)
+    assert r.returncode == 1 and "not a well-formed mmm_msg.map_t" in r.stderr
+    assert str(e.value).split(": ")[1] in r.stderr, (str(e.value), r.stderr)
+
+
+def test_format5_map_reads_like_c(world, tmp_path):
+    """A format-5 file (format 6 without the last count) reads in both readers as nbg_proto 0."""
+    good = world.map.read_bytes()
+    payload = good[mapfile.HEADER_BYTES:]
+    assert payload[-4:] == b"\0" * 4, "the fixture map has no background prototypes"
+    old = (mapfile.FORMAT5_FINGERPRINT + payload[8:16] + struct.pack(">i", 5)
+           + payload[20:-4])
+    path = tmp_path / "v5.mmmmap"
+    path.write_bytes(_reframe(old))
+    p = mmm.read_map(path)
+    q = mmm.read_map(world.map)
+    assert p["format_version"] == 5 and p["bg_proto"].shape == (0, q["proto_dim"])
+    assert p["nclasses"] == q["nclasses"] and np.array_equal(p["bg_desc"], q["bg_desc"])
+    r = c_dump(path)
+    assert r.returncode == 0, r.stderr
+    c = json.loads(r.stdout)
+    assert c["format_version"] == 5 and c["bg_proto"] == []
+    assert c["nclasses"] == q["nclasses"] and len(c["bg_desc"]) == len(q["bg_desc"])
+    # a format-5 fingerprint with the version field of format 6 is refused by both
+    bad = tmp_path / "v5_bad.mmmmap"
+    bad.write_bytes(_reframe(old[:16] + struct.pack(">i", 6) + old[20:]))
+    with pytest.raises(mmm.MapError) as e:
+        mmm.read_map(bad)
+    assert "format version 6 in a format-5 encoding" in str(e.value)
+    r = c_dump(bad)
+    assert r.returncode == 1 and "format version 6 in a format-5 encoding" in r.stderr
 
 
 def test_pack_unpack_roundtrip():
