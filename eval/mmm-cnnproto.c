@@ -2,8 +2,9 @@
  * to a segment map: descriptors of each class's training crops (boxes >= 100 px) in the map
  * run's frames, one per map image that holds the class at training size, each tagged with
  * that image (map proto_image, format 3), capped per class (protos=, evenly spaced along the
- * class; default 0 = every crop, 1 = the untagged class mean) and optionally in total (maxprotos=); written into the map's proto fields
- * as a new map file (atomic). */
+ * class; default 0 = every crop, 1 = the untagged class mean) and optionally in total
+ * (maxprotos=); optionally background prototypes (bgprotos=, map format 6: whole map images
+ * away from every class); written into the map's proto fields as a new map file (atomic). */
 #include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -47,11 +48,17 @@ static void usage(FILE *f)
                "                    The paper's prototypes: protos=1,context=0,grid=2\n"
                "                    maxprotos=N: at most N prototypes in all (default 0 = no\n"
                "                    budget; every class keeps one)\n"
+               "                    bgprotos=N: also N background prototypes (default 0 =\n"
+               "                    none): whole map images that hold no class and lie at\n"
+               "                    least bgaway=K (2) map images from every image holding\n"
+               "                    one, evenly spaced along the route; each described as the\n"
+               "                    whole image with the class prototypes' settings (map\n"
+               "                    format 6; mmm-cnn's \"none of the classes\" outcome)\n"
                "  --equalize 0|1    histogram-equalise frames (must match the localizer)\n"
                "  --camera-channel NAME (CAMERA)\n"
                "  -q, --quiet   -h, --help   --version\n"
                "stdout: one JSON line {classes, covered, prototypes, tagged, dim, proto_bytes,\n"
-               "map_bytes}.\n");
+               "bg_protos, nbg_proto, bg_proto_bytes, map_bytes}.\n");
 }
 
 int main(int argc, char **argv)
@@ -114,7 +121,7 @@ int main(int argc, char **argv)
         return 1;
     }
     int rc = 1;
-    float *P = NULL, **rows = NULL;
+    float *P = NULL, **rows = NULL, **bgrows = NULL;
     if (map->m.nclasses <= 0) {
         fprintf(stderr, PROG ": error: %s: the map has no class (C = %d, %d map images): no "
                 "class crop to make a CNN prototype of; %s is not written (mmm-segment says why "
@@ -167,6 +174,18 @@ int main(int argc, char **argv)
     }
     for (uint32_t p = 0; p < np; p++)
         rows[p] = P + (size_t)p * dim;
+    const uint32_t nbg = ct->nbg_proto;
+    bgrows = malloc(((size_t)nbg + 1) * sizeof *bgrows);
+    if (!bgrows) {
+        fprintf(stderr, PROG ": error: out of memory\n");
+        goto done;
+    }
+    for (uint32_t b = 0; b < nbg; b++)
+        bgrows[b] = ct->bg_proto + (size_t)b * dim;
+    if (o.bg_protos > 0 && nbg < o.bg_protos && !quiet)
+        fprintf(stderr, PROG ": %u of the %u background prototypes asked for (bgprotos=): "
+                "only so many map images hold no class at least %u images from every class "
+                "image\n", nbg, o.bg_protos, o.bg_away);
     /* swap the prototype fields in, write, swap back (the map owns its own arrays) */
     mmm_msg_map_t m = map->m;
     m.proto_dim = (int32_t)dim;
@@ -175,6 +194,8 @@ int main(int argc, char **argv)
     m.proto = rows;
     m.nproto_image = PI ? (int32_t)np : 0;
     m.proto_image = PI;
+    m.nbg_proto = (int32_t)nbg; /* the input map's (other descriptor, maybe) are replaced */
+    m.bg_proto = nbg ? bgrows : NULL;
     m.format_version = MMM_MAP_FORMAT_VERSION;
     /* the descriptor the prototypes were made with: mmm-cnn describes live crops alike */
     const mmm_cv_cnn_params_t *np_ = mmm_cv_cnn_get_params(ct->net);
@@ -193,13 +214,15 @@ int main(int argc, char **argv)
     printf("{\"map\":\"%s\",\"out\":\"%s\",\"classes\":%d,\"covered\":%u,\"prototypes\":%u,"
            "\"tagged\":%s,\"protos_per_class\":%u,\"max_protos\":%u,\"dim\":%u,"
            "\"layer\":\"%s\",\"min_box_px\":%u,\"min_box_px_from\":\"%s\","
-           "\"proto_bytes\":%zu,\"map_bytes\":%zu}\n",
+           "\"proto_bytes\":%zu,\"bg_protos\":%u,\"bg_away\":%u,\"nbg_proto\":%u,"
+           "\"bg_proto_bytes\":%zu,\"map_bytes\":%zu}\n",
            map_path, out_path, map->m.nclasses, covered, np, PI ? "true" : "false",
            o.protos_per_class, o.max_protos, dim, o.net.layer, o.min_box_px, minbox_from,
-           (size_t)np * dim * 4 + (size_t)np * 4 + (PI ? (size_t)np * 4 : 0),
-           mmm_map_file_bytes(&m));
+           (size_t)np * dim * 4 + (size_t)np * 4 + (PI ? (size_t)np * 4 : 0), o.bg_protos,
+           o.bg_away, nbg, (size_t)nbg * dim * 4, mmm_map_file_bytes(&m));
     rc = 0;
 done:
+    free(bgrows);
     free(rows);
     mmm_ct_destroy(ct);
     mmm_map_free(map);

@@ -52,6 +52,9 @@ mmm_ct_opts_t mmm_ct_opts_default(void)
     o.class_sim = MMM_VPC_CNN_CLASS_MAX;
     o.min_box_px = 100;
     o.grow = 1.0f;
+    o.bg_protos = 0;
+    o.bg_away = 2;
+    o.none = MMM_VPC_CNN_NONE_HARD;
     o.equalize = 0;
     o.use_cache = 1;
     o.map_protos = 1;
@@ -128,13 +131,20 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             double d = strtod(v, &e);
             ok = e != v && !*e && d >= 1 && d <= 100;
             o->grow = (float)d;
-        } else if (!strcmp(k, "cache"))
+        } else if (!strcmp(k, "bgprotos"))
+            ok = ct_u32(v, 0, 1000000, &o->bg_protos);
+        else if (!strcmp(k, "bgaway"))
+            ok = ct_u32(v, 0, 1000000, &o->bg_away);
+        else if (!strcmp(k, "none"))
+            ok = ct_u32(v, MMM_VPC_CNN_NONE_OFF, MMM_VPC_CNN_NONE_SOFT, &o->none);
+        else if (!strcmp(k, "cache"))
             ok = ct_u32(v, 0, 1, &u), o->use_cache = (int)u;
         else if (!strcmp(k, "mapprotos"))
             ok = ct_u32(v, 0, 1, &u), o->map_protos = (int)u;
         else {
             ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
-                   "crops protos maxprotos classsim minbox grow cache mapprotos)", k);
+                   "crops onepass context protos maxprotos classsim minbox grow bgprotos "
+                   "bgaway none cache mapprotos)", k);
             return MMM_E_INVAL;
         }
         if (!ok) {
@@ -520,6 +530,143 @@ fail:
     return st;
 }
 
+/* ---- background prototypes ------------------------------------------------------------ */
+
+/* 1 when map image i holds no class and no image within index distance < away does */
+static int ct_bg_ok(const mmm_msg_map_t *m, int32_t i, uint32_t away)
+{
+    const int64_t lo = (int64_t)i - (int64_t)away + 1, hi = (int64_t)i + (int64_t)away - 1;
+    if (m->image_nentries[i] > 0)
+        return 0;
+    for (int64_t j = lo > 0 ? lo : 0; j <= hi && j < m->nimages; j++)
+        if (m->image_nentries[j] > 0)
+            return 0;
+    return 1;
+}
+
+uint32_t mmm_ct_bg_images(const mmm_msg_map_t *m, uint32_t n, uint32_t away, int32_t *out,
+                          uint32_t *eligible)
+{
+    if (away > (uint32_t)m->nimages) /* farther than the route is long: none qualifies */
+        away = (uint32_t)m->nimages + 1;
+    uint32_t ne = 0;
+    for (int32_t i = 0; i < m->nimages; i++)
+        ne += (uint32_t)ct_bg_ok(m, i, away);
+    if (eligible)
+        *eligible = ne;
+    /* eligible image k (route order) is taken when it is the centre of part w of n equal
+     * parts, k = floor((2w + 1) ne / 2n): strictly increasing in w when ne >= n */
+    uint32_t w = 0, k = 0;
+    for (int32_t i = 0; i < m->nimages && w < n; i++) {
+        if (!ct_bg_ok(m, i, away))
+            continue;
+        if (ne <= n || k == (uint32_t)(((2ull * w + 1) * ne) / (2ull * n)))
+            out[w++] = i;
+        k++;
+    }
+    return w;
+}
+
+typedef struct ct_bg {
+    mmm_cv_cnn_t *net;
+    uint32_t dim;
+    const int32_t *images; /* n ascending map images */
+    uint32_t n;
+    float *desc;           /* n * dim */
+    uint8_t *done;         /* n */
+} ct_bg_t;
+
+static mmm_status_t ct_bg_fn(void *user, uint32_t image, const mmm_img_u8_t *gray)
+{
+    ct_bg_t *u = user;
+    uint32_t lo = 0, hi = u->n; /* images are ascending */
+    while (lo < hi) {
+        uint32_t mid = (lo + hi) / 2;
+        if (u->images[mid] < (int32_t)image)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    if (lo == u->n || u->images[lo] != (int32_t)image)
+        return MMM_OK;
+    /* the whole image: with roi_context the same as the one-pass whole-image region */
+    mmm_status_t st = mmm_cv_cnn_describe(u->net, gray, NULL, u->desc + (size_t)lo * u->dim,
+                                          u->dim);
+    if (st == MMM_OK)
+        u->done[lo] = 1;
+    return st;
+}
+
+mmm_status_t mmm_ct_bg_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn_t *net,
+                              const mmm_ct_opts_t *o, float **bg, int32_t **bg_image,
+                              uint32_t *nbg, char *err, size_t errlen)
+{
+    if (!map || !map_log || !net || !o || !bg || !bg_image || !nbg) {
+        ct_err(err, errlen, "CNN background prototypes: missing argument");
+        return MMM_E_INVAL;
+    }
+    *bg = NULL;
+    *bg_image = NULL;
+    *nbg = 0;
+    if (o->bg_protos == 0)
+        return MMM_OK;
+    const uint32_t dim = mmm_cv_cnn_dim(net);
+    ct_bg_t u = {net, dim, NULL, 0, NULL, NULL};
+    int32_t *img = malloc((size_t)o->bg_protos * sizeof *img);
+    mmm_status_t st = MMM_E_NOMEM;
+    if (!img)
+        goto fail;
+    uint32_t eligible = 0;
+    u.n = mmm_ct_bg_images(&map->m, o->bg_protos, o->bg_away, img, &eligible);
+    u.images = img;
+    if (u.n == 0) {
+        mmm_logf(o->log, o->log_user, MMM_LOG_WARN,
+                 "CNN background prototypes: no map image holds no class at least %u images "
+                 "from every class image (of %d): none made", o->bg_away, map->m.nimages);
+        free(img);
+        return MMM_OK;
+    }
+    u.desc = malloc((size_t)u.n * dim * sizeof(float));
+    u.done = calloc(u.n, 1);
+    if (!u.desc || !u.done)
+        goto fail;
+    uint32_t found = 0;
+    st = mmm_ct_for_map_frames(map, map_log, o, ct_bg_fn, &u, &found, err, errlen);
+    if (st != MMM_OK)
+        goto fail;
+    uint32_t w = 0; /* compact: the images found in the log, in route order */
+    for (uint32_t k = 0; k < u.n; k++) {
+        if (!u.done[k])
+            continue;
+        if (w != k)
+            memmove(u.desc + (size_t)w * dim, u.desc + (size_t)k * dim, (size_t)dim * 4);
+        img[w++] = img[k];
+    }
+    if (w < u.n)
+        mmm_logf(o->log, o->log_user, MMM_LOG_WARN,
+                 "CNN background prototypes: %u of the %u chosen map images are not in %s",
+                 u.n - w, u.n, map_log);
+    mmm_logf(o->log, o->log_user, MMM_LOG_INFO,
+             "CNN background prototypes: %u whole map images (of %u that hold no class, at "
+             "least %u images from every class image), evenly along the route", w, eligible,
+             o->bg_away);
+    free(u.done);
+    if (w == 0) {
+        free(u.desc);
+        free(img);
+        return MMM_OK;
+    }
+    *bg = u.desc;
+    *bg_image = img;
+    *nbg = w;
+    return MMM_OK;
+fail:
+    free(u.desc);
+    free(u.done);
+    free(img);
+    return st;
+}
+
 /* ---- cache ---------------------------------------------------------------------------- */
 
 static int ct_map_crc(const char *map_path, uint32_t *crc)
@@ -697,6 +844,7 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     ct->extra.crop_grid = o->crop_grid;
     ct->extra.one_pass = o->one_pass || net.roi_context;
     ct->extra.class_sim = o->class_sim;
+    ct->extra.none = o->none;
     if (!strcmp(vpc_name, "cnn")) {
         char cpath[4200];
         uint32_t crc = 0;
@@ -779,6 +927,16 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
             ct->extra.proto_class = ct->proto_class;
             ct->extra.proto_image = ct->proto_image;
             ct->extra.nproto = ct->nproto;
+            if (o->bg_protos > 0) {
+                int32_t *bg_image = NULL;
+                st = mmm_ct_bg_protos(map, map_log, ct->net, o, &ct->bg_proto, &bg_image,
+                                      &ct->nbg_proto, err, errlen);
+                free(bg_image);
+                if (st != MMM_OK)
+                    goto fail;
+                ct->extra.bg_proto = ct->bg_proto;
+                ct->extra.nbg_proto = ct->nbg_proto;
+            }
         }
     }
     ct->ms_prepare = ct_now_ms() - t0;
@@ -802,5 +960,6 @@ void mmm_ct_destroy(mmm_ct_t *ct)
     free(ct->proto);
     free(ct->proto_class);
     free(ct->proto_image);
+    free(ct->bg_proto);
     free(ct);
 }

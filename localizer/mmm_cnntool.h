@@ -54,6 +54,13 @@ typedef struct mmm_ct_opts {
     uint32_t min_box_px;        /**< training crops need w and h >= this (100) */
     float grow;                 /**< prototype region: the class box scaled by this about
                                      its centre, clipped to the image (1 = the box) */
+    uint32_t bg_protos;         /**< background prototypes to make with the class ones (0 =
+                                     none, the default): whole map images that hold no class
+                                     and lie at least bg_away map images from every image
+                                     holding one (mmm_ct_bg_images) */
+    uint32_t bg_away;           /**< background images' least index distance to a class
+                                     image (2) */
+    uint32_t none;              /**< mmm-cnn's none outcome (MMM_VPC_CNN_NONE_*; 1 = hard) */
     int equalize;               /**< histogram-equalise map frames (as the localizer) */
     int use_cache;              /**< read/write MAP.cnn (1) */
     int map_protos;             /**< 1 = use the map's prototypes when they fit (1) */
@@ -67,9 +74,11 @@ mmm_ct_opts_t mmm_ct_opts_default(void);
 
 /** Apply "key=value,key=value" settings: model, layer, input, pool (max|sum), grid, temp,
  *  crops, onepass (0|1: live crops from one pass; the map's prototypes may not be), context
- *  (0|1: crops, the prototypes' too, pooled from one pass of the whole image), protos (per class), maxprotos (total budget), classsim (max|mean), minbox, grow
- *  (prototype region = box scaled about its centre),
- *  cache (0|1), mapprotos (0|1).
+ *  (0|1: crops, the prototypes' too, pooled from one pass of the whole image), protos (per
+ *  class), maxprotos (total budget), classsim (max|mean), minbox, grow (prototype region =
+ *  box scaled about its centre), bgprotos (background prototypes), bgaway (their least
+ *  distance to a class image, map images), none (0 off|1 hard|2 soft), cache (0|1),
+ *  mapprotos (0|1).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */
 MMM_NODISCARD mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err,
@@ -87,6 +96,9 @@ typedef struct mmm_ct {
     int32_t *proto_class;
     int32_t *proto_image;       /**< map image of each computed prototype, or NULL (means) */
     uint32_t nproto;
+    float *bg_proto;            /**< mmm-cnn: background prototypes computed here (with the
+                                     class prototypes, o->bg_protos > 0), or NULL */
+    uint32_t nbg_proto;
     uint32_t images_found;      /**< map images found in the log */
     uint32_t classes_with_proto;/**< classes that have at least one prototype */
     int from_cache;             /**< 1 = image descriptors read from MAP.cnn */
@@ -130,6 +142,31 @@ MMM_NODISCARD mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_l
                                          float **proto, int32_t **proto_class,
                                          int32_t **proto_image, uint32_t *nproto,
                                          uint32_t *classes_with_proto, char *err, size_t errlen);
+
+/** The map images for n background prototypes: those that hold no class (no entry) and lie
+ *  at least `away` map images (index distance) from every image that holds one, then n of
+ *  them evenly spaced in route order (the centres of n equal parts; all when there are at
+ *  most n). Deterministic.
+ *  @param[in]  m      map (reads nimages and image_nentries); borrowed
+ *  @param[out] out    up to n ascending map image indices (caller's array of n)
+ *  @param[out] eligible  images that qualify (may be NULL)
+ *  @return images written, min(n, eligible). Allocates: never. */
+uint32_t mmm_ct_bg_images(const mmm_msg_map_t *m, uint32_t n, uint32_t away, int32_t *out,
+                          uint32_t *eligible);
+
+/** Background prototypes (o->bg_protos of them, chosen by mmm_ct_bg_images with o->bg_away):
+ *  each the descriptor of its whole map image (region = the image, one pass, the net's
+ *  settings), in route order.
+ *  @param[out] bg      malloc'ed nbg * dim floats (free()); NULL when nbg is 0
+ *  @param[out] bg_image  malloc'ed nbg map image indices (free()), or NULL
+ *  @param[out] nbg     prototypes made (images missing from the log are left out, logged)
+ *  @return MMM_OK (also when no image qualifies: nbg 0, logged), MMM_E_INVAL, MMM_E_IO,
+ *          MMM_E_DECODE (no map image in the log), MMM_E_NOMEM, MMM_E_BACKEND.
+ *  Allocates: the outputs and frame buffers. */
+MMM_NODISCARD mmm_status_t mmm_ct_bg_protos(const mmm_map_t *map, const char *map_log,
+                                            mmm_cv_cnn_t *net, const mmm_ct_opts_t *o,
+                                            float **bg, int32_t **bg_image, uint32_t *nbg,
+                                            char *err, size_t errlen);
 
 /** Whole-image descriptors of every map image from the map run's frames.
  *  @param[out] desc   malloc'ed nimages * dim floats (rows of images not found are zero)

@@ -12,6 +12,7 @@ mmm_vpc_cnn_extra_t mmm_vpc_cnn_extra_default(void)
     mmm_vpc_cnn_extra_t e;
     memset(&e, 0, sizeof e);
     e.temperature = 0.02f;
+    e.none = MMM_VPC_CNN_NONE_HARD;
     return e;
 }
 
@@ -44,7 +45,8 @@ int mmm_vpc_cnn_extra_ok(const mmm_vpc_cnn_extra_t *e)
 {
     return e && e->net && e->dim > 0 && e->dim == mmm_cv_cnn_dim(e->net) &&
            e->temperature > 0 && isfinite(e->temperature) &&
-           e->crop_grid <= MMM_VPC_CNN_CROPS_MULTI && e->class_sim <= MMM_VPC_CNN_CLASS_MEAN;
+           e->crop_grid <= MMM_VPC_CNN_CROPS_MULTI && e->class_sim <= MMM_VPC_CNN_CLASS_MEAN &&
+           e->none <= MMM_VPC_CNN_NONE_SOFT && (e->nbg_proto == 0 || e->bg_proto);
 }
 
 float mmm_vpc_cnn_dot(const float *a, const float *b, uint32_t n)

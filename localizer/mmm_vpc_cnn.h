@@ -20,6 +20,13 @@
  *              spread evenly over its images but with a Gaussian of sd src_sigma_m (route
  *              metres) around the image of its best-matching prototype, scaled so that the
  *              class's total over its images stays weight * class_nimages (as mmm-bow).
+ *              Background prototypes (map format 6, mmm-cnnproto bgprotos=N: whole map
+ *              images that hold no class) give a "none of the classes" outcome (none):
+ *              b = max over crops and background prototypes of the cosine; a frame with
+ *              b >= max_k sim_k scores all zero, the flat update the MCL takes for "no
+ *              class" (as mmm-bow's frames without votes); none = 2 (soft) instead keeps
+ *              the share 1 / (1 + exp((b - max_k sim_k) / temperature)) of the frame's
+ *              unit of score on the classes and spreads the rest flat over the map images.
  *
  * Both read their data from mmm_vpc_config_t.extra, which must point to an
  * mmm_vpc_cnn_extra_t (the tools fill it: localizer/mmm_cnntool.h). The descriptor network is a
@@ -51,6 +58,12 @@ extern "C" {
                                        of the class's prototypes (computed at init); the
                                        best single prototype still names the image */
 
+/** mmm-cnn "none of the classes" outcome from background prototypes (extra.none). */
+#define MMM_VPC_CNN_NONE_OFF 0u  /**< background prototypes unused (the paper's) */
+#define MMM_VPC_CNN_NONE_HARD 1u /**< b >= best class similarity: all-zero scores (default) */
+#define MMM_VPC_CNN_NONE_SOFT 2u /**< class share 1 / (1 + exp((b - best) / temperature)),
+                                      the rest flat over the map images */
+
 /** Data and settings of the CNN classifiers (mmm_vpc_config_t.extra). */
 typedef struct mmm_vpc_cnn_extra {
     mmm_cv_cnn_t *net;        /**< descriptor network; kept; used by score() */
@@ -76,9 +89,16 @@ typedef struct mmm_vpc_cnn_extra {
                                    network alone (1 + g*g passes); 1 = one pass of the whole
                                    image, each crop pooled from its cells of the layer
                                    (mmm_cv_cnn_describe_regions) */
+    uint32_t none;            /**< mmm-cnn: MMM_VPC_CNN_NONE_OFF, _HARD (default) or _SOFT; no
+                                   effect without background prototypes */
+    const float *bg_proto;    /**< nbg_proto * dim background prototypes, read only when proto
+                                   is set (the map's bg_proto otherwise, when its proto_dim is
+                                   dim); kept */
+    uint32_t nbg_proto;       /**< rows of bg_proto */
 } mmm_vpc_cnn_extra_t;
 
-/** Defaults: temperature 0.02, crop_grid 0, everything else zero / NULL. */
+/** Defaults: temperature 0.02, crop_grid 0, none MMM_VPC_CNN_NONE_HARD, everything else
+ *  zero / NULL. */
 mmm_vpc_cnn_extra_t mmm_vpc_cnn_extra_default(void);
 
 /** Crops of a w x h live image for crop_grid g (the whole image first).

@@ -19,4 +19,8 @@ float mmm_vpc_cnn_dot(const float *a, const float *b, uint32_t n);
 MMM_NODISCARD mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t nq,
                                                      float *image_scores);
 
+/** Frames mmm-cnn scored as "none of the classes" (hard: all zero; soft: b >= best) since
+ *  init (self of an "mmm-cnn" instance). */
+uint64_t mmm_vpc_mmmcnn_none_frames(const void *self);
+
 #endif

@@ -1,6 +1,8 @@
 /* mmm_vpc_mmmcnn.c - the PartCNN-style classifier "mmm-cnn": live image crops against the
  * segment classes' CNN prototypes (see mmm_vpc_cnn.h); where the prototypes record their map
- * image, a class's weight is spread around the image of its best-matching prototype. */
+ * image, a class's weight is spread around the image of its best-matching prototype; where
+ * the map has background prototypes, a frame more like one of them than like any class
+ * scores no class. */
 #include <math.h>
 #include <string.h>
 
@@ -29,6 +31,9 @@ typedef struct vpc_mmmcnn {
                                 (-1: spread evenly) */
     double inv2s2;         /**< 1 / (2 src_sigma_m^2) */
     float *qdesc;          /**< MMMCNN_MAX_CROPS * dim */
+    float *bg;             /**< nbg * dim background prototypes, contiguous, or NULL */
+    uint32_t nbg;          /**< background prototypes in use (0: none off or none given) */
+    uint64_t none_frames;  /**< frames whose best background similarity >= best class's */
     int32_t crops[4 * MMMCNN_MAX_CROPS];
 } vpc_mmmcnn_t;
 
@@ -45,6 +50,25 @@ static uint32_t mmmcnn_nproto(const mmm_map_t *map, const mmm_vpc_cnn_extra_t *e
 static int32_t mmmcnn_class_of(const mmm_map_t *map, const mmm_vpc_cnn_extra_t *e, uint32_t p)
 {
     return e->proto ? e->proto_class[p] : map->m.proto_class[p];
+}
+
+/* background prototypes in use (extra's with the extra's prototypes, else the map's when
+ * they have the descriptor's length): 0 when none is off or there are none that fit */
+static uint32_t mmmcnn_nbg(const mmm_map_t *map, const mmm_vpc_cnn_extra_t *e)
+{
+    if (e->none == MMM_VPC_CNN_NONE_OFF)
+        return 0;
+    if (e->proto)
+        return e->bg_proto ? e->nbg_proto : 0;
+    if (map->m.nbg_proto <= 0 || map->m.proto_dim != (int32_t)e->dim)
+        return 0;
+    return (uint32_t)map->m.nbg_proto;
+}
+
+static const float *mmmcnn_bg_row(const mmm_map_t *map, const mmm_vpc_cnn_extra_t *e,
+                                  uint32_t b)
+{
+    return e->proto ? e->bg_proto + (size_t)b * e->dim : map->m.bg_proto[b];
 }
 
 /* the prototypes' map images (extra's or map's), or NULL when not recorded */
@@ -90,7 +114,8 @@ static size_t mmmcnn_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
            (located ? mmm_arena_need((size_t)np * sizeof(uint32_t)) +
                           mmm_arena_need((size_t)np * sizeof(float))
                     : 0) +
-           mmm_arena_need((size_t)MMMCNN_MAX_CROPS * e->dim * sizeof(float));
+           mmm_arena_need((size_t)MMMCNN_MAX_CROPS * e->dim * sizeof(float)) +
+           mmm_arena_need((size_t)mmmcnn_nbg(map, e) * e->dim * sizeof(float));
 }
 
 static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
@@ -119,6 +144,17 @@ static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc
         const float *src = e->proto ? e->proto + (size_t)p * s->dim : map->m.proto[p];
         memcpy(s->proto + (size_t)p * s->dim, src, (size_t)s->dim * sizeof(float));
         s->proto_class[p] = (uint32_t)mmmcnn_class_of(map, e, p);
+    }
+    s->nbg = mmmcnn_nbg(map, e);
+    s->bg = NULL;
+    s->none_frames = 0;
+    if (s->nbg > 0) {
+        s->bg = mmm_arena_alloc(a, (size_t)s->nbg * s->dim * sizeof(float));
+        if (!s->bg)
+            return MMM_E_NOMEM;
+        for (uint32_t b = 0; b < s->nbg; b++)
+            memcpy(s->bg + (size_t)b * s->dim, mmmcnn_bg_row(map, e, b),
+                   (size_t)s->dim * sizeof(float));
     }
     s->class_mean = NULL;
     if (e->class_sim == MMM_VPC_CNN_CLASS_MEAN) {
@@ -190,6 +226,20 @@ static mmm_status_t mmmcnn_score(void *self, const mmm_vpc_query_t *q, float *im
     return mmm_vpc_mmmcnn_score_desc(s, s->qdesc, nc, image_scores);
 }
 
+/* none = soft: the share alpha of one unit on the class scores (rescaled to sum alpha), the
+ * rest flat; scores that are all zero (no class scored) become flat */
+static void mmmcnn_soft_none(float *image_scores, uint32_t nimages, double alpha)
+{
+    double sum = 0;
+    for (uint32_t i = 0; i < nimages; i++)
+        sum += image_scores[i];
+    if (!(sum > 0))
+        alpha = 0;
+    const double scale = alpha > 0 ? alpha / sum : 0, flat = (1.0 - alpha) / (double)nimages;
+    for (uint32_t i = 0; i < nimages; i++)
+        image_scores[i] = (float)((double)image_scores[i] * scale + flat);
+}
+
 mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t nq,
                                        float *image_scores)
 {
@@ -233,6 +283,20 @@ mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t 
     }
     const float inv_t = 1.0f / s->e->temperature;
     memset(image_scores, 0, (size_t)m->nimages * sizeof(float));
+    /* "none of the classes": the best background similarity over the crops */
+    float bsim = -2.0f;
+    for (uint32_t b = 0; b < s->nbg; b++)
+        for (uint32_t k = 0; k < nq; k++) {
+            float v = mmm_vpc_cnn_dot(s->bg + (size_t)b * s->dim, qdesc + (size_t)k * s->dim,
+                                      s->dim);
+            if (v > bsim)
+                bsim = v;
+        }
+    if (s->nbg > 0 && bsim >= best) {
+        s->none_frames++;
+        if (s->e->none == MMM_VPC_CNN_NONE_HARD)
+            return MMM_OK; /* all zero: the MCL's flat update */
+    }
     for (uint32_t c = 0; c < s->nclasses; c++) {
         if (s->class_sim[c] < -1.5f)
             continue; /* a class without prototypes */
@@ -247,7 +311,16 @@ mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t 
         for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++)
             image_scores[m->inv_images[k]] += w;
     }
+    if (s->nbg > 0 && s->e->none == MMM_VPC_CNN_NONE_SOFT)
+        mmmcnn_soft_none(image_scores, (uint32_t)m->nimages,
+                         1.0 / (1.0 + exp((double)(bsim - best) * (double)inv_t)));
     return MMM_OK;
+}
+
+uint64_t mmm_vpc_mmmcnn_none_frames(const void *self)
+{
+    const vpc_mmmcnn_t *s = self;
+    return s ? s->none_frames : 0;
 }
 
 static size_t mmmcnn_model_bytes(const void *self)
@@ -259,8 +332,10 @@ static size_t mmmcnn_model_bytes(const void *self)
     size_t img_bytes = s->proto_image ? mmm_map_packed_bytes(s->nproto,
                                                              mmm_map_class_bits((uint32_t)m->nimages))
                                       : 0;
+    /* plus the background prototypes in use */
     return (size_t)s->nproto * s->dim * sizeof(float) + (size_t)s->nproto * 4 +
-           (size_t)m->ninv * 4 + (size_t)m->nclasses * 4 + img_bytes;
+           (size_t)m->ninv * 4 + (size_t)m->nclasses * 4 + img_bytes +
+           (size_t)s->nbg * s->dim * sizeof(float);
 }
 
 const mmm_vpc_ops_t mmm_vpc_ops_mmmcnn = {"mmm-cnn", 0, mmmcnn_mem_size, mmmcnn_init,

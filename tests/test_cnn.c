@@ -743,24 +743,9 @@ static void pt_expect(const mmm_map_t *map, mmm_cv_cnn_t *net, const char *opts,
     free(PI);
 }
 
-static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
+/* the map run: the 5 fixture images as CAMERA (GRAY) at the map images' utimes */
+static void write_map_run(cnn_fix_t *x, const char *lpath)
 {
-    cnn_fix_t *x = *state;
-    if (!x) {
-        print_message("skip: models/yolov3-tiny.* absent\n");
-        skip();
-    }
-    pt_map_t t;
-    pt_make(&t, &x->f);
-    char mpath[1024], lpath[1024], opath[1024], js[1024], err[512];
-    snprintf(mpath, sizeof mpath, "%s/test_cnn_pt.mmmmap", mmm_test_tmp_dir());
-    snprintf(lpath, sizeof lpath, "%s/test_cnn_pt.lcmlog", mmm_test_tmp_dir());
-    snprintf(opath, sizeof opath, "%s/test_cnn_pt_out.mmmmap", mmm_test_tmp_dir());
-    snprintf(js, sizeof js, "%s/test_cnn_pt.json", mmm_test_tmp_dir());
-    assert_int_equal(mmm_map_write(mpath, &t.m, err, sizeof err), MMM_OK);
-    mmm_map_t *map = NULL;
-    assert_int_equal(mmm_map_read(mpath, &map, err, sizeof err), MMM_OK);
-    /* the map run: the 5 fixture images as CAMERA (GRAY) at the map images' utimes */
     lcm_eventlog_t *log = lcm_eventlog_create(lpath, "w");
     assert_non_null(log);
     static uint8_t buf[LF_W * LF_H + 1024];
@@ -779,6 +764,26 @@ static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
         mmm_test_log_event(log, im.utime, "CAMERA", buf, n);
     }
     lcm_eventlog_destroy(log);
+}
+
+static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
+{
+    cnn_fix_t *x = *state;
+    if (!x) {
+        print_message("skip: models/yolov3-tiny.* absent\n");
+        skip();
+    }
+    pt_map_t t;
+    pt_make(&t, &x->f);
+    char mpath[1024], lpath[1024], opath[1024], js[1024], err[512];
+    snprintf(mpath, sizeof mpath, "%s/test_cnn_pt.mmmmap", mmm_test_tmp_dir());
+    snprintf(lpath, sizeof lpath, "%s/test_cnn_pt.lcmlog", mmm_test_tmp_dir());
+    snprintf(opath, sizeof opath, "%s/test_cnn_pt_out.mmmmap", mmm_test_tmp_dir());
+    snprintf(js, sizeof js, "%s/test_cnn_pt.json", mmm_test_tmp_dir());
+    assert_int_equal(mmm_map_write(mpath, &t.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(mpath, &map, err, sizeof err), MMM_OK);
+    write_map_run(x, lpath);
     /* protos=0: every training crop, class after class, each class's in route order */
     const int32_t c_all[7] = {0, 0, 0, 0, 0, 1, 1}, i_all[7] = {0, 1, 2, 3, 4, 1, 2};
     pt_expect(map, x->net, "protos=0", 7, c_all, i_all, lpath);
@@ -888,6 +893,296 @@ static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
     remove(js);
 }
 
+/* mmm_ct_bg_images: only images that hold no class and lie >= away images from every one
+ * that does, evenly spaced (centres of n equal parts of them in route order), always the same.
+ * Route of 20 images, classes in images 3, 4 and 10: with away 2 the eligible images are
+ * 0 1 6 7 8 12 .. 19 (13); n = 4 takes ranks 1, 4, 8, 11 = images 1, 8, 15, 18. */
+static void test_cnn_bg_images_away_from_classes(void **state)
+{
+    (void)state;
+    enum { NI = 20 };
+    int32_t nent[NI] = {0};
+    nent[3] = 1;
+    nent[4] = 2;
+    nent[10] = 1;
+    mmm_msg_map_t m;
+    memset(&m, 0, sizeof m);
+    m.nimages = NI;
+    m.image_nentries = nent;
+    int32_t out[NI], again[NI];
+    uint32_t elig = 0;
+    assert_int_equal(mmm_ct_bg_images(&m, 4, 2, out, &elig), 4);
+    assert_int_equal(elig, 13);
+    const int32_t want[4] = {1, 8, 15, 18};
+    assert_memory_equal(out, want, sizeof want);
+    assert_int_equal(mmm_ct_bg_images(&m, 4, 2, again, NULL), 4);
+    assert_memory_equal(again, out, sizeof want); /* deterministic */
+    /* every eligible image when n is larger, each at least 2 images from every class image */
+    assert_int_equal(mmm_ct_bg_images(&m, 100, 2, out, &elig), 13);
+    for (uint32_t k = 0; k < 13; k++) {
+        assert_int_equal(nent[out[k]], 0);
+        for (int j = 0; j < NI; j++)
+            if (nent[j] > 0)
+                assert_true(abs(out[k] - j) >= 2);
+        if (k > 0)
+            assert_true(out[k] > out[k - 1]);
+    }
+    /* away 3 drops 1, 6, 8 and 12 (distance 2 to a class image): 9 left */
+    assert_int_equal(mmm_ct_bg_images(&m, 100, 3, out, &elig), 9);
+    const int32_t want3[9] = {0, 7, 13, 14, 15, 16, 17, 18, 19};
+    assert_memory_equal(out, want3, sizeof want3);
+    /* away 0 or 1: every image without a class */
+    assert_int_equal(mmm_ct_bg_images(&m, 100, 1, out, &elig), 17);
+    assert_int_equal(mmm_ct_bg_images(&m, 100, 0, out, &elig), 17);
+    /* no image qualifies: a class everywhere, or away longer than the route */
+    assert_int_equal(mmm_ct_bg_images(&m, 4, 1000000, out, &elig), 0);
+    assert_int_equal(elig, 0);
+    for (int i = 0; i < NI; i++)
+        nent[i] = 1;
+    assert_int_equal(mmm_ct_bg_images(&m, 4, 2, out, &elig), 0);
+    assert_int_equal(mmm_ct_bg_images(&m, 0, 2, out, NULL), 0);
+}
+
+/* A map of the 5 fixture images with class 0 in image 0 and class 1 in image 1 (boxes of
+ * training size); images 2..4 hold no class, and 3, 4 lie >= 2 images from both. */
+typedef struct bg_map {
+    mmm_msg_map_t m;
+    int32_t nent[LF_NIMG], inv[2], nimg[2], ntraj[2], ndesc[2];
+    uint32_t codes[2];
+    uint8_t packed[1];
+    int16_t boxes[2][4];
+    int16_t *rows[2];
+} bg_map_t;
+
+static void bg_make(bg_map_t *t, const lf_map_t *f)
+{
+    memset(t, 0, sizeof *t);
+    t->m = f->m;
+    t->nent[0] = t->nent[1] = 1;
+    t->codes[0] = 0;
+    t->codes[1] = 1;
+    for (int k = 0; k < 2; k++) {
+        const int16_t b0[4] = {20, 20, LF_W - 40, LF_H - 40};
+        memcpy(t->boxes[k], b0, sizeof b0);
+        t->rows[k] = t->boxes[k];
+        t->inv[k] = k;
+        t->nimg[k] = 1;
+        t->ntraj[k] = 10;
+    }
+    t->ndesc[0] = f->m.ndesc;
+    mmm_map_pack(t->codes, 2, 1, t->packed);
+    t->m.image_nentries = t->nent;
+    t->m.nclasses = 2;
+    t->m.class_bits = 1;
+    t->m.nentries = 2;
+    t->m.packed_bytes = 1;
+    t->m.packed_classes = t->packed;
+    t->m.entry_box_px = t->rows;
+    t->m.class_nimages = t->nimg;
+    t->m.class_ntrajectories = t->ntraj;
+    t->m.ninv = 2;
+    t->m.inv_images = t->inv;
+    t->m.class_ndesc = t->ndesc;
+}
+
+static double sum_of(const float *v, uint32_t n)
+{
+    double s = 0;
+    for (uint32_t k = 0; k < n; k++)
+        s += v[k];
+    return s;
+}
+
+/* mmm-cnnproto bgprotos=N picks whole map images away from the classes (here 3 and 4) and
+ * describes them as whole images; mmm-cnn then scores a frame equal to a background image
+ * as "none of the classes" (all zero, the MCL's flat update) and one equal to a class crop
+ * as that class; none=0 is the old behaviour, none=2 the soft one. */
+static void test_cnn_mmmcnn_background_prototypes_say_none(void **state)
+{
+    cnn_fix_t *x = *state;
+    if (!x) {
+        print_message("skip: models/yolov3-tiny.* absent\n");
+        skip();
+    }
+    bg_map_t t;
+    bg_make(&t, &x->f);
+    char mpath[1024], lpath[1024], opath[1024], js[1024], err[512];
+    snprintf(mpath, sizeof mpath, "%s/test_cnn_bg.mmmmap", mmm_test_tmp_dir());
+    snprintf(lpath, sizeof lpath, "%s/test_cnn_bg.lcmlog", mmm_test_tmp_dir());
+    snprintf(opath, sizeof opath, "%s/test_cnn_bg_out.mmmmap", mmm_test_tmp_dir());
+    snprintf(js, sizeof js, "%s/test_cnn_bg.json", mmm_test_tmp_dir());
+    assert_int_equal(mmm_map_write(mpath, &t.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(mpath, &map, err, sizeof err), MMM_OK);
+    write_map_run(x, lpath);
+    const uint32_t dim = x->dim;
+    /* the library: bgprotos=1 takes the centre of {3, 4} (rank 1: image 4), 2 both, and
+     * each is the whole image's descriptor (the fixture net's settings) */
+    {
+        mmm_ct_opts_t o = mmm_ct_opts_default();
+        float *B = NULL;
+        int32_t *BI = NULL;
+        uint32_t nb = 7;
+        assert_int_equal(mmm_ct_bg_protos(map, lpath, x->net, &o, &B, &BI, &nb, err,
+                                          sizeof err), MMM_OK);
+        assert_int_equal(nb, 0); /* default: none */
+        assert_null(B);
+        assert_int_equal(mmm_ct_opts_parse("bgprotos=1", &o, err, sizeof err), MMM_OK);
+        assert_int_equal(mmm_ct_bg_protos(map, lpath, x->net, &o, &B, &BI, &nb, err,
+                                          sizeof err), MMM_OK);
+        assert_int_equal(nb, 1);
+        assert_int_equal(BI[0], 4);
+        MMM_ASSERT_NEAR(dot(B, x->img_desc + (size_t)4 * dim, dim), 1.0, 1e-4);
+        free(B);
+        free(BI);
+        assert_int_equal(mmm_ct_opts_parse("bgprotos=5,bgaway=1", &o, err, sizeof err), MMM_OK);
+        assert_int_equal(mmm_ct_bg_protos(map, lpath, x->net, &o, &B, &BI, &nb, err,
+                                          sizeof err), MMM_OK);
+        assert_int_equal(nb, 3); /* images 2, 3, 4 */
+        for (uint32_t b = 0; b < nb; b++) {
+            assert_int_equal(BI[b], (int32_t)(2 + b));
+            MMM_ASSERT_NEAR(dot(B + (size_t)b * dim, x->img_desc + (size_t)(2 + b) * dim, dim),
+                            1.0, 1e-4);
+        }
+        free(B);
+        free(BI);
+        assert_int_equal(mmm_ct_opts_parse("none=3", &o, err, sizeof err), MMM_E_INVAL);
+    }
+    /* the program, with the fixture net's settings (each crop alone, 2 x 2): class
+     * prototypes from images 0 and 1, background ones from images 3 and 4 */
+    int rc = mmm_test_sh("'%s/mmm-cnnproto' -q --map '%s' --map-log '%s' -o '%s' "
+                         "--cnn model='%s/models',protos=0,context=0,grid=2,bgprotos=2 > '%s'",
+                         mmm_test_bin_dir(), mpath, lpath, opath, MMM_SOURCE_DIR, js);
+    assert_int_equal(rc, 0);
+    assert_int_equal(mmm_test_sh("grep -q '\"bg_protos\":2,\"bg_away\":2,\"nbg_proto\":2,"
+                                 "\"bg_proto_bytes\":%u,' '%s'", 2 * dim * 4, js), 0);
+    mmm_map_t *out = NULL;
+    assert_int_equal(mmm_map_read(opath, &out, err, sizeof err), MMM_OK);
+    assert_int_equal(out->m.format_version, 6);
+    assert_int_equal(out->m.nproto, 2);
+    assert_int_equal(out->m.nbg_proto, 2);
+    assert_int_equal(out->m.proto_dim, (int32_t)dim);
+    for (int b = 0; b < 2; b++)
+        MMM_ASSERT_NEAR(dot(out->m.bg_proto[b], x->img_desc + (size_t)(3 + b) * dim, dim), 1.0,
+                        1e-4);
+    /* the classifier on the written map */
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-cnn");
+    mmm_vpc_cnn_extra_t e = mmm_vpc_cnn_extra_default();
+    assert_int_equal(e.none, MMM_VPC_CNN_NONE_HARD);
+    e.net = x->net;
+    e.dim = dim;
+    e.crop_grid = 0; /* the whole live image only */
+    float sc[LF_NIMG];
+    const float *q_bg = x->img_desc + (size_t)3 * dim; /* = background prototype 0 */
+    const float *q_cls = out->m.proto[0];               /* = class 0's prototype (image 0) */
+    assert_int_equal(out->m.proto_class[0], 0);
+    assert_int_equal(out->m.proto_image[0], 0);
+    size_t bytes[3];
+    for (uint32_t none = 0; none <= 2; none++) {
+        e.none = none;
+        mmm_vpc_config_t cfg = mmm_vpc_config_default();
+        cfg.extra = &e;
+        size_t need = mmm_vpc_mem_size(ops, out, &cfg);
+        assert_true(need > 0);
+        void *mem = malloc(need);
+        mmm_vpc_t v;
+        assert_int_equal(mmm_vpc_init(&v, ops, out, &cfg, mem, need), MMM_OK);
+        bytes[none] = mmm_vpc_model_bytes(&v);
+        /* a query equal to a background image */
+        assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, q_bg, 1, sc), MMM_OK);
+        if (none == MMM_VPC_CNN_NONE_HARD) {
+            for (int k = 0; k < LF_NIMG; k++)
+                assert_true(sc[k] == 0.0f); /* none of the classes: all zero */
+            assert_int_equal(mmm_vpc_mmmcnn_none_frames(v.self), 1);
+        } else if (none == MMM_VPC_CNN_NONE_SOFT) {
+            MMM_ASSERT_NEAR(sum_of(sc, LF_NIMG), 1.0, 1e-5); /* one unit, nearly all flat */
+            for (int k = 0; k < LF_NIMG; k++)
+                MMM_ASSERT_NEAR(sc[k], 1.0 / LF_NIMG, 0.05);
+            assert_int_equal(mmm_vpc_mmmcnn_none_frames(v.self), 1);
+        } else {
+            assert_true(sum_of(sc, LF_NIMG) > 0.5); /* off: the classes score as before */
+            assert_int_equal(mmm_vpc_mmmcnn_none_frames(v.self), 0);
+        }
+        /* a query equal to class 0's prototype scores class 0's image, with every setting */
+        assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, q_cls, 1, sc), MMM_OK);
+        assert_true(sum_of(sc, LF_NIMG) > 0);
+        assert_int_equal(argmax(sc, LF_NIMG), 0);
+        if (none == MMM_VPC_CNN_NONE_SOFT)
+            assert_true(sc[0] > 0.5f); /* most of the unit on the class */
+        assert_int_equal(mmm_vpc_mmmcnn_none_frames(v.self), none ? 1 : 0);
+        /* the real path: the live images 3 (a background image) and 0 (class 0's) */
+        mmm_vpc_query_t q3 = {{LF_W, LF_H, LF_W, 1, x->f.img[3]}, NULL, 0, NULL};
+        assert_int_equal(mmm_vpc_score(&v, &q3, sc), MMM_OK);
+        if (none == MMM_VPC_CNN_NONE_HARD)
+            assert_true(sum_of(sc, LF_NIMG) == 0.0);
+        mmm_vpc_query_t q0 = {{LF_W, LF_H, LF_W, 1, x->f.img[0]}, NULL, 0, NULL};
+        assert_int_equal(mmm_vpc_score(&v, &q0, sc), MMM_OK);
+        assert_true(sum_of(sc, LF_NIMG) > 0);
+        mmm_vpc_fini(&v);
+        free(mem);
+    }
+    /* model bytes count the background prototypes where they are used */
+    assert_int_equal(bytes[1], bytes[0] + (size_t)2 * dim * 4);
+    assert_int_equal(bytes[2], bytes[1]);
+    /* the same through the extra (prototypes computed by a tool): background rows given
+     * with the class ones; without them (or with none off) no none outcome */
+    {
+        e.none = MMM_VPC_CNN_NONE_HARD;
+        float *prow = malloc((size_t)2 * dim * sizeof(float));
+        float *brow = malloc((size_t)2 * dim * sizeof(float));
+        int32_t pc[2] = {0, 1};
+        for (int k = 0; k < 2; k++) {
+            memcpy(prow + (size_t)k * dim, out->m.proto[k], dim * sizeof(float));
+            memcpy(brow + (size_t)k * dim, out->m.bg_proto[k], dim * sizeof(float));
+        }
+        e.proto = prow;
+        e.proto_class = pc;
+        e.nproto = 2;
+        e.bg_proto = brow;
+        e.nbg_proto = 2;
+        for (int with = 1; with >= 0; with--) {
+            e.nbg_proto = with ? 2 : 0;
+            mmm_vpc_config_t cfg = mmm_vpc_config_default();
+            cfg.extra = &e;
+            size_t need = mmm_vpc_mem_size(ops, map, &cfg); /* the map without background */
+            assert_true(need > 0);
+            void *mem = malloc(need);
+            mmm_vpc_t v;
+            assert_int_equal(mmm_vpc_init(&v, ops, map, &cfg, mem, need), MMM_OK);
+            assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, q_bg, 1, sc), MMM_OK);
+            if (with)
+                assert_true(sum_of(sc, LF_NIMG) == 0.0);
+            else
+                assert_true(sum_of(sc, LF_NIMG) > 0.5);
+            mmm_vpc_fini(&v);
+            free(mem);
+        }
+        /* rows promised but not given: cannot serve */
+        e.bg_proto = NULL;
+        e.nbg_proto = 2;
+        mmm_vpc_config_t cfg = mmm_vpc_config_default();
+        cfg.extra = &e;
+        assert_int_equal(mmm_vpc_mem_size(ops, map, &cfg), 0);
+        free(prow);
+        free(brow);
+    }
+    mmm_map_free(out);
+    /* bgprotos=0 (the default) writes no background prototypes */
+    rc = mmm_test_sh("'%s/mmm-cnnproto' -q --map '%s' --map-log '%s' -o '%s' "
+                     "--cnn model='%s/models',protos=0 > '%s'", mmm_test_bin_dir(), mpath,
+                     lpath, opath, MMM_SOURCE_DIR, js);
+    assert_int_equal(rc, 0);
+    assert_int_equal(mmm_test_sh("grep -q '\"nbg_proto\":0,\"bg_proto_bytes\":0,' '%s'", js), 0);
+    assert_int_equal(mmm_map_read(opath, &out, err, sizeof err), MMM_OK);
+    assert_int_equal(out->m.nbg_proto, 0);
+    mmm_map_free(out);
+    mmm_map_free(map);
+    remove(mpath);
+    remove(lpath);
+    remove(opath);
+    remove(js);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -907,6 +1202,9 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_cnn_mmmcnn_prototype_image_locates_within_class,
                                         fix_setup, fix_teardown),
         cmocka_unit_test_setup_teardown(test_cnn_cnnproto_prototypes_tagged_and_capped,
+                                        fix_setup, fix_teardown),
+        cmocka_unit_test(test_cnn_bg_images_away_from_classes),
+        cmocka_unit_test_setup_teardown(test_cnn_mmmcnn_background_prototypes_say_none,
                                         fix_setup, fix_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
