@@ -16,7 +16,9 @@
 #     since this ablation); multi (ctxg1 with mmm-cnn crops=5: the live image at three scales);
 #     grow (multi with each prototype pooled over its class box grown 4 times about its centre,
 #     grow=4: the class with its surroundings; 4 was picked on the Gardens pairs, the
-#     synthetic worlds are the check).
+#     synthetic worlds are the check); bgp (grow's prototypes plus bgprotos=32 background
+#     prototypes, whole map images away from every class: mmm-cnn's "none of the classes"
+#     outcome, none=1; 32 fixed before any outcome was seen).
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
 #                           [--seeds "1 2"] [--seasons "3 1"] [--reuse] [--rows LIST]
 #   --rows LIST: only these rows (comma-separated names as above, plus base for the BOW and
@@ -84,7 +86,8 @@ make_map() {
     local v
     for v in "paper:,protos=1,context=0,grid=2" "tagged:,protos=0,context=0,grid=2" \
              "context:,protos=1,context=1,grid=2" "ctxg1:,context=1,protos=0,grid=1" \
-             "grow:,context=1,protos=0,grid=1,grow=4"; do
+             "grow:,context=1,protos=0,grid=1,grow=4" \
+             "bgp:,context=1,protos=0,grid=1,grow=4,bgprotos=32"; do
         # the paper's prototypes carry the baselines' map (base); ctxg1 also serves multi
         case "${v%%:*}" in
             paper) want paper || want base || continue ;;
@@ -140,6 +143,9 @@ pair() {
     want grow && step "$name cnn grow" "$e/cnn_grow/eval.json" "$bin/mmm-eval" --map "$d/cnn_grow.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_grow" -q "$@"
     want grow && rows+=("grow:$e/cnn_grow")
+    want bgp && step "$name cnn bgp" "$e/cnn_bgp/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
+        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_bgp" -q "$@"
+    want bgp && rows+=("bgp:$e/cnn_bgp")
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"
     python3 - "$name" "$csv" "${rows[@]}" <<'PY'
