@@ -3,7 +3,8 @@
 #   gardens_point day_left -> night_right and night_right -> day_left (map = the first), and a
 #   synthetic 2 km route, map season 0 -> query seasons 1, 2, 3 (same world seed).
 # Chain per map: mmm-import | mmm-synth -> mmm-mapper --detector yolo -> mmm-segment -> mmm-vocab
-# -> mmm-cnnproto -> mmm-ocdtrain; per pair: mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd.
+# -> mmm-cnnproto (the paper's prototypes, and the issue-14 candidate) -> mmm-ocdtrain; per pair:
+# mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, and the candidate MMM-CNN* on the same runs.
 # Prints one table per pair (its fixed flags on top), then the ratio summary and the goals;
 # writes OUT/summary.csv.
 #   tools/bench_vpr.sh [--only gardens|synth] [--out DIR] [--bin DIR] [--data DIR]
@@ -79,10 +80,19 @@ EVAL_VPC=bow,mmm-bow,index,cnn,mmm-cnn,ocd
 # MMM-OCD (issue 19): tiny YOLO's heads fine-tuned on each map's classes (mmm-ocdtrain defaults)
 OCDTRAIN_FLAGS=(--model "$models")
 EVAL_CNN="model=$models,crops=2"
+# the issue-14 candidate beside the paper's MMM-CNN (row MMM-CNN*; tools/bench_ablation.sh
+# rows grow + bgp): prototypes pooled over the class box grown 4x with its surroundings, one per
+# map image holding the class, 32 background prototypes ("none of the classes"), live crops at
+# three scales; fixed before any 2 km outcome was seen
+CAND_CNNPROTO="model=$models,context=1,protos=0,grid=1,grow=4,bgprotos=32"
+CAND_EVAL_CNN="model=$models,crops=5"
 # the paper's hypothesis spacing D_o = 1 m for every pair (mmm-eval's default follows the map's
 # image spacing since issue 17: 0.5 m here; the figures in the README are D_o = 1 m)
 EVAL_CONF="$out/eval_paper.conf"
-printf 'hyp_spacing_m = 1\n' > "$EVAL_CONF"
+# (rewritten only when it differs, so that --reuse does not take it for a newer input)
+if [ "$(cat "$EVAL_CONF" 2>/dev/null)" != "hyp_spacing_m = 1" ]; then
+    printf 'hyp_spacing_m = 1\n' > "$EVAL_CONF"
+fi
 # gardens_point: 200 frames a walk, 1 m a frame; day/night ORB front end as tools/gardens.sh;
 # test runs every 2 m (about 90 overlapping runs) instead of gardens.sh's 10 m
 G_IMPORT=(--spacing-m 1)
@@ -234,6 +244,10 @@ map_chain() {
     run_step "$tag: mmm-cnnproto" "$dir/map_cnn.mmmmap" "$dir/cnnproto.log" "$dir/cnnproto.json" \
         "$bin/mmm-cnnproto" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map_cnn.mmmmap" \
         --cnn "$CNNPROTO_CNN"
+    run_step "$tag: mmm-cnnproto (candidate MMM-CNN*)" "$dir/map_cand.mmmmap" "$dir/cnnproto_cand.log" \
+        "$dir/cnnproto_cand.json" \
+        "$bin/mmm-cnnproto" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map_cand.mmmmap" \
+        --cnn "$CAND_CNNPROTO"
     run_step "$tag: mmm-ocdtrain" "$dir/map_cnn.mmmmap.ocd.cfg" "$dir/ocdtrain.log" \
         "$dir/ocdtrain.json" \
         "$bin/mmm-ocdtrain" --map "$dir/map_cnn.mmmmap" --map-log "$log" \
@@ -263,6 +277,10 @@ eval_pair() {
         "$bin/mmm-eval" --map "$mdir/map_cnn.mmmmap" --map-log "$mlog" --query-log "$qlog" \
         --vocab "$mdir/map.vocab" --vpc "$EVAL_VPC" --cnn "$EVAL_CNN" --config "$EVAL_CONF" --report "$edir/report" "$@"
     [ -f "$edir/report/eval.json" ] || die "step '$name: mmm-eval' wrote no $edir/report/eval.json (log: $edir/eval.log)"
+    run_step "$name: mmm-eval (candidate MMM-CNN*)" "$edir/cand.txt" "$edir/cand.log" "$edir/cand.txt" \
+        "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
+        --vpc mmm-cnn --cnn "$CAND_EVAL_CNN" --config "$EVAL_CONF" --report "$edir/cand" "$@"
+    [ -f "$edir/cand/eval.json" ] || die "step '$name: mmm-eval (candidate)' wrote no $edir/cand/eval.json (log: $edir/cand.log)"
     {
         echo
         echo "## $name"
@@ -273,8 +291,10 @@ eval_pair() {
         segment_line "$mdir/segment.json"
         ocd_line "$mdir/ocdtrain.json"
         cat "$edir/eval.txt"
+        echo "# candidate MMM-CNN* (issue 14): mmm-cnnproto --cnn ${CAND_CNNPROTO/$models/models}; mmm-eval --vpc mmm-cnn --cnn ${CAND_EVAL_CNN/$models/models}, same runs:"
+        grep '^MMM-CNN ' "$edir/cand.txt" | sed 's/^MMM-CNN /MMM-CNN*/'
     }
-    printf '%s\t%s\n' "$name" "$edir/report/eval.json" >> "$pairs_tsv"
+    printf '%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" >> "$pairs_tsv"
 }
 
 say "start $(date '+%F %T'); load: $(uptime)"
@@ -373,12 +393,19 @@ def rtxt(r):
 rows = []  # pair, x, quantity, value, goal, verdict
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
-hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s" % (
+hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s" % (
     "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN",
-    "MMM-OCD")
+    "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN")
 print(hdr)
 goals_txt = []
-for name, path in pairs:
+for pr in pairs:
+    name, path = pr[0], pr[1]
+    cand = {}
+    if len(pr) > 2:  # the candidate MMM-CNN* eval (same runs)
+        try:
+            cand = {e.get("method"): e for e in json.load(open(pr[2])).get("methods", [])}
+        except (OSError, ValueError):
+            cand = {}
     try:
         d = json.load(open(path))
     except (OSError, ValueError) as e:
@@ -386,6 +413,8 @@ for name, path in pairs:
         continue
     xs = d.get("topx", [])
     m = {e.get("method"): e for e in d.get("methods", [])}
+    if "MMM-CNN" in cand:
+        m["MMM-CNN*"] = cand["MMM-CNN"]
     def acc(meth, i):
         e = m.get(meth)
         if not e:
@@ -401,18 +430,26 @@ for name, path in pairs:
         b, mb, mi, c, mc = (acc(k, i) for k in ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN"))
         r1, r2, r3 = ratio(mb, b), ratio(mi, b), ratio(mc, c)
         mo = acc("MMM-OCD", i)
-        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s" % (
-            name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo)))
+        ms = acc("MMM-CNN*", i)
+        r4 = ratio(ms, c)
+        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s" % (
+            name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo),
+            pct(ms), rtxt(r4)))
         rows.append([name, x, "MMM-OCD Top-X %", "" if mo is None else "%.1f" % (100 * mo), "", ""])
+        rows.append([name, x, "MMM-CNN* Top-X %", "" if ms is None else "%.1f" % (100 * ms), "", ""])
+        rows.append([name, x, "MMM-CNN*/CNN", "" if r4 is None else "%.4f" % r4, "", ""])
         for q, v in (("BOW", b), ("MMM-BOW", mb), ("MMM-index", mi), ("CNN", c), ("MMM-CNN", mc)):
             rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
         for q, v in (("MMM-BOW/BOW", r1), ("MMM-index/BOW", r2), ("MMM-CNN/CNN", r3)):
             rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
     # goals (issue): at the two smallest X; point values (a >= k*b, so a 0 baseline still counts)
     g = ["%s  (runs used: %s)" % (name, ", ".join("%s %s" % (k, nruns(k)) for k in
-         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN") if k in m))]
+         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*") if k in m))]
     order = sorted(range(len(xs)), key=lambda i: xs[i])[:2]
-    for num_m, den_m, k in (("MMM-BOW", "BOW", 0.8), ("MMM-CNN", "CNN", 0.8), ("MMM-index", "BOW", 0.6)):
+    for num_m, den_m, k in (("MMM-BOW", "BOW", 0.8), ("MMM-CNN", "CNN", 0.8), ("MMM-index", "BOW", 0.6),
+                            ("MMM-CNN*", "CNN", 0.8)):
+        if num_m not in m and num_m.endswith("*"):
+            continue
         for i in order:
             a, b = acc(num_m, i), acc(den_m, i)
             if a is None or b is None:
@@ -433,7 +470,9 @@ for name, path in pairs:
              d.get("classes"), d.get("map_images")))
     rows.append([name, "", "R_i", "" if ri is None else "%.4f" % ri, "<= 0.30", ok])
     bb = num(m.get("BOW", {}).get("model_bytes"))
-    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN"):
+    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*"):
+        if meth not in m and meth.endswith("*"):
+            continue
         mbytes = num(m.get(meth, {}).get("model_bytes"))
         sh = ratio(mbytes, bb)
         ok = "n/a" if sh is None else ("met" if sh <= 0.12 + 1e-12 else "NOT met")
