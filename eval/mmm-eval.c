@@ -112,7 +112,9 @@ typedef struct vpc_run {
     const mmm_vpc_ops_t *ops;
     mmm_localizer_t loc;
     void *mem;
-    float *scores; /* nframes x nhyps */
+    mmm_eval_stream_t *es; /* the protocol, fed frame by frame (O(route) memory) */
+    const float *v;        /* this frame's scores (the localizer's view) */
+    mmm_status_t es_st;    /* the first failure of the stream */
     double ms_sum, cpu_sum;
     uint64_t ms_n;
     size_t model_bytes;
@@ -280,8 +282,8 @@ int main(int argc, char **argv)
     mmm_map_t *map = NULL;
     mmm_vocab_t *voc = NULL;
     mmm_lt_poses_t pose = {0}, gt = {0};
-    double *s_odo = NULL, *s_gt = NULL;
-    uint8_t *scored = NULL, *has_class = NULL, *in_run = NULL;
+    double *s_gt = NULL;
+    uint8_t *has_class = NULL, *in_run = NULL;
     if (mmm_map_read(map_path, &map, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         return 1;
@@ -428,8 +430,7 @@ int main(int argc, char **argv)
             continue;
         }
         r->mem = malloc(need);
-        r->scores = calloc(ncam * (size_t)nh, sizeof(float));
-        if (!r->mem || !r->scores) {
+        if (!r->mem) {
             fprintf(stderr, PROG ": error: out of memory\n");
             goto done;
         }
@@ -440,12 +441,15 @@ int main(int argc, char **argv)
         r->ok = 1;
         r->model_bytes = mmm_vpc_model_bytes(mmm_localizer_vpc(&r->loc));
     }
-    /* pass 2: score every query frame once per classifier */
-    s_odo = calloc(ncam, sizeof *s_odo);
+    /* pass 2: score every query frame once per classifier and feed the protocol */
     s_gt = calloc(ncam, sizeof *s_gt);
-    scored = calloc(ncam, 1);
-    if (!s_odo || !s_gt || !scored)
+    has_class = calloc((size_t)map->m.nimages, 1);
+    if (!s_gt || !has_class)
         goto done;
+    for (int32_t i = 0; i < map->m.nimages; i++)
+        has_class[i] = map->m.image_nentries[i] > 0;
+    mmm_eval_map_t em = {(uint32_t)map->m.nimages, map->m.image_s_m, has_class, mc.route_length_m,
+                         mc.spacing_m};
     lcm_eventlog_t *log = lcm_eventlog_create(query_log, "r");
     if (!log) {
         fprintf(stderr, PROG ": error: %s: cannot open LCM log\n", query_log);
@@ -485,6 +489,21 @@ int main(int argc, char **argv)
         if (!quiet_flag && !all_frames)
             fprintf(stderr, PROG ": %zu of %zu query frames lie in a test run and are scored\n",
                     nneed, n0);
+        /* the runs, from the ground truth; the frames are fed to them as they are scored */
+        for (uint32_t k = 0; k < nrun && n0 > 0; k++) {
+            vpc_run_t *r = &runs[k];
+            if (!r->ok)
+                continue;
+            mmm_status_t st = mmm_eval_stream_create(&prm, &q0, &em, nh, &r->es);
+            if (st != MMM_OK) {
+                fprintf(stderr, PROG ": error: evaluation of %s failed: %s\n", r->name,
+                        mmm_status_str(st));
+                goto done;
+            }
+        }
+        if (!quiet_flag && nrun > 0 && runs[0].es)
+            fprintf(stderr, PROG ": %u MCL state(s) of %u hypotheses per classifier (the test "
+                    "runs active at once)\n", mmm_eval_stream_mcl_slots(runs[0].es), nh);
     }
     size_t nf = 0;
     uint64_t bad = 0;
@@ -505,22 +524,15 @@ int main(int argc, char **argv)
         }
         const mmm_lt_pose_t *p = mmm_lt_pose_at(&pose, cam.utime);
         const mmm_lt_pose_t *g = use_gt ? mmm_lt_pose_at(&gt, cam.utime) : p;
-        s_odo[nf] = p->s_m;
         s_gt[nf] = g->s_m;
-        if (!in_run[nf]) { /* in no test run: never read by the protocol */
-            scored[nf] = 1;
-            nf++;
-            lcm_eventlog_free_event(ev);
-            continue;
-        }
         int all = 1;
-        for (uint32_t k = 0; k < nrun; k++) {
+        for (uint32_t k = 0; k < nrun && in_run[nf]; k++) { /* else: read by no test run */
             vpc_run_t *r = &runs[k];
+            r->v = NULL;
             if (!r->ok)
                 continue;
-            const float *v = NULL;
             double t0 = now_ms(), c0 = cpu_ms();
-            mmm_status_t st = mmm_localizer_score(&r->loc, &cam, &v);
+            mmm_status_t st = mmm_localizer_score(&r->loc, &cam, &r->v);
             double dt = now_ms() - t0;
             r->cpu_sum += cpu_ms() - c0;
             if (st != MMM_OK) {
@@ -529,9 +541,14 @@ int main(int argc, char **argv)
             }
             r->ms_sum += dt;
             r->ms_n++;
-            memcpy(r->scores + nf * nh, v, (size_t)nh * sizeof(float));
         }
-        scored[nf] = (uint8_t)all;
+        /* a frame that one classifier cannot score gives no perception update to any */
+        for (uint32_t k = 0; k < nrun; k++) {
+            vpc_run_t *r = &runs[k];
+            if (r->ok && r->es_st == MMM_OK)
+                r->es_st = mmm_eval_stream_frame(r->es, p->s_m,
+                                                 in_run[nf] && all ? r->v : NULL);
+        }
         if (!all) {
             bad++;
             fprintf(stderr, PROG ": warning: %s: event %lld: frame could not be scored\n",
@@ -547,20 +564,12 @@ int main(int argc, char **argv)
     if (ev)
         lcm_eventlog_free_event(ev);
     lcm_eventlog_destroy(log);
-    /* the protocol per classifier */
-    has_class = calloc((size_t)map->m.nimages, 1);
-    if (!has_class)
-        goto done;
-    for (int32_t i = 0; i < map->m.nimages; i++)
-        has_class[i] = map->m.image_nentries[i] > 0;
-    mmm_eval_query_t q = {(uint32_t)nf, s_odo, s_gt, scored};
-    mmm_eval_map_t em = {(uint32_t)map->m.nimages, map->m.image_s_m, has_class, mc.route_length_m,
-                         mc.spacing_m};
+    /* the protocol's results per classifier */
     for (uint32_t k = 0; k < nrun; k++) {
         vpc_run_t *r = &runs[k];
         if (!r->ok)
             continue;
-        mmm_status_t st = mmm_eval_run(&prm, &q, &em, r->scores, nh, &r->res);
+        mmm_status_t st = r->es_st != MMM_OK ? r->es_st : mmm_eval_stream_finish(r->es, &r->res);
         if (st != MMM_OK) {
             fprintf(stderr, PROG ": error: evaluation of %s failed: %s\n", r->name,
                     mmm_status_str(st));
@@ -840,12 +849,10 @@ done:
         mmm_ct_destroy(runs[k].cnn);
         mmm_ot_destroy(runs[k].ocd);
         free(runs[k].mem);
-        free(runs[k].scores);
+        mmm_eval_stream_destroy(runs[k].es);
     }
     free(has_class);
-    free(scored);
     free(in_run);
-    free(s_odo);
     free(s_gt);
     mmm_lt_poses_free(&pose);
     mmm_lt_poses_free(&gt);

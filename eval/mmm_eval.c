@@ -32,34 +32,52 @@ mmm_eval_params_t mmm_eval_params_default(void)
     return p;
 }
 
+/* the test runs, in start order: run k starts at the first frame whose ground truth reaches
+ * s_first + k * start_every_m (one run per start frame) and ends at its goal, the first frame
+ * run_length_m beyond; the first start without a goal on the traversal ends the list */
+typedef struct eval_runiter {
+    uint32_t k, j0, last_j0;
+} eval_runiter_t;
+
+static int eval_next_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
+                         eval_runiter_t *it, uint32_t *out_j0, uint32_t *out_jg)
+{
+    const double s_first = q->s_gt_m[0];
+    for (;; it->k++) {
+        double target = s_first + (double)it->k * prm->start_every_m;
+        while (it->j0 < q->nframes && q->s_gt_m[it->j0] < target - 1e-9)
+            it->j0++;
+        if (it->j0 >= q->nframes)
+            return 0;
+        if (it->j0 == it->last_j0)
+            continue; /* start spacing below the frame spacing: one run per frame */
+        it->last_j0 = it->j0;
+        uint32_t jg = it->j0;
+        while (jg < q->nframes && q->s_gt_m[jg] - q->s_gt_m[it->j0] < prm->run_length_m - 1e-9)
+            jg++;
+        if (jg >= q->nframes)
+            return 0;
+        it->k++;
+        *out_j0 = it->j0;
+        *out_jg = jg;
+        return 1;
+    }
+}
+
 uint32_t mmm_eval_frames_needed(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
                                 uint8_t *need)
 {
     if (!prm || !q || !need || q->nframes == 0 || !q->s_gt_m || !(prm->start_every_m > 0))
         return 0;
     memset(need, 0, q->nframes);
-    uint32_t n = 0, j0 = 0, last_j0 = UINT32_MAX;
-    const double s_first = q->s_gt_m[0];
-    for (uint32_t k = 0;; k++) { /* the run loop of mmm_eval_run */
-        double target = s_first + (double)k * prm->start_every_m;
-        while (j0 < q->nframes && q->s_gt_m[j0] < target - 1e-9)
-            j0++;
-        if (j0 >= q->nframes)
-            break;
-        if (j0 == last_j0)
-            continue;
-        last_j0 = j0;
-        uint32_t jg = j0;
-        while (jg < q->nframes && q->s_gt_m[jg] - q->s_gt_m[j0] < prm->run_length_m - 1e-9)
-            jg++;
-        if (jg >= q->nframes)
-            break;
+    uint32_t n = 0, j0, jg;
+    eval_runiter_t it = {0, 0, UINT32_MAX};
+    while (eval_next_run(prm, q, &it, &j0, &jg))
         for (uint32_t j = j0; j <= jg; j++)
             if (!need[j]) {
                 need[j] = 1;
                 n++;
             }
-    }
     return n;
 }
 
@@ -156,73 +174,113 @@ static int32_t eval_rank(const uint32_t *idx, uint32_t n, double spacing, double
     return -1;
 }
 
-mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
-                          const mmm_eval_map_t *map, const float *scores, uint32_t nhyps,
-                          mmm_eval_result_t *out)
+struct mmm_eval_stream {
+    mmm_eval_params_t prm;
+    mmm_mcl_config_t mc;
+    double hyp_spacing_m;
+    uint32_t nhyps, nframes, xmax;
+    uint32_t nruns;             /* runs on the traversal */
+    mmm_eval_run_info_t *runs;  /* nruns, in start order */
+    uint32_t runs_used, left_out_seen, left_out_segment;
+    uint32_t hits[MMM_EVAL_MAX_TOPX];
+    uint32_t next_run;          /* first run not yet started */
+    uint32_t frame;             /* frames fed */
+    double prev_s_odo_m;        /* odometry of the previous frame */
+    int failed;                 /* a call failed: every later one is refused */
+    uint32_t nslots;            /* MCL states: the most used runs active at once */
+    mmm_mcl_t *mcl;             /* nslots */
+    uint32_t *slot_run;         /* nslots: the run an MCL serves, UINT32_MAX = free */
+    unsigned char *mcl_mem;     /* nslots blocks of mcl_len bytes */
+    size_t mcl_len;
+    uint32_t nmcl_init;         /* MCLs initialised (for destroy) */
+    uint32_t *idx;              /* min(xmax, N) + 1 ranked indices */
+    double *rnd;                /* N chance values */
+    uint32_t *order;            /* N chance ranking scratch */
+    uint8_t *supp;              /* N chance NMS scratch */
+};
+
+void mmm_eval_stream_destroy(mmm_eval_stream_t *es)
 {
-    if (!prm || !q || !map || !out || !scores || q->nframes == 0 || !q->s_odo_m || !q->s_gt_m ||
-        map->nimages == 0 || !map->image_s_m || !map->image_has_class || prm->ntopx == 0 ||
+    if (!es)
+        return;
+    for (uint32_t i = 0; i < es->nmcl_init; i++)
+        mmm_mcl_fini(&es->mcl[i]);
+    free(es->supp);
+    free(es->order);
+    free(es->rnd);
+    free(es->idx);
+    free(es->mcl_mem);
+    free(es->slot_run);
+    free(es->mcl);
+    free(es->runs);
+    free(es);
+}
+
+uint32_t mmm_eval_stream_mcl_slots(const mmm_eval_stream_t *es)
+{
+    return es ? es->nslots : 0;
+}
+
+mmm_status_t mmm_eval_stream_create(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
+                                    const mmm_eval_map_t *map, uint32_t nhyps,
+                                    mmm_eval_stream_t **out)
+{
+    if (!out)
+        return MMM_E_INVAL;
+    *out = NULL;
+    if (!prm || !q || !map || q->nframes == 0 || !q->s_gt_m || map->nimages == 0 ||
+        !map->image_s_m || !map->image_has_class || prm->ntopx == 0 ||
         prm->ntopx > MMM_EVAL_MAX_TOPX || !(prm->start_every_m > 0) || !(prm->run_length_m >= 0) ||
         !(prm->nms_m >= 0) || !(prm->correct_m >= 0) || !(prm->overlap_m >= 0))
         return MMM_E_INVAL;
     for (uint32_t x = 0; x < prm->ntopx; x++)
         if (prm->topx[x] == 0 || (x > 0 && prm->topx[x] <= prm->topx[x - 1]))
             return MMM_E_INVAL;
-    memset(out, 0, sizeof *out);
     mmm_mcl_config_t mc = {map->route_length_m, map->hyp_spacing_m};
-    if (mmm_mcl_count(&mc) != nhyps)
+    if (nhyps == 0 || mmm_mcl_count(&mc) != nhyps)
         return MMM_E_INVAL;
-    uint32_t xmax = prm->topx[prm->ntopx - 1];
     mmm_status_t st = MMM_E_NOMEM;
-    size_t mlen = mmm_mcl_mem_size(&mc);
-    void *mmem = malloc(mlen);
-    eval_sidx_t *sorted = malloc((size_t)map->nimages * sizeof *sorted);
-    uint32_t *idx = malloc((size_t)(xmax < nhyps ? xmax : nhyps) * 4 + 4);
-    double *rnd = malloc((size_t)nhyps * sizeof(double));
-    uint32_t *order = malloc((size_t)nhyps * 4);
-    uint8_t *supp = malloc(nhyps);
-    size_t rcap = 64;
-    mmm_eval_run_info_t *runs = malloc(rcap * sizeof *runs);
-    mmm_mcl_t mcl;
-    int mcl_ok = 0;
-    if (!mmem || !sorted || !idx || !rnd || !order || !supp || !runs)
-        goto fail;
-    if (mmm_mcl_init(&mcl, &mc, mmem, mlen) != MMM_OK) {
+    int32_t *active = NULL; /* per frame: used runs starting there minus those ended before */
+    eval_sidx_t *sorted = NULL;
+    mmm_eval_stream_t *es = calloc(1, sizeof *es);
+    if (!es)
+        return MMM_E_NOMEM;
+    es->prm = *prm;
+    es->mc = mc;
+    es->hyp_spacing_m = map->hyp_spacing_m;
+    es->nhyps = nhyps;
+    es->nframes = q->nframes;
+    es->xmax = prm->topx[prm->ntopx - 1];
+    es->mcl_len = mmm_mcl_mem_size(&mc);
+    es->mcl_len = (es->mcl_len + 15) & ~(size_t)15; /* each block as malloc aligns */
+    if (es->mcl_len == 0) {
         st = MMM_E_INVAL;
         goto fail;
     }
-    mcl_ok = 1;
+    sorted = malloc((size_t)map->nimages * sizeof *sorted);
+    active = calloc((size_t)q->nframes + 1, sizeof *active);
+    es->idx = malloc((size_t)(es->xmax < nhyps ? es->xmax : nhyps) * 4 + 4);
+    es->rnd = malloc((size_t)nhyps * sizeof(double));
+    es->order = malloc((size_t)nhyps * 4);
+    es->supp = malloc(nhyps);
+    if (!sorted || !active || !es->idx || !es->rnd || !es->order || !es->supp)
+        goto fail;
     for (uint32_t i = 0; i < map->nimages; i++)
         sorted[i] = (eval_sidx_t){map->image_s_m[i], i};
     qsort(sorted, map->nimages, sizeof *sorted, eval_cmp_s);
-    out->nhyps = nhyps;
-    mmm_rng_t rng;
-    mmm_rng_seed(&rng, prm->seed);
-    double chance_hits[MMM_EVAL_MAX_TOPX] = {0};
-    double s_first = q->s_gt_m[0];
-    uint32_t j0 = 0, last_j0 = UINT32_MAX;
-    for (uint32_t k = 0;; k++) {
-        double target = s_first + (double)k * prm->start_every_m;
-        while (j0 < q->nframes && q->s_gt_m[j0] < target - 1e-9)
-            j0++;
-        if (j0 >= q->nframes)
-            break;
-        if (j0 == last_j0)
-            continue; /* start spacing below the frame spacing: one run per frame */
-        last_j0 = j0;
-        uint32_t jg = j0;
-        while (jg < q->nframes && q->s_gt_m[jg] - q->s_gt_m[j0] < prm->run_length_m - 1e-9)
-            jg++;
-        if (jg >= q->nframes)
-            break;
-        if (out->runs_total == rcap) {
-            rcap *= 2;
-            mmm_eval_run_info_t *nr = realloc(runs, rcap * sizeof *runs);
+    /* the runs and their overlap filters */
+    size_t rcap = 0;
+    uint32_t j0, jg;
+    eval_runiter_t it = {0, 0, UINT32_MAX};
+    while (eval_next_run(prm, q, &it, &j0, &jg)) {
+        if (es->nruns == rcap) {
+            rcap = rcap ? 2 * rcap : 64;
+            mmm_eval_run_info_t *nr = realloc(es->runs, rcap * sizeof *nr);
             if (!nr)
                 goto fail;
-            runs = nr;
+            es->runs = nr;
         }
-        mmm_eval_run_info_t *ri = &runs[out->runs_total++];
+        mmm_eval_run_info_t *ri = &es->runs[es->nruns++];
         memset(ri, 0, sizeof *ri);
         ri->start_frame = j0;
         ri->goal_frame = jg;
@@ -240,47 +298,146 @@ mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *
         ri->seen_share = nseen / nf;
         ri->segment_share = nseg / nf;
         if (ri->seen_share < prm->min_seen_share) {
-            out->left_out_seen++;
+            es->left_out_seen++;
             continue;
         }
         if (ri->segment_share < prm->min_segment_share) {
-            out->left_out_segment++;
+            es->left_out_segment++;
             continue;
         }
         ri->used = 1;
-        out->runs_used++;
-        /* the MCL over the run */
-        mmm_mcl_reset(&mcl);
-        for (uint32_t j = j0; j <= jg; j++) {
-            if (j > j0 && mmm_mcl_move(&mcl, q->s_odo_m[j] - q->s_odo_m[j - 1]) != MMM_OK) {
-                st = MMM_E_INVAL; /* NaN odometry */
-                goto fail;
-            }
-            if (q->scored && !q->scored[j])
-                continue;
-            if (mmm_mcl_perceive(&mcl, scores + (size_t)j * nhyps, NULL) != MMM_OK) {
+        es->runs_used++;
+        active[j0]++;
+        active[jg + 1]--;
+    }
+    /* one MCL per used run active at once */
+    int32_t now = 0, most = 0;
+    for (uint32_t j = 0; j < q->nframes; j++) {
+        now += active[j];
+        if (now > most)
+            most = now;
+    }
+    es->nslots = (uint32_t)most;
+    if (es->nslots > 0) {
+        es->mcl = calloc(es->nslots, sizeof *es->mcl);
+        es->slot_run = malloc((size_t)es->nslots * sizeof *es->slot_run);
+        es->mcl_mem = malloc((size_t)es->nslots * es->mcl_len);
+        if (!es->mcl || !es->slot_run || !es->mcl_mem)
+            goto fail;
+        for (uint32_t i = 0; i < es->nslots; i++) {
+            if (mmm_mcl_init(&es->mcl[i], &mc, es->mcl_mem + (size_t)i * es->mcl_len,
+                             es->mcl_len) != MMM_OK) {
                 st = MMM_E_INVAL;
                 goto fail;
             }
+            es->nmcl_init++;
+            es->slot_run[i] = UINT32_MAX;
         }
+    }
+    free(active);
+    free(sorted);
+    *out = es;
+    return MMM_OK;
+fail:
+    free(active);
+    free(sorted);
+    mmm_eval_stream_destroy(es);
+    return st;
+}
+
+mmm_status_t mmm_eval_stream_frame(mmm_eval_stream_t *es, double s_odo_m, const float *scores)
+{
+    if (!es || es->failed || es->frame >= es->nframes) {
+        if (es)
+            es->failed = 1;
+        return MMM_E_INVAL;
+    }
+    const uint32_t j = es->frame;
+    /* the used runs starting here get an MCL, uniform (at most one run starts per frame) */
+    for (; es->next_run < es->nruns && es->runs[es->next_run].start_frame <= j; es->next_run++) {
+        if (!es->runs[es->next_run].used)
+            continue;
+        uint32_t i = 0;
+        while (i < es->nslots && es->slot_run[i] != UINT32_MAX)
+            i++;
+        assert(i < es->nslots); /* sized at create for the most runs active at once */
+        es->slot_run[i] = es->next_run;
+        mmm_mcl_reset(&es->mcl[i]);
+    }
+    /* motion and perception; the runs whose goal this is are scored */
+    mmm_status_t st = MMM_OK;
+    for (uint32_t i = 0; i < es->nslots; i++) {
+        uint32_t r = es->slot_run[i];
+        if (r == UINT32_MAX)
+            continue;
+        mmm_eval_run_info_t *ri = &es->runs[r];
+        mmm_mcl_t *m = &es->mcl[i];
+        if (j > ri->start_frame && mmm_mcl_move(m, s_odo_m - es->prev_s_odo_m) != MMM_OK) {
+            st = MMM_E_INVAL; /* NaN odometry */
+            goto fail;
+        }
+        if (scores && mmm_mcl_perceive(m, scores, NULL) != MMM_OK) {
+            st = MMM_E_INVAL;
+            goto fail;
+        }
+        if (j < ri->goal_frame)
+            continue;
         uint32_t n = 0;
-        st = mmm_mcl_ranked(&mcl, prm->nms_m, idx, NULL, NULL, xmax, &n);
+        st = mmm_mcl_ranked(m, es->prm.nms_m, es->idx, NULL, NULL, es->xmax, &n);
         if (st != MMM_OK)
             goto fail;
-        ri->best_s_m = n ? mmm_mcl_position_m(&mcl, idx[0]) : NAN;
-        ri->rank = eval_rank(idx, n, map->hyp_spacing_m, ri->goal_s_m, prm->correct_m);
-        for (uint32_t x = 0; x < prm->ntopx; x++)
-            if (ri->rank > 0 && (uint32_t)ri->rank <= prm->topx[x])
-                out->hits[x]++;
-        /* chance: random values, same NMS and correctness */
+        ri->best_s_m = n ? mmm_mcl_position_m(m, es->idx[0]) : NAN;
+        ri->rank = eval_rank(es->idx, n, es->hyp_spacing_m, ri->goal_s_m, es->prm.correct_m);
+        for (uint32_t x = 0; x < es->prm.ntopx; x++)
+            if (ri->rank > 0 && (uint32_t)ri->rank <= es->prm.topx[x])
+                es->hits[x]++;
+        es->slot_run[i] = UINT32_MAX;
+    }
+    es->prev_s_odo_m = s_odo_m;
+    es->frame++;
+    return MMM_OK;
+fail:
+    es->failed = 1;
+    return st;
+}
+
+mmm_status_t mmm_eval_stream_finish(mmm_eval_stream_t *es, mmm_eval_result_t *out)
+{
+    if (!es || !out || es->failed || es->frame != es->nframes)
+        return MMM_E_INVAL;
+    const mmm_eval_params_t *prm = &es->prm;
+    memset(out, 0, sizeof *out);
+    out->runs = malloc((es->nruns ? es->nruns : 1) * sizeof *out->runs);
+    if (!out->runs)
+        return MMM_E_NOMEM;
+    if (es->nruns)
+        memcpy(out->runs, es->runs, es->nruns * sizeof *out->runs);
+    out->runs_total = es->nruns;
+    out->runs_used = es->runs_used;
+    out->left_out_seen = es->left_out_seen;
+    out->left_out_segment = es->left_out_segment;
+    out->nhyps = es->nhyps;
+    memcpy(out->hits, es->hits, sizeof out->hits);
+    /* chance: random values, same NMS and correctness, run by run in start order */
+    mmm_rng_t rng;
+    mmm_rng_seed(&rng, prm->seed);
+    double chance_hits[MMM_EVAL_MAX_TOPX] = {0};
+    for (uint32_t k = 0; k < es->nruns; k++) {
+        const mmm_eval_run_info_t *ri = &es->runs[k];
+        if (!ri->used)
+            continue;
         for (uint32_t t = 0; t < prm->chance_trials; t++) {
-            for (uint32_t p = 0; p < nhyps; p++)
-                rnd[p] = mmm_rng_unit(&rng);
-            st = mmm_mcl_rank_array(rnd, nhyps, map->hyp_spacing_m, prm->nms_m, order, supp, idx,
-                                    xmax, &n);
-            if (st != MMM_OK)
-                goto fail;
-            int32_t r = eval_rank(idx, n, map->hyp_spacing_m, ri->goal_s_m, prm->correct_m);
+            uint32_t n = 0;
+            for (uint32_t p = 0; p < es->nhyps; p++)
+                es->rnd[p] = mmm_rng_unit(&rng);
+            mmm_status_t st = mmm_mcl_rank_array(es->rnd, es->nhyps, es->hyp_spacing_m,
+                                                 prm->nms_m, es->order, es->supp, es->idx,
+                                                 es->xmax, &n);
+            if (st != MMM_OK) {
+                mmm_eval_result_free(out);
+                return st;
+            }
+            int32_t r = eval_rank(es->idx, n, es->hyp_spacing_m, ri->goal_s_m, prm->correct_m);
             for (uint32_t x = 0; x < prm->ntopx; x++)
                 if (r > 0 && (uint32_t)r <= prm->topx[x])
                     chance_hits[x] += 1.0;
@@ -294,18 +451,25 @@ mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *
         mmm_eval_wilson(out->hits[x], out->runs_used, MMM_EVAL_WILSON_Z95, &out->ci_lo[x],
                         &out->ci_hi[x]);
     }
-    out->runs = runs;
-    runs = NULL;
-    st = MMM_OK;
-fail:
-    if (mcl_ok)
-        mmm_mcl_fini(&mcl);
-    free(runs);
-    free(supp);
-    free(order);
-    free(rnd);
-    free(idx);
-    free(sorted);
-    free(mmem);
+    return MMM_OK;
+}
+
+mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
+                          const mmm_eval_map_t *map, const float *scores, uint32_t nhyps,
+                          mmm_eval_result_t *out)
+{
+    if (!out || !scores || !q || !q->s_odo_m)
+        return MMM_E_INVAL;
+    mmm_eval_stream_t *es;
+    mmm_status_t st = mmm_eval_stream_create(prm, q, map, nhyps, &es);
+    if (st != MMM_OK)
+        return st;
+    for (uint32_t j = 0; j < q->nframes && st == MMM_OK; j++)
+        st = mmm_eval_stream_frame(es, q->s_odo_m[j],
+                                   q->scored && !q->scored[j] ? NULL
+                                                              : scores + (size_t)j * nhyps);
+    if (st == MMM_OK)
+        st = mmm_eval_stream_finish(es, out);
+    mmm_eval_stream_destroy(es);
     return st;
 }

@@ -22,9 +22,18 @@
  * (mmm_eval_wilson). It treats the runs as independent; runs that overlap (start_every_m <
  * run_length_m) share frames and are correlated, so for them the interval is too narrow.
  *
+ * Memory: the runs are formed from the ground truth alone, so the scores can be streamed: a
+ * classifier's frames are fed once, in order (mmm_eval_stream_*), and each run's MCL lives
+ * only from its start frame to its goal. The state is O(frames + runs) plus one MCL
+ * (O(N)) per run active at once (with the paper's flags one or two; with overlapping runs
+ * about run_length_m / start_every_m + 1). mmm_eval_run is the same over a full score table.
+ *
  * Call sequence: mmm_eval_params_default -> mmm_eval_run (per classifier) ->
- * mmm_eval_result_free; mmm_eval_wilson stands alone.
- * Library: mmm_evallib (tools; allocates its work arrays per call). Thread-safety: reentrant. */
+ * mmm_eval_result_free; or mmm_eval_stream_create -> mmm_eval_stream_frame (every frame, in
+ * order) -> mmm_eval_stream_finish -> mmm_eval_stream_destroy -> mmm_eval_result_free;
+ * mmm_eval_wilson stands alone.
+ * Library: mmm_evallib (tools; allocates its work arrays per call or at stream create).
+ * Thread-safety: reentrant; a stream is single-threaded. */
 #ifndef MMM_EVAL_H
 #define MMM_EVAL_H
 
@@ -122,6 +131,50 @@ mmm_eval_params_t mmm_eval_params_default(void);
 MMM_NODISCARD mmm_status_t mmm_eval_run(const mmm_eval_params_t *prm, const mmm_eval_query_t *q,
                                         const mmm_eval_map_t *map, const float *scores,
                                         uint32_t nhyps, mmm_eval_result_t *out);
+
+/** A streamed evaluation of one classifier (opaque). */
+typedef struct mmm_eval_stream mmm_eval_stream_t;
+
+/** Form the test runs and their overlap filters and size the MCL states for a streamed
+ *  evaluation (the runs, left-out counts and frames are those of mmm_eval_run).
+ *  @param[in]  prm    settings; copied
+ *  @param[in]  q      query: nframes and s_gt_m are read here (borrowed, not kept);
+ *                     s_odo_m and scored are not read (the frames bring them)
+ *  @param[in]  map    map positions; borrowed, not kept
+ *  @param[in]  nhyps  N; must equal the MCL's N for (route_length_m, hyp_spacing_m)
+ *  @param[out] out    the stream (mmm_eval_stream_destroy)
+ *  @return MMM_OK, MMM_E_INVAL (inconsistent sizes or parameters), MMM_E_NOMEM.
+ *  Allocates: the run list, one MCL block per run active at once, N-sized chance scratch. */
+MMM_NODISCARD mmm_status_t mmm_eval_stream_create(const mmm_eval_params_t *prm,
+                                                  const mmm_eval_query_t *q,
+                                                  const mmm_eval_map_t *map, uint32_t nhyps,
+                                                  mmm_eval_stream_t **out);
+
+/** Feed the next query frame (frames 0 .. nframes-1, in order): the runs starting here get an
+ *  MCL (uniform), every active run moves by the odometry difference to the previous frame
+ *  (not at its start frame) and takes the perception update, and the runs whose goal this is
+ *  are ranked, thinned and scored, and their MCL released.
+ *  @param[in] s_odo_m  the frame's odometry route position, m
+ *  @param[in] scores   N per-hypothesis scores; borrowed (read during the call only);
+ *                      NULL = the frame has no scores (no perception update)
+ *  @return MMM_OK, MMM_E_INVAL (more frames than nframes, odometry not finite inside a used
+ *          run, a bad score, or an earlier failure: the stream refuses every later call).
+ *  Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_eval_stream_frame(mmm_eval_stream_t *es, double s_odo_m,
+                                                 const float *scores);
+
+/** Runs that need an MCL at once (the MCL states the stream holds). Allocates: never. */
+uint32_t mmm_eval_stream_mcl_slots(const mmm_eval_stream_t *es);
+
+/** The results, once every frame was fed: as mmm_eval_run's (the chance level is drawn here,
+ *  run by run in start order).
+ *  @param[out] out  results (release with mmm_eval_result_free)
+ *  @return MMM_OK, MMM_E_INVAL (frames missing, or the stream failed), MMM_E_NOMEM.
+ *  Allocates: out->runs. */
+MMM_NODISCARD mmm_status_t mmm_eval_stream_finish(mmm_eval_stream_t *es, mmm_eval_result_t *out);
+
+/** Release a stream (NULL is fine). */
+void mmm_eval_stream_destroy(mmm_eval_stream_t *es);
 
 /** Flag the query frames that a test run spans (its start frame to its goal, both included),
  *  from q->s_gt_m alone, exactly as mmm_eval_run forms its runs (q->scored is not read); the
