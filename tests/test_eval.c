@@ -2,9 +2,13 @@
  * known Top-X. */
 #include "mmm_test.h"
 
+#include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "mmm_eval.h"
+#include "mmm_mcl.h"
+#include "mmm_rng.h"
 
 /* Route of 100 m, D_o = 1 m -> 101 hypotheses; 101 map images at s = 0..100; query 101 frames
  * at s = 0..100 (frame-aligned). */
@@ -343,6 +347,261 @@ static void test_eval_rejects_bad_parameters(void **state)
     assert_int_equal(mmm_eval_run(&f.prm, &f.q, &f.map, f.scores, NH, &r), MMM_E_INVAL);
 }
 
+/* ---- streamed protocol against the table-at-once one ------------------------------------ */
+/* An irregular traversal: 240 frames whose ground truth advances 0, 0.5, 1 or 3.5 m a frame
+ * (stops, and jumps that give two runs one goal), odometry 2 % long; map images every 1 m on
+ * a 300 m route except none in [100, 115) (runs there fail the viewpoint filter) and classes
+ * only in [150, 180) beyond 140 m (runs in [190, 300) fail the segment filter). */
+#define SF 240
+#define SR 300.0
+#define SH 301 /* floor(SR / 1) + 1 */
+
+typedef struct sx {
+    double s_gt[SF], s_odo[SF];
+    uint8_t scored[SF];
+    double img_s[SH];
+    uint8_t has[SH];
+    uint32_t nimg;
+    float scores[SF * SH];
+    mmm_eval_params_t prm;
+    mmm_eval_query_t q;
+    mmm_eval_map_t map;
+} sx_t;
+
+static void make_stream(sx_t *f, uint64_t seed)
+{
+    memset(f, 0, sizeof *f);
+    mmm_rng_t rng;
+    mmm_rng_seed(&rng, seed);
+    static const double step[5] = {0, 0.5, 1, 1, 3.5};
+    for (int j = 0; j < SF; j++) {
+        f->s_gt[j] = j ? f->s_gt[j - 1] + step[mmm_rng_below(&rng, 5)] : 0;
+        f->s_odo[j] = 1.02 * f->s_gt[j];
+        f->scored[j] = j % 17 != 5; /* every 17th frame unscored: no perception update */
+        int truth = (int)lround(f->s_gt[j]);
+        for (int p = 0; p < SH; p++) { /* noise, and a peak near the truth on most frames */
+            float v = (float)mmm_rng_unit(&rng);
+            if (abs(p - truth) <= 1 && mmm_rng_below(&rng, 3) != 0)
+                v += 4;
+            f->scores[j * SH + p] = v;
+        }
+    }
+    assert_true(f->s_gt[SF - 1] < SR);
+    for (int i = 0; i < SH; i++) {
+        if (i >= 100 && i < 115)
+            continue;
+        f->img_s[f->nimg] = i;
+        f->has[f->nimg] = i < 140 ? i % 3 == 0 : (i >= 150 && i < 180);
+        f->nimg++;
+    }
+    f->prm = mmm_eval_params_default();
+    f->prm.start_every_m = 2.5; /* overlapping: about 5 runs active at once */
+    f->prm.run_length_m = 10;
+    f->prm.nms_m = 2;
+    f->prm.correct_m = 2;
+    f->prm.overlap_m = 1;
+    f->prm.ntopx = 4;
+    f->prm.topx[0] = 1;
+    f->prm.topx[1] = 2;
+    f->prm.topx[2] = 5;
+    f->prm.topx[3] = 10;
+    f->prm.chance_trials = 20;
+    f->prm.seed = seed;
+    f->q = (mmm_eval_query_t){SF, f->s_odo, f->s_gt, f->scored};
+    f->map = (mmm_eval_map_t){f->nimg, f->img_s, f->has, SR, 1.0};
+}
+
+/* The protocol as written before streaming: the runs one after the other, each with the one
+ * MCL reset at its start and fed from the full table; overlap filters by brute force. */
+static void reference_eval(const sx_t *f, mmm_eval_result_t *out, uint32_t *out_most_active)
+{
+    const mmm_eval_params_t *prm = &f->prm;
+    memset(out, 0, sizeof *out);
+    out->runs = calloc(SF, sizeof *out->runs);
+    assert_non_null(out->runs);
+    mmm_mcl_config_t mc = {SR, 1.0};
+    static unsigned char mem[1 << 16];
+    assert_true(mmm_mcl_mem_size(&mc) <= sizeof mem);
+    mmm_mcl_t mcl;
+    assert_int_equal(mmm_mcl_init(&mcl, &mc, mem, sizeof mem), MMM_OK);
+    mmm_rng_t rng;
+    mmm_rng_seed(&rng, prm->seed);
+    double chance[MMM_EVAL_MAX_TOPX] = {0};
+    static double rnd[SH];
+    static uint32_t order[SH], idx[SH];
+    static uint8_t supp[SH];
+    int32_t active[SF + 1] = {0};
+    uint32_t xmax = prm->topx[prm->ntopx - 1], j0 = 0, last = UINT32_MAX;
+    for (uint32_t k = 0;; k++) {
+        while (j0 < SF && f->s_gt[j0] < f->s_gt[0] + k * prm->start_every_m - 1e-9)
+            j0++;
+        if (j0 >= SF)
+            break;
+        if (j0 == last)
+            continue;
+        last = j0;
+        uint32_t jg = j0;
+        while (jg < SF && f->s_gt[jg] - f->s_gt[j0] < prm->run_length_m - 1e-9)
+            jg++;
+        if (jg >= SF)
+            break;
+        mmm_eval_run_info_t *ri = &out->runs[out->runs_total++];
+        *ri = (mmm_eval_run_info_t){j0, jg, f->s_gt[j0], f->s_gt[jg], 0, 0, 0, -1, 0};
+        uint32_t nseen = 0, nseg = 0;
+        for (uint32_t j = j0; j <= jg; j++) {
+            int seen = 0, seg = 0;
+            for (uint32_t i = 0; i < f->nimg; i++)
+                if (fabs(f->img_s[i] - f->s_gt[j]) <= prm->overlap_m) {
+                    seen = 1;
+                    seg |= f->has[i];
+                }
+            nseen += (uint32_t)seen;
+            nseg += (uint32_t)seg;
+        }
+        ri->seen_share = nseen / (double)(jg - j0 + 1);
+        ri->segment_share = nseg / (double)(jg - j0 + 1);
+        if (ri->seen_share < prm->min_seen_share) {
+            out->left_out_seen++;
+            continue;
+        }
+        if (ri->segment_share < prm->min_segment_share) {
+            out->left_out_segment++;
+            continue;
+        }
+        ri->used = 1;
+        out->runs_used++;
+        active[j0]++;
+        active[jg + 1]--;
+        mmm_mcl_reset(&mcl);
+        for (uint32_t j = j0; j <= jg; j++) {
+            if (j > j0)
+                assert_int_equal(mmm_mcl_move(&mcl, f->s_odo[j] - f->s_odo[j - 1]), MMM_OK);
+            if (f->scored[j])
+                assert_int_equal(mmm_mcl_perceive(&mcl, f->scores + j * SH, NULL), MMM_OK);
+        }
+        uint32_t n = 0;
+        assert_int_equal(mmm_mcl_ranked(&mcl, prm->nms_m, idx, NULL, NULL, xmax, &n), MMM_OK);
+        ri->best_s_m = n ? mmm_mcl_position_m(&mcl, idx[0]) : NAN;
+        for (uint32_t r = 0; r < n && ri->rank < 0; r++)
+            if (fabs((double)idx[r] - ri->goal_s_m) <= prm->correct_m + 1e-9)
+                ri->rank = (int32_t)r + 1;
+        for (uint32_t x = 0; x < prm->ntopx; x++)
+            out->hits[x] += ri->rank > 0 && (uint32_t)ri->rank <= prm->topx[x];
+        for (uint32_t t = 0; t < prm->chance_trials; t++) {
+            for (uint32_t p = 0; p < SH; p++)
+                rnd[p] = mmm_rng_unit(&rng);
+            assert_int_equal(mmm_mcl_rank_array(rnd, SH, 1.0, prm->nms_m, order, supp, idx, xmax,
+                                                &n), MMM_OK);
+            int32_t rk = -1;
+            for (uint32_t r = 0; r < n && rk < 0; r++)
+                if (fabs((double)idx[r] - ri->goal_s_m) <= prm->correct_m + 1e-9)
+                    rk = (int32_t)r + 1;
+            for (uint32_t x = 0; x < prm->ntopx; x++)
+                chance[x] += rk > 0 && (uint32_t)rk <= prm->topx[x];
+        }
+    }
+    for (uint32_t x = 0; x < prm->ntopx; x++) {
+        out->acc[x] = out->runs_used ? (double)out->hits[x] / out->runs_used : 0;
+        out->chance[x] = out->runs_used ? chance[x] / ((double)out->runs_used * prm->chance_trials)
+                                        : 0;
+    }
+    int32_t now = 0, most = 0;
+    for (uint32_t j = 0; j < SF; j++) {
+        now += active[j];
+        most = now > most ? now : most;
+    }
+    *out_most_active = (uint32_t)most;
+    mmm_mcl_fini(&mcl);
+}
+
+/* every field equal, to the bit (the same arithmetic in the same order per run) */
+static void assert_same_result(const mmm_eval_result_t *a, const mmm_eval_result_t *b,
+                               uint32_t ntopx)
+{
+    assert_int_equal(a->runs_total, b->runs_total);
+    assert_int_equal(a->runs_used, b->runs_used);
+    assert_int_equal(a->left_out_seen, b->left_out_seen);
+    assert_int_equal(a->left_out_segment, b->left_out_segment);
+    for (uint32_t x = 0; x < ntopx; x++) {
+        assert_int_equal(a->hits[x], b->hits[x]);
+        assert_memory_equal(&a->acc[x], &b->acc[x], sizeof(double));
+        assert_memory_equal(&a->chance[x], &b->chance[x], sizeof(double));
+    }
+    for (uint32_t k = 0; k < a->runs_total; k++) {
+        const mmm_eval_run_info_t *p = &a->runs[k], *q = &b->runs[k];
+        assert_int_equal(p->start_frame, q->start_frame);
+        assert_int_equal(p->goal_frame, q->goal_frame);
+        assert_int_equal(p->used, q->used);
+        assert_int_equal(p->rank, q->rank);
+        assert_memory_equal(&p->seen_share, &q->seen_share, sizeof(double));
+        assert_memory_equal(&p->segment_share, &q->segment_share, sizeof(double));
+        if (p->used)
+            assert_memory_equal(&p->best_s_m, &q->best_s_m, sizeof(double));
+    }
+}
+
+/* Overlapping runs, shared goals, unscored frames, both overlap filters: the stream, fed one
+ * frame at a time, gives what the runs one after the other over the whole table give, with
+ * one MCL per run active at once (not one per frame) */
+static void test_eval_stream_matches_runs_one_after_the_other(void **state)
+{
+    (void)state;
+    static sx_t f;
+    for (uint64_t seed = 1; seed <= 3; seed++) {
+        make_stream(&f, seed);
+        mmm_eval_result_t ref, r, rt;
+        uint32_t most = 0;
+        reference_eval(&f, &ref, &most);
+        /* the case covers what it claims */
+        assert_true(ref.runs_used >= 20);
+        assert_true(ref.left_out_seen >= 1);
+        assert_true(ref.left_out_segment >= 1);
+        assert_true(most >= 3);
+        int shared_goal = 0;
+        for (uint32_t k = 1; k < ref.runs_total; k++)
+            shared_goal |= ref.runs[k].goal_frame == ref.runs[k - 1].goal_frame;
+        assert_true(shared_goal);
+        mmm_eval_stream_t *es;
+        assert_int_equal(mmm_eval_stream_create(&f.prm, &f.q, &f.map, SH, &es), MMM_OK);
+        assert_int_equal(mmm_eval_stream_mcl_slots(es), most);
+        for (uint32_t j = 0; j < SF; j++)
+            assert_int_equal(mmm_eval_stream_frame(es, f.s_odo[j],
+                                                   f.scored[j] ? f.scores + j * SH : NULL),
+                             MMM_OK);
+        assert_int_equal(mmm_eval_stream_finish(es, &r), MMM_OK);
+        /* after the last frame: refused */
+        assert_int_equal(mmm_eval_stream_frame(es, 0, NULL), MMM_E_INVAL);
+        mmm_eval_stream_destroy(es);
+        assert_same_result(&r, &ref, f.prm.ntopx);
+        assert_int_equal(mmm_eval_run(&f.prm, &f.q, &f.map, f.scores, SH, &rt), MMM_OK);
+        assert_same_result(&rt, &ref, f.prm.ntopx);
+        mmm_eval_result_free(&r);
+        mmm_eval_result_free(&rt);
+        free(ref.runs);
+    }
+}
+
+/* finish before the last frame, NaN odometry inside a used run: refused, and a failed stream
+ * refuses every later call */
+static void test_eval_stream_refuses_short_or_broken_input(void **state)
+{
+    (void)state;
+    static sx_t f;
+    make_stream(&f, 1);
+    mmm_eval_stream_t *es;
+    mmm_eval_result_t r;
+    assert_int_equal(mmm_eval_stream_create(&f.prm, &f.q, &f.map, SH - 1, &es), MMM_E_INVAL);
+    assert_null(es);
+    assert_int_equal(mmm_eval_stream_create(&f.prm, &f.q, &f.map, SH, &es), MMM_OK);
+    for (uint32_t j = 0; j < SF / 2; j++)
+        assert_int_equal(mmm_eval_stream_frame(es, f.s_odo[j], f.scores + j * SH), MMM_OK);
+    assert_int_equal(mmm_eval_stream_finish(es, &r), MMM_E_INVAL); /* frames missing */
+    assert_int_equal(mmm_eval_stream_frame(es, NAN, NULL), MMM_E_INVAL); /* inside a run */
+    assert_int_equal(mmm_eval_stream_frame(es, f.s_odo[SF / 2 + 1], NULL), MMM_E_INVAL);
+    mmm_eval_stream_destroy(es);
+    mmm_eval_stream_destroy(NULL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -358,6 +617,8 @@ int main(void)
         cmocka_unit_test(test_eval_wilson_without_trials_is_nan),
         cmocka_unit_test(test_eval_run_fills_interval_around_accuracy),
         cmocka_unit_test(test_eval_run_without_used_runs_has_no_interval),
+        cmocka_unit_test(test_eval_stream_matches_runs_one_after_the_other),
+        cmocka_unit_test(test_eval_stream_refuses_short_or_broken_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
