@@ -284,6 +284,7 @@ int main(int argc, char **argv)
     mmm_lt_poses_t pose = {0}, gt = {0};
     double *s_gt = NULL;
     uint8_t *has_class = NULL, *in_run = NULL;
+    int chance_from = -1; /* the classifier whose stream draws the chance level */
     if (mmm_map_read(map_path, &map, err, sizeof err) != MMM_OK) {
         fprintf(stderr, PROG ": error: %s\n", err);
         return 1;
@@ -489,21 +490,29 @@ int main(int argc, char **argv)
         if (!quiet_flag && !all_frames)
             fprintf(stderr, PROG ": %zu of %zu query frames lie in a test run and are scored\n",
                     nneed, n0);
-        /* the runs, from the ground truth; the frames are fed to them as they are scored */
+        /* the runs, from the ground truth; the frames are fed to them as they are scored.
+         * The chance level depends on the runs, N and the seed only, never on the scores:
+         * the first classifier draws it and the others copy it (the same numbers) */
+        mmm_eval_params_t prm_nochance = prm;
+        prm_nochance.chance_trials = 0;
         for (uint32_t k = 0; k < nrun && n0 > 0; k++) {
             vpc_run_t *r = &runs[k];
             if (!r->ok)
                 continue;
-            mmm_status_t st = mmm_eval_stream_create(&prm, &q0, &em, nh, &r->es);
+            mmm_status_t st = mmm_eval_stream_create(chance_from < 0 ? &prm : &prm_nochance,
+                                                     &q0, &em, nh, &r->es);
             if (st != MMM_OK) {
                 fprintf(stderr, PROG ": error: evaluation of %s failed: %s\n", r->name,
                         mmm_status_str(st));
                 goto done;
             }
+            if (chance_from < 0)
+                chance_from = (int)k;
         }
-        if (!quiet_flag && nrun > 0 && runs[0].es)
+        if (!quiet_flag && chance_from >= 0)
             fprintf(stderr, PROG ": %u MCL state(s) of %u hypotheses per classifier (the test "
-                    "runs active at once)\n", mmm_eval_stream_mcl_slots(runs[0].es), nh);
+                    "runs active at once)\n", mmm_eval_stream_mcl_slots(runs[chance_from].es),
+                    nh);
     }
     size_t nf = 0;
     uint64_t bad = 0;
@@ -575,6 +584,8 @@ int main(int argc, char **argv)
                     mmm_status_str(st));
             goto done;
         }
+        if ((int)k != chance_from) /* the same runs: the first classifier's draw */
+            memcpy(r->res.chance, runs[chance_from].res.chance, sizeof r->res.chance);
     }
     /* the table */
     double r_i, r_p;
