@@ -287,11 +287,12 @@ for s in stages:
     ax[0].loglog(xs, [rec[(k, s)][0] for k in ks], "o-",
                  label="%s (slope %s; CPU %s)" % (s, st(sw), st(sc)))
     ax[1].loglog(xs, [rec[(k, s)][2] / 1024 for k in ks], "o-", label="%s (slope %s)" % (s, st(sr)))
-if len(kms) >= 2:  # guide: slope 1 through the chain's first point
-    t0 = [t for t in tot if t]
-    if t0:
-        a, b = km_f[kms[0]], km_f[kms[-1]]
-        ax[0].loglog([a, b], [t0[0], t0[0] * b / a], "k:", label="chain at slope 1")
+kc = [k for k, t in zip(kms, tot) if t]
+if kc:  # the whole chain, and a guide of slope 1 through its first point
+    xs, ys = [km_f[k] for k in kc], [t for t in tot if t]
+    ax[0].loglog(xs, ys, "ks-", label="whole chain (slope %s)" % st(slope(xs, ys)))
+    if len(xs) >= 2:
+        ax[0].loglog([xs[0], xs[-1]], [ys[0], ys[0] * xs[-1] / xs[0]], "k:", label="slope 1")
 ax[0].set_xlabel("route length (km)"); ax[0].set_ylabel("wall time (s)")
 ax[1].set_xlabel("route length (km)"); ax[1].set_ylabel("peak RSS (MiB)")
 ax[0].set_title("time per stage"); ax[1].set_title("peak RSS per stage")
