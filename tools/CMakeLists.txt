@@ -22,6 +22,10 @@ target_link_libraries(mmm-bench-vpc PRIVATE mmm_localizer mmm_mapfile mmm_core)
 mmm_warnings(mmm-bench-vpc)
 
 # MMM-OCD's per-query cost against the base tiny YOLO detection, alternating (issue 19).
+add_executable(mmm-bench-mcl mmm-bench-mcl.c)
+target_link_libraries(mmm-bench-mcl PRIVATE mmm_localizer mmm_core)
+mmm_warnings(mmm-bench-mcl)
+
 add_executable(mmm-bench-ocd mmm-bench-ocd.c)
 target_link_libraries(mmm-bench-ocd PRIVATE mmm_loctool mmm_localizer mmm_mapfile mmm_shim_cv
                       mmm_core m)
