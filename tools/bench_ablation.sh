@@ -18,7 +18,9 @@
 #     grow=4: the class with its surroundings; 4 was picked on the Gardens pairs, the
 #     synthetic worlds are the check); bgp (grow's prototypes plus bgprotos=32 background
 #     prototypes, whole map images away from every class: mmm-cnn's "none of the classes"
-#     outcome, none=1; 32 fixed before any outcome was seen).
+#     outcome, none=1; 32 fixed before any outcome was seen); bgps (the bgp map with mmm-cnn
+#     none=2, the soft "none": the class share 1 / (1 + exp((b - best) / temp)), the rest flat;
+#     a row since a Gardens-only look, the synthetic worlds are the check).
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
 #                           [--seeds "1 2"] [--seasons "3 1"] [--reuse] [--rows LIST]
 #   --rows LIST: only these rows (comma-separated names as above, plus base for the BOW and
@@ -92,6 +94,7 @@ make_map() {
         case "${v%%:*}" in
             paper) want paper || want base || continue ;;
             ctxg1) want ctxg1 || want multi || continue ;;
+            bgp) want bgp || want bgps || continue ;;
             *) want "${v%%:*}" || continue ;;
         esac
         step "cnnproto ${v%%:*} $d" "$d/cnn_${v%%:*}.mmmmap" "$bin/mmm-cnnproto" --map "$d/map.mmmmap" \
@@ -146,6 +149,9 @@ pair() {
     want bgp && step "$name cnn bgp" "$e/cnn_bgp/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_bgp" -q "$@"
     want bgp && rows+=("bgp:$e/cnn_bgp")
+    want bgps && step "$name cnn bgps" "$e/cnn_bgps/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
+        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5,none=2" --config "$cfg/paper.conf" --report "$e/cnn_bgps" -q "$@"
+    want bgps && rows+=("bgps:$e/cnn_bgps")
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"
     python3 - "$name" "$csv" "${rows[@]}" <<'PY'
