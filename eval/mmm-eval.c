@@ -616,11 +616,14 @@ int main(int argc, char **argv)
     char fe[160];
     printf(" (MCL: %u hypotheses, D_o %g m %s, route %g m; work width %u, equalize %d, ORB %u "
            "FAST %d %s, "
-           "ratio %.2f, class_norm_pow %.2f, src_sigma_m %.2f%s)\n", nh, mc.spacing_m,
+           "ratio %.2f, class_norm_pow %.2f, src_sigma_m %.2f, class lookup %s%s)\n", nh,
+           mc.spacing_m,
            do_from[0] == 's' ? "(set)" : "(from the map)", mc.route_length_m, cfg.work_width_px, cfg.equalize, cfg.orb_max_features,
            cfg.orb_fast_threshold, mmm_localizer_orbpre_describe(map, fe, sizeof fe),
            (double)cfg.vpc_cfg.ratio, (double)cfg.vpc_cfg.class_norm_pow,
-           (double)cfg.vpc_cfg.src_sigma_m, vocab_path ? "; vocab from file" : "");
+           (double)cfg.vpc_cfg.src_sigma_m,
+           cfg.vpc_cfg.match_index ? "indexed (match_index 1)" : "exact (match_index 0)",
+           vocab_path ? "; vocab from file" : "");
     printf("# runs: %u on the traversal, %u used, left out %u (map viewpoint overlap < %.0f %%) + "
            "%u (segment overlap < %.0f %%)\n", any->runs_total, any->runs_used, any->left_out_seen,
            100 * prm.min_seen_share, any->left_out_segment, 100 * prm.min_segment_share);

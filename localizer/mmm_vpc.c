@@ -28,7 +28,7 @@ mmm_vpc_config_t mmm_vpc_config_default(void)
     c.geo_min_votes = 2;
     c.none_desc = 1;
     c.none_k = 0.0f;
-    c.match_index = 0; /* exact until the index is measured on real routes */
+    c.match_index = 1; /* indexed: as accurate as exact on the benchmark routes, flat in the map */
     return c;
 }
 

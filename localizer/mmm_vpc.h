@@ -119,9 +119,9 @@ typedef struct mmm_vpc_config {
                                    a stray vote or two barely moves the belief and one that
                                    sees a class moves it nearly fully */
     uint32_t match_index;     /**< mmm-bow/index: how each query descriptor finds its nearest
-                                   class descriptors. 0 (default) = exact: every class
+                                   class descriptors. 0 = exact: every class
                                    descriptor of the map, O(ndesc) Hamming distances.
-                                   1 = multi-index hashing (MMM_VPC_MIH_*): the candidates
+                                   1 (default) = multi-index hashing (MMM_VPC_MIH_*): the candidates
                                    are the class descriptors whose key j (w bits) equals the
                                    query's key j or differs from it in one bit, for any of
                                    the 16 tables: 16 (w + 1) bucket probes and, for
@@ -195,7 +195,7 @@ typedef struct mmm_vpc {
 
 /** Defaults: max_query_desc 1000, max_hamming 64, ratio 0.8, index_top_k 0,
  *  index_min_votes 3, class_norm_pow 0.5, src_sigma_m 2, bg_frames 0, bg_k 2,
- *  geo_box_scale 0, geo_min_votes 2, match_index 0 (exact), vocab NULL. */
+ *  geo_box_scale 0, geo_min_votes 2, match_index 1 (indexed), vocab NULL. */
 mmm_vpc_config_t mmm_vpc_config_default(void);
 
 /** A built-in classifier by name ("mmm-bow", "index", "bow"), or NULL. */

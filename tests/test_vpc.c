@@ -327,7 +327,9 @@ static void test_vpc_indexed_crops_rank_own_image_as_exact(void **state)
     static uint8_t desc[500 * 32];
     static _Alignas(64) uint8_t mem2[2 << 20];
     const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
-    mmm_vpc_config_t ce = mmm_vpc_config_default(), ci = ce;
+    mmm_vpc_config_t ce = mmm_vpc_config_default();
+    ce.match_index = 0; /* the exact scan, the reference */
+    mmm_vpc_config_t ci = ce;
     ci.match_index = 1;
     mmm_vpc_t ve, vi;
     size_t ne = mmm_vpc_mem_size(ops, s->map, &ce), ni = mmm_vpc_mem_size(ops, s->map, &ci);
@@ -498,6 +500,7 @@ static void test_vpc_indexed_finds_the_nearest_of_noisy_copies(void **state)
     mmm_vpc_query_t q = {{0, 0, 0, 1, NULL}, &qd[0][0], NQ, NULL};
     for (int pass = 0; pass < 2; pass++) {
         mmm_vpc_config_t ce = mmm_vpc_config_default();
+        ce.match_index = 0; /* the exact scan, the reference */
         ce.max_query_desc = NQ;
         if (pass == 0) { /* the nearest descriptor itself: accept every match */
             ce.ratio = 1.0f;
@@ -616,7 +619,7 @@ static void test_vpc_match_index_invalid_rejected(void **state)
 {
     st_t *s = *state;
     mmm_vpc_config_t c = mmm_vpc_config_default();
-    assert_int_equal(c.match_index, 0); /* exact by default */
+    assert_int_equal(c.match_index, 1); /* indexed by default */
     mmm_vpc_t v;
     c.match_index = 2;
     assert_int_equal(mmm_vpc_mem_size(mmm_vpc_find("mmm-bow"), s->map, &c), 0);
@@ -655,7 +658,9 @@ static void test_vpc_indexed_mem_size_grows_with_the_map(void **state)
     const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
     size_t prev = 0;
     for (int k = 0; k < 3; k++) {
-        mmm_vpc_config_t ce = mmm_vpc_config_default(), ci = ce;
+        mmm_vpc_config_t ce = mmm_vpc_config_default();
+        ce.match_index = 0; /* the exact scan, the reference */
+        mmm_vpc_config_t ci = ce;
         ci.match_index = 1;
         const uint32_t nd = (uint32_t)maps[k]->m.ndesc;
         uint32_t t = mmm_vpc_votes_index_bits(nd);

@@ -360,6 +360,7 @@ int main(int argc, char **argv)
             return 1;
         mmm_vpc_config_t cfg[2];
         cfg[0] = mmm_vpc_config_default();
+        cfg[0].match_index = 0; /* the exact scan */
         cfg[0].max_query_desc = qdesc;
         cfg[1] = cfg[0];
         cfg[1].match_index = 1;
