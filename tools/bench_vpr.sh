@@ -55,7 +55,7 @@ case "$only" in all|gardens|synth) ;; *) echo "$prog: --only must be gardens or 
 command -v python3 >/dev/null 2>&1 || die "python3 not found (the summary needs it)"
 mkdir -p "$out" || die "cannot create $out"
 out=$(cd "$out" && pwd); bin=$(cd "$bin" 2>/dev/null && pwd) || die "--bin: no folder $bin"
-for p in mmm-import mmm-synth mmm-mapper mmm-segment mmm-vocab mmm-cnnproto mmm-ocdtrain mmm-eval; do
+for p in mmm-import mmm-synth mmm-mapper mmm-segment mmm-vocab mmm-cnnproto mmm-ocdtrain mmm-eval mmm-diag; do
     [ -x "$bin/$p" ] || die "$bin/$p was not built (cmake -S . -B build -G Ninja && ninja -C build)"
 done
 [ -f "$models/yolov3-tiny.weights" ] && [ -f "$models/yolov3-tiny.cfg" ] ||
@@ -281,6 +281,12 @@ eval_pair() {
         "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
         --vpc mmm-cnn --cnn "$CAND_EVAL_CNN" --config "$EVAL_CONF" --report "$edir/cand" "$@"
     [ -f "$edir/cand/eval.json" ] || die "step '$name: mmm-eval (candidate)' wrote no $edir/cand/eval.json (log: $edir/cand.log)"
+    # the ceiling the map's class layout allows: the MCL fed the true classes of every query
+    # frame (mmm-diag's oracle row; it needs a classifier to run, mmm-bow, whose rows are unused)
+    run_step "$name: mmm-diag (oracle)" "$edir/diag.txt" "$edir/diag.log" "$edir/diag.txt" \
+        "$bin/mmm-diag" --map "$mdir/map.mmmmap" --query-log "$qlog" --vpc mmm-bow \
+        --config "$EVAL_CONF" --out "$edir/diag" "$@"
+    grep -q '^oracle ' "$edir/diag.txt" || die "step '$name: mmm-diag' printed no oracle row (log: $edir/diag.log)"
     {
         echo
         echo "## $name"
@@ -293,8 +299,11 @@ eval_pair() {
         cat "$edir/eval.txt"
         echo "# candidate MMM-CNN* (issue 14): mmm-cnnproto --cnn ${CAND_CNNPROTO/$models/models}; mmm-eval --vpc mmm-cnn --cnn ${CAND_EVAL_CNN/$models/models}, same runs:"
         grep '^MMM-CNN ' "$edir/cand.txt" | sed 's/^MMM-CNN /MMM-CNN*/'
+        echo "# oracle (mmm-diag): the MCL fed the true classes of every query frame, the most any classifier can reach on this map's classes (same runs; no interval):"
+        grep '^oracle ' "$edir/diag.txt"
     }
-    printf '%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" >> "$pairs_tsv"
+    printf '%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
+        "$edir/diag.txt" >> "$pairs_tsv"
 }
 
 say "start $(date '+%F %T'); load: $(uptime)"
@@ -413,6 +422,15 @@ for pr in pairs:
         continue
     xs = d.get("topx", [])
     m = {e.get("method"): e for e in d.get("methods", [])}
+    oracle = []  # mmm-diag's oracle row: n, then Top-X % in the order of xs
+    if len(pr) > 3:
+        try:
+            for line in open(pr[3]):
+                f = line.split()
+                if f and f[0] == "oracle":
+                    oracle = [float(v) / 100 if v != "n/a" else None for v in f[2:]]
+        except (OSError, ValueError):
+            oracle = []
     if "MMM-CNN" in cand:
         m["MMM-CNN*"] = cand["MMM-CNN"]
     def acc(meth, i):
@@ -460,6 +478,9 @@ for pr in pairs:
                 if b == 0:
                     ok += " (trivially: %s is 0)" % den_m
                 v = "%s %s vs %.1f x %s %s = %s" % (num_m, pct(a), k, den_m, pct(b), pct(k * b))
+                if i < len(oracle) and oracle[i] is not None:
+                    v += " (oracle %s%s)" % (pct(oracle[i]), ": above what the classes allow"
+                                             if oracle[i] + 1e-9 < k * b else "")
             g.append("  %-36s %-8s %s" % ("%s >= %.1f x %s at Top-%s" % (num_m, k, den_m, xs[i]), ok, v))
             rows.append([name, xs[i], "%s >= %.1f x %s" % (num_m, k, den_m),
                          "" if a is None else "%.4f" % a,
