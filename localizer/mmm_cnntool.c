@@ -137,6 +137,8 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = ct_u32(v, 0, 1000000, &o->bg_away);
         else if (!strcmp(k, "none"))
             ok = ct_u32(v, MMM_VPC_CNN_NONE_OFF, MMM_VPC_CNN_NONE_SOFT, &o->none);
+        else if (!strcmp(k, "center"))
+            ok = ct_u32(v, 0, 1000000, &o->center);
         else if (!strcmp(k, "cache"))
             ok = ct_u32(v, 0, 1, &u), o->use_cache = (int)u;
         else if (!strcmp(k, "mapprotos"))
@@ -144,7 +146,7 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
         else {
             ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
                    "crops onepass context protos maxprotos classsim minbox grow bgprotos "
-                   "bgaway none cache mapprotos)", k);
+                   "bgaway none center cache mapprotos)", k);
             return MMM_E_INVAL;
         }
         if (!ok) {
@@ -845,6 +847,7 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     ct->extra.one_pass = o->one_pass || net.roi_context;
     ct->extra.class_sim = o->class_sim;
     ct->extra.none = o->none;
+    ct->extra.center = o->center;
     if (!strcmp(vpc_name, "cnn")) {
         char cpath[4200];
         uint32_t crc = 0;

@@ -61,6 +61,8 @@ typedef struct mmm_ct_opts {
     uint32_t bg_away;           /**< background images' least index distance to a class
                                      image (2) */
     uint32_t none;              /**< mmm-cnn's none outcome (MMM_VPC_CNN_NONE_*; 1 = hard) */
+    uint32_t center;            /**< mmm-cnn: descriptors centred on their run's mean
+                                     (extra.center; 0 = off, the default) */
     int equalize;               /**< histogram-equalise map frames (as the localizer) */
     int use_cache;              /**< read/write MAP.cnn (1) */
     int map_protos;             /**< 1 = use the map's prototypes when they fit (1) */

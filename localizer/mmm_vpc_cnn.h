@@ -95,6 +95,13 @@ typedef struct mmm_vpc_cnn_extra {
                                    is set (the map's bg_proto otherwise, when its proto_dim is
                                    dim); kept */
     uint32_t nbg_proto;       /**< rows of bg_proto */
+    uint32_t center;          /**< mmm-cnn: 0 = off (default). W > 0 = every descriptor
+                                   centred on its run's mean before the cosine: the map's
+                                   prototypes (class and background) on their mean, computed
+                                   at init; each live frame's crops on a running mean of the
+                                   live crops, which starts at the map's mean and moves by
+                                   max(1 / (n + 1), 1 / W) a frame (n = frames seen): the
+                                   shared part of a traversal (light, season) drops out */
 } mmm_vpc_cnn_extra_t;
 
 /** Defaults: temperature 0.02, crop_grid 0, none MMM_VPC_CNN_NONE_HARD, everything else

@@ -34,6 +34,10 @@ typedef struct vpc_mmmcnn {
     float *bg;             /**< nbg * dim background prototypes, contiguous, or NULL */
     uint32_t nbg;          /**< background prototypes in use (0: none off or none given) */
     uint64_t none_frames;  /**< frames whose best background similarity >= best class's */
+    float *mu_map;         /**< dim: the mean of the map's prototypes (extra.center), or NULL */
+    float *mu_live;        /**< dim: running mean of the live crops (extra.center), or NULL */
+    float *mu_next;        /**< dim: scratch, this frame's crop mean (extra.center) */
+    uint64_t live_frames;  /**< frames folded into mu_live */
     int32_t crops[4 * MMMCNN_MAX_CROPS];
 } vpc_mmmcnn_t;
 
@@ -115,7 +119,71 @@ static size_t mmmcnn_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
                           mmm_arena_need((size_t)np * sizeof(float))
                     : 0) +
            mmm_arena_need((size_t)MMMCNN_MAX_CROPS * e->dim * sizeof(float)) +
-           mmm_arena_need((size_t)mmmcnn_nbg(map, e) * e->dim * sizeof(float));
+           mmm_arena_need((size_t)mmmcnn_nbg(map, e) * e->dim * sizeof(float)) +
+           (e->center ? 3 * mmm_arena_need((size_t)e->dim * sizeof(float)) : 0);
+}
+
+/* v := (v - mu) / |v - mu| (left as v - mu when that is zero) */
+static void mmmcnn_center_row(float *v, const float *mu, uint32_t dim)
+{
+    double n2 = 0;
+    for (uint32_t j = 0; j < dim; j++) {
+        v[j] -= mu[j];
+        n2 += (double)v[j] * v[j];
+    }
+    if (n2 > 0) {
+        float inv = (float)(1.0 / sqrt(n2));
+        for (uint32_t j = 0; j < dim; j++)
+            v[j] *= inv;
+    }
+}
+
+/* extra.center: the map's prototypes (class and background) centred on their mean, and the
+ * live mean started at it */
+static mmm_status_t mmmcnn_center_init(vpc_mmmcnn_t *s, mmm_arena_t *a)
+{
+    s->mu_map = mmm_arena_alloc(a, (size_t)s->dim * sizeof(float));
+    s->mu_live = mmm_arena_alloc(a, (size_t)s->dim * sizeof(float));
+    s->mu_next = mmm_arena_alloc(a, (size_t)s->dim * sizeof(float));
+    if (!s->mu_map || !s->mu_live || !s->mu_next)
+        return MMM_E_NOMEM;
+    const uint32_t n = s->nproto + s->nbg;
+    for (uint32_t j = 0; j < s->dim; j++) {
+        double sum = 0;
+        for (uint32_t p = 0; p < s->nproto; p++)
+            sum += s->proto[(size_t)p * s->dim + j];
+        for (uint32_t b = 0; b < s->nbg; b++)
+            sum += s->bg[(size_t)b * s->dim + j];
+        s->mu_map[j] = n ? (float)(sum / n) : 0.0f;
+    }
+    for (uint32_t p = 0; p < s->nproto; p++)
+        mmmcnn_center_row(s->proto + (size_t)p * s->dim, s->mu_map, s->dim);
+    for (uint32_t b = 0; b < s->nbg; b++)
+        mmmcnn_center_row(s->bg + (size_t)b * s->dim, s->mu_map, s->dim);
+    memcpy(s->mu_live, s->mu_map, (size_t)s->dim * sizeof(float));
+    s->live_frames = 0;
+    return MMM_OK;
+}
+
+/* extra.center: the frame's crops centred on the live mean of the frames before it; then the
+ * mean moves towards this frame's crop mean by max(1 / (n + 1 + W / 4), 1 / W) */
+static void mmmcnn_center_live(vpc_mmmcnn_t *s, float *qdesc, uint32_t nq)
+{
+    const double w = (double)s->e->center;
+    double alpha = 1.0 / ((double)s->live_frames + 1.0 + w / 4.0);
+    if (alpha < 1.0 / w)
+        alpha = 1.0 / w;
+    for (uint32_t j = 0; j < s->dim; j++) {
+        double m = 0;
+        for (uint32_t k = 0; k < nq; k++)
+            m += qdesc[(size_t)k * s->dim + j];
+        s->mu_next[j] = (float)(m / nq);
+    }
+    for (uint32_t k = 0; k < nq; k++)
+        mmmcnn_center_row(qdesc + (size_t)k * s->dim, s->mu_live, s->dim);
+    for (uint32_t j = 0; j < s->dim; j++)
+        s->mu_live[j] += (float)(alpha * ((double)s->mu_next[j] - (double)s->mu_live[j]));
+    s->live_frames++;
 }
 
 static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
@@ -155,6 +223,12 @@ static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc
         for (uint32_t b = 0; b < s->nbg; b++)
             memcpy(s->bg + (size_t)b * s->dim, mmmcnn_bg_row(map, e, b),
                    (size_t)s->dim * sizeof(float));
+    }
+    s->mu_map = s->mu_live = s->mu_next = NULL;
+    if (e->center) {
+        mmm_status_t st = mmmcnn_center_init(s, a);
+        if (st != MMM_OK)
+            return st;
     }
     s->class_mean = NULL;
     if (e->class_sim == MMM_VPC_CNN_CLASS_MEAN) {
@@ -246,6 +320,12 @@ mmm_status_t mmm_vpc_mmmcnn_score_desc(void *self, const float *qdesc, uint32_t 
     vpc_mmmcnn_t *s = self;
     if (!s || !qdesc || !image_scores || nq == 0 || nq > MMMCNN_MAX_CROPS)
         return MMM_E_INVAL;
+    if (s->mu_live) { /* extra.center: centred copies in the scratch rows */
+        if (qdesc != s->qdesc)
+            memmove(s->qdesc, qdesc, (size_t)nq * s->dim * sizeof(float));
+        mmmcnn_center_live(s, s->qdesc, nq);
+        qdesc = s->qdesc;
+    }
     const mmm_map_t *map = s->map;
     const mmm_msg_map_t *m = &map->m;
     for (uint32_t c = 0; c < s->nclasses; c++) {

@@ -639,6 +639,52 @@ static void test_cnn_mmmcnn_prototype_image_locates_within_class(void **state)
         mmm_vpc_fini(&v);
         free(mem);
     }
+    /* extra.center: live descriptors carrying a shared shift towards image 0's prototype
+     * (a traversal's light or season) all rank image 0 first on the raw cosine; centred on
+     * their running mean, against the prototypes centred on theirs, each ranks its own image
+     * first again once the mean has seen the traversal */
+    {
+        const uint32_t dim = x->dim;
+        float *shifted = malloc((size_t)LF_NIMG * dim * sizeof(float));
+        for (int i = 0; i < LF_NIMG; i++) {
+            float *q = shifted + (size_t)i * dim;
+            double n2 = 0;
+            for (uint32_t j = 0; j < dim; j++) {
+                q[j] = prow[i][j] + 3.0f * prow[0][j];
+                n2 += (double)q[j] * q[j];
+            }
+            for (uint32_t j = 0; j < dim; j++)
+                q[j] = (float)(q[j] / sqrt(n2));
+        }
+        int own[2] = {0, 0};
+        for (uint32_t center = 0; center <= 1; center++) {
+            e.center = center ? 40 : 0;
+            mmm_vpc_config_t cfg = mmm_vpc_config_default();
+            cfg.src_sigma_m = 1.0f;
+            cfg.extra = &e;
+            size_t need = mmm_vpc_mem_size(ops, map, &cfg);
+            assert_true(need > 0);
+            void *mem = malloc(need);
+            mmm_vpc_t v;
+            assert_int_equal(mmm_vpc_init(&v, ops, map, &cfg, mem, need), MMM_OK);
+            for (int t = 0; t < 400; t++) { /* the traversal, 80 times over */
+                int i = t % LF_NIMG;
+                assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, shifted + (size_t)i * dim, 1,
+                                                           sc),
+                                 MMM_OK);
+                if (t >= 400 - LF_NIMG && argmax(sc, LF_NIMG) == (uint32_t)i)
+                    own[center]++;
+            }
+            mmm_vpc_fini(&v);
+            free(mem);
+        }
+        e.center = 0;
+        print_message("center: own image first on %d / %d shifted queries raw, %d centred\n",
+                      own[0], LF_NIMG, own[1]);
+        assert_true(own[0] <= 1); /* raw: image 0 wins everywhere (only its own query counts) */
+        assert_int_equal(own[1], LF_NIMG);
+        free(shifted);
+    }
     /* an unknown class-similarity mode cannot serve */
     {
         mmm_vpc_config_t cfg = mmm_vpc_config_default();
