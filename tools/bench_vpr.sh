@@ -4,7 +4,8 @@
 #   synthetic 2 km route, map season 0 -> query seasons 1, 2, 3 (same world seed).
 # Chain per map: mmm-import | mmm-synth -> mmm-mapper --detector yolo -> mmm-segment -> mmm-vocab
 # -> mmm-cnnproto (the paper's prototypes, and the issue-14 candidate) -> mmm-ocdtrain; per pair:
-# mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, and the candidate MMM-CNN* on the same runs.
+# mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, the candidates MMM-CNN* and MMM-CNN*c (centred)
+# on the same runs, and mmm-diag's oracle row (the true classes given: the ceiling of the map).
 # Prints one table per pair (its fixed flags on top), then the ratio summary and the goals;
 # writes OUT/summary.csv.
 #   tools/bench_vpr.sh [--only gardens|synth] [--out DIR] [--bin DIR] [--data DIR]
@@ -86,6 +87,10 @@ EVAL_CNN="model=$models,crops=2"
 # three scales; fixed before any 2 km outcome was seen
 CAND_CNNPROTO="model=$models,context=1,protos=0,grid=1,grow=4,bgprotos=32"
 CAND_EVAL_CNN="model=$models,crops=5"
+# its centred form (row MMM-CNN*c, session 8): the same map and live crops, mmm-cnn center=100
+# (every descriptor centred on its traversal's mean); 100 fixed on the Gardens pairs and the
+# 200 m synthetic worlds before any 2 km outcome was seen
+CAND2_EVAL_CNN="model=$models,crops=5,center=100"
 # the paper's hypothesis spacing D_o = 1 m for every pair (mmm-eval's default follows the map's
 # image spacing since issue 17: 0.5 m here; the figures in the README are D_o = 1 m)
 EVAL_CONF="$out/eval_paper.conf"
@@ -281,6 +286,10 @@ eval_pair() {
         "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
         --vpc mmm-cnn --cnn "$CAND_EVAL_CNN" --config "$EVAL_CONF" --report "$edir/cand" "$@"
     [ -f "$edir/cand/eval.json" ] || die "step '$name: mmm-eval (candidate)' wrote no $edir/cand/eval.json (log: $edir/cand.log)"
+    run_step "$name: mmm-eval (candidate MMM-CNN*c)" "$edir/cand2.txt" "$edir/cand2.log" "$edir/cand2.txt" \
+        "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
+        --vpc mmm-cnn --cnn "$CAND2_EVAL_CNN" --config "$EVAL_CONF" --report "$edir/cand2" "$@"
+    [ -f "$edir/cand2/eval.json" ] || die "step '$name: mmm-eval (candidate c)' wrote no $edir/cand2/eval.json (log: $edir/cand2.log)"
     # the ceiling the map's class layout allows: the MCL fed the true classes of every query
     # frame (mmm-diag's oracle row; it needs a classifier to run, mmm-bow, whose rows are unused)
     run_step "$name: mmm-diag (oracle)" "$edir/diag.txt" "$edir/diag.log" "$edir/diag.txt" \
@@ -299,11 +308,13 @@ eval_pair() {
         cat "$edir/eval.txt"
         echo "# candidate MMM-CNN* (issue 14): mmm-cnnproto --cnn ${CAND_CNNPROTO/$models/models}; mmm-eval --vpc mmm-cnn --cnn ${CAND_EVAL_CNN/$models/models}, same runs:"
         grep '^MMM-CNN ' "$edir/cand.txt" | sed 's/^MMM-CNN /MMM-CNN*/'
+        echo "# candidate MMM-CNN*c: the same map, mmm-eval --vpc mmm-cnn --cnn ${CAND2_EVAL_CNN/$models/models} (descriptors centred on their traversal's mean), same runs:"
+        grep '^MMM-CNN ' "$edir/cand2.txt" | sed 's/^MMM-CNN  /MMM-CNN*c/'
         echo "# oracle (mmm-diag): the MCL fed the true classes of every query frame, the most any classifier can reach on this map's classes (same runs; no interval):"
         grep '^oracle ' "$edir/diag.txt"
     }
-    printf '%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
-        "$edir/diag.txt" >> "$pairs_tsv"
+    printf '%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
+        "$edir/diag.txt" "$edir/cand2/eval.json" >> "$pairs_tsv"
 }
 
 say "start $(date '+%F %T'); load: $(uptime)"
@@ -402,9 +413,9 @@ def rtxt(r):
 rows = []  # pair, x, quantity, value, goal, verdict
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
-hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s" % (
+hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s" % (
     "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN",
-    "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN")
+    "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN", "MMM-CNN*c", "MMMCNN*c/CNN")
 print(hdr)
 goals_txt = []
 for pr in pairs:
@@ -433,6 +444,13 @@ for pr in pairs:
             oracle = []
     if "MMM-CNN" in cand:
         m["MMM-CNN*"] = cand["MMM-CNN"]
+    if len(pr) > 4:  # the centred candidate MMM-CNN*c (same runs)
+        try:
+            c2 = {e.get("method"): e for e in json.load(open(pr[4])).get("methods", [])}
+            if "MMM-CNN" in c2:
+                m["MMM-CNN*c"] = c2["MMM-CNN"]
+        except (OSError, ValueError):
+            pass
     def acc(meth, i):
         e = m.get(meth)
         if not e:
@@ -450,9 +468,13 @@ for pr in pairs:
         mo = acc("MMM-OCD", i)
         ms = acc("MMM-CNN*", i)
         r4 = ratio(ms, c)
-        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s" % (
+        mz = acc("MMM-CNN*c", i)
+        r5 = ratio(mz, c)
+        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s" % (
             name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo),
-            pct(ms), rtxt(r4)))
+            pct(ms), rtxt(r4), pct(mz), rtxt(r5)))
+        rows.append([name, x, "MMM-CNN*c Top-X %", "" if mz is None else "%.1f" % (100 * mz), "", ""])
+        rows.append([name, x, "MMM-CNN*c/CNN", "" if r5 is None else "%.4f" % r5, "", ""])
         rows.append([name, x, "MMM-OCD Top-X %", "" if mo is None else "%.1f" % (100 * mo), "", ""])
         rows.append([name, x, "MMM-CNN* Top-X %", "" if ms is None else "%.1f" % (100 * ms), "", ""])
         rows.append([name, x, "MMM-CNN*/CNN", "" if r4 is None else "%.4f" % r4, "", ""])
@@ -462,11 +484,11 @@ for pr in pairs:
             rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
     # goals (issue): at the two smallest X; point values (a >= k*b, so a 0 baseline still counts)
     g = ["%s  (runs used: %s)" % (name, ", ".join("%s %s" % (k, nruns(k)) for k in
-         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*") if k in m))]
+         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c") if k in m))]
     order = sorted(range(len(xs)), key=lambda i: xs[i])[:2]
     for num_m, den_m, k in (("MMM-BOW", "BOW", 0.8), ("MMM-CNN", "CNN", 0.8), ("MMM-index", "BOW", 0.6),
-                            ("MMM-CNN*", "CNN", 0.8)):
-        if num_m not in m and num_m.endswith("*"):
+                            ("MMM-CNN*", "CNN", 0.8), ("MMM-CNN*c", "CNN", 0.8)):
+        if num_m not in m and "*" in num_m:
             continue
         for i in order:
             a, b = acc(num_m, i), acc(den_m, i)
@@ -491,8 +513,8 @@ for pr in pairs:
              d.get("classes"), d.get("map_images")))
     rows.append([name, "", "R_i", "" if ri is None else "%.4f" % ri, "<= 0.30", ok])
     bb = num(m.get("BOW", {}).get("model_bytes"))
-    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*"):
-        if meth not in m and meth.endswith("*"):
+    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c"):
+        if meth not in m and "*" in meth:
             continue
         mbytes = num(m.get(meth, {}).get("model_bytes"))
         sh = ratio(mbytes, bb)
