@@ -20,7 +20,11 @@
 #     prototypes, whole map images away from every class: mmm-cnn's "none of the classes"
 #     outcome, none=1; 32 fixed before any outcome was seen); bgps (the bgp map with mmm-cnn
 #     none=2, the soft "none": the class share 1 / (1 + exp((b - best) / temp)), the rest flat;
-#     a row since a Gardens-only look, the synthetic worlds are the check).
+#     a row since a Gardens-only look, the synthetic worlds are the check); ctr (the bgp map
+#     with mmm-cnn center=100: every descriptor centred on its traversal's mean, the map's
+#     prototypes on theirs and the live crops on a running mean of the live frames; W = 50 / 100 /
+#     200 tried on the Gardens pairs, 100 kept and then run on the synthetic worlds; the 2 km
+#     route of tools/bench_vpr.sh is the check); ctrs (ctr with none=2).
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
 #                           [--seeds "1 2"] [--seasons "3 1"] [--reuse] [--rows LIST]
 #   --rows LIST: only these rows (comma-separated names as above, plus base for the BOW and
@@ -94,7 +98,7 @@ make_map() {
         case "${v%%:*}" in
             paper) want paper || want base || continue ;;
             ctxg1) want ctxg1 || want multi || continue ;;
-            bgp) want bgp || want bgps || continue ;;
+            bgp) want bgp || want bgps || want ctr || want ctrs || continue ;;
             *) want "${v%%:*}" || continue ;;
         esac
         step "cnnproto ${v%%:*} $d" "$d/cnn_${v%%:*}.mmmmap" "$bin/mmm-cnnproto" --map "$d/map.mmmmap" \
@@ -152,6 +156,12 @@ pair() {
     want bgps && step "$name cnn bgps" "$e/cnn_bgps/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5,none=2" --config "$cfg/paper.conf" --report "$e/cnn_bgps" -q "$@"
     want bgps && rows+=("bgps:$e/cnn_bgps")
+    want ctr && step "$name cnn ctr" "$e/cnn_ctr/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
+        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5,center=100" --config "$cfg/paper.conf" --report "$e/cnn_ctr" -q "$@"
+    want ctr && rows+=("ctr:$e/cnn_ctr")
+    want ctrs && step "$name cnn ctrs" "$e/cnn_ctrs/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
+        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5,center=100,none=2" --config "$cfg/paper.conf" --report "$e/cnn_ctrs" -q "$@"
+    want ctrs && rows+=("ctrs:$e/cnn_ctrs")
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"
     python3 - "$name" "$csv" "${rows[@]}" <<'PY'
