@@ -126,6 +126,8 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
         } else if (!strcmp(k, "none_k")) {
             ok = lt_dbl(v, &d) && d >= 0 && d <= 1e6;
             cfg->vpc_cfg.none_k = (float)d;
+        } else if (!strcmp(k, "vote_margin")) {
+            ok = lt_u32(v, &cfg->vpc_cfg.vote_margin) && cfg->vpc_cfg.vote_margin <= 1;
         } else if (!strcmp(k, "none_desc")) {
             ok = lt_u32(v, &cfg->vpc_cfg.none_desc) && cfg->vpc_cfg.none_desc <= 1;
         } else if (!strcmp(k, "bg_k")) {

@@ -44,7 +44,7 @@ size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
            nc = (size_t)map->m.nclasses;
     return mmm_arena_need(nd * MMM_VPC_DESC_BYTES + 1) + mmm_arena_need(nd * 4 + 4) +
            6 * mmm_arena_need(nc * sizeof(float) + 4) +
-           3 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t)) +
+           4 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t)) +
            (cfg->match_index == 1 ? mmm_vpc_votes_index_mem_size((uint32_t)nd) : 0);
 }
 
@@ -106,8 +106,9 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
     vt->match = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(uint32_t));
     vt->mq = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(uint32_t));
     vt->gsel = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(uint32_t));
+    vt->mw = mmm_arena_alloc(a, (size_t)cfg->max_query_desc * sizeof(float));
     if (!vt->desc || !vt->desc_class || !vt->votes || !vt->norm || !vt->bg || !vt->gain ||
-        !vt->box_w || !vt->box_h || !vt->match || !vt->mq || !vt->gsel)
+        !vt->box_w || !vt->box_h || !vt->match || !vt->mq || !vt->gsel || !vt->mw)
         return MMM_E_NOMEM;
     /* mean class box over the class's entries (box_w doubles as the entry count first) */
     memset(vt->box_w, 0, (size_t)vt->nclasses * sizeof(float));
@@ -206,8 +207,8 @@ static void votes_geometric(mmm_vpc_votes_t *vt, const float *xy)
             for (uint32_t b = 0; b < k; b++) {
                 const float px = xy[2 * vt->mq[vt->gsel[b]]], py = xy[2 * vt->mq[vt->gsel[b]] + 1];
                 if (px >= bx && px <= bx + w && py >= by && py <= by + h) {
+                    v += vt->mw[vt->gsel[b]];
                     vt->gsel[b] |= 0x80000000u;
-                    v += 1.0f;
                 }
             }
         for (uint32_t b = 0; b < k; b++)
@@ -218,6 +219,7 @@ static void votes_geometric(mmm_vpc_votes_t *vt, const float *xy)
     for (uint32_t j = 0; j < vt->nmatch; j++)
         if (vt->mq[j] & 0x80000000u) {
             vt->mq[keep] = vt->mq[j] & 0x7fffffffu;
+            vt->mw[keep] = vt->mw[j];
             vt->match[keep++] = vt->match[j];
         }
     vt->nmatch = keep;
@@ -368,7 +370,11 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
             vt->none_votes++;
             continue;
         }
-        vt->votes[c1] += 1.0f;
+        const float w = vt->cfg.vote_margin && d2 != none
+                            ? 1.0f - (float)d1 / (vt->cfg.ratio * (float)d2)
+                            : 1.0f;
+        vt->votes[c1] += w;
+        vt->mw[vt->nmatch] = w;
         vt->mq[vt->nmatch] = i;
         vt->match[vt->nmatch++] = best;
     }
@@ -474,7 +480,9 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
             uint32_t c = s->vt.desc_class[d];
             if (s->vt.gain[c] > 0)
                 mmm_vpc_spread_add(map, c, m->image_s_m[m->desc_image[d]], s->inv2s2,
-                                   (double)s->dscale[d] * (double)s->vt.gain[c], image_scores);
+                                   (double)s->dscale[d] * (double)s->vt.gain[c] *
+                                       (double)s->vt.mw[j],
+                                   image_scores);
         }
         mmm_vpc_votes_confidence(&s->vt, image_scores, (uint32_t)m->nimages);
         return MMM_OK;

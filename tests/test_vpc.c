@@ -551,6 +551,77 @@ static void test_vpc_indexed_finds_the_nearest_of_noisy_copies(void **state)
     }
 }
 
+/* vote_margin 1: each accepted match adds 1 - d1 / (ratio d2) instead of 1, d1 / d2 measured
+ * here by brute force over the map's descriptors. Exact copies of class 0's descriptors keep
+ * nearly a whole vote each; noisy copies of class 1's (45 bits flipped) keep much less, so class
+ * 1's share of the votes falls; without it every accepted match is one vote. */
+static void test_vpc_vote_margin_weighs_distinctive_matches(void **state)
+{
+    (void)state;
+    static sm_map_t f;
+    sm_make(&f, 10, 93);
+    enum { NA = 10, NB = 30, NQ = NA + NB };
+    static uint8_t qd[NQ][32];
+    mmm_rng_t r;
+    mmm_rng_seed(&r, 94);
+    for (int i = 0; i < NA; i++)
+        memcpy(qd[i], f.desc[i], 32);
+    for (int i = 0; i < NB; i++)
+        flip_bits(&r, f.desc[SM_PER + i], 45, qd[NA + i]);
+    const mmm_vpc_config_t c0 = mmm_vpc_config_default();
+    /* the expected margin of every query, by brute force */
+    double want[10] = {0};
+    uint32_t pass[10] = {0};
+    const uint32_t nd = (uint32_t)f.map.m.ndesc;
+    for (int i = 0; i < NQ; i++) {
+        uint32_t d1 = 1000, d2 = 1000, c1 = 0;
+        for (uint32_t d = 0; d < nd; d++) {
+            uint32_t h = mmm_vpc_hamming(qd[i], f.desc[d]), c = d / SM_PER;
+            if (h < d1) {
+                if (c != c1)
+                    d2 = d1;
+                d1 = h;
+                c1 = c;
+            } else if (c != c1 && h < d2) {
+                d2 = h;
+            }
+        }
+        if (d1 > c0.max_hamming || (float)d1 >= c0.ratio * (float)d2)
+            continue;
+        pass[c1]++;
+        want[c1] += 1.0 - (double)d1 / ((double)c0.ratio * (double)d2);
+    }
+    assert_int_equal(pass[0], NA);
+    assert_true(pass[1] >= NB / 2); /* most noisy copies still pass the ratio test */
+    mmm_vpc_query_t q = {{0, 0, 0, 1, NULL}, &qd[0][0], NQ, NULL};
+    float share[2];
+    for (uint32_t vm = 0; vm <= 1; vm++) {
+        mmm_vpc_config_t c = c0;
+        c.max_query_desc = NQ;
+        c.match_index = 0;
+        c.vote_margin = vm;
+        mmm_arena_t a;
+        assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
+        static mmm_vpc_votes_t v;
+        assert_int_equal(mmm_vpc_votes_init(&v, &f.map, &c, &a), MMM_OK);
+        mmm_vpc_votes_compute(&v, &q);
+        for (uint32_t k = 0; k < 10; k++) {
+            if (vm)
+                assert_float_equal(v.votes[k], want[k], 1e-4);
+            else
+                assert_float_equal(v.votes[k], (float)pass[k], 0);
+        }
+        assert_int_equal(v.nmatch, pass[0] + pass[1]);
+        share[vm] = v.votes[1] / (v.votes[0] + v.votes[1]);
+    }
+    print_message("vote_margin: class 1's share of the votes %.3f without, %.3f with\n",
+                  (double)share[0], (double)share[1]);
+    assert_true(share[1] < share[0] - 0.1f); /* measured: 0.750 -> 0.574 */
+    mmm_vpc_config_t bad = c0;
+    bad.vote_margin = 2;
+    assert_int_equal(mmm_vpc_mem_size(mmm_vpc_find("mmm-bow"), &f.map, &bad), 0);
+}
+
 /* Background descriptors (map format 5) as "none of the classes": queries that are noisy
  * copies of class 2's descriptors vote for class 2, except those whose nearest is a
  * background descriptor (here: the query itself), which vote for no class; none_desc 0 ignores
@@ -783,6 +854,7 @@ int main(void)
         cmocka_unit_test(test_vpc_indexed_crops_rank_own_image_as_exact),
         cmocka_unit_test(test_vpc_indexed_finds_the_nearest_of_noisy_copies),
         cmocka_unit_test(test_vpc_background_descriptors_vote_for_no_class),
+        cmocka_unit_test(test_vpc_vote_margin_weighs_distinctive_matches),
         cmocka_unit_test(test_vpc_match_index_invalid_rejected),
         cmocka_unit_test(test_vpc_indexed_mem_size_grows_with_the_map),
         cmocka_unit_test(test_vpc_mmmbow_background_silences_a_repeated_view),
