@@ -118,11 +118,12 @@ typedef struct mmm_vpc_config {
                                    and the rest is flat over the map images, so a frame with
                                    a stray vote or two barely moves the belief and one that
                                    sees a class moves it nearly fully */
-    uint32_t vote_margin;     /**< mmm-bow/index: 0 (default, the paper's) = every match that
+    uint32_t vote_margin;     /**< mmm-bow: 0 (default, the paper's) = every match that
                                    passes the ratio test adds one vote; 1 = it adds
                                    1 - d1 / (ratio d2), its margin below the test (1 when no
                                    other class has a candidate), so that distinctive matches
-                                   outweigh the ones that barely pass */
+                                   outweigh the ones that barely pass. index keeps whole
+                                   votes (its index_min_votes counts matches) */
     uint32_t match_index;     /**< mmm-bow/index: how each query descriptor finds its nearest
                                    class descriptors. 0 = exact: every class
                                    descriptor of the map, O(ndesc) Hamming distances.

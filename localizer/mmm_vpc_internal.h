@@ -48,8 +48,9 @@ typedef struct mmm_vpc_votes {
     uint32_t *gsel;      /**< max_query_desc: scratch, one class's matches */
     float *norm;         /**< nclasses: 1 / ndesc_c^class_norm_pow */
     uint32_t *match;     /**< max_query_desc: class descriptor each accepted match hit */
-    float *mw;           /**< max_query_desc: each accepted match's vote (1, or its margin
-                              with cfg.vote_margin) */
+    float *mw;           /**< max_query_desc: each accepted match's margin weight (1, or
+                              1 - d1 / (ratio d2) with cfg.vote_margin; votes[] stays a count,
+                              mmm-bow applies the weights) */
     uint32_t nmatch;     /**< accepted matches of the last compute */
     /* cfg.match_index == 1: the multi-index hash (mmm_vpc.h, MMM_VPC_MIH_*); NULL when 0 */
     uint32_t mih_bits;   /**< bucket bits t of each table */

@@ -207,8 +207,8 @@ static void votes_geometric(mmm_vpc_votes_t *vt, const float *xy)
             for (uint32_t b = 0; b < k; b++) {
                 const float px = xy[2 * vt->mq[vt->gsel[b]]], py = xy[2 * vt->mq[vt->gsel[b]] + 1];
                 if (px >= bx && px <= bx + w && py >= by && py <= by + h) {
-                    v += vt->mw[vt->gsel[b]];
                     vt->gsel[b] |= 0x80000000u;
+                    v += 1.0f;
                 }
             }
         for (uint32_t b = 0; b < k; b++)
@@ -373,7 +373,7 @@ void mmm_vpc_votes_compute(mmm_vpc_votes_t *vt, const mmm_vpc_query_t *q)
         const float w = vt->cfg.vote_margin && d2 != none
                             ? 1.0f - (float)d1 / (vt->cfg.ratio * (float)d2)
                             : 1.0f;
-        vt->votes[c1] += w;
+        vt->votes[c1] += 1.0f;
         vt->mw[vt->nmatch] = w;
         vt->mq[vt->nmatch] = i;
         vt->match[vt->nmatch++] = best;
@@ -420,6 +420,8 @@ typedef struct vpc_mmmbow {
                           dscale[d] * exp(-ds^2 / 2 sigma^2) to each of its class's images, so
                           that the class's total stays norm_c * nimages_c; fixed per map */
     double inv2s2;   /**< 1 / (2 sigma^2) */
+    float *cw, *cn;  /**< nclasses scratch (cfg.vote_margin, no dscale): each class's sum of
+                          match margins and its match count in the last frame */
 } vpc_mmmbow_t;
 
 static int mmmbow_located(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
@@ -433,7 +435,8 @@ static size_t mmmbow_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
         return 0;
     return mmm_arena_need(sizeof(vpc_mmmbow_t)) + mmm_vpc_votes_mem_size(map, cfg) +
            (mmmbow_located(map, cfg) ? mmm_arena_need((size_t)map->m.ndesc * sizeof(float))
-                                     : 0);
+                                     : 0) +
+           2 * mmm_arena_need((size_t)map->m.nclasses * sizeof(float));
 }
 
 static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
@@ -445,6 +448,10 @@ static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc
     mmm_status_t st = mmm_vpc_votes_init(&s->vt, map, cfg, a);
     if (st != MMM_OK)
         return st;
+    s->cw = mmm_arena_alloc(a, (size_t)map->m.nclasses * sizeof(float));
+    s->cn = mmm_arena_alloc(a, (size_t)map->m.nclasses * sizeof(float));
+    if (!s->cw || !s->cn)
+        return MMM_E_NOMEM;
     s->dscale = NULL;
     if (mmmbow_located(map, cfg)) {
         const mmm_msg_map_t *m = &map->m;
@@ -487,8 +494,19 @@ static mmm_status_t mmmbow_score(void *self, const mmm_vpc_query_t *q, float *im
         mmm_vpc_votes_confidence(&s->vt, image_scores, (uint32_t)m->nimages);
         return MMM_OK;
     }
+    if (s->vt.cfg.vote_margin) { /* each class's votes times its matches' mean margin */
+        for (uint32_t c = 0; c < s->vt.nclasses; c++)
+            s->cw[c] = s->cn[c] = 0.0f;
+        for (uint32_t j = 0; j < s->vt.nmatch; j++) {
+            const uint32_t c = s->vt.desc_class[s->vt.match[j]];
+            s->cw[c] += s->vt.mw[j];
+            s->cn[c] += 1.0f;
+        }
+    }
     for (uint32_t c = 0; c < s->vt.nclasses; c++) {
         float v = s->vt.votes[c] * s->vt.norm[c];
+        if (s->vt.cfg.vote_margin)
+            v = s->cn[c] > 0 ? v * s->cw[c] / s->cn[c] : 0.0f;
         if (v <= 0)
             continue;
         for (uint32_t k = map->inv_begin[c]; k < map->inv_begin[c + 1]; k++)

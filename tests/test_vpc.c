@@ -551,10 +551,11 @@ static void test_vpc_indexed_finds_the_nearest_of_noisy_copies(void **state)
     }
 }
 
-/* vote_margin 1: each accepted match adds 1 - d1 / (ratio d2) instead of 1, d1 / d2 measured
- * here by brute force over the map's descriptors. Exact copies of class 0's descriptors keep
- * nearly a whole vote each; noisy copies of class 1's (45 bits flipped) keep much less, so class
- * 1's share of the votes falls; without it every accepted match is one vote. */
+/* vote_margin 1: each accepted match weighs 1 - d1 / (ratio d2) in mmm-bow's scores instead of
+ * 1, d1 / d2 measured here by brute force over the map's descriptors; the vote counts (what
+ * index reads) do not change. Exact copies of class 0's descriptors keep nearly a whole vote
+ * each; noisy copies of class 1's (45 bits flipped) keep much less, so class 1's share of
+ * mmm-bow's score falls. */
 static void test_vpc_vote_margin_weighs_distinctive_matches(void **state)
 {
     (void)state;
@@ -600,23 +601,35 @@ static void test_vpc_vote_margin_weighs_distinctive_matches(void **state)
         c.max_query_desc = NQ;
         c.match_index = 0;
         c.vote_margin = vm;
+        /* the vote core: counts unchanged, one weight per accepted match */
         mmm_arena_t a;
         assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
         static mmm_vpc_votes_t v;
         assert_int_equal(mmm_vpc_votes_init(&v, &f.map, &c, &a), MMM_OK);
         mmm_vpc_votes_compute(&v, &q);
+        double wsum[10] = {0};
+        for (uint32_t j = 0; j < v.nmatch; j++)
+            wsum[v.desc_class[v.match[j]]] += v.mw[j];
         for (uint32_t k = 0; k < 10; k++) {
-            if (vm)
-                assert_float_equal(v.votes[k], want[k], 1e-4);
-            else
-                assert_float_equal(v.votes[k], (float)pass[k], 0);
+            assert_float_equal(v.votes[k], (float)pass[k], 0);
+            assert_float_equal(wsum[k], vm ? want[k] : (double)pass[k], 1e-4);
         }
-        assert_int_equal(v.nmatch, pass[0] + pass[1]);
-        share[vm] = v.votes[1] / (v.votes[0] + v.votes[1]);
+        /* mmm-bow's scores (one image a class here): class 1's share */
+        const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
+        size_t need = mmm_vpc_mem_size(ops, &f.map, &c);
+        assert_true(need > 0 && need <= sizeof g_mem);
+        mmm_vpc_t b;
+        assert_int_equal(mmm_vpc_init(&b, ops, &f.map, &c, g_mem, need), MMM_OK);
+        float sc[10];
+        assert_int_equal(mmm_vpc_score(&b, &q, sc), MMM_OK);
+        share[vm] = sc[1] / (sc[0] + sc[1]);
+        mmm_vpc_fini(&b);
     }
-    print_message("vote_margin: class 1's share of the votes %.3f without, %.3f with\n",
+    print_message("vote_margin: class 1's share of mmm-bow's score %.3f without, %.3f with\n",
                   (double)share[0], (double)share[1]);
-    assert_true(share[1] < share[0] - 0.1f); /* measured: 0.750 -> 0.574 */
+    assert_float_equal(share[0], (double)pass[1] / (pass[0] + pass[1]), 1e-4);
+    assert_float_equal(share[1], want[1] / (want[0] + want[1]), 1e-4);
+    assert_true(share[1] < share[0] - 0.1f);
     mmm_vpc_config_t bad = c0;
     bad.vote_margin = 2;
     assert_int_equal(mmm_vpc_mem_size(mmm_vpc_find("mmm-bow"), &f.map, &bad), 0);
