@@ -75,7 +75,7 @@ static void gc_usage(FILE *f, const char *prog)
     fprintf(f,
             "Usage: %s --graph FILE [--labels OUT] [--threads N] [--no-kl] [--kl-outer N] [-q] "
             "[-v]\n"
-            "       [--kl-patience N] [--kl-team]\n"
+            "       [--kl-patience N] [--kl-singleton-patience N] [--starts N] [--kl-team]\n"
             "Solve a minimum-cost multicut instance (line 1 \"n m\", then \"u v cost\" per edge;\n"
             ".gz is read through gzip) by decomposition + GAEC + Kernighan-Lin with joins.\n"
             "Prints objective=... components=... time_ms=... (and more key=value figures).\n"
@@ -86,13 +86,18 @@ static void gc_usage(FILE *f, const char *prog)
             "  --kl-outer N     KL outer iterations (default %u)\n"
             "  --kl-patience N  end a KL pass after N moves without a new best (default 0 =\n"
             "                   full depth; faster, usually slightly worse objective)\n"
+            "  --kl-singleton-patience N  patience of KL passes between a cluster and a\n"
+            "                   single vertex (default %u; 0 = as --kl-patience)\n"
+            "  --starts N       starts (GAEC stopped at different gains, then KL) tried on a\n"
+            "                   sub-problem of >= %u vertices, best kept (1..%u, default %u)\n"
             "  --kl-team        KL passes of a giant sub-problem on all threads (same labels)\n"
             "  -q, --quiet      no progress or warnings\n"
             "  -v, --verbose    solver details on stderr\n"
             "  -h, --help       this help\n"
             "      --version    print the version\n"
             "Exit: 0 ok, 1 runtime failure, 2 usage error.\n",
-            prog, MMM_MC_KL_OUTER_DEFAULT);
+            prog, MMM_MC_KL_OUTER_DEFAULT, MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT,
+            MMM_MC_STARTS_MIN_V, MMM_MC_STARTS_MAX, MMM_MC_STARTS_DEFAULT);
 }
 
 int mmm_segment_has_graph_opt(int argc, char **argv)
@@ -178,6 +183,8 @@ int mmm_segment_graph_main(int argc, char **argv)
         OPT_KL_OUTER,
         OPT_KL_PATIENCE,
         OPT_KL_TEAM,
+        OPT_KL_SPAT,
+        OPT_STARTS,
         OPT_THREADS,
         OPT_LABELS,
         OPT_GRAPH
@@ -190,6 +197,8 @@ int mmm_segment_graph_main(int argc, char **argv)
         {"kl-outer", required_argument, NULL, OPT_KL_OUTER},
         {"kl-patience", required_argument, NULL, OPT_KL_PATIENCE},
         {"kl-team", no_argument, NULL, OPT_KL_TEAM},
+        {"kl-singleton-patience", required_argument, NULL, OPT_KL_SPAT},
+        {"starts", required_argument, NULL, OPT_STARTS},
         {"quiet", no_argument, NULL, 'q'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
@@ -233,6 +242,24 @@ int mmm_segment_graph_main(int argc, char **argv)
             if (gc_parse_u32(optarg, &s.kl_patience) != 0) {
                 fprintf(stderr, "%s: error: --kl-patience wants an integer >= 0, got '%s'\n",
                         prog, optarg);
+                gc_usage(stderr, prog);
+                return 2;
+            }
+            break;
+        case OPT_KL_SPAT:
+            if (gc_parse_u32(optarg, &s.kl_singleton_patience) != 0) {
+                fprintf(stderr,
+                        "%s: error: --kl-singleton-patience wants an integer >= 0, got '%s'\n",
+                        prog, optarg);
+                gc_usage(stderr, prog);
+                return 2;
+            }
+            break;
+        case OPT_STARTS:
+            if (gc_parse_u32(optarg, &s.starts) != 0 || s.starts < 1 ||
+                s.starts > MMM_MC_STARTS_MAX) {
+                fprintf(stderr, "%s: error: --starts wants 1..%u, got '%s'\n", prog,
+                        MMM_MC_STARTS_MAX, optarg);
                 gc_usage(stderr, prog);
                 return 2;
             }

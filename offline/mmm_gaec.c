@@ -1,6 +1,7 @@
 /* mmm_gaec.c - greedy additive edge contraction. See mmm_gaec.h. */
 #include "mmm_gaec.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -219,7 +220,15 @@ static uint32_t gaec_find(uint32_t *parent, uint32_t x)
 mmm_status_t mmm_gaec_run(const mmm_mc_csr_t *g, mmm_gaec_ws_t *ws, uint32_t *labels,
                           uint32_t *out_k)
 {
+    return mmm_gaec_run_until(g, 0.0, ws, labels, out_k);
+}
+
+mmm_status_t mmm_gaec_run_until(const mmm_mc_csr_t *g, double min_cost, mmm_gaec_ws_t *ws,
+                                uint32_t *labels, uint32_t *out_k)
+{
     if (!g || !ws || (g->n && (!labels || !g->off)) || !out_k)
+        return MMM_E_INVAL;
+    if (!(min_cost >= 0.0) || !isfinite(min_cost))
         return MMM_E_INVAL;
     const uint32_t n = g->n;
     if (n == 0) {
@@ -282,7 +291,7 @@ mmm_status_t mmm_gaec_run(const mmm_mc_csr_t *g, mmm_gaec_ws_t *ws, uint32_t *la
 
     while (hs > 0) {
         uint32_t e = ws->heap[0];
-        if (!(ws->ew[e] > 0.0))
+        if (!(ws->ew[e] > min_cost))
             break;
         gaec_heap_remove(ws, e, &hs);
         uint32_t u = ws->ea[e], v = ws->eb[e];

@@ -45,6 +45,15 @@ void mmm_gaec_ws_destroy(mmm_gaec_ws_t *ws);
 MMM_NODISCARD mmm_status_t mmm_gaec_run(const mmm_mc_csr_t *g, mmm_gaec_ws_t *ws,
                                         uint32_t *labels, uint32_t *out_k);
 
+/** GAEC stopped early: contracts only while the largest summed cost between two clusters is
+ *  above min_cost (0 = mmm_gaec_run). A start for KL that leaves the weakly attracted merges to
+ *  it; a different start ends in a different local optimum (mmm_mc.h, settings.starts).
+ *  @param[in] min_cost  >= 0, finite; other arguments as mmm_gaec_run
+ *  @return as mmm_gaec_run; MMM_E_INVAL also for a bad min_cost. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_gaec_run_until(const mmm_mc_csr_t *g, double min_cost,
+                                              mmm_gaec_ws_t *ws, uint32_t *labels,
+                                              uint32_t *out_k);
+
 #ifdef __cplusplus
 }
 #endif

@@ -457,9 +457,18 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
     uint32_t nm = 0, best_i = 0;
     double cum = 0.0, best = 0.0;
     const uint32_t inner_max = s->inner_max ? s->inner_max : UINT32_MAX;
-    const uint32_t patience = s->patience ? s->patience : UINT32_MAX;
+    uint32_t patience = s->patience ? s->patience : UINT32_MAX;
+    if (!b_new && s->singleton_patience && s->singleton_patience < patience &&
+        (ws->csize[a] == 1 || ws->csize[b] == 1))
+        patience = s->singleton_patience;
     const uint32_t moved = (stamp << 1) | 1u;
     while (hs > 0 && nm < inner_max && nm - best_i <= patience) {
+        /* keys may be stale-high (decreases are lazy): refresh the top until it is exact;
+         * then it is the true best (gain desc, vertex asc), as with an eager heap */
+        while (heap[0].g != pv[heap[0].v].gain) {
+            heap[0].g = pv[heap[0].v].gain;
+            kl_sift_down(pv, heap, 0, hs);
+        }
         const uint32_t v = kl_pop(pv, heap, &hs);
         const uint32_t from = lab[v]; /* v is unmoved: its label is its side */
         cum += pv[v].gain;
@@ -490,11 +499,12 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
                 }
                 continue;
             }
-            heap[x->hpos].g = x->gain;
-            if (d > 0.0)
+            /* a key never lies below its gain: raise it on an increase, leave it on a
+             * decrease (refreshed when it reaches the top) */
+            if (x->gain > heap[x->hpos].g) {
+                heap[x->hpos].g = x->gain;
                 kl_sift_up(pv, heap, x->hpos);
-            else if (d < 0.0)
-                kl_sift_down(pv, heap, x->hpos, hs);
+            }
         }
     }
     for (uint32_t i = 0; i < hs; i++)

@@ -52,6 +52,11 @@ typedef struct mmm_kl_settings {
     uint32_t threads;    /**< threads for the passes of one run (0 or 1 = the calling thread
                               only; at most the workspace's thread count). The result does not
                               depend on it (see below). */
+    uint32_t singleton_patience; /**< patience of the passes of step 1 in which one of the two
+                              clusters is a single vertex, when lower than `patience` (0 = same
+                              as `patience`). Those passes are most of the work on large
+                              components (each moves the whole other cluster) and find their
+                              best prefix within a few moves in almost every case. */
 } mmm_kl_settings_t;
 
 /** Figures of one run. */

@@ -24,6 +24,8 @@ void mmm_mc_settings_default(mmm_mc_settings_t *s)
     s->kl_outer_max = MMM_MC_KL_OUTER_DEFAULT;
     s->kl_inner_max = 0;
     s->run_kl = 1;
+    s->kl_singleton_patience = MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT;
+    s->starts = MMM_MC_STARTS_DEFAULT;
     s->epsilon = MMM_MC_EPSILON_DEFAULT;
 }
 
@@ -31,7 +33,7 @@ mmm_status_t mmm_mc_settings_check(const mmm_mc_settings_t *s)
 {
     if (!s)
         return MMM_E_INVAL;
-    if (s->threads > MMM_MC_THREADS_MAX)
+    if (s->threads > MMM_MC_THREADS_MAX || s->starts > MMM_MC_STARTS_MAX)
         return MMM_E_INVAL;
     if (!isfinite(s->epsilon) || s->epsilon < 0.0)
         return MMM_E_INVAL;

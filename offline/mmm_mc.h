@@ -42,6 +42,14 @@ extern "C" {
 #define MMM_MC_THREADS_DEFAULT 2u
 /** Largest accepted thread count. */
 #define MMM_MC_THREADS_MAX 64u
+/** Default patience of KL passes between a cluster and a single vertex (mmm_kl.h). */
+#define MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT 64u
+/** Default number of starts tried on a large sub-problem (see settings.starts). */
+#define MMM_MC_STARTS_DEFAULT 3u
+/** Most starts per sub-problem. */
+#define MMM_MC_STARTS_MAX 8u
+/** Smallest sub-problem (vertices) on which more than one start is tried. */
+#define MMM_MC_STARTS_MIN_V 1000u
 
 /** Solver settings. Fill with mmm_mc_settings_default, then override. */
 typedef struct mmm_mc_settings {
@@ -50,6 +58,15 @@ typedef struct mmm_mc_settings {
     uint32_t kl_inner_max; /**< KL moves tried per two-cluster pass (0 = unlimited) */
     uint32_t kl_patience;  /**< KL: moves without a new best before a pass ends
                                 (0 = full depth, the default; see mmm_kl.h) */
+    uint32_t kl_singleton_patience; /**< KL: patience of passes between a cluster and a single
+                                vertex (0 = kl_patience; default 64; see mmm_kl.h) */
+    uint32_t starts;       /**< starts per sub-problem of >= MMM_MC_STARTS_MIN_V vertices
+                                (1..MMM_MC_STARTS_MAX; 0 = 1): start i > 0 is GAEC stopped once
+                                the best merge gains <= tau_i x the sub-problem's mean positive
+                                cost, then KL; the lowest objective is kept (ties: lower i).
+                                Starts are separate jobs on the workers, so they also use
+                                the threads on one giant component; the labels do not depend
+                                on the thread count. Default 3. */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
     int kl_team;           /**< 1 = a giant sub-problem's KL passes on all threads (see above;
                                 same labels; measured slower than one thread on this loaded

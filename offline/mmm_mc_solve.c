@@ -17,6 +17,12 @@
 #define MC_NIL UINT32_MAX
 #define MC_TEAM_MIN_V 1000u /* smallest sub-problem whose KL passes use all threads */
 
+/* GAEC stop of start i, in units of the sub-problem's mean positive edge cost (start 0 =
+ * plain GAEC). Chosen on gen_tracks seeds 1-8 (bench_solver.sh): different stops end in
+ * different local optima, and the best of three beats each alone on most instances. */
+static const double mc_start_tau[MMM_MC_STARTS_MAX] = {0.0, 0.07, 0.7, 0.14,
+                                                       0.35, 0.5, 0.25, 0.1};
+
 static double mc_now_ms(void)
 {
     struct timespec ts;
@@ -29,12 +35,16 @@ typedef struct mc_job {
     const uint32_t *nbr;   /* local neighbour ids */
     const double *w;       /* half-edge costs */
     const uint32_t *vbeg;  /* [nsub+1] first position of each sub-problem */
-    const uint32_t *order; /* sub-problems, largest first */
-    uint32_t nsub;
-    uint32_t *loclab;      /* [npos] local labels (fixed slots per sub-problem) */
-    uint32_t *kc;          /* [nsub] clusters per sub-problem */
+    const uint32_t *jk;    /* [njobs] sub-problem of each job, largest first */
+    const uint8_t *jv;     /* [njobs] start of each job (0 = plain GAEC) */
+    const size_t *joff;    /* [njobs] label slot of a job with start > 0 in xlab */
+    uint32_t njobs;
+    uint32_t *loclab;      /* [npos] local labels (fixed slots per sub-problem; start 0) */
+    uint32_t *xlab;        /* labels of the starts > 0 */
+    uint32_t *jkc;         /* [njobs] clusters found by each job */
+    double *jobj;          /* [njobs] objective (internal edges) found by each job */
     double *obj_g;         /* [nsub] GAEC objective (internal edges) */
-    uint8_t *solved;       /* [nsub] */
+    uint8_t *jdone;        /* [njobs] */
     const mmm_mc_settings_t *s;
     atomic_uint next;
     atomic_int stop;
@@ -54,24 +64,39 @@ typedef struct mc_worker {
     int started;
 } mc_worker_t;
 
-/* Solve one sub-problem into its slots, KL on kl_threads threads (wk->kws must have them);
- * returns MMM_OK or the failing status. */
-static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t k, uint32_t kl_threads)
+/* Run job j (one start of one sub-problem) into its slots, KL on kl_threads threads
+ * (wk->kws must have them); returns MMM_OK or the failing status. */
+static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_threads)
 {
     mc_job_t *job = wk->job;
     const mmm_mc_settings_t *s = job->s;
+    const uint32_t k = job->jk[j], start = job->jv[j];
     const uint32_t b = job->vbeg[k];
     mmm_mc_csr_t g = {job->vbeg[k + 1] - b, job->off + b, job->nbr, job->w};
-    uint32_t *lab = job->loclab + b;
+    uint32_t *lab = start ? job->xlab + job->joff[j] : job->loclab + b;
+    double tau = 0.0;
+    if (start) {
+        /* stop in units of the mean positive cost (scale-free), summed in CSR order */
+        double sp = 0.0;
+        size_t np = 0;
+        for (size_t h = g.off[0]; h < g.off[g.n]; h++) {
+            if (g.w[h] > 0.0) {
+                sp += g.w[h];
+                np++;
+            }
+        }
+        tau = np ? mc_start_tau[start] * sp / (double)np : 0.0;
+    }
     uint32_t kc = 0;
-    mmm_status_t st = mmm_gaec_run(&g, wk->gws, lab, &kc);
+    mmm_status_t st = mmm_gaec_run_until(&g, tau, wk->gws, lab, &kc);
     if (st != MMM_OK)
         return st;
-    double og = mmm_mc_csr_objective(&g, lab);
+    double og = mmm_mc_csr_objective(&g, lab), ofin = og;
     if (s->run_kl && kc < g.n) {
         memcpy(wk->save, lab, (size_t)g.n * sizeof(uint32_t));
-        mmm_kl_settings_t ks = {s->kl_outer_max, s->kl_inner_max, s->kl_patience, s->epsilon,
-                                &job->stop, kl_threads};
+        mmm_kl_settings_t ks = {s->kl_outer_max, s->kl_inner_max,  s->kl_patience,
+                                s->epsilon,      &job->stop,       kl_threads,
+                                s->kl_singleton_patience};
         uint32_t kk = 0;
         mmm_kl_stats_t kst;
         st = mmm_kl_run(&g, &ks, wk->kws, lab, &kk, &kst);
@@ -87,11 +112,14 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t k, uint32_t kl_thread
             memcpy(lab, wk->save, (size_t)g.n * sizeof(uint32_t)); /* never worse than GAEC */
         } else {
             kc = kk;
+            ofin = kst.objective_after;
         }
     }
-    job->kc[k] = kc;
-    job->obj_g[k] = og;
-    job->solved[k] = 1;
+    job->jkc[j] = kc;
+    job->jobj[j] = ofin;
+    if (start == 0)
+        job->obj_g[k] = og;
+    job->jdone[j] = 1;
     return MMM_OK;
 }
 
@@ -102,10 +130,10 @@ static void mc_work(mc_worker_t *wk)
         if (atomic_load(&job->stop))
             break;
         unsigned i = atomic_fetch_add(&job->next, 1u);
-        if (i >= job->nsub)
+        if (i >= job->njobs)
             break;
-        uint32_t k = job->order[i];
-        mmm_status_t st = mc_solve_one(wk, k, 1);
+        uint32_t k = job->jk[i];
+        mmm_status_t st = mc_solve_one(wk, i, 1);
         if (st != MMM_OK) {
             int zero = 0;
             atomic_compare_exchange_strong(&job->err, &zero, (int)st);
@@ -178,9 +206,10 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     const size_t nv = n ? n : 1;
     uint32_t *uf = NULL, *cid = NULL, *cnt = NULL, *pos = NULL, *vbeg = NULL, *loclab = NULL;
     uint32_t *order = NULL, *kc = NULL, *nbr = NULL, *lmap = NULL, *lbase = NULL;
-    size_t *off = NULL, *cur = NULL;
-    double *w = NULL, *obj_g = NULL;
-    uint8_t *solved = NULL;
+    uint32_t *jk = NULL, *jkc = NULL, *xlab = NULL;
+    size_t *off = NULL, *cur = NULL, *joff = NULL;
+    double *w = NULL, *obj_g = NULL, *jobj = NULL;
+    uint8_t *solved = NULL, *jv = NULL, *jdone = NULL;
     mc_sortkey_t *keys = NULL;
     mc_worker_t *wk = NULL;
     uint32_t nthreads = 0;
@@ -317,6 +346,41 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     keys = NULL;
     r.subproblems = ncomp;
     r.largest_subproblem = nsub ? vbeg[order[0] + 1] - vbeg[order[0]] : (n ? 1 : 0);
+
+    /* jobs: every start of every sub-problem, in `order` (largest first), starts ascending */
+    const uint32_t nstarts = s->starts ? s->starts : 1;
+    uint32_t njobs = 0;
+    size_t nxlab = 0;
+    for (uint32_t i = 0; i < nsub; i++) {
+        const uint32_t vn = vbeg[order[i] + 1] - vbeg[order[i]];
+        const uint32_t ns = vn >= MMM_MC_STARTS_MIN_V ? nstarts : 1;
+        njobs += ns;
+        nxlab += (size_t)(ns - 1) * vn;
+    }
+    jk = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
+    jv = malloc((size_t)njobs + 1);
+    joff = malloc(((size_t)njobs + 1) * sizeof(size_t));
+    jkc = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
+    jobj = malloc(((size_t)njobs + 1) * sizeof(double));
+    jdone = calloc((size_t)njobs + 1, 1);
+    xlab = malloc((nxlab + 1) * sizeof(uint32_t));
+    if (!jk || !jv || !joff || !jkc || !jobj || !jdone || !xlab)
+        goto nomem;
+    {
+        uint32_t j = 0;
+        size_t xo = 0;
+        for (uint32_t i = 0; i < nsub; i++) {
+            const uint32_t k = order[i], vn = vbeg[k + 1] - vbeg[k];
+            const uint32_t ns = vn >= MMM_MC_STARTS_MIN_V ? nstarts : 1;
+            for (uint32_t si = 0; si < ns; si++, j++) {
+                jk[j] = k;
+                jv[j] = (uint8_t)si;
+                joff[j] = si ? xo : 0;
+                if (si)
+                    xo += vn;
+            }
+        }
+    }
     r.time_decompose_ms = mc_now_ms() - t0;
 
     const uint32_t team_threads = s->threads ? s->threads : MMM_MC_THREADS_DEFAULT;
@@ -325,12 +389,16 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
      * all threads, the rest one sub-problem per thread. Either way the labels are the same. */
     uint32_t nteam = 0;
     if (s->kl_team && team_threads > 1)
-        while (nteam < nsub && vbeg[order[nteam] + 1] - vbeg[order[nteam]] >= MC_TEAM_MIN_V &&
-               4 * (off[vbeg[order[nteam] + 1]] - off[vbeg[order[nteam]]]) >= nh)
-            nteam++;
+        while (nteam < njobs && vbeg[jk[nteam] + 1] - vbeg[jk[nteam]] >= MC_TEAM_MIN_V &&
+               4 * (off[vbeg[jk[nteam] + 1]] - off[vbeg[jk[nteam]]]) >= nh)
+            nteam++; /* jobs of giant sub-problems */
     nthreads = team_threads;
-    if (nthreads > nsub - nteam)
-        nthreads = nsub - nteam ? nsub - nteam : 1;
+    if (nthreads > njobs - nteam)
+        nthreads = njobs - nteam ? njobs - nteam : 1;
+    /* progress counts the half-edges of every job */
+    unsigned long long job_h = 0;
+    for (uint32_t j = 0; j < njobs; j++)
+        job_h += (unsigned long long)(off[vbeg[jk[j] + 1]] - off[vbeg[jk[j]]]);
     wk = calloc(nthreads, sizeof(mc_worker_t));
     if (!wk)
         goto nomem;
@@ -338,12 +406,16 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     job.nbr = nbr;
     job.w = w;
     job.vbeg = vbeg;
-    job.order = order;
-    job.nsub = nsub;
+    job.jk = jk;
+    job.jv = jv;
+    job.joff = joff;
+    job.njobs = njobs;
     job.loclab = loclab;
-    job.kc = kc;
+    job.xlab = xlab;
+    job.jkc = jkc;
+    job.jobj = jobj;
     job.obj_g = obj_g;
-    job.solved = solved;
+    job.jdone = jdone;
     job.s = s;
     atomic_init(&job.next, 0u);
     atomic_init(&job.stop, 0);
@@ -366,8 +438,8 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     for (uint32_t i = 0; i < nteam && st == MMM_OK; i++) {
         if (atomic_load(&job.stop))
             break;
-        uint32_t k = order[atomic_fetch_add(&job.next, 1u)];
-        mmm_status_t st1 = mc_solve_one(&wk[0], k, team_threads);
+        const uint32_t jj = atomic_fetch_add(&job.next, 1u), k = jk[jj];
+        mmm_status_t st1 = mc_solve_one(&wk[0], jj, team_threads);
         if (st1 != MMM_OK) {
             int zero = 0;
             atomic_compare_exchange_strong(&job.err, &zero, (int)st1);
@@ -377,7 +449,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
         atomic_fetch_add(&job.done_h, (unsigned long long)(off[vbeg[k + 1]] - off[vbeg[k]]));
         atomic_fetch_add(&job.done, 1u);
         if (s->progress &&
-            s->progress(s->progress_user, (double)atomic_load(&job.done_h) / (double)(nh + 1))) {
+            s->progress(s->progress_user, (double)atomic_load(&job.done_h) / (double)(job_h + 1))) {
             atomic_store(&job.stop, 1);
             r.stopped_early = 1;
         }
@@ -396,21 +468,21 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
             mc_work(&wk[0]);
         } else {
             /* the calling thread solves and reports progress between sub-problems */
-            const double total = (double)(nh + 1);
+            const double total = (double)(job_h + 1);
             for (;;) {
                 if (atomic_load(&job.stop))
                     break;
                 unsigned i = atomic_fetch_add(&job.next, 1u);
-                if (i >= nsub)
+                if (i >= njobs)
                     break;
-                mmm_status_t st1 = mc_solve_one(&wk[0], order[i], 1);
+                mmm_status_t st1 = mc_solve_one(&wk[0], i, 1);
                 if (st1 != MMM_OK) {
                     int zero = 0;
                     atomic_compare_exchange_strong(&job.err, &zero, (int)st1);
                     atomic_store(&job.stop, 1);
                     break;
                 }
-                uint32_t k = order[i];
+                uint32_t k = jk[i];
                 atomic_fetch_add(&job.done_h,
                                  (unsigned long long)(off[vbeg[k + 1]] - off[vbeg[k]]));
                 atomic_fetch_add(&job.done, 1u);
@@ -419,7 +491,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                     r.stopped_early = 1;
                 }
             }
-            while (!atomic_load(&job.stop) && atomic_load(&job.done) < nsub) {
+            while (!atomic_load(&job.stop) && atomic_load(&job.done) < njobs) {
                 struct timespec ts = {0, 20 * 1000 * 1000};
                 nanosleep(&ts, NULL);
                 if (s->progress(s->progress_user, (double)atomic_load(&job.done_h) / total)) {
@@ -439,6 +511,25 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     }
     if (st != MMM_OK)
         goto fail;
+    /* per sub-problem the best finished start (ties: the lower start); start 0 first */
+    for (uint32_t j = 0; j < njobs;) {
+        const uint32_t k = jk[j];
+        uint32_t j1 = j + 1;
+        while (j1 < njobs && jk[j1] == k)
+            j1++;
+        solved[k] = jdone[j];
+        if (jdone[j]) {
+            uint32_t best = j;
+            for (uint32_t i = j + 1; i < j1; i++)
+                if (jdone[i] && jobj[i] < jobj[best])
+                    best = i;
+            kc[k] = jkc[best];
+            if (best != j)
+                memcpy(loclab + vbeg[k], xlab + joff[best],
+                       (size_t)(vbeg[k + 1] - vbeg[k]) * sizeof(uint32_t));
+        }
+        j = j1;
+    }
     for (uint32_t t = 0; t < nthreads; t++) {
         mmm_gaec_ws_destroy(wk[t].gws);
         mmm_kl_ws_destroy(wk[t].kws);
@@ -540,6 +631,13 @@ fail:
         free(wk);
     }
 done:
+    free(jk);
+    free(jv);
+    free(joff);
+    free(jkc);
+    free(jobj);
+    free(jdone);
+    free(xlab);
     free(lmap);
     free(lbase);
     free(loclab);
