@@ -1,4 +1,5 @@
 /* test_gaec.c - greedy additive edge contraction on small graphs with known results. */
+#include <math.h>
 #include <string.h>
 
 #include "mmm_gaec.h"
@@ -133,6 +134,41 @@ static void test_gaec_same_input_same_output(void **state)
     assert_memory_equal(a, b, sizeof(a));
 }
 
+static void test_gaec_until_stops_at_the_threshold(void **state)
+{
+    /* path 0 -3- 1 -2- 2 -0.5- 3 -1- 4: merges in the order 3, 2, 1, 0.5 */
+    uint32_t u[4] = {0, 1, 2, 3}, v[4] = {1, 2, 3, 4}, a[5], b[5], k1 = 0, k2 = 0;
+    double c[4] = {3.0, 2.0, 0.5, 1.0};
+    small_csr_t s;
+    build_csr(&s, 5, 4, u, v, c);
+    /* 0 = plain GAEC */
+    assert_int_equal(mmm_gaec_run(&s.g, *state, a, &k1), MMM_OK);
+    assert_int_equal(mmm_gaec_run_until(&s.g, 0.0, *state, b, &k2), MMM_OK);
+    assert_int_equal(k1, 1);
+    assert_int_equal(k2, 1);
+    assert_memory_equal(a, b, sizeof(a));
+    /* stop at 0.75: the 0.5 edge stays cut: {0,1,2} {3,4} */
+    assert_int_equal(mmm_gaec_run_until(&s.g, 0.75, *state, b, &k2), MMM_OK);
+    assert_int_equal(k2, 2);
+    assert_int_equal(b[0], 0);
+    assert_int_equal(b[1], 0);
+    assert_int_equal(b[2], 0);
+    assert_int_equal(b[3], 1);
+    assert_int_equal(b[4], 1);
+    /* an edge exactly at the threshold is not contracted: {0,1,2} {3} {4} */
+    assert_int_equal(mmm_gaec_run_until(&s.g, 1.0, *state, b, &k2), MMM_OK);
+    assert_int_equal(k2, 3);
+    assert_int_equal(b[2], 0);
+    assert_int_equal(b[3], 1);
+    assert_int_equal(b[4], 2);
+    /* above every cost: all singletons */
+    assert_int_equal(mmm_gaec_run_until(&s.g, 5.0, *state, b, &k2), MMM_OK);
+    assert_int_equal(k2, 5);
+    assert_int_equal(mmm_gaec_run_until(&s.g, -1.0, *state, b, &k2), MMM_E_INVAL);
+    assert_int_equal(mmm_gaec_run_until(&s.g, NAN, *state, b, &k2), MMM_E_INVAL);
+    assert_int_equal(mmm_gaec_run_until(&s.g, INFINITY, *state, b, &k2), MMM_E_INVAL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -142,6 +178,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_gaec_negative_edges_stay_cut, setup, teardown),
         cmocka_unit_test(test_gaec_rejects_graph_bigger_than_workspace),
         cmocka_unit_test_setup_teardown(test_gaec_same_input_same_output, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_gaec_until_stops_at_the_threshold, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

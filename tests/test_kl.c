@@ -42,7 +42,7 @@ static void build_csr(small_csr_t *s, uint32_t n, uint32_t m, const uint32_t *u,
     s->g.w = s->w;
 }
 
-static const mmm_kl_settings_t k_settings = {0, 0, 0, 1e-9, NULL, 1};
+static const mmm_kl_settings_t k_settings = {0, 0, 0, 1e-9, NULL, 1, 0};
 
 static int setup(void **state)
 {
@@ -353,6 +353,66 @@ static void test_kl_threads_do_not_change_the_result(void **state)
     assert_null(mmm_kl_ws_create_threads(4, 8, MMM_MC_THREADS_MAX + 1));
 }
 
+/* Passes against a single vertex cut short (singleton_patience): far fewer tentative moves,
+ * still a valid improvement, and still the same result on any thread count. */
+static void test_kl_singleton_patience_cuts_work(void **state)
+{
+    (void)state;
+    const uint32_t n = 3000;
+    for (uint64_t seed = 1; seed <= 2; seed++) {
+        big_graph_t b;
+        big_graph_make(&b, n, 6, 177 + seed);
+        mmm_gaec_ws_t *gws = mmm_gaec_ws_create(n, 2 * (size_t)b.m);
+        mmm_kl_ws_t *kws = mmm_kl_ws_create_threads(n, 2 * (size_t)b.m, 2);
+        assert_non_null(gws);
+        assert_non_null(kws);
+        uint32_t *lab0 = malloc(n * sizeof(uint32_t)), *lab = malloc(n * sizeof(uint32_t));
+        uint32_t *ref = malloc(n * sizeof(uint32_t));
+        assert_non_null(lab0);
+        assert_non_null(lab);
+        assert_non_null(ref);
+        uint32_t k = 0;
+        assert_int_equal(mmm_gaec_run(&b.g, gws, lab0, &k), MMM_OK);
+        mmm_kl_stats_t full, cut, cut2;
+        mmm_kl_settings_t ks = k_settings;
+        memcpy(lab, lab0, n * sizeof(uint32_t));
+        assert_int_equal(mmm_kl_run(&b.g, &ks, kws, lab, &k, &full), MMM_OK);
+        ks.singleton_patience = 4;
+        memcpy(ref, lab0, n * sizeof(uint32_t));
+        assert_int_equal(mmm_kl_run(&b.g, &ks, kws, ref, &k, &cut), MMM_OK);
+        assert_true(cut.objective_after < cut.objective_before - 1e-6);
+        assert_true(cut.moves_tried < full.moves_tried);
+        int valid = 0;
+        uint32_t comps = 0;
+        assert_int_equal(mmm_mc_check(n, b.m, b.u, b.v, ref, &valid, &comps), MMM_OK);
+        assert_int_equal(valid, 1);
+        assert_int_equal(comps, k);
+        MMM_ASSERT_NEAR(mmm_mc_csr_objective(&b.g, ref), cut.objective_after, 1e-9);
+        ks.threads = 2;
+        memcpy(lab, lab0, n * sizeof(uint32_t));
+        assert_int_equal(mmm_kl_run(&b.g, &ks, kws, lab, &k, &cut2), MMM_OK);
+        assert_memory_equal(lab, ref, n * sizeof(uint32_t));
+        assert_true(cut2.moves_tried == cut.moves_tried);
+        /* a patience above every pass length changes nothing */
+        ks.threads = 1;
+        ks.singleton_patience = n;
+        memcpy(lab, lab0, n * sizeof(uint32_t));
+        assert_int_equal(mmm_kl_run(&b.g, &ks, kws, lab, &k, &cut2), MMM_OK);
+        assert_true(cut2.moves_tried == full.moves_tried);
+        assert_true(cut2.objective_after == full.objective_after);
+        printf("# seed %llu: full passes %.6f in %llu moves; singleton patience 4: %.6f in %llu\n",
+               (unsigned long long)seed, full.objective_after,
+               (unsigned long long)full.moves_tried, cut.objective_after,
+               (unsigned long long)cut.moves_tried);
+        free(lab0);
+        free(lab);
+        free(ref);
+        mmm_kl_ws_destroy(kws);
+        mmm_gaec_ws_destroy(gws);
+        big_graph_free(&b);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -365,6 +425,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_kl_invalid_input_rejected, setup, teardown),
         cmocka_unit_test_setup_teardown(test_kl_stop_flag_keeps_input, setup, teardown),
         cmocka_unit_test(test_kl_threads_do_not_change_the_result),
+        cmocka_unit_test(test_kl_singleton_patience_cuts_work),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
