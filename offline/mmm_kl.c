@@ -43,6 +43,8 @@ typedef struct kl_pv {
     double gain;   /* objective decrease if moved to the other set (valid when seen) */
     uint32_t hpos; /* heap position or KL_NIL */
     uint32_t mark; /* 2*stamp: gain set in the current pass; 2*stamp+1: also moved */
+    uint32_t xhead; /* first cross edge of this vertex in the pass (valid when xst == stamp) */
+    uint32_t xst;   /* pass stamp of xhead */
 } kl_pv_t;
 
 typedef struct kl_he {
@@ -56,6 +58,11 @@ typedef struct kl_thr {
     kl_he_t *heap;   /* max-heap of candidate vertices */
     uint32_t *mlog;  /* move log of the current pass */
     uint32_t *rbuf;  /* move prefixes of the outcomes computed in the current window */
+    uint32_t *xnbr;  /* cross edges of the larger cluster's vertices found by the scan of the
+                        smaller one: neighbour, */
+    double *xw;      /* cost, */
+    uint32_t *xnext; /* next cross edge of the same vertex (in adjacency order) */
+    uint32_t *xtail; /* per vertex: last cross edge (valid when xst == stamp) */
     size_t rlen;     /* used part of rbuf (capacity: max_v) */
     uint32_t vstamp; /* pass stamp */
 } kl_thr_t;
@@ -75,6 +82,15 @@ struct mmm_kl_ws {
     size_t max_pairs;
     uint32_t nthr;             /* threads the workspace has scratch for */
     double *own;               /* per vertex */
+    /* each vertex's adjacency, same-cluster neighbours first (stable), as of the last
+     * kl_own_all. Unless dirty[v] == iter (v moved, or a neighbour joined v's cluster since),
+     * the front part holds all of v's same-cluster neighbours (and maybe some that left) */
+    uint32_t *knbr;            /* per half-edge (index off[v] - off[0]) */
+    double *kw;                /* per half-edge */
+    uint32_t *kown;            /* per vertex: same-cluster neighbours at the front */
+    uint32_t *dirty;           /* per vertex: iter when its front part went stale */
+    uint32_t iter;             /* partition stamp */
+    size_t max_h;              /* half-edges the workspace holds */
     uint32_t *lab;             /* per vertex: cluster id */
     uint32_t *lab_save;        /* labels before the current outer iteration */
     uint32_t *cnext, *cprev;   /* cluster member lists (per vertex) */
@@ -109,6 +125,12 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->max_pairs = np;
     ws->nthr = threads;
     ws->own = malloc(nv * sizeof(double));
+    size_t nhh = max_half_edges ? max_half_edges : 1;
+    ws->max_h = max_half_edges;
+    ws->knbr = malloc(nhh * sizeof(uint32_t));
+    ws->kw = malloc(nhh * sizeof(double));
+    ws->kown = malloc(nv * sizeof(uint32_t));
+    ws->dirty = calloc(nv, sizeof(uint32_t));
     ws->lab = malloc(nv * sizeof(uint32_t));
     ws->lab_save = malloc(nv * sizeof(uint32_t));
     ws->cnext = malloc(nv * sizeof(uint32_t));
@@ -124,7 +146,8 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
     ws->newout = malloc(nv * sizeof(kl_out_t));
-    int ok = ws->own && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
+    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->lab &&
+             ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
              ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
              ws->newlab && ws->newc && ws->newb && ws->newout;
     for (uint32_t t = 0; t < threads && ok; t++) {
@@ -133,7 +156,12 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
         th->heap = malloc(nv * sizeof(kl_he_t));
         th->mlog = malloc(nv * sizeof(uint32_t));
         th->rbuf = malloc(nv * sizeof(uint32_t));
-        ok = th->pv && th->heap && th->mlog && th->rbuf;
+        th->xnbr = malloc(nhh * sizeof(uint32_t));
+        th->xw = malloc(nhh * sizeof(double));
+        th->xnext = malloc(nhh * sizeof(uint32_t));
+        th->xtail = malloc(nv * sizeof(uint32_t));
+        ok = th->pv && th->heap && th->mlog && th->rbuf && th->xnbr && th->xw && th->xnext &&
+             th->xtail;
         for (size_t i = 0; ok && i < nv; i++)
             th->pv[i].hpos = KL_NIL;
     }
@@ -161,6 +189,10 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     if (!ws)
         return;
     free(ws->own);
+    free(ws->knbr);
+    free(ws->kw);
+    free(ws->kown);
+    free(ws->dirty);
     free(ws->lab);
     free(ws->lab_save);
     free(ws->cnext);
@@ -181,6 +213,10 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
         free(ws->thr[t].heap);
         free(ws->thr[t].mlog);
         free(ws->thr[t].rbuf);
+        free(ws->thr[t].xnbr);
+        free(ws->thr[t].xw);
+        free(ws->thr[t].xnext);
+        free(ws->thr[t].xtail);
     }
     for (int b = 0; b < 2; b++) {
         free(ws->pa[b]);
@@ -282,8 +318,10 @@ static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
 static uint32_t kl_next_vstamp(kl_thr_t *t, uint32_t n)
 {
     if (t->vstamp >= (UINT32_MAX >> 1)) {
-        for (uint32_t v = 0; v < n; v++)
+        for (uint32_t v = 0; v < n; v++) {
             t->pv[v].mark = 0;
+            t->pv[v].xst = 0;
+        }
         t->vstamp = 0;
     }
     return ++t->vstamp;
@@ -310,16 +348,34 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
     kl_gather_free(n, ws);
 }
 
-/* own[v] from scratch. */
+/* own[v] from scratch, and every adjacency partitioned: same-cluster neighbours first. */
 static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
 {
     const uint32_t *lab = ws->lab;
+    const size_t h0 = g->off[0];
+    if (ws->iter == UINT32_MAX) {
+        memset(ws->dirty, 0, (size_t)g->n * sizeof(uint32_t));
+        ws->iter = 0;
+    }
+    ws->iter++;
     for (uint32_t v = 0; v < g->n; v++) {
         double s = 0.0;
         const uint32_t l = lab[v];
-        for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
-            if (lab[g->nbr[j]] == l)
+        size_t p = g->off[v] - h0;
+        for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
+            if (lab[g->nbr[j]] == l) {
                 s += g->w[j];
+                ws->knbr[p] = g->nbr[j];
+                ws->kw[p++] = g->w[j];
+            }
+        }
+        ws->kown[v] = (uint32_t)(p - (g->off[v] - h0));
+        for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
+            if (lab[g->nbr[j]] != l) {
+                ws->knbr[p] = g->nbr[j];
+                ws->kw[p++] = g->w[j];
+            }
+        }
         ws->own[v] = s;
     }
 }
@@ -393,6 +449,34 @@ static inline void kl_seen(kl_pv_t *x, double own, uint32_t stamp)
     }
 }
 
+/* A neighbour u (cost c) of the vertex just moved, in A u B: same = it is on the side the
+ * vertex left. Updates u's gain and its heap entry (lazy on decreases). */
+static inline void kl_touch(kl_pv_t *pv, kl_he_t *heap, uint32_t *hs, const double *own,
+                            uint32_t u, int same, double c, uint32_t moved, uint32_t stamp)
+{
+    kl_pv_t *x = &pv[u];
+    if (x->mark == moved)
+        return;
+    kl_seen(x, own[u], stamp);
+    /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
+    x->gain += same ? 2.0 * c : -2.0 * c;
+    if (x->hpos == KL_NIL) {
+        if (same) { /* x is on the border now */
+            heap[*hs].g = x->gain;
+            heap[*hs].v = u;
+            x->hpos = (*hs)++;
+            kl_sift_up(pv, heap, *hs - 1);
+        }
+        return;
+    }
+    /* a key never lies below its gain: raise it on an increase, leave it on a decrease
+     * (refreshed when it reaches the top) */
+    if (x->gain > heap[x->hpos].g) {
+        heap[x->hpos].g = x->gain;
+        kl_sift_up(pv, heap, x->hpos);
+    }
+}
+
 /* Two-set KL pass between clusters a and b (b_new: b is a fresh empty cluster) on thread
  * scratch t; reads the shared state only. Outcome: 2 when the join gains more than eps and
  * more than the best move prefix, 1 when the best prefix (t->mlog[0..*out_len)) gains more
@@ -409,8 +493,12 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
     const size_t *off = g->off;
     const uint32_t *nbr = g->nbr;
     const double *w = g->w;
-    uint32_t hs = 0;
+    const size_t h0 = off[0];
+    uint32_t hs = 0, nx = 0;
     double join = 0.0;
+    /* the smaller cluster of a pair (its vertices scan their whole adjacency when moved);
+     * KL_NIL for a pass into a new cluster */
+    uint32_t sa = KL_NIL;
     if (b_new) {
         for (uint32_t v = ws->chead[a]; v != KL_NIL; v = ws->cnext[v]) {
             kl_seen(&pv[v], own[v], stamp);
@@ -420,7 +508,8 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
         }
     } else {
         /* scan the smaller cluster: its border, the other side's border, all their gains */
-        uint32_t sa = (ws->csize[a] <= ws->csize[b]) ? a : b, so = (sa == a) ? b : a;
+        sa = (ws->csize[a] <= ws->csize[b]) ? a : b;
+        const uint32_t so = (sa == a) ? b : a;
         for (uint32_t v = ws->chead[sa]; v != KL_NIL; v = ws->cnext[v]) {
             int border = 0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
@@ -429,6 +518,17 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
                     continue;
                 kl_pv_t *x = &pv[u];
                 const double c = w[j];
+                /* the cross edge, appended to u's list (so in u's adjacency order) */
+                t->xnbr[nx] = v;
+                t->xw[nx] = c;
+                t->xnext[nx] = KL_NIL;
+                if (x->xst != stamp) {
+                    x->xst = stamp;
+                    x->xhead = nx;
+                } else {
+                    t->xnext[t->xtail[u]] = nx;
+                }
+                t->xtail[u] = nx++;
                 if (!border) {
                     kl_seen(&pv[v], own[v], stamp);
                     border = 1;
@@ -478,33 +578,24 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
             best = cum;
             best_i = nm;
         }
-        for (size_t j = off[v]; j < off[v + 1]; j++) {
-            const uint32_t u = nbr[j];
-            const uint32_t lw = lab[u];
-            if (lw != a && lw != b)
-                continue;
-            kl_pv_t *x = &pv[u];
-            if (x->mark == moved)
-                continue;
-            kl_seen(x, own[u], stamp);
-            /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
-            const double d = (lw == from) ? 2.0 * w[j] : -2.0 * w[j];
-            x->gain += d;
-            if (x->hpos == KL_NIL) {
-                if (lw == from) { /* x is on the border now */
-                    heap[hs].g = x->gain;
-                    heap[hs].v = u;
-                    x->hpos = hs++;
-                    kl_sift_up(pv, heap, hs - 1);
-                }
-                continue;
+        /* v's neighbours in A u B: its whole adjacency when v is on the smaller side or its
+         * partition is stale; else the same-cluster front part, then its cross edges. Each
+         * neighbour's gain gets the same updates in the same order either way. */
+        if (lab[v] == sa || ws->dirty[v] == ws->iter) {
+            for (size_t j = off[v]; j < off[v + 1]; j++) {
+                const uint32_t lw = lab[nbr[j]];
+                if (lw == a || lw == b)
+                    kl_touch(pv, heap, &hs, own, nbr[j], lw == from, w[j], moved, stamp);
             }
-            /* a key never lies below its gain: raise it on an increase, leave it on a
-             * decrease (refreshed when it reaches the top) */
-            if (x->gain > heap[x->hpos].g) {
-                heap[x->hpos].g = x->gain;
-                kl_sift_up(pv, heap, x->hpos);
-            }
+        } else {
+            const size_t j0 = off[v] - h0, j1 = j0 + ws->kown[v];
+            /* the front part may still hold neighbours that have left v's cluster since */
+            for (size_t j = j0; j < j1; j++)
+                if (lab[ws->knbr[j]] == from)
+                    kl_touch(pv, heap, &hs, own, ws->knbr[j], 1, ws->kw[j], moved, stamp);
+            if (pv[v].xst == stamp)
+                for (uint32_t q = pv[v].xhead; q != KL_NIL; q = t->xnext[q])
+                    kl_touch(pv, heap, &hs, own, t->xnbr[q], 0, t->xw[q], moved, stamp);
         }
     }
     for (uint32_t i = 0; i < hs; i++)
@@ -533,9 +624,12 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
     if (kind == 2) {
         /* join the smaller cluster into the larger */
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
+        const uint32_t it = ws->iter;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
+            ws->dirty[v] = it;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 if (lab[nbr[j]] == bg) {
+                    ws->dirty[nbr[j]] = it; /* gains a same-cluster neighbour */
                     own[v] += w[j];
                     own[nbr[j]] += w[j];
                 }
@@ -557,11 +651,13 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
             const uint32_t v = list[i];
             const uint32_t from = lab[v], to = (from == a) ? b : a;
             double nown = 0.0;
+            ws->dirty[v] = ws->iter;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
                     own[nbr[j]] -= w[j];
                 } else if (lw == to) {
+                    ws->dirty[nbr[j]] = ws->iter; /* gains a same-cluster neighbour */
                     own[nbr[j]] += w[j];
                     nown += w[j];
                 }
@@ -756,7 +852,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     const uint32_t n = g->n;
     if (n > ws->max_v)
         return MMM_E_NOMEM;
-    if (n && (g->off[n] - g->off[0]) / 2 + 1 > ws->max_pairs)
+    if (n && ((g->off[n] - g->off[0]) / 2 + 1 > ws->max_pairs ||
+              g->off[n] - g->off[0] > ws->max_h))
         return MMM_E_NOMEM;
     for (uint32_t v = 0; v < n; v++)
         if (labels[v] >= n)
@@ -779,6 +876,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         for (uint32_t v = 0; v < n; v++) {
             ws->thr[t].pv[v].hpos = KL_NIL;
             ws->thr[t].pv[v].mark = 0;
+            ws->thr[t].pv[v].xst = 0;
         }
         ws->thr[t].vstamp = 0;
     }
