@@ -90,6 +90,12 @@ struct mmm_kl_ws {
     uint32_t *kown;            /* per vertex: same-cluster neighbours at the front */
     uint32_t *dirty;           /* per vertex: iter when its front part went stale */
     uint32_t iter;             /* partition stamp */
+    /* neighbours that joined a vertex's cluster since the partition (first move of the
+     * joining vertex in this iteration; later moves make the neighbours dirty instead) */
+    uint32_t *ehead, *etail, *est; /* per vertex: list, valid when est[v] == iter */
+    uint32_t *enbr, *enext;    /* pool (max_h entries): neighbour, next in the list */
+    double *ew;                /* pool: cost */
+    size_t ne;                 /* used pool entries */
     size_t max_h;              /* half-edges the workspace holds */
     uint32_t *lab;             /* per vertex: cluster id */
     uint32_t *lab_save;        /* labels before the current outer iteration */
@@ -131,6 +137,12 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->kw = malloc(nhh * sizeof(double));
     ws->kown = malloc(nv * sizeof(uint32_t));
     ws->dirty = calloc(nv, sizeof(uint32_t));
+    ws->ehead = malloc(nv * sizeof(uint32_t));
+    ws->etail = malloc(nv * sizeof(uint32_t));
+    ws->est = calloc(nv, sizeof(uint32_t));
+    ws->enbr = malloc(nhh * sizeof(uint32_t));
+    ws->enext = malloc(nhh * sizeof(uint32_t));
+    ws->ew = malloc(nhh * sizeof(double));
     ws->lab = malloc(nv * sizeof(uint32_t));
     ws->lab_save = malloc(nv * sizeof(uint32_t));
     ws->cnext = malloc(nv * sizeof(uint32_t));
@@ -146,7 +158,8 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
     ws->newout = malloc(nv * sizeof(kl_out_t));
-    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->lab &&
+    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->ehead &&
+             ws->etail && ws->est && ws->enbr && ws->enext && ws->ew && ws->lab &&
              ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
              ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
              ws->newlab && ws->newc && ws->newb && ws->newout;
@@ -193,6 +206,12 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->kw);
     free(ws->kown);
     free(ws->dirty);
+    free(ws->ehead);
+    free(ws->etail);
+    free(ws->est);
+    free(ws->enbr);
+    free(ws->enext);
+    free(ws->ew);
     free(ws->lab);
     free(ws->lab_save);
     free(ws->cnext);
@@ -355,9 +374,11 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     const size_t h0 = g->off[0];
     if (ws->iter == UINT32_MAX) {
         memset(ws->dirty, 0, (size_t)g->n * sizeof(uint32_t));
+        memset(ws->est, 0, (size_t)g->n * sizeof(uint32_t));
         ws->iter = 0;
     }
     ws->iter++;
+    ws->ne = 0;
     for (uint32_t v = 0; v < g->n; v++) {
         double s = 0.0;
         const uint32_t l = lab[v];
@@ -593,6 +614,10 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
             for (size_t j = j0; j < j1; j++)
                 if (lab[ws->knbr[j]] == from)
                     kl_touch(pv, heap, &hs, own, ws->knbr[j], 1, ws->kw[j], moved, stamp);
+            if (ws->est[v] == ws->iter)
+                for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
+                    if (lab[ws->enbr[q]] == from)
+                        kl_touch(pv, heap, &hs, own, ws->enbr[q], 1, ws->ew[q], moved, stamp);
             if (pv[v].xst == stamp)
                 for (uint32_t q = pv[v].xhead; q != KL_NIL; q = t->xnext[q])
                     kl_touch(pv, heap, &hs, own, t->xnbr[q], 0, t->xw[q], moved, stamp);
@@ -612,6 +637,27 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
     return 0;
 }
 
+/* u gains same-cluster neighbour v (edge cost c): v goes on u's extra list when this is v's
+ * first move since the partition (so v is not in u's front part); otherwise u is dirty. */
+static inline void kl_gained(mmm_kl_ws_t *ws, uint32_t u, uint32_t v, double c, int first)
+{
+    if (!first || ws->dirty[u] == ws->iter || ws->ne >= ws->max_h) {
+        ws->dirty[u] = ws->iter;
+        return;
+    }
+    const uint32_t q = (uint32_t)ws->ne++;
+    ws->enbr[q] = v;
+    ws->ew[q] = c;
+    ws->enext[q] = KL_NIL;
+    if (ws->est[u] != ws->iter) {
+        ws->est[u] = ws->iter;
+        ws->ehead[u] = q;
+    } else {
+        ws->enext[ws->etail[u]] = q;
+    }
+    ws->etail[u] = q;
+}
+
 /* Apply an outcome of kl_pass to the shared state (one thread). */
 static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_t b,
                      uint32_t kind, const uint32_t *list, uint32_t len, mmm_kl_stats_t *st)
@@ -624,12 +670,12 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
     if (kind == 2) {
         /* join the smaller cluster into the larger */
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
-        const uint32_t it = ws->iter;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
-            ws->dirty[v] = it;
+            const int first = ws->dirty[v] != ws->iter;
+            ws->dirty[v] = ws->iter;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 if (lab[nbr[j]] == bg) {
-                    ws->dirty[nbr[j]] = it; /* gains a same-cluster neighbour */
+                    kl_gained(ws, nbr[j], v, w[j], first);
                     own[v] += w[j];
                     own[nbr[j]] += w[j];
                 }
@@ -651,13 +697,14 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
             const uint32_t v = list[i];
             const uint32_t from = lab[v], to = (from == a) ? b : a;
             double nown = 0.0;
+            const int first = ws->dirty[v] != ws->iter;
             ws->dirty[v] = ws->iter;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
                     own[nbr[j]] -= w[j];
                 } else if (lw == to) {
-                    ws->dirty[nbr[j]] = ws->iter; /* gains a same-cluster neighbour */
+                    kl_gained(ws, nbr[j], v, w[j], first);
                     own[nbr[j]] += w[j];
                     nown += w[j];
                 }
