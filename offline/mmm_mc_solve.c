@@ -20,7 +20,7 @@
 /* GAEC stop of start i, in units of the sub-problem's mean positive edge cost (start 0 =
  * plain GAEC). Chosen on gen_tracks seeds 1-8 (bench_solver.sh): different stops end in
  * different local optima, and the best of three beats each alone on most instances. */
-static const double mc_start_tau[MMM_MC_STARTS_MAX] = {0.0, 0.07, 0.7, 0.14,
+static const double mc_start_tau[MMM_MC_STARTS_MAX] = {0.0, 0.7, 0.07, 0.14,
                                                        0.35, 0.5, 0.25, 0.1};
 
 static double mc_now_ms(void)
