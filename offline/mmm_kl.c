@@ -108,6 +108,9 @@ struct mmm_kl_ws {
     uint32_t *stack, *newlab;  /* component relabelling */
     uint32_t *pa[2], *pb[2];   /* neighbouring pairs (a < b, sorted) */
     uint32_t *pva[2], *pvb[2]; /* versions of a and b at the pair's last pass */
+    uint32_t *pev[2];          /* event counter at the pair's last pass */
+    uint32_t *touch;           /* per vertex: event of the last change of its label or own */
+    uint32_t event;            /* counter of applied outcomes in this run */
     uint32_t *newc, *newb;     /* step 2: cluster and the empty id it is paired with */
     kl_out_t *newout;          /* step 2 outcomes, per entry */
     kl_out_t wout[KL_WAVE_MAX]; /* step 1 outcomes of the current window */
@@ -137,6 +140,7 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->kw = malloc(nhh * sizeof(double));
     ws->kown = malloc(nv * sizeof(uint32_t));
     ws->dirty = calloc(nv, sizeof(uint32_t));
+    ws->touch = calloc(nv, sizeof(uint32_t));
     ws->ehead = malloc(nv * sizeof(uint32_t));
     ws->etail = malloc(nv * sizeof(uint32_t));
     ws->est = calloc(nv, sizeof(uint32_t));
@@ -158,7 +162,7 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
     ws->newout = malloc(nv * sizeof(kl_out_t));
-    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->ehead &&
+    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->touch && ws->ehead &&
              ws->etail && ws->est && ws->enbr && ws->enext && ws->ew && ws->lab &&
              ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
              ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
@@ -183,7 +187,8 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
         ws->pb[b] = malloc(np * sizeof(uint32_t));
         ws->pva[b] = malloc(np * sizeof(uint32_t));
         ws->pvb[b] = malloc(np * sizeof(uint32_t));
-        ok = ws->pa[b] && ws->pb[b] && ws->pva[b] && ws->pvb[b];
+        ws->pev[b] = malloc(np * sizeof(uint32_t));
+        ok = ws->pa[b] && ws->pb[b] && ws->pva[b] && ws->pvb[b] && ws->pev[b];
     }
     if (!ok) {
         mmm_kl_ws_destroy(ws);
@@ -206,6 +211,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->kw);
     free(ws->kown);
     free(ws->dirty);
+    free(ws->touch);
     free(ws->ehead);
     free(ws->etail);
     free(ws->est);
@@ -242,6 +248,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
         free(ws->pb[b]);
         free(ws->pva[b]);
         free(ws->pvb[b]);
+        free(ws->pev[b]);
     }
     free(ws);
 }
@@ -458,6 +465,11 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
             }
         }
     }
+    /* vertices that got a fresh id count as changed (kl_singleton_quiet) */
+    const uint32_t ev = ++ws->event;
+    for (uint32_t v = 0; v < n; v++)
+        if (nl[v] != lab[v])
+            ws->touch[v] = ev;
     memcpy(lab, nl, (size_t)n * sizeof(uint32_t));
     kl_rebuild_lists(n, ws);
 }
@@ -667,15 +679,18 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
     const double *w = g->w;
     uint32_t *lab = ws->lab;
     double *own = ws->own;
+    const uint32_t ev = ++ws->event;
     if (kind == 2) {
         /* join the smaller cluster into the larger */
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
             const int first = ws->dirty[v] != ws->iter;
             ws->dirty[v] = ws->iter;
+            ws->touch[v] = ev;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 if (lab[nbr[j]] == bg) {
                     kl_gained(ws, nbr[j], v, w[j], first);
+                    ws->touch[nbr[j]] = ev;
                     own[v] += w[j];
                     own[nbr[j]] += w[j];
                 }
@@ -699,11 +714,14 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
             double nown = 0.0;
             const int first = ws->dirty[v] != ws->iter;
             ws->dirty[v] = ws->iter;
+            ws->touch[v] = ev;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
+                    ws->touch[nbr[j]] = ev;
                     own[nbr[j]] -= w[j];
                 } else if (lw == to) {
+                    ws->touch[nbr[j]] = ev;
                     kl_gained(ws, nbr[j], v, w[j], first);
                     own[nbr[j]] += w[j];
                     nown += w[j];
@@ -769,6 +787,31 @@ static void kl_sort_u32(uint32_t *v, size_t n)
         }
         v[j] = x;
     }
+}
+
+/* A pair of a cluster and a single vertex x, examined before, where only the big cluster
+ * changed since and nothing changed at x or its neighbours (no label, no own sum): the pass
+ * would start from the same border with the same gains, so it is skipped (it finds its best
+ * within the first moves in almost every case; a heuristic, not exact). */
+static int kl_singleton_quiet(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws, uint32_t a,
+                              uint32_t b, uint32_t va, uint32_t vb, uint32_t ev)
+{
+    if (ev == KL_NEVER)
+        return 0;
+    uint32_t xc;
+    if (ws->csize[b] == 1 && vb == ws->ver[b])
+        xc = b;
+    else if (ws->csize[a] == 1 && va == ws->ver[a])
+        xc = a;
+    else
+        return 0;
+    const uint32_t x = ws->chead[xc];
+    if (ws->touch[x] > ev)
+        return 0;
+    for (size_t j = g->off[x]; j < g->off[x + 1]; j++)
+        if (ws->touch[g->nbr[j]] > ev)
+            return 0;
+    return 1;
 }
 
 /* ---- a team of threads computing the passes of a window (or of step 2) ---- */
@@ -917,6 +960,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     for (uint32_t v = 0; v < n; v++) {
         lab[v] = labels[v];
         ws->ver[v] = 0;
+        ws->touch[v] = 0;
         ws->newexam[v] = KL_NEVER;
     }
     for (uint32_t t = 0; t < nthreads; t++) {
@@ -927,6 +971,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         }
         ws->thr[t].vstamp = 0;
     }
+    ws->event = 0;
     kl_rebuild_lists(n, ws);
     kl_split(g, ws);
     kl_own_all(g, ws);
@@ -974,9 +1019,10 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         /* neighbouring pairs (a < b) across attractive edges, sorted, with the versions of
          * their last examination carried over from the previous iteration's list */
         uint32_t *pa = ws->pa[cur], *pb = ws->pb[cur];
-        uint32_t *pva = ws->pva[cur], *pvb = ws->pvb[cur];
+        uint32_t *pva = ws->pva[cur], *pvb = ws->pvb[cur], *pev = ws->pev[cur];
         const uint32_t *qa = ws->pa[cur ^ 1], *qb = ws->pb[cur ^ 1];
         const uint32_t *qva = ws->pva[cur ^ 1], *qvb = ws->pvb[cur ^ 1];
+        const uint32_t *qev = ws->pev[cur ^ 1];
         size_t np = 0, q = 0;
         for (uint32_t c = 0; c < n; c++) {
             if (ws->csize[c] == 0)
@@ -1000,6 +1046,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 const int had = q < np_prev && qa[q] == c && qb[q] == pb[p];
                 pva[p] = had ? qva[q] : KL_NEVER;
                 pvb[p] = had ? qvb[q] : KL_NEVER;
+                pev[p] = had ? qev[q] : KL_NEVER;
             }
         }
         tm.pa = pa;
@@ -1016,6 +1063,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                     continue;
                 if (pva[p1] == ws->ver[a] && pvb[p1] == ws->ver[b])
                     continue;
+                if (kl_singleton_quiet(g, ws, a, b, pva[p1], pvb[p1], pev[p1]))
+                    continue;
                 ws->wpair[nw++] = (uint32_t)p1;
             }
             kl_team_run(&tm, 1, nw);
@@ -1029,8 +1078,12 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                     continue;
                 if (pva[p] == ws->ver[a] && pvb[p] == ws->ver[b])
                     continue; /* examined, and neither changed since */
+                const int quiet = kl_singleton_quiet(g, ws, a, b, pva[p], pvb[p], pev[p]);
                 pva[p] = ws->ver[a];
                 pvb[p] = ws->ver[b];
+                pev[p] = ws->event;
+                if (quiet)
+                    continue;
                 applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st);
             }
             p0 = p1;
