@@ -44,6 +44,8 @@ extern "C" {
 #define MMM_MC_THREADS_MAX 64u
 /** Default patience of KL passes between a cluster and a single vertex (mmm_kl.h). */
 #define MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT 64u
+/** Default KL singleton patience of the starts after the first (settings.starts). */
+#define MMM_MC_START_SINGLETON_PATIENCE_DEFAULT 8u
 /** Default number of starts tried on a large sub-problem (see settings.starts). */
 #define MMM_MC_STARTS_DEFAULT 3u
 /** Most starts per sub-problem. */
@@ -67,6 +69,8 @@ typedef struct mmm_mc_settings {
                                 Starts are separate jobs on the workers, so they also use
                                 the threads on one giant component; the labels do not depend
                                 on the thread count. Default 3. */
+    uint32_t start_singleton_patience; /**< kl_singleton_patience of the starts i > 0 (cheaper
+                                passes; 0 = kl_singleton_patience; default 8) */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
     int kl_team;           /**< 1 = a giant sub-problem's KL passes on all threads (see above;
                                 same labels; measured slower than one thread on this loaded

@@ -96,7 +96,10 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
         memcpy(wk->save, lab, (size_t)g.n * sizeof(uint32_t));
         mmm_kl_settings_t ks = {s->kl_outer_max, s->kl_inner_max,  s->kl_patience,
                                 s->epsilon,      &job->stop,       kl_threads,
-                                s->kl_singleton_patience};
+                                start ? s->start_singleton_patience
+                                      : s->kl_singleton_patience};
+        if (start && !ks.singleton_patience)
+            ks.singleton_patience = s->kl_singleton_patience;
         uint32_t kk = 0;
         mmm_kl_stats_t kst;
         st = mmm_kl_run(&g, &ks, wk->kws, lab, &kk, &kst);

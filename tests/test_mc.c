@@ -97,6 +97,9 @@ static void test_mc_settings_invalid_rejected(void **state)
     assert_int_equal(mmm_mc_solve(2, 1, u, v, c, &s, lab, NULL), MMM_E_INVAL);
     s.epsilon = NAN;
     assert_int_equal(mmm_mc_solve(2, 1, u, v, c, &s, lab, NULL), MMM_E_INVAL);
+    mmm_mc_settings_default(&s);
+    s.starts = MMM_MC_STARTS_MAX + 1;
+    assert_int_equal(mmm_mc_settings_check(&s), MMM_E_INVAL);
     assert_int_equal(mmm_mc_settings_check(NULL), MMM_E_INVAL);
 }
 
@@ -475,6 +478,26 @@ static void test_mc_solve_giant_component_same_on_any_thread_count(void **state)
     s.kl_team = 0; /* the giant sub-problem's KL on one thread: the same labels */
     assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l2, &r2), MMM_OK);
     assert_memory_equal(l1, l2, n * sizeof(uint32_t));
+    /* the best of several starts is never worse than the first start alone, and the
+     * starts, run as separate jobs, give the same labels on any thread count */
+    mmm_mc_result_t r1s, r3s;
+    s.starts = 1;
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l2, &r1s), MMM_OK);
+    for (uint32_t ns = 2; ns <= 4; ns++) {
+        s.starts = ns;
+        s.threads = 1;
+        assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r3s), MMM_OK);
+        assert_true(r3s.objective <= r1s.objective);
+        MMM_ASSERT_NEAR(r3s.objective_gaec, r1s.objective_gaec, 0.0);
+        s.threads = 2;
+        assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l2, &r2), MMM_OK);
+        assert_memory_equal(l1, l2, n * sizeof(uint32_t));
+        assert_true(r2.objective == r3s.objective);
+        printf("# %u starts: %.6f (first start alone %.6f)\n", ns, r3s.objective,
+               r1s.objective);
+    }
+    s.starts = MMM_MC_STARTS_DEFAULT;
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r1), MMM_OK);
     int valid = 0;
     assert_int_equal(mmm_mc_check(n, m, u, v, l1, &valid, NULL), MMM_OK);
     assert_int_equal(valid, 1);
