@@ -14,7 +14,17 @@
  *    gains, heap positions and marks into the scratch of its thread; what it found (nothing,
  *    a join, or a prefix of its move log) is applied afterwards by one thread;
  *  - "changed" is tracked by a version per cluster id, bumped on every change of the cluster;
- *    a pair remembers the two versions of its last pass.
+ *    a pair remembers the two versions of its last pass;
+ *  - each vertex's adjacency is kept partitioned, same-cluster neighbours first (rebuilt with
+ *    own[] every outer iteration), plus a list of neighbours that joined its cluster since; a
+ *    moved vertex visits only those and the cross edges the smaller side's scan found, not
+ *    its whole adjacency (vertices that moved twice, or whose neighbour did, fall back to the
+ *    whole adjacency). Every gain gets the same updates in the same order as with the whole
+ *    adjacency, so this changes no result;
+ *  - heap keys are lowered lazily (refreshed when they reach the top);
+ *  - heuristic, not exact: a cluster-singleton pair is not examined again when nothing changed
+ *    at the vertex or its neighbours since its last pass (an event stamp per vertex), and such
+ *    passes end after settings.singleton_patience moves without a new best.
  *
  * Threads (mmm_kl.h): the pairs of step 1 are taken in windows of consecutive pairs; the passes
  * a window needs, judged on the state at its start, are computed in parallel, then one thread

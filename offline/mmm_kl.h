@@ -2,7 +2,8 @@
  *
  * Improves a labelling (Keuper et al., ICCV 2015). One outer iteration:
  *  1. for every pair of clusters (A, B) joined by at least one attractive edge, unless neither
- *     changed since the pair was last examined: a two-set Kernighan-Lin pass - repeatedly move
+ *     changed since the pair was last examined (or, when B is a single vertex, nothing changed
+ *     at that vertex or its neighbours): a two-set Kernighan-Lin pass - repeatedly move
  *     the unmoved boundary vertex of largest gain (ties: lower vertex id) to the other set,
  *     each vertex at most once, and keep the best prefix of that move sequence - compared with
  *     joining A and B; the better of the two is applied when it lowers the objective by more

@@ -7,7 +7,9 @@
  *
  * Solver (mmm_mc_solve): split into the connected components of the positive-cost edge graph
  * (independent sub-problems: some optimal multicut cuts every edge between two of them),
- * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h). A giant
+ * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h); a
+ * sub-problem of >= MMM_MC_STARTS_MIN_V vertices gets settings.starts such runs from
+ * differently stopped GAECs, one job each on the workers, and keeps the best. A giant
  * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first, alone,
  * with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h: same
  * result as on one); the others run
