@@ -53,7 +53,7 @@ extern "C" {
 /** Most starts per sub-problem. */
 #define MMM_MC_STARTS_MAX 8u
 /** Smallest sub-problem (vertices) on which more than one start is tried. */
-#define MMM_MC_STARTS_MIN_V 1000u
+#define MMM_MC_STARTS_MIN_V 3000u
 
 /** Solver settings. Fill with mmm_mc_settings_default, then override. */
 typedef struct mmm_mc_settings {

@@ -433,12 +433,12 @@ static void test_mc_solve_tracks_1e5_valid_and_deterministic(void **state)
     assert_true(obj <= -19807.370384 + 1e-6);
 }
 
-/* One giant positive component (>= 1000 vertices, all the edges): its KL passes run on all
- * threads; the labels must not depend on the thread count. */
+/* One giant positive component (>= 3000 vertices, all the edges, so several starts): its KL
+ * passes run on all threads; the labels must not depend on the thread count. */
 static void test_mc_solve_giant_component_same_on_any_thread_count(void **state)
 {
     (void)state;
-    const uint32_t n = 2500, deg = 6;
+    const uint32_t n = 3200, deg = 6;
     uint32_t *u = malloc((size_t)n * deg * sizeof(uint32_t));
     uint32_t *v = malloc((size_t)n * deg * sizeof(uint32_t));
     double *c = malloc((size_t)n * deg * sizeof(double));
@@ -466,7 +466,7 @@ static void test_mc_solve_giant_component_same_on_any_thread_count(void **state)
     s.kl_team = 1;
     mmm_mc_result_t r1, r2;
     assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r1), MMM_OK);
-    assert_true(r1.largest_subproblem >= 1000);
+    assert_true(r1.largest_subproblem >= MMM_MC_STARTS_MIN_V); /* gets several starts */
     assert_true(r1.objective < r1.objective_gaec - 1e-6);
     for (uint32_t t = 2; t <= 3; t++) {
         s.threads = t;
