@@ -115,12 +115,14 @@ struct mmm_kl_ws {
     uint32_t *newexam;         /* per cluster id: version at its last new-cluster pass */
     uint32_t *freeids;         /* stack of empty cluster ids, smallest on top */
     uint32_t *cst;             /* per cluster: stamp for neighbour enumeration */
+    uint32_t *csplit;          /* per cluster: stamp, may have come apart (kl_split) */
     uint32_t *stack, *newlab;  /* component relabelling */
     uint32_t *pa[2], *pb[2];   /* neighbouring pairs (a < b, sorted) */
     uint32_t *pva[2], *pvb[2]; /* versions of a and b at the pair's last pass */
     uint32_t *pev[2];          /* event counter at the pair's last pass */
     uint32_t *touch;           /* per vertex: event of the last change of its label or own */
     uint32_t event;            /* counter of applied outcomes in this run */
+    uint32_t ev_own;           /* event of the last kl_own_all */
     uint32_t *newc, *newb;     /* step 2: cluster and the empty id it is paired with */
     kl_out_t *newout;          /* step 2 outcomes, per entry */
     kl_out_t wout[KL_WAVE_MAX]; /* step 1 outcomes of the current window */
@@ -167,6 +169,7 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newexam = malloc(nv * sizeof(uint32_t));
     ws->freeids = malloc(nv * sizeof(uint32_t));
     ws->cst = calloc(nv, sizeof(uint32_t));
+    ws->csplit = calloc(nv, sizeof(uint32_t));
     ws->stack = malloc(nv * sizeof(uint32_t));
     ws->newlab = malloc(nv * sizeof(uint32_t));
     ws->newc = malloc(nv * sizeof(uint32_t));
@@ -175,7 +178,8 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->touch && ws->ehead &&
              ws->etail && ws->est && ws->enbr && ws->enext && ws->ew && ws->lab &&
              ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
-             ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
+             ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->csplit &&
+             ws->stack &&
              ws->newlab && ws->newc && ws->newb && ws->newout;
     for (uint32_t t = 0; t < threads && ok; t++) {
         kl_thr_t *th = &ws->thr[t];
@@ -238,6 +242,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->newexam);
     free(ws->freeids);
     free(ws->cst);
+    free(ws->csplit);
     free(ws->stack);
     free(ws->newlab);
     free(ws->newc);
@@ -346,6 +351,7 @@ static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
 {
     if (ws->cstamp == UINT32_MAX) {
         memset(ws->cst, 0, (size_t)n * sizeof(uint32_t));
+        memset(ws->csplit, 0, (size_t)n * sizeof(uint32_t));
         ws->cstamp = 0;
     }
     return ++ws->cstamp;
@@ -384,9 +390,13 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
     kl_gather_free(n, ws);
 }
 
-/* own[v] from scratch, and every adjacency partitioned: same-cluster neighbours first. */
-static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
+/* own[v] from scratch, and the adjacency partitioned (same-cluster neighbours first), for
+ * every vertex (all) or for those touched since the last call (the others' own sums and
+ * same-cluster neighbours did not change, so theirs are still exact). */
+static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
 {
+    const uint32_t ev0 = ws->ev_own;
+    ws->ev_own = ws->event;
     const uint32_t *lab = ws->lab;
     const size_t h0 = g->off[0];
     if (ws->iter == UINT32_MAX) {
@@ -397,6 +407,8 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     ws->iter++;
     ws->ne = 0;
     for (uint32_t v = 0; v < g->n; v++) {
+        if (!all && ws->touch[v] <= ev0)
+            continue;
         double s = 0.0;
         const uint32_t l = lab[v];
         size_t p = g->off[v] - h0;
@@ -440,7 +452,7 @@ static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 
 /* Split every label class into its connected components. One component keeps the id; the
  * others get free ids; both versions are bumped. Rebuilds lists and the free stack. */
-static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
+static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
 {
     const uint32_t n = g->n;
     uint32_t *lab = ws->lab;
@@ -448,9 +460,20 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     for (uint32_t v = 0; v < n; v++)
         nl[v] = KL_NIL;
     const uint32_t cs = kl_next_cstamp(ws, n);
+    /* unless all: only clusters with a member touched since the last kl_own_all can have come
+     * apart (a change of a cluster touches a remaining or a new member); the others stay
+     * connected and keep their ids, as a full pass would leave them */
+    if (!all)
+        for (uint32_t v = 0; v < n; v++)
+            if (ws->touch[v] > ws->ev_own)
+                ws->csplit[lab[v]] = cs;
     for (uint32_t s = 0; s < n; s++) {
         if (nl[s] != KL_NIL)
             continue;
+        if (!all && ws->csplit[lab[s]] != cs) {
+            nl[s] = lab[s];
+            continue;
+        }
         uint32_t l = lab[s], c = l, sp = 0;
         if (ws->cst[l] != cs) {
             ws->cst[l] = cs;
@@ -983,8 +1006,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     }
     ws->event = 0;
     kl_rebuild_lists(n, ws);
-    kl_split(g, ws);
-    kl_own_all(g, ws);
+    kl_split(g, ws, 1);
+    kl_own_all(g, ws, 1);
     double obj = kl_objective(g, ws);
     st.objective_before = obj;
     const uint32_t outer_max = s->outer_max ? s->outer_max : MMM_MC_KL_OUTER_DEFAULT;
@@ -1134,8 +1157,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         }
         if (!applied)
             break;
-        kl_split(g, ws);
-        kl_own_all(g, ws); /* drop rounding drift of the incremental sums */
+        kl_split(g, ws, 0);
+        kl_own_all(g, ws, 0); /* drop rounding drift of the incremental sums */
         double obj_new = kl_objective(g, ws);
         if (!(obj_new < obj - s->epsilon)) {
             /* not an improvement (rounding): undo this iteration and stop */
