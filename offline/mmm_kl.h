@@ -77,11 +77,12 @@ typedef struct mmm_kl_ws mmm_kl_ws_t;
 
 /** Create a workspace for graphs of at most max_vertices vertices and max_half_edges
  *  half-edges, for one thread. @return the workspace (mmm_kl_ws_destroy), or NULL when out of
- *  memory. Allocates: heap, about 140 bytes per vertex + 16 per half-edge. */
+ *  memory. Allocates: heap, about 200 bytes per vertex + 60 per half-edge (pair lists, the
+ *  partitioned adjacency copy, the joined-neighbour pool, the pass's cross-edge scratch). */
 mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges);
 
-/** Same, for runs with up to `threads` threads (1..64): adds pass scratch of 40 bytes per
- *  vertex for each thread beyond the first.
+/** Same, for runs with up to `threads` threads (1..64): adds pass scratch of 52 bytes per
+ *  vertex and 16 per half-edge for each thread beyond the first.
  *  @return the workspace, or NULL when out of memory or threads is 0 or > 64. */
 mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edges,
                                       uint32_t threads);

@@ -10,11 +10,11 @@
  * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h); a
  * sub-problem of >= MMM_MC_STARTS_MIN_V vertices gets settings.starts such runs from
  * differently stopped GAECs, one job each on the workers, and keeps the best. A giant
- * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first, alone,
- * with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h: same
- * result as on one); the others run
- * on `threads` workers, one sub-problem each, and each writes its labels into its own fixed
- * slots. So the labels depend neither on thread timing nor on the thread count. Every solve is validated (labels == connected components of the
+ * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first,
+ * alone, with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h:
+ * same result as on one); the other jobs run on `threads` workers, one job each, and each
+ * writes its labels into its own fixed slots. So the labels depend neither on thread timing
+ * nor on the thread count. Every solve is validated (labels == connected components of the
  * uncut edges) and is never worse than GAEC's.
  *
  * Call sequence: [mmm_mc_load_plain -> ] mmm_mc_solve -> [mmm_mc_objective, mmm_mc_check]
@@ -150,7 +150,9 @@ MMM_NODISCARD mmm_status_t mmm_mc_settings_check(const mmm_mc_settings_t *s);
  *  Allocates: heap, freed before return: 24 bytes per edge inside a sub-problem, about 40 per
  *  vertex, and per thread a GAEC + KL workspace sized for the largest sub-problem (mmm_gaec.h,
  *  mmm_kl.h; the first one's KL workspace has per-thread scratch when there is a giant
- *  sub-problem); on tracks_1e7 (10^7 edges) about 210 MB. Starts threads-1 worker threads, and
+ *  sub-problem), and the labels of the extra starts (4 bytes per vertex of a large sub-problem
+ *  and start); on tracks_1e7 (10^7 edges) 455 MiB peak for the whole mmm-segment --graph
+ *  process including the loaded problem. Starts threads-1 worker threads, and
  *  for each giant sub-problem threads-1 KL threads (all joined before return). */
 MMM_NODISCARD mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges,
                                         const uint32_t *edge_u, const uint32_t *edge_v,
