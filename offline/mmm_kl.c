@@ -14,7 +14,17 @@
  *    gains, heap positions and marks into the scratch of its thread; what it found (nothing,
  *    a join, or a prefix of its move log) is applied afterwards by one thread;
  *  - "changed" is tracked by a version per cluster id, bumped on every change of the cluster;
- *    a pair remembers the two versions of its last pass.
+ *    a pair remembers the two versions of its last pass;
+ *  - each vertex's adjacency is kept partitioned, same-cluster neighbours first (rebuilt with
+ *    own[] every outer iteration), plus a list of neighbours that joined its cluster since; a
+ *    moved vertex visits only those and the cross edges the smaller side's scan found, not
+ *    its whole adjacency (vertices that moved twice, or whose neighbour did, fall back to the
+ *    whole adjacency). Every gain gets the same updates in the same order as with the whole
+ *    adjacency, so this changes no result;
+ *  - heap keys are lowered lazily (refreshed when they reach the top);
+ *  - heuristic, not exact: a cluster-singleton pair is not examined again when nothing changed
+ *    at the vertex or its neighbours since its last pass (an event stamp per vertex), and such
+ *    passes end after settings.singleton_patience moves without a new best.
  *
  * Threads (mmm_kl.h): the pairs of step 1 are taken in windows of consecutive pairs; the passes
  * a window needs, judged on the state at its start, are computed in parallel, then one thread
@@ -43,6 +53,8 @@ typedef struct kl_pv {
     double gain;   /* objective decrease if moved to the other set (valid when seen) */
     uint32_t hpos; /* heap position or KL_NIL */
     uint32_t mark; /* 2*stamp: gain set in the current pass; 2*stamp+1: also moved */
+    uint32_t xhead; /* first cross edge of this vertex in the pass (valid when xst == stamp) */
+    uint32_t xst;   /* pass stamp of xhead */
 } kl_pv_t;
 
 typedef struct kl_he {
@@ -56,6 +68,11 @@ typedef struct kl_thr {
     kl_he_t *heap;   /* max-heap of candidate vertices */
     uint32_t *mlog;  /* move log of the current pass */
     uint32_t *rbuf;  /* move prefixes of the outcomes computed in the current window */
+    uint32_t *xnbr;  /* cross edges of the larger cluster's vertices found by the scan of the
+                        smaller one: neighbour, */
+    double *xw;      /* cost, */
+    uint32_t *xnext; /* next cross edge of the same vertex (in adjacency order) */
+    uint32_t *xtail; /* per vertex: last cross edge (valid when xst == stamp) */
     size_t rlen;     /* used part of rbuf (capacity: max_v) */
     uint32_t vstamp; /* pass stamp */
 } kl_thr_t;
@@ -75,6 +92,21 @@ struct mmm_kl_ws {
     size_t max_pairs;
     uint32_t nthr;             /* threads the workspace has scratch for */
     double *own;               /* per vertex */
+    /* each vertex's adjacency, same-cluster neighbours first (stable), as of the last
+     * kl_own_all. Unless dirty[v] == iter (v moved, or a neighbour joined v's cluster since),
+     * the front part holds all of v's same-cluster neighbours (and maybe some that left) */
+    uint32_t *knbr;            /* per half-edge (index off[v] - off[0]) */
+    double *kw;                /* per half-edge */
+    uint32_t *kown;            /* per vertex: same-cluster neighbours at the front */
+    uint32_t *dirty;           /* per vertex: iter when its front part went stale */
+    uint32_t iter;             /* partition stamp */
+    /* neighbours that joined a vertex's cluster since the partition (first move of the
+     * joining vertex in this iteration; later moves make the neighbours dirty instead) */
+    uint32_t *ehead, *etail, *est; /* per vertex: list, valid when est[v] == iter */
+    uint32_t *enbr, *enext;    /* pool (max_h entries): neighbour, next in the list */
+    double *ew;                /* pool: cost */
+    size_t ne;                 /* used pool entries */
+    size_t max_h;              /* half-edges the workspace holds */
     uint32_t *lab;             /* per vertex: cluster id */
     uint32_t *lab_save;        /* labels before the current outer iteration */
     uint32_t *cnext, *cprev;   /* cluster member lists (per vertex) */
@@ -83,9 +115,14 @@ struct mmm_kl_ws {
     uint32_t *newexam;         /* per cluster id: version at its last new-cluster pass */
     uint32_t *freeids;         /* stack of empty cluster ids, smallest on top */
     uint32_t *cst;             /* per cluster: stamp for neighbour enumeration */
+    uint32_t *csplit;          /* per cluster: stamp, may have come apart (kl_split) */
     uint32_t *stack, *newlab;  /* component relabelling */
     uint32_t *pa[2], *pb[2];   /* neighbouring pairs (a < b, sorted) */
     uint32_t *pva[2], *pvb[2]; /* versions of a and b at the pair's last pass */
+    uint32_t *pev[2];          /* event counter at the pair's last pass */
+    uint32_t *touch;           /* per vertex: event of the last change of its label or own */
+    uint32_t event;            /* counter of applied outcomes in this run */
+    uint32_t ev_own;           /* event of the last kl_own_all */
     uint32_t *newc, *newb;     /* step 2: cluster and the empty id it is paired with */
     kl_out_t *newout;          /* step 2 outcomes, per entry */
     kl_out_t wout[KL_WAVE_MAX]; /* step 1 outcomes of the current window */
@@ -109,6 +146,19 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->max_pairs = np;
     ws->nthr = threads;
     ws->own = malloc(nv * sizeof(double));
+    size_t nhh = max_half_edges ? max_half_edges : 1;
+    ws->max_h = max_half_edges;
+    ws->knbr = malloc(nhh * sizeof(uint32_t));
+    ws->kw = malloc(nhh * sizeof(double));
+    ws->kown = malloc(nv * sizeof(uint32_t));
+    ws->dirty = calloc(nv, sizeof(uint32_t));
+    ws->touch = calloc(nv, sizeof(uint32_t));
+    ws->ehead = malloc(nv * sizeof(uint32_t));
+    ws->etail = malloc(nv * sizeof(uint32_t));
+    ws->est = calloc(nv, sizeof(uint32_t));
+    ws->enbr = malloc(nhh * sizeof(uint32_t));
+    ws->enext = malloc(nhh * sizeof(uint32_t));
+    ws->ew = malloc(nhh * sizeof(double));
     ws->lab = malloc(nv * sizeof(uint32_t));
     ws->lab_save = malloc(nv * sizeof(uint32_t));
     ws->cnext = malloc(nv * sizeof(uint32_t));
@@ -119,13 +169,17 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newexam = malloc(nv * sizeof(uint32_t));
     ws->freeids = malloc(nv * sizeof(uint32_t));
     ws->cst = calloc(nv, sizeof(uint32_t));
+    ws->csplit = calloc(nv, sizeof(uint32_t));
     ws->stack = malloc(nv * sizeof(uint32_t));
     ws->newlab = malloc(nv * sizeof(uint32_t));
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
     ws->newout = malloc(nv * sizeof(kl_out_t));
-    int ok = ws->own && ws->lab && ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
-             ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->stack &&
+    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->touch && ws->ehead &&
+             ws->etail && ws->est && ws->enbr && ws->enext && ws->ew && ws->lab &&
+             ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
+             ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->csplit &&
+             ws->stack &&
              ws->newlab && ws->newc && ws->newb && ws->newout;
     for (uint32_t t = 0; t < threads && ok; t++) {
         kl_thr_t *th = &ws->thr[t];
@@ -133,7 +187,12 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
         th->heap = malloc(nv * sizeof(kl_he_t));
         th->mlog = malloc(nv * sizeof(uint32_t));
         th->rbuf = malloc(nv * sizeof(uint32_t));
-        ok = th->pv && th->heap && th->mlog && th->rbuf;
+        th->xnbr = malloc(nhh * sizeof(uint32_t));
+        th->xw = malloc(nhh * sizeof(double));
+        th->xnext = malloc(nhh * sizeof(uint32_t));
+        th->xtail = malloc(nv * sizeof(uint32_t));
+        ok = th->pv && th->heap && th->mlog && th->rbuf && th->xnbr && th->xw && th->xnext &&
+             th->xtail;
         for (size_t i = 0; ok && i < nv; i++)
             th->pv[i].hpos = KL_NIL;
     }
@@ -142,7 +201,8 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
         ws->pb[b] = malloc(np * sizeof(uint32_t));
         ws->pva[b] = malloc(np * sizeof(uint32_t));
         ws->pvb[b] = malloc(np * sizeof(uint32_t));
-        ok = ws->pa[b] && ws->pb[b] && ws->pva[b] && ws->pvb[b];
+        ws->pev[b] = malloc(np * sizeof(uint32_t));
+        ok = ws->pa[b] && ws->pb[b] && ws->pva[b] && ws->pvb[b] && ws->pev[b];
     }
     if (!ok) {
         mmm_kl_ws_destroy(ws);
@@ -161,6 +221,17 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     if (!ws)
         return;
     free(ws->own);
+    free(ws->knbr);
+    free(ws->kw);
+    free(ws->kown);
+    free(ws->dirty);
+    free(ws->touch);
+    free(ws->ehead);
+    free(ws->etail);
+    free(ws->est);
+    free(ws->enbr);
+    free(ws->enext);
+    free(ws->ew);
     free(ws->lab);
     free(ws->lab_save);
     free(ws->cnext);
@@ -171,6 +242,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->newexam);
     free(ws->freeids);
     free(ws->cst);
+    free(ws->csplit);
     free(ws->stack);
     free(ws->newlab);
     free(ws->newc);
@@ -181,12 +253,17 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
         free(ws->thr[t].heap);
         free(ws->thr[t].mlog);
         free(ws->thr[t].rbuf);
+        free(ws->thr[t].xnbr);
+        free(ws->thr[t].xw);
+        free(ws->thr[t].xnext);
+        free(ws->thr[t].xtail);
     }
     for (int b = 0; b < 2; b++) {
         free(ws->pa[b]);
         free(ws->pb[b]);
         free(ws->pva[b]);
         free(ws->pvb[b]);
+        free(ws->pev[b]);
     }
     free(ws);
 }
@@ -274,6 +351,7 @@ static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
 {
     if (ws->cstamp == UINT32_MAX) {
         memset(ws->cst, 0, (size_t)n * sizeof(uint32_t));
+        memset(ws->csplit, 0, (size_t)n * sizeof(uint32_t));
         ws->cstamp = 0;
     }
     return ++ws->cstamp;
@@ -282,8 +360,10 @@ static uint32_t kl_next_cstamp(mmm_kl_ws_t *ws, uint32_t n)
 static uint32_t kl_next_vstamp(kl_thr_t *t, uint32_t n)
 {
     if (t->vstamp >= (UINT32_MAX >> 1)) {
-        for (uint32_t v = 0; v < n; v++)
+        for (uint32_t v = 0; v < n; v++) {
             t->pv[v].mark = 0;
+            t->pv[v].xst = 0;
+        }
         t->vstamp = 0;
     }
     return ++t->vstamp;
@@ -310,16 +390,42 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
     kl_gather_free(n, ws);
 }
 
-/* own[v] from scratch. */
-static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
+/* own[v] from scratch, and the adjacency partitioned (same-cluster neighbours first), for
+ * every vertex (all) or for those touched since the last call (the others' own sums and
+ * same-cluster neighbours did not change, so theirs are still exact). */
+static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
 {
+    const uint32_t ev0 = ws->ev_own;
+    ws->ev_own = ws->event;
     const uint32_t *lab = ws->lab;
+    const size_t h0 = g->off[0];
+    if (ws->iter == UINT32_MAX) {
+        memset(ws->dirty, 0, (size_t)g->n * sizeof(uint32_t));
+        memset(ws->est, 0, (size_t)g->n * sizeof(uint32_t));
+        ws->iter = 0;
+    }
+    ws->iter++;
+    ws->ne = 0;
     for (uint32_t v = 0; v < g->n; v++) {
+        if (!all && ws->touch[v] <= ev0)
+            continue;
         double s = 0.0;
         const uint32_t l = lab[v];
-        for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
-            if (lab[g->nbr[j]] == l)
+        size_t p = g->off[v] - h0;
+        for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
+            if (lab[g->nbr[j]] == l) {
                 s += g->w[j];
+                ws->knbr[p] = g->nbr[j];
+                ws->kw[p++] = g->w[j];
+            }
+        }
+        ws->kown[v] = (uint32_t)(p - (g->off[v] - h0));
+        for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
+            if (lab[g->nbr[j]] != l) {
+                ws->knbr[p] = g->nbr[j];
+                ws->kw[p++] = g->w[j];
+            }
+        }
         ws->own[v] = s;
     }
 }
@@ -346,7 +452,7 @@ static double kl_objective(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws)
 
 /* Split every label class into its connected components. One component keeps the id; the
  * others get free ids; both versions are bumped. Rebuilds lists and the free stack. */
-static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
+static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
 {
     const uint32_t n = g->n;
     uint32_t *lab = ws->lab;
@@ -354,9 +460,20 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
     for (uint32_t v = 0; v < n; v++)
         nl[v] = KL_NIL;
     const uint32_t cs = kl_next_cstamp(ws, n);
+    /* unless all: only clusters with a member touched since the last kl_own_all can have come
+     * apart (a change of a cluster touches a remaining or a new member); the others stay
+     * connected and keep their ids, as a full pass would leave them */
+    if (!all)
+        for (uint32_t v = 0; v < n; v++)
+            if (ws->touch[v] > ws->ev_own)
+                ws->csplit[lab[v]] = cs;
     for (uint32_t s = 0; s < n; s++) {
         if (nl[s] != KL_NIL)
             continue;
+        if (!all && ws->csplit[lab[s]] != cs) {
+            nl[s] = lab[s];
+            continue;
+        }
         uint32_t l = lab[s], c = l, sp = 0;
         if (ws->cst[l] != cs) {
             ws->cst[l] = cs;
@@ -381,6 +498,11 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws)
             }
         }
     }
+    /* vertices that got a fresh id count as changed (kl_singleton_quiet) */
+    const uint32_t ev = ++ws->event;
+    for (uint32_t v = 0; v < n; v++)
+        if (nl[v] != lab[v])
+            ws->touch[v] = ev;
     memcpy(lab, nl, (size_t)n * sizeof(uint32_t));
     kl_rebuild_lists(n, ws);
 }
@@ -390,6 +512,34 @@ static inline void kl_seen(kl_pv_t *x, double own, uint32_t stamp)
     if ((x->mark >> 1) != stamp) {
         x->mark = stamp << 1;
         x->gain = -own;
+    }
+}
+
+/* A neighbour u (cost c) of the vertex just moved, in A u B: same = it is on the side the
+ * vertex left. Updates u's gain and its heap entry (lazy on decreases). */
+static inline void kl_touch(kl_pv_t *pv, kl_he_t *heap, uint32_t *hs, const double *own,
+                            uint32_t u, int same, double c, uint32_t moved, uint32_t stamp)
+{
+    kl_pv_t *x = &pv[u];
+    if (x->mark == moved)
+        return;
+    kl_seen(x, own[u], stamp);
+    /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
+    x->gain += same ? 2.0 * c : -2.0 * c;
+    if (x->hpos == KL_NIL) {
+        if (same) { /* x is on the border now */
+            heap[*hs].g = x->gain;
+            heap[*hs].v = u;
+            x->hpos = (*hs)++;
+            kl_sift_up(pv, heap, *hs - 1);
+        }
+        return;
+    }
+    /* a key never lies below its gain: raise it on an increase, leave it on a decrease
+     * (refreshed when it reaches the top) */
+    if (x->gain > heap[x->hpos].g) {
+        heap[x->hpos].g = x->gain;
+        kl_sift_up(pv, heap, x->hpos);
     }
 }
 
@@ -409,8 +559,12 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
     const size_t *off = g->off;
     const uint32_t *nbr = g->nbr;
     const double *w = g->w;
-    uint32_t hs = 0;
+    const size_t h0 = off[0];
+    uint32_t hs = 0, nx = 0;
     double join = 0.0;
+    /* the smaller cluster of a pair (its vertices scan their whole adjacency when moved);
+     * KL_NIL for a pass into a new cluster */
+    uint32_t sa = KL_NIL;
     if (b_new) {
         for (uint32_t v = ws->chead[a]; v != KL_NIL; v = ws->cnext[v]) {
             kl_seen(&pv[v], own[v], stamp);
@@ -420,7 +574,8 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
         }
     } else {
         /* scan the smaller cluster: its border, the other side's border, all their gains */
-        uint32_t sa = (ws->csize[a] <= ws->csize[b]) ? a : b, so = (sa == a) ? b : a;
+        sa = (ws->csize[a] <= ws->csize[b]) ? a : b;
+        const uint32_t so = (sa == a) ? b : a;
         for (uint32_t v = ws->chead[sa]; v != KL_NIL; v = ws->cnext[v]) {
             int border = 0;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
@@ -429,6 +584,17 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
                     continue;
                 kl_pv_t *x = &pv[u];
                 const double c = w[j];
+                /* the cross edge, appended to u's list (so in u's adjacency order) */
+                t->xnbr[nx] = v;
+                t->xw[nx] = c;
+                t->xnext[nx] = KL_NIL;
+                if (x->xst != stamp) {
+                    x->xst = stamp;
+                    x->xhead = nx;
+                } else {
+                    t->xnext[t->xtail[u]] = nx;
+                }
+                t->xtail[u] = nx++;
                 if (!border) {
                     kl_seen(&pv[v], own[v], stamp);
                     border = 1;
@@ -457,9 +623,18 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
     uint32_t nm = 0, best_i = 0;
     double cum = 0.0, best = 0.0;
     const uint32_t inner_max = s->inner_max ? s->inner_max : UINT32_MAX;
-    const uint32_t patience = s->patience ? s->patience : UINT32_MAX;
+    uint32_t patience = s->patience ? s->patience : UINT32_MAX;
+    if (!b_new && s->singleton_patience && s->singleton_patience < patience &&
+        (ws->csize[a] == 1 || ws->csize[b] == 1))
+        patience = s->singleton_patience;
     const uint32_t moved = (stamp << 1) | 1u;
     while (hs > 0 && nm < inner_max && nm - best_i <= patience) {
+        /* keys may be stale-high (decreases are lazy): refresh the top until it is exact;
+         * then it is the true best (gain desc, vertex asc), as with an eager heap */
+        while (heap[0].g != pv[heap[0].v].gain) {
+            heap[0].g = pv[heap[0].v].gain;
+            kl_sift_down(pv, heap, 0, hs);
+        }
         const uint32_t v = kl_pop(pv, heap, &hs);
         const uint32_t from = lab[v]; /* v is unmoved: its label is its side */
         cum += pv[v].gain;
@@ -469,32 +644,28 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
             best = cum;
             best_i = nm;
         }
-        for (size_t j = off[v]; j < off[v + 1]; j++) {
-            const uint32_t u = nbr[j];
-            const uint32_t lw = lab[u];
-            if (lw != a && lw != b)
-                continue;
-            kl_pv_t *x = &pv[u];
-            if (x->mark == moved)
-                continue;
-            kl_seen(x, own[u], stamp);
-            /* v left x's side: x gains 2c; v joined x's side: x loses 2c */
-            const double d = (lw == from) ? 2.0 * w[j] : -2.0 * w[j];
-            x->gain += d;
-            if (x->hpos == KL_NIL) {
-                if (lw == from) { /* x is on the border now */
-                    heap[hs].g = x->gain;
-                    heap[hs].v = u;
-                    x->hpos = hs++;
-                    kl_sift_up(pv, heap, hs - 1);
-                }
-                continue;
+        /* v's neighbours in A u B: its whole adjacency when v is on the smaller side or its
+         * partition is stale; else the same-cluster front part, then its cross edges. Each
+         * neighbour's gain gets the same updates in the same order either way. */
+        if (lab[v] == sa || ws->dirty[v] == ws->iter) {
+            for (size_t j = off[v]; j < off[v + 1]; j++) {
+                const uint32_t lw = lab[nbr[j]];
+                if (lw == a || lw == b)
+                    kl_touch(pv, heap, &hs, own, nbr[j], lw == from, w[j], moved, stamp);
             }
-            heap[x->hpos].g = x->gain;
-            if (d > 0.0)
-                kl_sift_up(pv, heap, x->hpos);
-            else if (d < 0.0)
-                kl_sift_down(pv, heap, x->hpos, hs);
+        } else {
+            const size_t j0 = off[v] - h0, j1 = j0 + ws->kown[v];
+            /* the front part may still hold neighbours that have left v's cluster since */
+            for (size_t j = j0; j < j1; j++)
+                if (lab[ws->knbr[j]] == from)
+                    kl_touch(pv, heap, &hs, own, ws->knbr[j], 1, ws->kw[j], moved, stamp);
+            if (ws->est[v] == ws->iter)
+                for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
+                    if (lab[ws->enbr[q]] == from)
+                        kl_touch(pv, heap, &hs, own, ws->enbr[q], 1, ws->ew[q], moved, stamp);
+            if (pv[v].xst == stamp)
+                for (uint32_t q = pv[v].xhead; q != KL_NIL; q = t->xnext[q])
+                    kl_touch(pv, heap, &hs, own, t->xnbr[q], 0, t->xw[q], moved, stamp);
         }
     }
     for (uint32_t i = 0; i < hs; i++)
@@ -511,6 +682,27 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
     return 0;
 }
 
+/* u gains same-cluster neighbour v (edge cost c): v goes on u's extra list when this is v's
+ * first move since the partition (so v is not in u's front part); otherwise u is dirty. */
+static inline void kl_gained(mmm_kl_ws_t *ws, uint32_t u, uint32_t v, double c, int first)
+{
+    if (!first || ws->dirty[u] == ws->iter || ws->ne >= ws->max_h) {
+        ws->dirty[u] = ws->iter;
+        return;
+    }
+    const uint32_t q = (uint32_t)ws->ne++;
+    ws->enbr[q] = v;
+    ws->ew[q] = c;
+    ws->enext[q] = KL_NIL;
+    if (ws->est[u] != ws->iter) {
+        ws->est[u] = ws->iter;
+        ws->ehead[u] = q;
+    } else {
+        ws->enext[ws->etail[u]] = q;
+    }
+    ws->etail[u] = q;
+}
+
 /* Apply an outcome of kl_pass to the shared state (one thread). */
 static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_t b,
                      uint32_t kind, const uint32_t *list, uint32_t len, mmm_kl_stats_t *st)
@@ -520,12 +712,18 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
     const double *w = g->w;
     uint32_t *lab = ws->lab;
     double *own = ws->own;
+    const uint32_t ev = ++ws->event;
     if (kind == 2) {
         /* join the smaller cluster into the larger */
         uint32_t sm = (ws->csize[a] <= ws->csize[b]) ? a : b, bg = (sm == a) ? b : a;
         for (uint32_t v = ws->chead[sm]; v != KL_NIL; v = ws->cnext[v]) {
+            const int first = ws->dirty[v] != ws->iter;
+            ws->dirty[v] = ws->iter;
+            ws->touch[v] = ev;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 if (lab[nbr[j]] == bg) {
+                    kl_gained(ws, nbr[j], v, w[j], first);
+                    ws->touch[nbr[j]] = ev;
                     own[v] += w[j];
                     own[nbr[j]] += w[j];
                 }
@@ -547,11 +745,17 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
             const uint32_t v = list[i];
             const uint32_t from = lab[v], to = (from == a) ? b : a;
             double nown = 0.0;
+            const int first = ws->dirty[v] != ws->iter;
+            ws->dirty[v] = ws->iter;
+            ws->touch[v] = ev;
             for (size_t j = off[v]; j < off[v + 1]; j++) {
                 const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
+                    ws->touch[nbr[j]] = ev;
                     own[nbr[j]] -= w[j];
                 } else if (lw == to) {
+                    ws->touch[nbr[j]] = ev;
+                    kl_gained(ws, nbr[j], v, w[j], first);
                     own[nbr[j]] += w[j];
                     nown += w[j];
                 }
@@ -616,6 +820,31 @@ static void kl_sort_u32(uint32_t *v, size_t n)
         }
         v[j] = x;
     }
+}
+
+/* A pair of a cluster and a single vertex x, examined before, where only the big cluster
+ * changed since and nothing changed at x or its neighbours (no label, no own sum): the pass
+ * would start from the same border with the same gains, so it is skipped (it finds its best
+ * within the first moves in almost every case; a heuristic, not exact). */
+static int kl_singleton_quiet(const mmm_mc_csr_t *g, const mmm_kl_ws_t *ws, uint32_t a,
+                              uint32_t b, uint32_t va, uint32_t vb, uint32_t ev)
+{
+    if (ev == KL_NEVER)
+        return 0;
+    uint32_t xc;
+    if (ws->csize[b] == 1 && vb == ws->ver[b])
+        xc = b;
+    else if (ws->csize[a] == 1 && va == ws->ver[a])
+        xc = a;
+    else
+        return 0;
+    const uint32_t x = ws->chead[xc];
+    if (ws->touch[x] > ev)
+        return 0;
+    for (size_t j = g->off[x]; j < g->off[x + 1]; j++)
+        if (ws->touch[g->nbr[j]] > ev)
+            return 0;
+    return 1;
 }
 
 /* ---- a team of threads computing the passes of a window (or of step 2) ---- */
@@ -746,7 +975,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     const uint32_t n = g->n;
     if (n > ws->max_v)
         return MMM_E_NOMEM;
-    if (n && (g->off[n] - g->off[0]) / 2 + 1 > ws->max_pairs)
+    if (n && ((g->off[n] - g->off[0]) / 2 + 1 > ws->max_pairs ||
+              g->off[n] - g->off[0] > ws->max_h))
         return MMM_E_NOMEM;
     for (uint32_t v = 0; v < n; v++)
         if (labels[v] >= n)
@@ -763,18 +993,21 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     for (uint32_t v = 0; v < n; v++) {
         lab[v] = labels[v];
         ws->ver[v] = 0;
+        ws->touch[v] = 0;
         ws->newexam[v] = KL_NEVER;
     }
     for (uint32_t t = 0; t < nthreads; t++) {
         for (uint32_t v = 0; v < n; v++) {
             ws->thr[t].pv[v].hpos = KL_NIL;
             ws->thr[t].pv[v].mark = 0;
+            ws->thr[t].pv[v].xst = 0;
         }
         ws->thr[t].vstamp = 0;
     }
+    ws->event = 0;
     kl_rebuild_lists(n, ws);
-    kl_split(g, ws);
-    kl_own_all(g, ws);
+    kl_split(g, ws, 1);
+    kl_own_all(g, ws, 1);
     double obj = kl_objective(g, ws);
     st.objective_before = obj;
     const uint32_t outer_max = s->outer_max ? s->outer_max : MMM_MC_KL_OUTER_DEFAULT;
@@ -819,9 +1052,10 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         /* neighbouring pairs (a < b) across attractive edges, sorted, with the versions of
          * their last examination carried over from the previous iteration's list */
         uint32_t *pa = ws->pa[cur], *pb = ws->pb[cur];
-        uint32_t *pva = ws->pva[cur], *pvb = ws->pvb[cur];
+        uint32_t *pva = ws->pva[cur], *pvb = ws->pvb[cur], *pev = ws->pev[cur];
         const uint32_t *qa = ws->pa[cur ^ 1], *qb = ws->pb[cur ^ 1];
         const uint32_t *qva = ws->pva[cur ^ 1], *qvb = ws->pvb[cur ^ 1];
+        const uint32_t *qev = ws->pev[cur ^ 1];
         size_t np = 0, q = 0;
         for (uint32_t c = 0; c < n; c++) {
             if (ws->csize[c] == 0)
@@ -845,6 +1079,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 const int had = q < np_prev && qa[q] == c && qb[q] == pb[p];
                 pva[p] = had ? qva[q] : KL_NEVER;
                 pvb[p] = had ? qvb[q] : KL_NEVER;
+                pev[p] = had ? qev[q] : KL_NEVER;
             }
         }
         tm.pa = pa;
@@ -861,6 +1096,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                     continue;
                 if (pva[p1] == ws->ver[a] && pvb[p1] == ws->ver[b])
                     continue;
+                if (kl_singleton_quiet(g, ws, a, b, pva[p1], pvb[p1], pev[p1]))
+                    continue;
                 ws->wpair[nw++] = (uint32_t)p1;
             }
             kl_team_run(&tm, 1, nw);
@@ -874,8 +1111,12 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                     continue;
                 if (pva[p] == ws->ver[a] && pvb[p] == ws->ver[b])
                     continue; /* examined, and neither changed since */
+                const int quiet = kl_singleton_quiet(g, ws, a, b, pva[p], pvb[p], pev[p]);
                 pva[p] = ws->ver[a];
                 pvb[p] = ws->ver[b];
+                pev[p] = ws->event;
+                if (quiet)
+                    continue;
                 applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st);
             }
             p0 = p1;
@@ -916,8 +1157,8 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         }
         if (!applied)
             break;
-        kl_split(g, ws);
-        kl_own_all(g, ws); /* drop rounding drift of the incremental sums */
+        kl_split(g, ws, 0);
+        kl_own_all(g, ws, 0); /* drop rounding drift of the incremental sums */
         double obj_new = kl_objective(g, ws);
         if (!(obj_new < obj - s->epsilon)) {
             /* not an improvement (rounding): undo this iteration and stop */

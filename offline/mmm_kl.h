@@ -2,7 +2,8 @@
  *
  * Improves a labelling (Keuper et al., ICCV 2015). One outer iteration:
  *  1. for every pair of clusters (A, B) joined by at least one attractive edge, unless neither
- *     changed since the pair was last examined: a two-set Kernighan-Lin pass - repeatedly move
+ *     changed since the pair was last examined (or, when B is a single vertex, nothing changed
+ *     at that vertex or its neighbours): a two-set Kernighan-Lin pass - repeatedly move
  *     the unmoved boundary vertex of largest gain (ties: lower vertex id) to the other set,
  *     each vertex at most once, and keep the best prefix of that move sequence - compared with
  *     joining A and B; the better of the two is applied when it lowers the objective by more
@@ -52,6 +53,11 @@ typedef struct mmm_kl_settings {
     uint32_t threads;    /**< threads for the passes of one run (0 or 1 = the calling thread
                               only; at most the workspace's thread count). The result does not
                               depend on it (see below). */
+    uint32_t singleton_patience; /**< patience of the passes of step 1 in which one of the two
+                              clusters is a single vertex, when lower than `patience` (0 = same
+                              as `patience`). Those passes are most of the work on large
+                              components (each moves the whole other cluster) and find their
+                              best prefix within a few moves in almost every case. */
 } mmm_kl_settings_t;
 
 /** Figures of one run. */
@@ -71,11 +77,12 @@ typedef struct mmm_kl_ws mmm_kl_ws_t;
 
 /** Create a workspace for graphs of at most max_vertices vertices and max_half_edges
  *  half-edges, for one thread. @return the workspace (mmm_kl_ws_destroy), or NULL when out of
- *  memory. Allocates: heap, about 140 bytes per vertex + 16 per half-edge. */
+ *  memory. Allocates: heap, about 200 bytes per vertex + 60 per half-edge (pair lists, the
+ *  partitioned adjacency copy, the joined-neighbour pool, the pass's cross-edge scratch). */
 mmm_kl_ws_t *mmm_kl_ws_create(uint32_t max_vertices, size_t max_half_edges);
 
-/** Same, for runs with up to `threads` threads (1..64): adds pass scratch of 40 bytes per
- *  vertex for each thread beyond the first.
+/** Same, for runs with up to `threads` threads (1..64): adds pass scratch of 52 bytes per
+ *  vertex and 16 per half-edge for each thread beyond the first.
  *  @return the workspace, or NULL when out of memory or threads is 0 or > 64. */
 mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edges,
                                       uint32_t threads);

@@ -7,12 +7,14 @@
  *
  * Solver (mmm_mc_solve): split into the connected components of the positive-cost edge graph
  * (independent sub-problems: some optimal multicut cuts every edge between two of them),
- * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h). A giant
- * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first, alone,
- * with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h: same
- * result as on one); the others run
- * on `threads` workers, one sub-problem each, and each writes its labels into its own fixed
- * slots. So the labels depend neither on thread timing nor on the thread count. Every solve is validated (labels == connected components of the
+ * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h); a
+ * sub-problem of >= MMM_MC_STARTS_MIN_V vertices gets settings.starts such runs from
+ * differently stopped GAECs, one job each on the workers, and keeps the best. A giant
+ * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first,
+ * alone, with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h:
+ * same result as on one); the other jobs run on `threads` workers, one job each, and each
+ * writes its labels into its own fixed slots. So the labels depend neither on thread timing
+ * nor on the thread count. Every solve is validated (labels == connected components of the
  * uncut edges) and is never worse than GAEC's.
  *
  * Call sequence: [mmm_mc_load_plain -> ] mmm_mc_solve -> [mmm_mc_objective, mmm_mc_check]
@@ -42,6 +44,16 @@ extern "C" {
 #define MMM_MC_THREADS_DEFAULT 2u
 /** Largest accepted thread count. */
 #define MMM_MC_THREADS_MAX 64u
+/** Default patience of KL passes between a cluster and a single vertex (mmm_kl.h). */
+#define MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT 64u
+/** Default KL singleton patience of the starts after the first (settings.starts). */
+#define MMM_MC_START_SINGLETON_PATIENCE_DEFAULT 8u
+/** Default number of starts tried on a large sub-problem (see settings.starts). */
+#define MMM_MC_STARTS_DEFAULT 3u
+/** Most starts per sub-problem. */
+#define MMM_MC_STARTS_MAX 8u
+/** Smallest sub-problem (vertices) on which more than one start is tried. */
+#define MMM_MC_STARTS_MIN_V 3000u
 
 /** Solver settings. Fill with mmm_mc_settings_default, then override. */
 typedef struct mmm_mc_settings {
@@ -50,6 +62,17 @@ typedef struct mmm_mc_settings {
     uint32_t kl_inner_max; /**< KL moves tried per two-cluster pass (0 = unlimited) */
     uint32_t kl_patience;  /**< KL: moves without a new best before a pass ends
                                 (0 = full depth, the default; see mmm_kl.h) */
+    uint32_t kl_singleton_patience; /**< KL: patience of passes between a cluster and a single
+                                vertex (0 = kl_patience; default 64; see mmm_kl.h) */
+    uint32_t starts;       /**< starts per sub-problem of >= MMM_MC_STARTS_MIN_V vertices
+                                (1..MMM_MC_STARTS_MAX; 0 = 1): start i > 0 is GAEC stopped once
+                                the best merge gains <= tau_i x the sub-problem's mean positive
+                                cost, then KL; the lowest objective is kept (ties: lower i).
+                                Starts are separate jobs on the workers, so they also use
+                                the threads on one giant component; the labels do not depend
+                                on the thread count. Default 3. */
+    uint32_t start_singleton_patience; /**< kl_singleton_patience of the starts i > 0 (cheaper
+                                passes; 0 = kl_singleton_patience; default 8) */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
     int kl_team;           /**< 1 = a giant sub-problem's KL passes on all threads (see above;
                                 same labels; measured slower than one thread on this loaded
@@ -127,7 +150,9 @@ MMM_NODISCARD mmm_status_t mmm_mc_settings_check(const mmm_mc_settings_t *s);
  *  Allocates: heap, freed before return: 24 bytes per edge inside a sub-problem, about 40 per
  *  vertex, and per thread a GAEC + KL workspace sized for the largest sub-problem (mmm_gaec.h,
  *  mmm_kl.h; the first one's KL workspace has per-thread scratch when there is a giant
- *  sub-problem); on tracks_1e7 (10^7 edges) about 210 MB. Starts threads-1 worker threads, and
+ *  sub-problem), and the labels of the extra starts (4 bytes per vertex of a large sub-problem
+ *  and start); on tracks_1e7 (10^7 edges) 455 MiB peak for the whole mmm-segment --graph
+ *  process including the loaded problem. Starts threads-1 worker threads, and
  *  for each giant sub-problem threads-1 KL threads (all joined before return). */
 MMM_NODISCARD mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges,
                                         const uint32_t *edge_u, const uint32_t *edge_v,
