@@ -38,6 +38,7 @@ typedef struct vpc_mmmcnn {
     float *mu_live;        /**< dim: running mean of the live crops (extra.center), or NULL */
     float *mu_next;        /**< dim: scratch, this frame's crop mean (extra.center) */
     uint64_t live_frames;  /**< frames folded into mu_live */
+    uint32_t center_w;     /**< extra.center as given at init (W > 0 with mu_live) */
     int32_t crops[4 * MMMCNN_MAX_CROPS];
 } vpc_mmmcnn_t;
 
@@ -162,6 +163,7 @@ static mmm_status_t mmmcnn_center_init(vpc_mmmcnn_t *s, mmm_arena_t *a)
         mmmcnn_center_row(s->bg + (size_t)b * s->dim, s->mu_map, s->dim);
     memcpy(s->mu_live, s->mu_map, (size_t)s->dim * sizeof(float));
     s->live_frames = 0;
+    s->center_w = s->e->center;
     return MMM_OK;
 }
 
@@ -169,7 +171,7 @@ static mmm_status_t mmmcnn_center_init(vpc_mmmcnn_t *s, mmm_arena_t *a)
  * mean moves towards this frame's crop mean by max(1 / (n + 1 + W / 4), 1 / W) */
 static void mmmcnn_center_live(vpc_mmmcnn_t *s, float *qdesc, uint32_t nq)
 {
-    const double w = (double)s->e->center;
+    const double w = (double)s->center_w;
     double alpha = 1.0 / ((double)s->live_frames + 1.0 + w / 4.0);
     if (alpha < 1.0 / w)
         alpha = 1.0 / w;
