@@ -144,24 +144,17 @@ pair() {
             --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=2" --config "$cfg/paper.conf" --report "$e/cnn_$r" -q "$@"
         rows+=("$r:$e/cnn_$r")
     done
-    want multi && step "$name cnn multi" "$e/cnn_multi/eval.json" "$bin/mmm-eval" --map "$d/cnn_ctxg1.mmmmap" --map-log "$mlog" \
-        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_multi" -q "$@"
-    want multi && rows+=("multi:$e/cnn_multi")
-    want grow && step "$name cnn grow" "$e/cnn_grow/eval.json" "$bin/mmm-eval" --map "$d/cnn_grow.mmmmap" --map-log "$mlog" \
-        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_grow" -q "$@"
-    want grow && rows+=("grow:$e/cnn_grow")
-    want bgp && step "$name cnn bgp" "$e/cnn_bgp/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
-        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5" --config "$cfg/paper.conf" --report "$e/cnn_bgp" -q "$@"
-    want bgp && rows+=("bgp:$e/cnn_bgp")
-    want bgps && step "$name cnn bgps" "$e/cnn_bgps/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
-        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5,none=2" --config "$cfg/paper.conf" --report "$e/cnn_bgps" -q "$@"
-    want bgps && rows+=("bgps:$e/cnn_bgps")
-    want ctr && step "$name cnn ctr" "$e/cnn_ctr/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
-        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5,center=100" --config "$cfg/paper.conf" --report "$e/cnn_ctr" -q "$@"
-    want ctr && rows+=("ctr:$e/cnn_ctr")
-    want ctrs && step "$name cnn ctrs" "$e/cnn_ctrs/eval.json" "$bin/mmm-eval" --map "$d/cnn_bgp.mmmmap" --map-log "$mlog" \
-        --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,crops=5,center=100,none=2" --config "$cfg/paper.conf" --report "$e/cnn_ctrs" -q "$@"
-    want ctrs && rows+=("ctrs:$e/cnn_ctrs")
+    # live-crop rows: ROW:MAP (cnn_MAP.mmmmap):mmm-cnn options beyond the model
+    local spec mp co
+    for spec in "multi:ctxg1:crops=5" "grow:grow:crops=5" "bgp:bgp:crops=5" \
+                "bgps:bgp:crops=5,none=2" "ctr:bgp:crops=5,center=100" \
+                "ctrs:bgp:crops=5,center=100,none=2"; do
+        IFS=: read -r r mp co <<< "$spec"
+        want "$r" || continue
+        step "$name cnn $r" "$e/cnn_$r/eval.json" "$bin/mmm-eval" --map "$d/cnn_$mp.mmmmap" --map-log "$mlog" \
+            --query-log "$qlog" --vpc mmm-cnn --cnn "model=$models,$co" --config "$cfg/paper.conf" --report "$e/cnn_$r" -q "$@"
+        rows+=("$r:$e/cnn_$r")
+    done
     echo
     echo "## $name (map $(basename "$mlog") -> query $(basename "$qlog")); eval flags: $*"
     python3 - "$name" "$csv" "${rows[@]}" <<'PY'
