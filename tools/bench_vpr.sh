@@ -282,14 +282,15 @@ eval_pair() {
         "$bin/mmm-eval" --map "$mdir/map_cnn.mmmmap" --map-log "$mlog" --query-log "$qlog" \
         --vocab "$mdir/map.vocab" --vpc "$EVAL_VPC" --cnn "$EVAL_CNN" --config "$EVAL_CONF" --report "$edir/report" "$@"
     [ -f "$edir/report/eval.json" ] || die "step '$name: mmm-eval' wrote no $edir/report/eval.json (log: $edir/eval.log)"
-    run_step "$name: mmm-eval (candidate MMM-CNN*)" "$edir/cand.txt" "$edir/cand.log" "$edir/cand.txt" \
-        "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
-        --vpc mmm-cnn --cnn "$CAND_EVAL_CNN" --config "$EVAL_CONF" --report "$edir/cand" "$@"
-    [ -f "$edir/cand/eval.json" ] || die "step '$name: mmm-eval (candidate)' wrote no $edir/cand/eval.json (log: $edir/cand.log)"
-    run_step "$name: mmm-eval (candidate MMM-CNN*c)" "$edir/cand2.txt" "$edir/cand2.log" "$edir/cand2.txt" \
-        "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
-        --vpc mmm-cnn --cnn "$CAND2_EVAL_CNN" --config "$EVAL_CONF" --report "$edir/cand2" "$@"
-    [ -f "$edir/cand2/eval.json" ] || die "step '$name: mmm-eval (candidate c)' wrote no $edir/cand2/eval.json (log: $edir/cand2.log)"
+    # the candidates on the candidate map, same runs: ROW:OUTPUT NAME:mmm-cnn options
+    local spec row tag co
+    for spec in "MMM-CNN*:cand:$CAND_EVAL_CNN" "MMM-CNN*c:cand2:$CAND2_EVAL_CNN"; do
+        row=${spec%%:*}; spec=${spec#*:}; tag=${spec%%:*}; co=${spec#*:}
+        run_step "$name: mmm-eval (candidate $row)" "$edir/$tag.txt" "$edir/$tag.log" "$edir/$tag.txt" \
+            "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
+            --vpc mmm-cnn --cnn "$co" --config "$EVAL_CONF" --report "$edir/$tag" "$@"
+        [ -f "$edir/$tag/eval.json" ] || die "step '$name: mmm-eval (candidate $row)' wrote no $edir/$tag/eval.json (log: $edir/$tag.log)"
+    done
     # the ceiling the map's class layout allows: the MCL fed the true classes of every query
     # frame (mmm-diag's oracle row; it needs a classifier to run, mmm-bow, whose rows are unused)
     run_step "$name: mmm-diag (oracle)" "$edir/diag.txt" "$edir/diag.log" "$edir/diag.txt" \
