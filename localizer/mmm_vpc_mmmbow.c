@@ -44,7 +44,8 @@ size_t mmm_vpc_votes_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
            nc = (size_t)map->m.nclasses;
     return mmm_arena_need(nd * MMM_VPC_DESC_BYTES + 1) + mmm_arena_need(nd * 4 + 4) +
            6 * mmm_arena_need(nc * sizeof(float) + 4) +
-           4 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t)) +
+           3 * mmm_arena_need((size_t)cfg->max_query_desc * sizeof(uint32_t)) +
+           mmm_arena_need((size_t)cfg->max_query_desc * sizeof(float)) +
            (cfg->match_index == 1 ? mmm_vpc_votes_index_mem_size((uint32_t)nd) : 0);
 }
 
@@ -420,8 +421,8 @@ typedef struct vpc_mmmbow {
                           dscale[d] * exp(-ds^2 / 2 sigma^2) to each of its class's images, so
                           that the class's total stays norm_c * nimages_c; fixed per map */
     double inv2s2;   /**< 1 / (2 sigma^2) */
-    float *cw, *cn;  /**< nclasses scratch (cfg.vote_margin, no dscale): each class's sum of
-                          match margins and its match count in the last frame */
+    float *cw, *cn;  /**< nclasses scratch (cfg.vote_margin, no dscale; else NULL): each
+                          class's sum of match margins and its match count in the last frame */
 } vpc_mmmbow_t;
 
 static int mmmbow_located(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
@@ -436,7 +437,9 @@ static size_t mmmbow_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
     return mmm_arena_need(sizeof(vpc_mmmbow_t)) + mmm_vpc_votes_mem_size(map, cfg) +
            (mmmbow_located(map, cfg) ? mmm_arena_need((size_t)map->m.ndesc * sizeof(float))
                                      : 0) +
-           2 * mmm_arena_need((size_t)map->m.nclasses * sizeof(float));
+           (cfg->vote_margin && !mmmbow_located(map, cfg)
+                ? 2 * mmm_arena_need((size_t)map->m.nclasses * sizeof(float))
+                : 0);
 }
 
 static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc_config_t *cfg,
@@ -448,10 +451,13 @@ static mmm_status_t mmmbow_init(void **self, const mmm_map_t *map, const mmm_vpc
     mmm_status_t st = mmm_vpc_votes_init(&s->vt, map, cfg, a);
     if (st != MMM_OK)
         return st;
-    s->cw = mmm_arena_alloc(a, (size_t)map->m.nclasses * sizeof(float));
-    s->cn = mmm_arena_alloc(a, (size_t)map->m.nclasses * sizeof(float));
-    if (!s->cw || !s->cn)
-        return MMM_E_NOMEM;
+    s->cw = s->cn = NULL;
+    if (cfg->vote_margin && !mmmbow_located(map, cfg)) {
+        s->cw = mmm_arena_alloc(a, (size_t)map->m.nclasses * sizeof(float));
+        s->cn = mmm_arena_alloc(a, (size_t)map->m.nclasses * sizeof(float));
+        if (!s->cw || !s->cn)
+            return MMM_E_NOMEM;
+    }
     s->dscale = NULL;
     if (mmmbow_located(map, cfg)) {
         const mmm_msg_map_t *m = &map->m;
