@@ -6,6 +6,19 @@
 
 #include "mmm_arena.h"
 
+/* |a - b| of two utimes without overflow (saturates at INT64_MAX) */
+static int64_t utime_dist(int64_t a, int64_t b)
+{
+    uint64_t d = a > b ? (uint64_t)a - (uint64_t)b : (uint64_t)b - (uint64_t)a;
+    return d > (uint64_t)INT64_MAX ? INT64_MAX : (int64_t)d;
+}
+
+/* x < y - tol (tol >= 0), without overflow for any utimes */
+static int utime_older(int64_t x, int64_t y, int64_t tol)
+{
+    return x < y && utime_dist(x, y) > tol;
+}
+
 void mmm_box_config_default(mmm_box_config_t *cfg)
 {
     assert(cfg);
@@ -173,7 +186,7 @@ mmm_status_t mmm_box_offer(mmm_box_t *b, const mmm_msg_boxes_t *msg)
         return MMM_E_INVAL;
     if (msg->nboxes < 0 || msg->nboxes > (int32_t)MMM_BOX_MAX_PER_FRAME)
         return MMM_E_DECODE;
-    if (b->have_last && msg->utime < b->last_frame_utime - b->cfg.match_tol_us) {
+    if (b->have_last && utime_older(msg->utime, b->last_frame_utime, b->cfg.match_tol_us)) {
         b->stats.boxes_unmatched++; /* its frame is already past */
         return MMM_OK;
     }
@@ -208,7 +221,7 @@ int mmm_box_ready(const mmm_box_t *b, int64_t utime)
         return 1;
     for (uint32_t i = b->tail; i != b->head; i++) {
         const mmm_box_entry_t *e = ring_at(b, i);
-        if (e->utime >= utime - b->cfg.match_tol_us)
+        if (!utime_older(e->utime, utime, b->cfg.match_tol_us))
             return 1;
     }
     return 0;
@@ -222,7 +235,7 @@ mmm_status_t mmm_box_take(mmm_box_t *b, int64_t utime, mmm_box_det_t *out, uint3
     b->last_frame_utime = utime;
     b->have_last = 1;
     /* Entries older than this frame (beyond the tolerance) belong to no frame. */
-    while (ring_count(b) && ring_at(b, b->tail)->utime < utime - b->cfg.match_tol_us) {
+    while (ring_count(b) && utime_older(ring_at(b, b->tail)->utime, utime, b->cfg.match_tol_us)) {
         b->tail++;
         b->stats.boxes_unmatched++;
     }
@@ -231,7 +244,7 @@ mmm_status_t mmm_box_take(mmm_box_t *b, int64_t utime, mmm_box_det_t *out, uint3
     int64_t bestd = 0;
     for (uint32_t i = b->tail; i != b->head; i++) {
         const mmm_box_entry_t *e = ring_at(b, i);
-        int64_t d = e->utime > utime ? e->utime - utime : utime - e->utime;
+        int64_t d = utime_dist(e->utime, utime);
         if (d <= b->cfg.match_tol_us && (best == b->head || d < bestd)) {
             best = i;
             bestd = d;
