@@ -716,7 +716,9 @@ static void maybe_status(mmm_mapper_t *m, int64_t utime, int force)
         if (!force)
             return;
     }
-    if (!force && utime - m->last_status_utime < m->cfg.status_period_us)
+    /* utime >= last_status_utime here; their distance taken unsigned (no overflow) */
+    if (!force &&
+        (uint64_t)utime - (uint64_t)m->last_status_utime < (uint64_t)m->cfg.status_period_us)
         return;
     m->last_status_utime = utime;
     m->st.counter[MMM_MC_TRACKS_LIVE] = mmm_klt_track_count(&m->klt);
