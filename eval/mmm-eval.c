@@ -51,7 +51,10 @@ static void usage(FILE *f)
             "  --topx LIST          X values (10,20,50,100,200)\n"
             "  --chance-trials N    random rankings per run for the chance level (200)\n"
             "  --all-frames         score every query frame (default: only the frames a test run\n"
-            "                       spans; the others are never read by the protocol)\n"
+            "                       spans; the others are never read by the protocol). A\n"
+            "                       classifier that keeps state from frame to frame (mmm-cnn\n"
+            "                       center, mmm-bow / index bg_frames) scores every frame\n"
+            "                       anyway, as it would on the robot\n"
             "  --config FILE        localizer settings (key = value; see mmm-localize)\n"
             "  --work-width N|map   resize query frames before ORB (0 = as is)\n"
             "  --equalize 0|1       histogram-equalise frames before ORB (config equalize)\n"
@@ -119,6 +122,8 @@ typedef struct vpc_run {
     double ms_sum, cpu_sum;
     uint64_t ms_n;
     size_t model_bytes;
+    int stateful;          /* keeps state across frames: scores every frame, as on the robot */
+    uint64_t scored;       /* frames it scored */
     mmm_eval_result_t res;
     int ok;
     mmm_ct_t *cnn; /* cnn / mmm-cnn data (mmm_cnntool.h) */
@@ -413,7 +418,10 @@ int main(int argc, char **argv)
                 continue;
             }
             lc.vpc_cfg.extra = mmm_ct_extra(r->cnn);
+            r->stateful = co.center > 0;
         }
+        if ((!strcmp(r->name, "mmm-bow") || !strcmp(r->name, "index")) && cfg.vpc_cfg.bg_frames > 0)
+            r->stateful = 1;
         if (!strcmp(r->name, "ocd")) {
             /* the detector must be this map's: a missing, corrupt or foreign one is an error */
             mmm_ot_opts_t oo = mmm_ot_opts_default();
@@ -491,6 +499,10 @@ int main(int argc, char **argv)
         if (!quiet_flag && !all_frames)
             fprintf(stderr, PROG ": %zu of %zu query frames lie in a test run and are scored\n",
                     nneed, n0);
+        for (uint32_t k = 0; k < nrun && !all_frames && !quiet_flag; k++)
+            if (runs[k].ok && runs[k].stateful)
+                fprintf(stderr, PROG ": classifier %s keeps state from frame to frame: it "
+                        "scores all %zu frames (as on the robot)\n", runs[k].name, n0);
         /* the runs, from the ground truth; the frames are fed to them as they are scored.
          * The chance level depends on the runs, N and the seed only, never on the scores:
          * the first classifier draws it and the others copy it (the same numbers) */
@@ -536,10 +548,10 @@ int main(int argc, char **argv)
         const mmm_lt_pose_t *g = use_gt ? mmm_lt_pose_at(&gt, cam.utime) : p;
         s_gt[nf] = g->s_m;
         int all = 1;
-        for (uint32_t k = 0; k < nrun && in_run[nf]; k++) { /* else: read by no test run */
+        for (uint32_t k = 0; k < nrun; k++) { /* a frame no test run reads: stateful ones only */
             vpc_run_t *r = &runs[k];
             r->v = NULL;
-            if (!r->ok)
+            if (!r->ok || (!in_run[nf] && !r->stateful))
                 continue;
             double t0 = now_ms(), c0 = cpu_ms();
             mmm_status_t st = mmm_localizer_score(&r->loc, &cam, &r->v);
@@ -551,6 +563,7 @@ int main(int argc, char **argv)
             }
             r->ms_sum += dt;
             r->ms_n++;
+            r->scored++;
         }
         /* a frame that one classifier cannot score gives no perception update to any */
         for (uint32_t k = 0; k < nrun; k++) {
@@ -559,7 +572,7 @@ int main(int argc, char **argv)
                 r->es_st = mmm_eval_stream_frame(r->es, p->s_m,
                                                  in_run[nf] && all ? r->v : NULL);
         }
-        if (!all) {
+        if (!all && in_run[nf]) {
             bad++;
             fprintf(stderr, PROG ": warning: %s: event %lld: frame could not be scored\n",
                     query_log, (long long)ev->eventnum);
@@ -753,11 +766,13 @@ int main(int argc, char **argv)
                 continue;
             fprintf(f, "%s\n  {\"method\":\"%s\",\"vpc\":\"%s\",\"runs_total\":%u,\"runs_used\":%u,"
                        "\"left_out_seen\":%u,\"left_out_segment\":%u,\"model_bytes\":%zu,"
-                       "\"ms_per_query\":%.4f,\"cpu_ms_per_query\":%.4f,\"n\":%u,\"accuracy\":[",
+                       "\"ms_per_query\":%.4f,\"cpu_ms_per_query\":%.4f,\"frames_scored\":%llu,"
+                       "\"n\":%u,\"accuracy\":[",
                     first ? "" : ",", row_name(r->name), r->name, r->res.runs_total,
                     r->res.runs_used, r->res.left_out_seen, r->res.left_out_segment,
                     r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0,
-                    r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0, r->res.runs_used);
+                    r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0, (unsigned long long)r->scored,
+                    r->res.runs_used);
             first = 0;
             int have = r->res.runs_used > 0;
             for (uint32_t x = 0; x < prm.ntopx; x++)

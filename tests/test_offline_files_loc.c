@@ -343,6 +343,60 @@ static void test_offline_files_loc_cut_tail_used_with_warning(void **state)
     }
 }
 
+/* mmm-eval scores only the frames a test run spans, but a classifier that keeps state from
+ * frame to frame (mmm-bow / index with bg_frames) scores every frame, as on the robot; the
+ * counts are in eval.json (frames_scored) */
+static int ol_frames_scored(const char *json, const char *method)
+{
+    FILE *f = fopen(json, "r");
+    assert_non_null(f);
+    static char buf[1 << 16];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = 0;
+    char key[64];
+    snprintf(key, sizeof key, "{\"method\":\"%s\"", method);
+    const char *m = strstr(buf, key), *fs = m ? strstr(m, "\"frames_scored\":") : NULL;
+    assert_non_null(fs);
+    return atoi(fs + strlen("\"frames_scored\":"));
+}
+
+static void test_offline_files_loc_stateful_classifier_scores_every_frame(void **state)
+{
+    ol_state_t *s = *state;
+    const char *tmp = mmm_test_tmp_dir();
+    char cfg[OL_PATH], js[OL_PATH + 32];
+    snprintf(cfg, sizeof cfg, "%s/ol_bg.conf", tmp);
+    FILE *f = fopen(cfg, "w");
+    assert_non_null(f);
+    fprintf(f, "bg_frames = 2\n");
+    fclose(f);
+    /* runs of 1 m every 3 m on the 5-frame route: frame 2 lies in none */
+    static const char *const variants[3] = {"", "--all-frames", "--config"};
+    int scored[3][2];
+    for (int v = 0; v < 3; v++) {
+        char dir[OL_PATH];
+        snprintf(dir, sizeof dir, "%s/ol_state%d.out", tmp, v);
+        int rc = mmm_test_sh("rm -rf '%s' && '%s/mmm-eval' -q --map '%s' --query-log '%s' "
+                             "--vpc mmm-bow,index %s %s --start-every-m 3 --run-length-m 1 "
+                             "--nms-m 1 --correct-m 1 --topx 1 --chance-trials 5 --report '%s' "
+                             "> /dev/null 2>&1", dir, mmm_test_bin_dir(), s->map, s->query,
+                             variants[v], v == 2 ? cfg : "", dir);
+        assert_int_equal(rc, 0);
+        snprintf(js, sizeof js, "%s/eval.json", dir);
+        scored[v][0] = ol_frames_scored(js, "MMM-BOW");
+        scored[v][1] = ol_frames_scored(js, "MMM-index");
+        printf("%-14s frames scored: MMM-BOW %d, MMM-index %d of %d\n",
+               v == 2 ? "bg_frames = 2" : v ? "--all-frames" : "default", scored[v][0],
+               scored[v][1], LF_NIMG);
+    }
+    assert_true(scored[0][0] > 0 && scored[0][0] < LF_NIMG); /* only the runs' frames */
+    assert_int_equal(scored[0][1], scored[0][0]);
+    for (int v = 1; v < 3; v++)
+        for (int k = 0; k < 2; k++)
+            assert_int_equal(scored[v][k], LF_NIMG);
+}
+
 /* mmm-diag on the fixture (4 of its 5 map images hold a class): the three tables, the JSON
  * and one route PNG per classifier; a garbage map is refused naming the file */
 static void test_offline_files_loc_diag_tables_and_pictures(void **state)
@@ -392,6 +446,7 @@ int main(void)
         cmocka_unit_test(test_offline_files_loc_cut_tail_used_with_warning),
         cmocka_unit_test(test_offline_files_loc_fifo_input_refused),
         cmocka_unit_test(test_offline_files_loc_diag_tables_and_pictures),
+        cmocka_unit_test(test_offline_files_loc_stateful_classifier_scores_every_frame),
     };
     return cmocka_run_group_tests(tests, ol_setup, NULL);
 }

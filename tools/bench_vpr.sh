@@ -4,7 +4,8 @@
 #   synthetic 2 km route, map season 0 -> query seasons 1, 2, 3 (same world seed).
 # Chain per map: mmm-import | mmm-synth -> mmm-mapper --detector yolo -> mmm-segment -> mmm-vocab
 # -> mmm-cnnproto (the paper's prototypes, and the issue-14 candidate) -> mmm-ocdtrain; per pair:
-# mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, the candidates MMM-CNN* and MMM-CNN*c (centred)
+# mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, the candidates MMM-CNN*, MMM-CNN*c (centred)
+# and MMM-BOW* / MMM-index* (class background + vote margins)
 # on the same runs, and mmm-diag's oracle row (the true classes given: the ceiling of the map).
 # Prints one table per pair (its fixed flags on top), then the ratio summary and the goals;
 # writes OUT/summary.csv.
@@ -91,12 +92,24 @@ CAND_EVAL_CNN="model=$models,crops=5"
 # (every descriptor centred on its traversal's mean); 100 fixed on the Gardens pairs and the
 # 200 m synthetic worlds before any 2 km outcome was seen
 CAND2_EVAL_CNN="model=$models,crops=5,center=100"
+# the MMM-BOW / MMM-index candidate (rows MMM-BOW* and MMM-index*, session 9): the paper's map,
+# the class background as the "none of the classes" outcome (bg_frames 100, bg_k 0) and matches
+# weighed by their ratio-test margin (vote_margin 1); fixed on the ablation pairs (Gardens and
+# three 200 m worlds, tools/bench_ablation.sh pairs) before any 2 km outcome was seen
+CAND_BOW_CONF_TXT='hyp_spacing_m = 1
+bg_frames = 100
+bg_k = 0
+vote_margin = 1'
 # the paper's hypothesis spacing D_o = 1 m for every pair (mmm-eval's default follows the map's
 # image spacing since issue 17: 0.5 m here; the figures in the README are D_o = 1 m)
 EVAL_CONF="$out/eval_paper.conf"
 # (rewritten only when it differs, so that --reuse does not take it for a newer input)
 if [ "$(cat "$EVAL_CONF" 2>/dev/null)" != "hyp_spacing_m = 1" ]; then
     printf 'hyp_spacing_m = 1\n' > "$EVAL_CONF"
+fi
+CAND_BOW_CONF="$out/eval_candbow.conf"
+if [ "$(cat "$CAND_BOW_CONF" 2>/dev/null)" != "$CAND_BOW_CONF_TXT" ]; then
+    printf '%s\n' "$CAND_BOW_CONF_TXT" > "$CAND_BOW_CONF"
 fi
 # gardens_point: 200 frames a walk, 1 m a frame; day/night ORB front end as tools/gardens.sh;
 # test runs every 2 m (about 90 overlapping runs) instead of gardens.sh's 10 m
@@ -291,6 +304,11 @@ eval_pair() {
             --vpc mmm-cnn --cnn "$co" --config "$EVAL_CONF" --report "$edir/$tag" "$@"
         [ -f "$edir/$tag/eval.json" ] || die "step '$name: mmm-eval (candidate $row)' wrote no $edir/$tag/eval.json (log: $edir/$tag.log)"
     done
+    run_step "$name: mmm-eval (candidate MMM-BOW*, MMM-index*)" "$edir/cand3.txt" "$edir/cand3.log" \
+        "$edir/cand3.txt" \
+        "$bin/mmm-eval" --map "$mdir/map.mmmmap" --query-log "$qlog" --vpc mmm-bow,index \
+        --config "$CAND_BOW_CONF" --report "$edir/cand3" "$@"
+    [ -f "$edir/cand3/eval.json" ] || die "step '$name: mmm-eval (candidate MMM-BOW*)' wrote no $edir/cand3/eval.json (log: $edir/cand3.log)"
     # the ceiling the map's class layout allows: the MCL fed the true classes of every query
     # frame (mmm-diag's oracle row; it needs a classifier to run, mmm-bow, whose rows are unused)
     run_step "$name: mmm-diag (oracle)" "$edir/diag.txt" "$edir/diag.log" "$edir/diag.txt" \
@@ -311,11 +329,13 @@ eval_pair() {
         grep '^MMM-CNN ' "$edir/cand.txt" | sed 's/^MMM-CNN /MMM-CNN*/'
         echo "# candidate MMM-CNN*c: the same map, mmm-eval --vpc mmm-cnn --cnn ${CAND2_EVAL_CNN/$models/models} (descriptors centred on their traversal's mean), same runs:"
         grep '^MMM-CNN ' "$edir/cand2.txt" | sed 's/^MMM-CNN  /MMM-CNN*c/'
+        echo "# candidates MMM-BOW* / MMM-index*: the same map as MMM-BOW, mmm-eval --vpc mmm-bow,index --config ($(tr '\n' ',' < "$CAND_BOW_CONF" | sed 's/,$//; s/,/, /g')), same runs:"
+        grep -E '^MMM-(BOW|index) ' "$edir/cand3.txt" | sed -E 's/^MMM-BOW   /MMM-BOW*  /; s/^MMM-index /MMM-index*/'
         echo "# oracle (mmm-diag): the MCL fed the true classes of every query frame, the most any classifier can reach on this map's classes (same runs; no interval):"
         grep '^oracle ' "$edir/diag.txt"
     }
-    printf '%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
-        "$edir/diag.txt" "$edir/cand2/eval.json" >> "$pairs_tsv"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
+        "$edir/diag.txt" "$edir/cand2/eval.json" "$edir/cand3/eval.json" >> "$pairs_tsv"
 }
 
 say "start $(date '+%F %T'); load: $(uptime)"
@@ -414,9 +434,10 @@ def rtxt(r):
 rows = []  # pair, x, quantity, value, goal, verdict
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
-hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s" % (
+hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s" % (
     "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN",
-    "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN", "MMM-CNN*c", "MMMCNN*c/CNN")
+    "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN", "MMM-CNN*c", "MMMCNN*c/CNN", "MMM-BOW*", "MMMBOW*/BOW",
+    "index*", "index*/BOW")
 print(hdr)
 goals_txt = []
 for pr in pairs:
@@ -452,6 +473,14 @@ for pr in pairs:
                 m["MMM-CNN*c"] = c2["MMM-CNN"]
         except (OSError, ValueError):
             pass
+    if len(pr) > 5:  # the MMM-BOW* / MMM-index* candidates (same runs)
+        try:
+            c3 = {e.get("method"): e for e in json.load(open(pr[5])).get("methods", [])}
+            for k in ("MMM-BOW", "MMM-index"):
+                if k in c3:
+                    m[k + "*"] = c3[k]
+        except (OSError, ValueError):
+            pass
     def acc(meth, i):
         e = m.get(meth)
         if not e:
@@ -471,9 +500,15 @@ for pr in pairs:
         r4 = ratio(ms, c)
         mz = acc("MMM-CNN*c", i)
         r5 = ratio(mz, c)
-        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s" % (
+        mb2, mi2 = acc("MMM-BOW*", i), acc("MMM-index*", i)
+        r6, r7 = ratio(mb2, b), ratio(mi2, b)
+        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s" % (
             name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo),
-            pct(ms), rtxt(r4), pct(mz), rtxt(r5)))
+            pct(ms), rtxt(r4), pct(mz), rtxt(r5), pct(mb2), rtxt(r6), pct(mi2), rtxt(r7)))
+        for q, v in (("MMM-BOW*", mb2), ("MMM-index*", mi2)):
+            rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
+        for q, v in (("MMM-BOW*/BOW", r6), ("MMM-index*/BOW", r7)):
+            rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
         rows.append([name, x, "MMM-CNN*c Top-X %", "" if mz is None else "%.1f" % (100 * mz), "", ""])
         rows.append([name, x, "MMM-CNN*c/CNN", "" if r5 is None else "%.4f" % r5, "", ""])
         rows.append([name, x, "MMM-OCD Top-X %", "" if mo is None else "%.1f" % (100 * mo), "", ""])
@@ -485,10 +520,12 @@ for pr in pairs:
             rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
     # goals (issue): at the two smallest X; point values (a >= k*b, so a 0 baseline still counts)
     g = ["%s  (runs used: %s)" % (name, ", ".join("%s %s" % (k, nruns(k)) for k in
-         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c") if k in m))]
+         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-BOW*",
+          "MMM-index*") if k in m))]
     order = sorted(range(len(xs)), key=lambda i: xs[i])[:2]
     for num_m, den_m, k in (("MMM-BOW", "BOW", 0.8), ("MMM-CNN", "CNN", 0.8), ("MMM-index", "BOW", 0.6),
-                            ("MMM-CNN*", "CNN", 0.8), ("MMM-CNN*c", "CNN", 0.8)):
+                            ("MMM-CNN*", "CNN", 0.8), ("MMM-CNN*c", "CNN", 0.8),
+                            ("MMM-BOW*", "BOW", 0.8), ("MMM-index*", "BOW", 0.6)):
         if num_m not in m and "*" in num_m:
             continue
         for i in order:
