@@ -23,6 +23,14 @@
 static const double mc_start_tau[MMM_MC_STARTS_MAX] = {0.0, 0.7, 0.07, 0.14,
                                                        0.35, 0.5, 0.25, 0.1};
 
+/* CPU time of the calling thread, ms (the per-job log). */
+static double mc_thread_cpu_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
 static double mc_now_ms(void)
 {
     struct timespec ts;
@@ -43,6 +51,8 @@ typedef struct mc_job {
     uint32_t *xlab;        /* labels of the starts > 0 */
     uint32_t *jkc;         /* [njobs] clusters found by each job */
     double *jobj;          /* [njobs] objective (internal edges) found by each job */
+    double *jms;           /* [njobs] CPU time of each job, ms (log only) */
+    uint32_t *jpairs;      /* [njobs] KL passes of each job (log only) */
     double *obj_g;         /* [nsub] GAEC objective (internal edges) */
     uint8_t *jdone;        /* [njobs] */
     const mmm_mc_settings_t *s;
@@ -87,6 +97,7 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
         }
         tau = np ? mc_start_tau[start] * sp / (double)np : 0.0;
     }
+    const double tj0 = mc_thread_cpu_ms();
     uint32_t kc = 0;
     mmm_status_t st = mmm_gaec_run_until(&g, tau, wk->gws, lab, &kc);
     if (st != MMM_OK)
@@ -105,6 +116,7 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
         st = mmm_kl_run(&g, &ks, wk->kws, lab, &kk, &kst);
         if (st != MMM_OK)
             return st;
+        job->jpairs[j] = (uint32_t)kst.pairs_tried;
         atomic_fetch_add(&job->kl_pairs, (unsigned long long)kst.pairs_tried);
         atomic_fetch_add(&job->kl_moves, (unsigned long long)kst.moves_tried);
         unsigned most = atomic_load(&job->kl_outer_most);
@@ -120,6 +132,7 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
     }
     job->jkc[j] = kc;
     job->jobj[j] = ofin;
+    job->jms[j] = mc_thread_cpu_ms() - tj0;
     if (start == 0)
         job->obj_g[k] = og;
     job->jdone[j] = 1;
@@ -209,9 +222,9 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     const size_t nv = n ? n : 1;
     uint32_t *uf = NULL, *cid = NULL, *cnt = NULL, *pos = NULL, *vbeg = NULL, *loclab = NULL;
     uint32_t *order = NULL, *kc = NULL, *nbr = NULL, *lmap = NULL, *lbase = NULL;
-    uint32_t *jk = NULL, *jkc = NULL, *xlab = NULL;
+    uint32_t *jk = NULL, *jkc = NULL, *xlab = NULL, *jpairs = NULL;
     size_t *off = NULL, *cur = NULL, *joff = NULL;
-    double *w = NULL, *obj_g = NULL, *jobj = NULL;
+    double *w = NULL, *obj_g = NULL, *jobj = NULL, *jms = NULL;
     uint8_t *solved = NULL, *jv = NULL, *jdone = NULL;
     mc_sortkey_t *keys = NULL;
     mc_worker_t *wk = NULL;
@@ -365,9 +378,11 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     joff = malloc(((size_t)njobs + 1) * sizeof(size_t));
     jkc = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
     jobj = malloc(((size_t)njobs + 1) * sizeof(double));
+    jms = calloc((size_t)njobs + 1, sizeof(double));
+    jpairs = calloc((size_t)njobs + 1, sizeof(uint32_t));
     jdone = calloc((size_t)njobs + 1, 1);
     xlab = malloc((nxlab + 1) * sizeof(uint32_t));
-    if (!jk || !jv || !joff || !jkc || !jobj || !jdone || !xlab)
+    if (!jk || !jv || !joff || !jkc || !jobj || !jms || !jpairs || !jdone || !xlab)
         goto nomem;
     {
         uint32_t j = 0;
@@ -417,6 +432,8 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     job.xlab = xlab;
     job.jkc = jkc;
     job.jobj = jobj;
+    job.jms = jms;
+    job.jpairs = jpairs;
     job.obj_g = obj_g;
     job.jdone = jdone;
     job.s = s;
@@ -527,6 +544,13 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                 if (jdone[i] && jobj[i] < jobj[best])
                     best = i;
             kc[k] = jkc[best];
+            if (j1 - j > 1 || (getenv("MMM_MC_LOGALL") && vbeg[k + 1] - vbeg[k] >= 300))
+                for (uint32_t i = j; i < j1; i++)
+                    mmm_logf(s->log, s->log_user, MMM_LOG_DEBUG,
+                             "multicut: sub-problem of %u vertices, start %u: objective %.6f, "
+                             "%u KL passes, %.1f CPU ms%s",
+                             vbeg[k + 1] - vbeg[k], (unsigned)jv[i], jobj[i], jpairs[i], jms[i],
+                             i == best ? " (kept)" : "");
             if (best != j)
                 memcpy(loclab + vbeg[k], xlab + joff[best],
                        (size_t)(vbeg[k + 1] - vbeg[k]) * sizeof(uint32_t));
@@ -639,6 +663,8 @@ done:
     free(joff);
     free(jkc);
     free(jobj);
+    free(jms);
+    free(jpairs);
     free(jdone);
     free(xlab);
     free(lmap);
