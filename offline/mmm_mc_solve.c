@@ -52,6 +52,7 @@ typedef struct mc_job {
     uint32_t *jkc;         /* [njobs] clusters found by each job */
     double *jobj;          /* [njobs] objective (internal edges) found by each job */
     double *jms;           /* [njobs] CPU time of each job, ms (log only) */
+    double *jgms;          /* [njobs] of which GAEC, ms (log only) */
     uint32_t *jpairs;      /* [njobs] KL passes of each job (log only) */
     double *obj_g;         /* [nsub] GAEC objective (internal edges) */
     uint8_t *jdone;        /* [njobs] */
@@ -102,6 +103,7 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
     mmm_status_t st = mmm_gaec_run_until(&g, tau, wk->gws, lab, &kc);
     if (st != MMM_OK)
         return st;
+    job->jgms[j] = mc_thread_cpu_ms() - tj0;
     double og = mmm_mc_csr_objective(&g, lab), ofin = og;
     if (s->run_kl && kc < g.n) {
         memcpy(wk->save, lab, (size_t)g.n * sizeof(uint32_t));
@@ -224,7 +226,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     uint32_t *order = NULL, *kc = NULL, *nbr = NULL, *lmap = NULL, *lbase = NULL;
     uint32_t *jk = NULL, *jkc = NULL, *xlab = NULL, *jpairs = NULL;
     size_t *off = NULL, *cur = NULL, *joff = NULL;
-    double *w = NULL, *obj_g = NULL, *jobj = NULL, *jms = NULL;
+    double *w = NULL, *obj_g = NULL, *jobj = NULL, *jms = NULL, *jgms = NULL;
     uint8_t *solved = NULL, *jv = NULL, *jdone = NULL;
     mc_sortkey_t *keys = NULL;
     mc_worker_t *wk = NULL;
@@ -379,10 +381,11 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     jkc = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
     jobj = malloc(((size_t)njobs + 1) * sizeof(double));
     jms = calloc((size_t)njobs + 1, sizeof(double));
+    jgms = calloc((size_t)njobs + 1, sizeof(double));
     jpairs = calloc((size_t)njobs + 1, sizeof(uint32_t));
     jdone = calloc((size_t)njobs + 1, 1);
     xlab = malloc((nxlab + 1) * sizeof(uint32_t));
-    if (!jk || !jv || !joff || !jkc || !jobj || !jms || !jpairs || !jdone || !xlab)
+    if (!jk || !jv || !joff || !jkc || !jobj || !jms || !jgms || !jpairs || !jdone || !xlab)
         goto nomem;
     {
         uint32_t j = 0;
@@ -433,6 +436,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     job.jkc = jkc;
     job.jobj = jobj;
     job.jms = jms;
+    job.jgms = jgms;
     job.jpairs = jpairs;
     job.obj_g = obj_g;
     job.jdone = jdone;
@@ -548,8 +552,9 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                 for (uint32_t i = j; i < j1; i++)
                     mmm_logf(s->log, s->log_user, MMM_LOG_DEBUG,
                              "multicut: sub-problem of %u vertices, start %u: objective %.6f, "
-                             "%u KL passes, %.1f CPU ms%s",
+                             "%u KL passes, %.1f CPU ms (GAEC %.1f)%s",
                              vbeg[k + 1] - vbeg[k], (unsigned)jv[i], jobj[i], jpairs[i], jms[i],
+                             jgms[i],
                              i == best ? " (kept)" : "");
             if (best != j)
                 memcpy(loclab + vbeg[k], xlab + joff[best],
@@ -664,6 +669,7 @@ done:
     free(jkc);
     free(jobj);
     free(jms);
+    free(jgms);
     free(jpairs);
     free(jdone);
     free(xlab);
