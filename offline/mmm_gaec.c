@@ -20,6 +20,7 @@ struct mmm_gaec_ws {
     uint32_t *heap;    /* edge ids, max-heap on (ew desc, id asc) */
     /* per vertex / cluster */
     uint32_t *head, *tail, *deg, *parent;
+    uint32_t *lmap; /* root -> label, for the snapshots of mmm_gaec_run_stops */
     /* pair hash */
     uint64_t *hkey;
     uint32_t *hval;
@@ -164,10 +165,11 @@ mmm_gaec_ws_t *mmm_gaec_ws_create(uint32_t max_vertices, size_t max_half_edges)
     ws->tail = malloc(nv * sizeof(uint32_t));
     ws->deg = malloc(nv * sizeof(uint32_t));
     ws->parent = malloc(nv * sizeof(uint32_t));
+    ws->lmap = malloc(nv * sizeof(uint32_t));
     ws->hkey = malloc((size_t)cap * sizeof(uint64_t));
     ws->hval = malloc((size_t)cap * sizeof(uint32_t));
     if (!ws->ea || !ws->eb || !ws->ew || !ws->hnext || !ws->hpos || !ws->heap || !ws->head ||
-        !ws->tail || !ws->deg || !ws->parent || !ws->hkey || !ws->hval) {
+        !ws->tail || !ws->deg || !ws->parent || !ws->lmap || !ws->hkey || !ws->hval) {
         mmm_gaec_ws_destroy(ws);
         return NULL;
     }
@@ -188,6 +190,7 @@ void mmm_gaec_ws_destroy(mmm_gaec_ws_t *ws)
     free(ws->tail);
     free(ws->deg);
     free(ws->parent);
+    free(ws->lmap);
     free(ws->hkey);
     free(ws->hval);
     free(ws);
@@ -217,6 +220,21 @@ static uint32_t gaec_find(uint32_t *parent, uint32_t x)
     return r;
 }
 
+/* Labels of the current clusters, numbered by smallest vertex. */
+static uint32_t gaec_labels(mmm_gaec_ws_t *ws, uint32_t n, uint32_t *labels)
+{
+    for (uint32_t i = 0; i < n; i++)
+        ws->lmap[i] = GAEC_NIL;
+    uint32_t k = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t r = gaec_find(ws->parent, i);
+        if (ws->lmap[r] == GAEC_NIL)
+            ws->lmap[r] = k++;
+        labels[i] = ws->lmap[r];
+    }
+    return k;
+}
+
 mmm_status_t mmm_gaec_run(const mmm_mc_csr_t *g, mmm_gaec_ws_t *ws, uint32_t *labels,
                           uint32_t *out_k)
 {
@@ -226,13 +244,25 @@ mmm_status_t mmm_gaec_run(const mmm_mc_csr_t *g, mmm_gaec_ws_t *ws, uint32_t *la
 mmm_status_t mmm_gaec_run_until(const mmm_mc_csr_t *g, double min_cost, mmm_gaec_ws_t *ws,
                                 uint32_t *labels, uint32_t *out_k)
 {
-    if (!g || !ws || (g->n && (!labels || !g->off)) || !out_k)
+    return mmm_gaec_run_stops(g, 1, &min_cost, ws, &labels, out_k);
+}
+
+mmm_status_t mmm_gaec_run_stops(const mmm_mc_csr_t *g, uint32_t nstops, const double *min_cost,
+                                mmm_gaec_ws_t *ws, uint32_t *const *labels, uint32_t *out_k)
+{
+    if (!g || !ws || nstops == 0 || !min_cost || !labels || !out_k)
         return MMM_E_INVAL;
-    if (!(min_cost >= 0.0) || !isfinite(min_cost))
+    for (uint32_t i = 0; i < nstops; i++) {
+        if (!(min_cost[i] >= 0.0) || !isfinite(min_cost[i]) ||
+            (i > 0 && min_cost[i] > min_cost[i - 1]) || (g->n && !labels[i]))
+            return MMM_E_INVAL;
+    }
+    if (g->n && !g->off)
         return MMM_E_INVAL;
     const uint32_t n = g->n;
     if (n == 0) {
-        *out_k = 0;
+        for (uint32_t i = 0; i < nstops; i++)
+            out_k[i] = 0;
         return MMM_OK;
     }
     const size_t h0 = g->off[0], nh = g->off[n] - h0;
@@ -289,10 +319,16 @@ mmm_status_t mmm_gaec_run_until(const mmm_mc_csr_t *g, double min_cost, mmm_gaec
     for (uint32_t i = hs / 2; i-- > 0;)
         gaec_sift_down(ws, i, hs);
 
-    while (hs > 0) {
-        uint32_t e = ws->heap[0];
-        if (!(ws->ew[e] > min_cost))
+    uint32_t si = 0; /* next stop */
+    for (;;) {
+        /* every stop whose threshold the best merge no longer exceeds gets the clusters now */
+        while (si < nstops && (hs == 0 || !(ws->ew[ws->heap[0]] > min_cost[si]))) {
+            out_k[si] = gaec_labels(ws, n, labels[si]);
+            si++;
+        }
+        if (si == nstops)
             break;
+        uint32_t e = ws->heap[0];
         gaec_heap_remove(ws, e, &hs);
         uint32_t u = ws->ea[e], v = ws->eb[e];
         if (ws->deg[u] < ws->deg[v] || (ws->deg[u] == ws->deg[v] && v < u)) {
@@ -360,16 +396,5 @@ mmm_status_t mmm_gaec_run_until(const mmm_mc_csr_t *g, double min_cost, mmm_gaec
         ws->parent[v] = u;
     }
 
-    /* labels numbered by smallest vertex; deg[] reused as root -> label map */
-    for (uint32_t i = 0; i < n; i++)
-        ws->deg[i] = GAEC_NIL;
-    uint32_t k = 0;
-    for (uint32_t i = 0; i < n; i++) {
-        uint32_t r = gaec_find(ws->parent, i);
-        if (ws->deg[r] == GAEC_NIL)
-            ws->deg[r] = k++;
-        labels[i] = ws->deg[r];
-    }
-    *out_k = k;
     return MMM_OK;
 }

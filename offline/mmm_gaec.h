@@ -29,7 +29,7 @@ typedef struct mmm_gaec_ws mmm_gaec_ws_t;
  *  half-edges (2 per undirected edge).
  *  @return the workspace (mmm_gaec_ws_destroy), or NULL when out of memory or
  *          max_half_edges >= 2^32.
- *  Allocates: heap, about 70 bytes per undirected edge + 20 per vertex. */
+ *  Allocates: heap, about 70 bytes per undirected edge + 24 per vertex. */
 mmm_gaec_ws_t *mmm_gaec_ws_create(uint32_t max_vertices, size_t max_half_edges);
 
 /** Free a workspace. @param[in] ws owned; NULL is fine. Allocates: never. */
@@ -53,6 +53,19 @@ MMM_NODISCARD mmm_status_t mmm_gaec_run(const mmm_mc_csr_t *g, mmm_gaec_ws_t *ws
 MMM_NODISCARD mmm_status_t mmm_gaec_run_until(const mmm_mc_csr_t *g, double min_cost,
                                               mmm_gaec_ws_t *ws, uint32_t *labels,
                                               uint32_t *out_k);
+
+/** One GAEC run giving the clusters at several stops: stop i's labels are those of
+ *  mmm_gaec_run_until(g, min_cost[i], ...) (the stopped runs are prefixes of the same
+ *  contraction sequence), at the cost of one run plus one relabelling per stop.
+ *  @param[in]  nstops    >= 1
+ *  @param[in]  min_cost  [nstops] thresholds, each >= 0 and finite, non-increasing
+ *  @param[out] labels    [nstops] pointers to [g->n] label arrays (distinct)
+ *  @param[out] out_k     [nstops] clusters per stop
+ *  @return as mmm_gaec_run_until; MMM_E_INVAL also for nstops 0 or increasing thresholds.
+ *  Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_gaec_run_stops(const mmm_mc_csr_t *g, uint32_t nstops,
+                                              const double *min_cost, mmm_gaec_ws_t *ws,
+                                              uint32_t *const *labels, uint32_t *out_k);
 
 #ifdef __cplusplus
 }

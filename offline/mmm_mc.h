@@ -68,6 +68,8 @@ typedef struct mmm_mc_settings {
                                 (1..MMM_MC_STARTS_MAX; 0 = 1): start i > 0 is GAEC stopped once
                                 the best merge gains <= tau_i x the sub-problem's mean positive
                                 cost, then KL; the lowest objective is kept (ties: lower i).
+                                One GAEC run gives every start's stop (mmm_gaec_run_stops),
+                                in start 0's job; the others wait for it.
                                 Starts are separate jobs on the workers, so they also use
                                 the threads on one giant component; the labels do not depend
                                 on the thread count. Default 3. */

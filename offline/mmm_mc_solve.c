@@ -56,6 +56,8 @@ typedef struct mc_job {
     uint32_t *jpairs;      /* [njobs] KL passes of each job (log only) */
     double *obj_g;         /* [nsub] GAEC objective (internal edges) */
     uint8_t *jdone;        /* [njobs] */
+    atomic_int *jready;    /* [njobs] of a start-0 job: GAEC labels of all its starts written */
+    const uint32_t *jorder; /* [njobs] order in which the workers take the jobs */
     const mmm_mc_settings_t *s;
     atomic_uint next;
     atomic_int stop;
@@ -85,24 +87,63 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
     const uint32_t b = job->vbeg[k];
     mmm_mc_csr_t g = {job->vbeg[k + 1] - b, job->off + b, job->nbr, job->w};
     uint32_t *lab = start ? job->xlab + job->joff[j] : job->loclab + b;
-    double tau = 0.0;
-    if (start) {
-        /* stop in units of the mean positive cost (scale-free), summed in CSR order */
-        double sp = 0.0;
-        size_t np = 0;
-        for (size_t h = g.off[0]; h < g.off[g.n]; h++) {
-            if (g.w[h] > 0.0) {
-                sp += g.w[h];
-                np++;
-            }
-        }
-        tau = np ? mc_start_tau[start] * sp / (double)np : 0.0;
-    }
     const double tj0 = mc_thread_cpu_ms();
     uint32_t kc = 0;
-    mmm_status_t st = mmm_gaec_run_until(&g, tau, wk->gws, lab, &kc);
-    if (st != MMM_OK)
-        return st;
+    mmm_status_t st = MMM_OK;
+    if (start) {
+        /* the job of start 0 (j - start) ran GAEC for every start of this sub-problem */
+        while (!atomic_load(&job->jready[j - start])) {
+            if (atomic_load(&job->stop))
+                return MMM_OK; /* left undone */
+            struct timespec ts = {0, 200 * 1000};
+            nanosleep(&ts, NULL);
+        }
+        kc = job->jkc[j];
+    } else {
+        /* one GAEC for all starts: start i > 0 stops once the best merge gains <= tau_i x
+         * the mean positive cost (scale-free, summed in CSR order), a prefix of start 0's
+         * contraction sequence; the stops are taken in decreasing order */
+        uint32_t ns = 1;
+        while (j + ns < job->njobs && job->jk[j + ns] == k)
+            ns++;
+        double sp = 0.0;
+        size_t np = 0;
+        if (ns > 1) {
+            for (size_t h = g.off[0]; h < g.off[g.n]; h++) {
+                if (g.w[h] > 0.0) {
+                    sp += g.w[h];
+                    np++;
+                }
+            }
+        }
+        const double mean = np ? sp / (double)np : 0.0;
+        double stop[MMM_MC_STARTS_MAX];
+        uint32_t *slab[MMM_MC_STARTS_MAX], sk[MMM_MC_STARTS_MAX], sid[MMM_MC_STARTS_MAX];
+        for (uint32_t i = 0; i < ns; i++) {
+            /* insertion by decreasing stop (ties: lower start first); start 0 (stop 0) last */
+            const double t = mc_start_tau[i] * mean;
+            uint32_t q = i;
+            while (q > 0 && stop[q - 1] < t) {
+                stop[q] = stop[q - 1];
+                sid[q] = sid[q - 1];
+                q--;
+            }
+            stop[q] = t;
+            sid[q] = i;
+        }
+        for (uint32_t q = 0; q < ns; q++)
+            slab[q] = sid[q] ? job->xlab + job->joff[j + sid[q]] : lab;
+        st = mmm_gaec_run_stops(&g, ns, stop, wk->gws, slab, sk);
+        if (st != MMM_OK)
+            return st;
+        for (uint32_t q = 0; q < ns; q++) {
+            if (sid[q])
+                job->jkc[j + sid[q]] = sk[q];
+            else
+                kc = sk[q];
+        }
+        atomic_store(&job->jready[j], 1);
+    }
     job->jgms[j] = mc_thread_cpu_ms() - tj0;
     double og = mmm_mc_csr_objective(&g, lab), ofin = og;
     if (s->run_kl && kc < g.n) {
@@ -150,6 +191,7 @@ static void mc_work(mc_worker_t *wk)
         unsigned i = atomic_fetch_add(&job->next, 1u);
         if (i >= job->njobs)
             break;
+        i = job->jorder[i];
         uint32_t k = job->jk[i];
         mmm_status_t st = mc_solve_one(wk, i, 1);
         if (st != MMM_OK) {
@@ -228,6 +270,8 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     size_t *off = NULL, *cur = NULL, *joff = NULL;
     double *w = NULL, *obj_g = NULL, *jobj = NULL, *jms = NULL, *jgms = NULL;
     uint8_t *solved = NULL, *jv = NULL, *jdone = NULL;
+    atomic_int *jready = NULL;
+    uint32_t *jorder = NULL;
     mc_sortkey_t *keys = NULL;
     mc_worker_t *wk = NULL;
     uint32_t nthreads = 0;
@@ -384,8 +428,11 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     jgms = calloc((size_t)njobs + 1, sizeof(double));
     jpairs = calloc((size_t)njobs + 1, sizeof(uint32_t));
     jdone = calloc((size_t)njobs + 1, 1);
+    jready = malloc(((size_t)njobs + 1) * sizeof(atomic_int));
+    jorder = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
     xlab = malloc((nxlab + 1) * sizeof(uint32_t));
-    if (!jk || !jv || !joff || !jkc || !jobj || !jms || !jgms || !jpairs || !jdone || !xlab)
+    if (!jk || !jv || !joff || !jkc || !jobj || !jms || !jgms || !jpairs || !jdone || !jready ||
+        !jorder || !xlab)
         goto nomem;
     {
         uint32_t j = 0;
@@ -402,6 +449,37 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
             }
         }
     }
+    for (uint32_t j = 0; j < njobs; j++)
+        atomic_init(&jready[j], 0);
+    {
+        /* the order the workers take the jobs in: largest sub-problem first; the starts
+         * i > 0 of a sub-problem wait for its start 0's GAEC, so (unless kl_team, whose
+         * sub-problems go one at a time) they are queued after the next sub-problem's
+         * start 0, when that GAEC has had a job's time to finish */
+        uint32_t q = 0, pend = MC_NIL; /* first job of the sub-problem whose starts wait */
+        for (uint32_t j = 0; j < njobs;) {
+            uint32_t j1 = j + 1;
+            while (j1 < njobs && jk[j1] == jk[j])
+                j1++;
+            jorder[q++] = j;
+            if (pend != MC_NIL) {
+                for (uint32_t i = pend + 1; i < njobs && jk[i] == jk[pend]; i++)
+                    jorder[q++] = i;
+                pend = MC_NIL;
+            }
+            if (j1 - j > 1) {
+                if (s->kl_team)
+                    for (uint32_t i = j + 1; i < j1; i++)
+                        jorder[q++] = i;
+                else
+                    pend = j;
+            }
+            j = j1;
+        }
+        if (pend != MC_NIL)
+            for (uint32_t i = pend + 1; i < njobs && jk[i] == jk[pend]; i++)
+                jorder[q++] = i;
+    }
     r.time_decompose_ms = mc_now_ms() - t0;
 
     const uint32_t team_threads = s->threads ? s->threads : MMM_MC_THREADS_DEFAULT;
@@ -410,8 +488,9 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
      * all threads, the rest one sub-problem per thread. Either way the labels are the same. */
     uint32_t nteam = 0;
     if (s->kl_team && team_threads > 1)
-        while (nteam < njobs && vbeg[jk[nteam] + 1] - vbeg[jk[nteam]] >= MC_TEAM_MIN_V &&
-               4 * (off[vbeg[jk[nteam] + 1]] - off[vbeg[jk[nteam]]]) >= nh)
+        while (nteam < njobs &&
+               vbeg[jk[jorder[nteam]] + 1] - vbeg[jk[jorder[nteam]]] >= MC_TEAM_MIN_V &&
+               4 * (off[vbeg[jk[jorder[nteam]] + 1]] - off[vbeg[jk[jorder[nteam]]]]) >= nh)
             nteam++; /* jobs of giant sub-problems */
     nthreads = team_threads;
     if (nthreads > njobs - nteam)
@@ -440,6 +519,8 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     job.jpairs = jpairs;
     job.obj_g = obj_g;
     job.jdone = jdone;
+    job.jready = jready;
+    job.jorder = jorder;
     job.s = s;
     atomic_init(&job.next, 0u);
     atomic_init(&job.stop, 0);
@@ -462,7 +543,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     for (uint32_t i = 0; i < nteam && st == MMM_OK; i++) {
         if (atomic_load(&job.stop))
             break;
-        const uint32_t jj = atomic_fetch_add(&job.next, 1u), k = jk[jj];
+        const uint32_t jj = jorder[atomic_fetch_add(&job.next, 1u)], k = jk[jj];
         mmm_status_t st1 = mc_solve_one(&wk[0], jj, team_threads);
         if (st1 != MMM_OK) {
             int zero = 0;
@@ -499,6 +580,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                 unsigned i = atomic_fetch_add(&job.next, 1u);
                 if (i >= njobs)
                     break;
+                i = jorder[i];
                 mmm_status_t st1 = mc_solve_one(&wk[0], i, 1);
                 if (st1 != MMM_OK) {
                     int zero = 0;
@@ -548,7 +630,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                 if (jdone[i] && jobj[i] < jobj[best])
                     best = i;
             kc[k] = jkc[best];
-            if (j1 - j > 1 || (getenv("MMM_MC_LOGALL") && vbeg[k + 1] - vbeg[k] >= 300))
+            if (j1 - j > 1)
                 for (uint32_t i = j; i < j1; i++)
                     mmm_logf(s->log, s->log_user, MMM_LOG_DEBUG,
                              "multicut: sub-problem of %u vertices, start %u: objective %.6f, "
@@ -672,6 +754,8 @@ done:
     free(jgms);
     free(jpairs);
     free(jdone);
+    free(jready);
+    free(jorder);
     free(xlab);
     free(lmap);
     free(lbase);

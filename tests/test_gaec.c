@@ -169,6 +169,35 @@ static void test_gaec_until_stops_at_the_threshold(void **state)
     assert_int_equal(mmm_gaec_run_until(&s.g, INFINITY, *state, b, &k2), MMM_E_INVAL);
 }
 
+static void test_gaec_stops_equal_separate_runs(void **state)
+{
+    /* same path as above; one run with stops 5, 1.0, 0.75, 0.75, 0 gives at each stop the
+     * labels of the stopped run alone */
+    uint32_t u[4] = {0, 1, 2, 3}, v[4] = {1, 2, 3, 4};
+    double c[4] = {3.0, 2.0, 0.5, 1.0};
+    small_csr_t s;
+    build_csr(&s, 5, 4, u, v, c);
+    const double stop[5] = {5.0, 1.0, 0.75, 0.75, 0.0};
+    uint32_t lab[5][5], one[5], k[5], k1 = 0;
+    uint32_t *lp[5] = {lab[0], lab[1], lab[2], lab[3], lab[4]};
+    memset(lab, 0xff, sizeof(lab));
+    assert_int_equal(mmm_gaec_run_stops(&s.g, 5, stop, *state, lp, k), MMM_OK);
+    const uint32_t want_k[5] = {5, 3, 2, 2, 1};
+    for (int i = 0; i < 5; i++) {
+        assert_int_equal(mmm_gaec_run_until(&s.g, stop[i], *state, one, &k1), MMM_OK);
+        assert_int_equal(k[i], want_k[i]);
+        assert_int_equal(k[i], k1);
+        assert_memory_equal(lab[i], one, sizeof(one));
+    }
+    /* thresholds must not increase; each must be >= 0 and finite; labels must be given */
+    const double up[2] = {0.5, 1.0}, bad[2] = {1.0, NAN};
+    assert_int_equal(mmm_gaec_run_stops(&s.g, 2, up, *state, lp, k), MMM_E_INVAL);
+    assert_int_equal(mmm_gaec_run_stops(&s.g, 2, bad, *state, lp, k), MMM_E_INVAL);
+    assert_int_equal(mmm_gaec_run_stops(&s.g, 0, stop, *state, lp, k), MMM_E_INVAL);
+    uint32_t *nul[2] = {lab[0], NULL};
+    assert_int_equal(mmm_gaec_run_stops(&s.g, 2, stop, *state, nul, k), MMM_E_INVAL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -179,6 +208,7 @@ int main(void)
         cmocka_unit_test(test_gaec_rejects_graph_bigger_than_workspace),
         cmocka_unit_test_setup_teardown(test_gaec_same_input_same_output, setup, teardown),
         cmocka_unit_test_setup_teardown(test_gaec_until_stops_at_the_threshold, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_gaec_stops_equal_separate_runs, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
