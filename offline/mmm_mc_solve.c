@@ -607,6 +607,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
             }
         }
     }
+    const double t_jobs = mc_now_ms();
     for (uint32_t t = 1; t < nthreads; t++)
         if (wk[t].started)
             pthread_join(wk[t].th, NULL);
@@ -652,6 +653,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     free(wk);
     wk = NULL;
 
+    const double t_joined = mc_now_ms();
     /* 5. assemble: labels numbered by smallest vertex id */
     lbase = malloc(((size_t)nsub + 1) * sizeof(uint32_t));
     if (!lbase)
@@ -697,6 +699,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     nbr = NULL;
     w = NULL;
 
+    const double t_assembled = mc_now_ms();
     /* 6. validate and score */
     int valid = 0;
     uint32_t comps = 0;
@@ -718,6 +721,11 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     r.kl_outer_most = atomic_load(&job.kl_outer_most);
     r.components = nl;
     r.time_ms = mc_now_ms() - t0;
+    mmm_logf(s->log, s->log_user, MMM_LOG_DEBUG,
+             "multicut: phases (wall ms): decompose and set up %.1f, until the calling thread "
+             "ran out of jobs %.1f, until all joined %.1f, assemble %.1f, check and score %.1f",
+             r.time_decompose_ms, t_jobs - t0 - r.time_decompose_ms, t_joined - t_jobs,
+             t_assembled - t_joined, mc_now_ms() - t_assembled);
     if (r.objective > r.objective_gaec + 1e-9 * (1.0 + fabs(r.objective_gaec)))
         mmm_logf(s->log, s->log_user, MMM_LOG_WARN,
                  "multicut: objective %.6f above GAEC's %.6f (rounding?)", r.objective,
