@@ -75,7 +75,8 @@ static void gc_usage(FILE *f, const char *prog)
     fprintf(f,
             "Usage: %s --graph FILE [--labels OUT] [--threads N] [--no-kl] [--kl-outer N] [-q] "
             "[-v]\n"
-            "       [--kl-patience N] [--kl-singleton-patience N] [--starts N] [--kl-team]\n"
+            "       [--kl-patience N] [--kl-singleton-patience N] [--kl-singleton-scale N]\n"
+            "       [--starts N] [--kl-team]\n"
             "Solve a minimum-cost multicut instance (line 1 \"n m\", then \"u v cost\" per edge;\n"
             ".gz is read through gzip) by decomposition + GAEC + Kernighan-Lin with joins.\n"
             "Prints objective=... components=... time_ms=... (and more key=value figures).\n"
@@ -88,8 +89,11 @@ static void gc_usage(FILE *f, const char *prog)
             "                   full depth; faster, usually slightly worse objective)\n"
             "  --kl-singleton-patience N  patience of KL passes between a cluster and a\n"
             "                   single vertex (default %u; 0 = as --kl-patience)\n"
+            "  --kl-singleton-scale N  start 0 on a sub-problem of n vertices uses singleton\n"
+            "                   patience max(--kl-singleton-patience, n / N) (default %u; 0 = off)\n"
             "  --starts N       starts (GAEC stopped at different gains, then KL) tried on a\n"
-            "                   sub-problem of >= %u vertices, best kept (1..%u, default %u)\n"
+            "                   sub-problem of >= %u vertices and >= half the largest, best\n"
+            "                   kept (1..%u, default %u)\n"
             "  --kl-team        KL passes of a giant sub-problem on all threads (same labels)\n"
             "  -q, --quiet      no progress or warnings\n"
             "  -v, --verbose    solver details on stderr\n"
@@ -97,6 +101,7 @@ static void gc_usage(FILE *f, const char *prog)
             "      --version    print the version\n"
             "Exit: 0 ok, 1 runtime failure, 2 usage error.\n",
             prog, MMM_MC_KL_OUTER_DEFAULT, MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT,
+            MMM_MC_KL_SINGLETON_SCALE_DEFAULT,
             MMM_MC_STARTS_MIN_V, MMM_MC_STARTS_MAX, MMM_MC_STARTS_DEFAULT);
 }
 
@@ -184,6 +189,7 @@ int mmm_segment_graph_main(int argc, char **argv)
         OPT_KL_PATIENCE,
         OPT_KL_TEAM,
         OPT_KL_SPAT,
+        OPT_KL_SSCALE,
         OPT_STARTS,
         OPT_THREADS,
         OPT_LABELS,
@@ -198,6 +204,7 @@ int mmm_segment_graph_main(int argc, char **argv)
         {"kl-patience", required_argument, NULL, OPT_KL_PATIENCE},
         {"kl-team", no_argument, NULL, OPT_KL_TEAM},
         {"kl-singleton-patience", required_argument, NULL, OPT_KL_SPAT},
+        {"kl-singleton-scale", required_argument, NULL, OPT_KL_SSCALE},
         {"starts", required_argument, NULL, OPT_STARTS},
         {"quiet", no_argument, NULL, 'q'},
         {"verbose", no_argument, NULL, 'v'},
@@ -250,6 +257,15 @@ int mmm_segment_graph_main(int argc, char **argv)
             if (gc_parse_u32(optarg, &s.kl_singleton_patience) != 0) {
                 fprintf(stderr,
                         "%s: error: --kl-singleton-patience wants an integer >= 0, got '%s'\n",
+                        prog, optarg);
+                gc_usage(stderr, prog);
+                return 2;
+            }
+            break;
+        case OPT_KL_SSCALE:
+            if (gc_parse_u32(optarg, &s.kl_singleton_scale) != 0) {
+                fprintf(stderr,
+                        "%s: error: --kl-singleton-scale wants an integer >= 0, got '%s'\n",
                         prog, optarg);
                 gc_usage(stderr, prog);
                 return 2;

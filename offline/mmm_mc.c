@@ -25,6 +25,7 @@ void mmm_mc_settings_default(mmm_mc_settings_t *s)
     s->kl_inner_max = 0;
     s->run_kl = 1;
     s->kl_singleton_patience = MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT;
+    s->kl_singleton_scale = MMM_MC_KL_SINGLETON_SCALE_DEFAULT;
     s->starts = MMM_MC_STARTS_DEFAULT;
     s->start_singleton_patience = MMM_MC_START_SINGLETON_PATIENCE_DEFAULT;
     s->epsilon = MMM_MC_EPSILON_DEFAULT;

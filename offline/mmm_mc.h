@@ -8,8 +8,9 @@
  * Solver (mmm_mc_solve): split into the connected components of the positive-cost edge graph
  * (independent sub-problems: some optimal multicut cuts every edge between two of them),
  * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h); a
- * sub-problem of >= MMM_MC_STARTS_MIN_V vertices gets settings.starts such runs from
- * differently stopped GAECs, one job each on the workers, and keeps the best. A giant
+ * sub-problem of >= MMM_MC_STARTS_MIN_V vertices and >= half the largest's gets
+ * settings.starts such runs from differently stopped GAECs, one job each on the workers, and
+ * keeps the best. A giant
  * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first,
  * alone, with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h:
  * same result as on one); the other jobs run on `threads` workers, one job each, and each
@@ -46,6 +47,8 @@ extern "C" {
 #define MMM_MC_THREADS_MAX 64u
 /** Default patience of KL passes between a cluster and a single vertex (mmm_kl.h). */
 #define MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT 64u
+/** Default vertices per move of start 0's singleton patience (settings.kl_singleton_scale). */
+#define MMM_MC_KL_SINGLETON_SCALE_DEFAULT 64u
 /** Default KL singleton patience of the starts after the first (settings.starts). */
 #define MMM_MC_START_SINGLETON_PATIENCE_DEFAULT 8u
 /** Default number of starts tried on a large sub-problem (see settings.starts). */
@@ -64,7 +67,12 @@ typedef struct mmm_mc_settings {
                                 (0 = full depth, the default; see mmm_kl.h) */
     uint32_t kl_singleton_patience; /**< KL: patience of passes between a cluster and a single
                                 vertex (0 = kl_patience; default 64; see mmm_kl.h) */
-    uint32_t starts;       /**< starts per sub-problem of >= MMM_MC_STARTS_MIN_V vertices
+    uint32_t kl_singleton_scale; /**< start 0 on a sub-problem of n vertices uses singleton
+                                patience max(kl_singleton_patience, n / kl_singleton_scale)
+                                (0 = off; default 64: more than 64 from 4096 vertices on, where
+                                the clusters and the moves that pay off get longer) */
+    uint32_t starts;       /**< starts per sub-problem of >= MMM_MC_STARTS_MIN_V vertices and
+                                >= half the vertices of the largest sub-problem
                                 (1..MMM_MC_STARTS_MAX; 0 = 1): start i > 0 is GAEC stopped once
                                 the best merge gains <= tau_i x the sub-problem's mean positive
                                 cost, then KL; the lowest objective is kept (ties: lower i).

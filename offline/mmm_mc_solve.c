@@ -154,6 +154,10 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
                                       : s->kl_singleton_patience};
         if (start && !ks.singleton_patience)
             ks.singleton_patience = s->kl_singleton_patience;
+        /* start 0: passes against a single vertex get more patience on large sub-problems */
+        if (!start && ks.singleton_patience && s->kl_singleton_scale &&
+            g.n / s->kl_singleton_scale > ks.singleton_patience)
+            ks.singleton_patience = g.n / s->kl_singleton_scale;
         uint32_t kk = 0;
         mmm_kl_stats_t kst;
         st = mmm_kl_run(&g, &ks, wk->kws, lab, &kk, &kst);
@@ -413,9 +417,16 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     const uint32_t nstarts = s->starts ? s->starts : 1;
     uint32_t njobs = 0;
     size_t nxlab = 0;
+    uint32_t vlargest = 0;
+    for (uint32_t i = 0; i < nsub; i++)
+        if (vbeg[i + 1] - vbeg[i] > vlargest)
+            vlargest = vbeg[i + 1] - vbeg[i];
+    /* several starts on sub-problems of >= MMM_MC_STARTS_MIN_V vertices and at least half the
+     * largest's (those that set the wall time; the extra starts run beside them) */
+    const uint32_t vstarts = vlargest / 2 > MMM_MC_STARTS_MIN_V ? vlargest / 2 : MMM_MC_STARTS_MIN_V;
     for (uint32_t i = 0; i < nsub; i++) {
         const uint32_t vn = vbeg[order[i] + 1] - vbeg[order[i]];
-        const uint32_t ns = vn >= MMM_MC_STARTS_MIN_V ? nstarts : 1;
+        const uint32_t ns = vn >= vstarts ? nstarts : 1;
         njobs += ns;
         nxlab += (size_t)(ns - 1) * vn;
     }
@@ -439,7 +450,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
         size_t xo = 0;
         for (uint32_t i = 0; i < nsub; i++) {
             const uint32_t k = order[i], vn = vbeg[k + 1] - vbeg[k];
-            const uint32_t ns = vn >= MMM_MC_STARTS_MIN_V ? nstarts : 1;
+            const uint32_t ns = vn >= vstarts ? nstarts : 1;
             for (uint32_t si = 0; si < ns; si++, j++) {
                 jk[j] = k;
                 jv[j] = (uint8_t)si;
