@@ -510,6 +510,85 @@ static void test_mc_solve_giant_component_same_on_any_thread_count(void **state)
     free(l2);
 }
 
+/* Edges of a noisy block graph on vertices base..base+n-1 (blocks of 40, neighbours within 24
+ * ids), appended at m; returns the new edge count. */
+static uint32_t block_graph(uint32_t base, uint32_t n, uint64_t seed, uint32_t *u, uint32_t *v,
+                            double *c, uint32_t m)
+{
+    mmm_rng_t r;
+    mmm_rng_seed(&r, seed);
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t k = 0; k < 6; k++) {
+            uint32_t j = i + 1 + mmm_rng_below(&r, 24);
+            if (j >= n)
+                continue;
+            u[m] = base + i;
+            v[m] = base + j;
+            c[m++] = ((i / 40 == j / 40) ? 0.6 : -0.5) + mmm_rng_normal(&r);
+        }
+    return m;
+}
+
+/* Several starts only on sub-problems of at least half the largest's vertices; start 0's
+ * singleton patience max(kl_singleton_patience, n / kl_singleton_scale). */
+static void test_mc_starts_and_patience_follow_the_sub_problem_size(void **state)
+{
+    (void)state;
+    const uint32_t na = 3200, nb = 6600, n = na + nb;
+    uint32_t *u = malloc((size_t)n * 6 * sizeof(uint32_t));
+    uint32_t *v = malloc((size_t)n * 6 * sizeof(uint32_t));
+    double *c = malloc((size_t)n * 6 * sizeof(double));
+    uint32_t *l1 = malloc(n * sizeof(uint32_t)), *l2 = malloc(n * sizeof(uint32_t));
+    assert_non_null(u);
+    assert_non_null(v);
+    assert_non_null(c);
+    assert_non_null(l1);
+    assert_non_null(l2);
+    const uint32_t ma = block_graph(0, na, 5, u, v, c, 0);
+    const uint32_t m = block_graph(na, nb, 77, u, v, c, ma);
+    mmm_mc_settings_t s;
+    mmm_mc_settings_default(&s);
+    s.threads = 2;
+    mmm_mc_result_t r1, r2;
+    /* A (3200 vertices, ids first) beside B (6600): A is below half the largest, so it gets
+     * one start, and its labels are those of A alone with one start */
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r1), MMM_OK);
+    assert_int_equal(r1.largest_subproblem, nb);
+    s.starts = 1;
+    assert_int_equal(mmm_mc_solve(na, ma, u, v, c, &s, l2, &r2), MMM_OK);
+    assert_memory_equal(l1, l2, na * sizeof(uint32_t));
+    /* A alone is the largest: several starts, and on this graph they find a better result (so
+     * the labels above are those of one start, not a coincidence) */
+    s.starts = MMM_MC_STARTS_DEFAULT;
+    mmm_mc_result_t r3;
+    assert_int_equal(mmm_mc_solve(na, ma, u, v, c, &s, l1, &r3), MMM_OK);
+    assert_true(r3.objective < r2.objective - 1e-6);
+    printf("# A alone: one start %.6f, %u starts %.6f\n", r2.objective, s.starts, r3.objective);
+    /* patience: n / scale below kl_singleton_patience changes nothing ... */
+    s.starts = 1;
+    s.kl_singleton_scale = 0;
+    assert_int_equal(mmm_mc_solve(na, ma, u, v, c, &s, l1, &r1), MMM_OK);
+    const uint64_t moves64 = r1.kl_moves;
+    s.kl_singleton_scale = na / 32; /* n / scale = 32 < 64 */
+    assert_int_equal(mmm_mc_solve(na, ma, u, v, c, &s, l2, &r2), MMM_OK);
+    assert_memory_equal(l1, l2, na * sizeof(uint32_t));
+    assert_true(r1.kl_moves == r2.kl_moves);
+    /* ... above it, it is the patience: scale 1 = patience n = full-depth passes */
+    s.kl_singleton_scale = 1;
+    assert_int_equal(mmm_mc_solve(na, ma, u, v, c, &s, l1, &r1), MMM_OK);
+    s.kl_singleton_scale = 0;
+    s.kl_singleton_patience = na;
+    assert_int_equal(mmm_mc_solve(na, ma, u, v, c, &s, l2, &r2), MMM_OK);
+    assert_memory_equal(l1, l2, na * sizeof(uint32_t));
+    assert_true(r1.kl_moves == r2.kl_moves);
+    assert_true(r1.kl_moves > moves64); /* deeper passes than with patience 64 */
+    free(u);
+    free(v);
+    free(c);
+    free(l1);
+    free(l2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -525,6 +604,7 @@ int main(void)
         cmocka_unit_test(test_mc_solve_tracks_1e4_valid_and_deterministic),
         cmocka_unit_test(test_mc_solve_tracks_1e5_valid_and_deterministic),
         cmocka_unit_test(test_mc_solve_giant_component_same_on_any_thread_count),
+        cmocka_unit_test(test_mc_starts_and_patience_follow_the_sub_problem_size),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
