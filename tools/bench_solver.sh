@@ -12,7 +12,7 @@
 #
 # Usage: tools/bench_solver.sh [--seeds "1 2 3 4 5 6 7 8"] [--edges N] [--reps R] [--threads T]
 #                              [--work DIR] [--bin DIR] [--python PY] [--plain] [--setup]
-#                              [--team]
+#                              [--team] [--ours-args "ARGS"]
 #   --seeds    gen_tracks seeds (default "1 2 3 4 5 6 7 8"; seed 1 = tracks_1e6)
 #   --edges    target edges per instance (default 1000000)
 #   --reps     alternations per instance, medians reported (default 3)
@@ -23,6 +23,8 @@
 #   --plain    also bioimage-cpp GAEC + KL without decomposition (1 thread; objective column)
 #   --setup    create WORK/venv and pip-install bioimage-cpp and numpy first
 #   --team     ours with --kl-team (a giant component's KL passes on all threads)
+#   --ours-args extra mmm-segment options for ours, e.g. "--starts 1 --kl-singleton-patience 256
+#              --kl-singleton-scale 0" (split on spaces; shown in the table's title)
 set -eu
 here=$(cd "$(dirname "$0")/.." && pwd)
 seeds="1 2 3 4 5 6 7 8"
@@ -35,6 +37,7 @@ py=""
 plain=0
 setup=0
 team=""
+ours_args=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --seeds) seeds=$2; shift 2 ;;
@@ -47,7 +50,8 @@ while [ $# -gt 0 ]; do
     --plain) plain=1; shift ;;
     --setup) setup=1; shift ;;
     --team) team=--kl-team; shift ;;
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    --ours-args) ours_args=$2; shift 2 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) echo "bench_solver.sh: error: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -73,7 +77,7 @@ median() { tr ' ' '\n' | awk 'NF' | sort -g | awk '{a[NR]=$1} END {if (NR==0) pr
 tmp=$(mktemp -d /tmp/bench_solver_run.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT INT TERM
 
-echo "# bench_solver: ours = mmm-segment --graph --threads $threads $team; ref = bioimage-cpp $("$py" -c 'import importlib.metadata as m; print(m.version("bioimage-cpp"))') decomposed GAEC+KL, $threads threads"
+echo "# bench_solver: ours = mmm-segment --graph --threads $threads${team:+ $team}${ours_args:+ $ours_args}; ref = bioimage-cpp $("$py" -c 'import importlib.metadata as m; print(m.version("bioimage-cpp"))') decomposed GAEC+KL, $threads threads"
 echo "# $(nproc) cores, $reps alternations per instance (ours then ref), medians; load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
 hdr="| instance | V | E | largest | objective ours | objective ref | ours - ref |"
 sep="|---|---|---|---|---|---|---|"
@@ -92,7 +96,8 @@ for s in $seeds; do
   while [ "$r" -lt "$reps" ]; do
     r=$((r + 1))
     loads="$loads $(load)"
-    "$seg" --graph "$f" --threads "$threads" $team -q > "$tmp/ours" 2> "$tmp/ours.err" ||
+    # shellcheck disable=SC2086 # ours_args is split on purpose
+    "$seg" --graph "$f" --threads "$threads" $team $ours_args -q > "$tmp/ours" 2> "$tmp/ours.err" ||
       { cat "$tmp/ours.err" >&2; exit 1; }
     to="$to $(kv "$tmp/ours" time_ms)"
     oo=$(kv "$tmp/ours" objective)
