@@ -99,6 +99,9 @@ struct mmm_kl_ws {
     double *kw;                /* per half-edge */
     uint32_t *kown;            /* per vertex: same-cluster neighbours at the front */
     uint32_t *dirty;           /* per vertex: iter when its front part went stale */
+    uint32_t *gone;            /* per vertex: iter when a same-cluster neighbour left (so its
+                                  front part and joined list may hold vertices of other
+                                  clusters; otherwise every entry is still in its cluster) */
     uint32_t iter;             /* partition stamp */
     /* neighbours that joined a vertex's cluster since the partition (first move of the
      * joining vertex in this iteration; later moves make the neighbours dirty instead) */
@@ -152,6 +155,7 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->kw = malloc(nhh * sizeof(double));
     ws->kown = malloc(nv * sizeof(uint32_t));
     ws->dirty = calloc(nv, sizeof(uint32_t));
+    ws->gone = calloc(nv, sizeof(uint32_t));
     ws->touch = calloc(nv, sizeof(uint32_t));
     ws->ehead = malloc(nv * sizeof(uint32_t));
     ws->etail = malloc(nv * sizeof(uint32_t));
@@ -175,7 +179,7 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
     ws->newout = malloc(nv * sizeof(kl_out_t));
-    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->touch && ws->ehead &&
+    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->gone && ws->touch && ws->ehead &&
              ws->etail && ws->est && ws->enbr && ws->enext && ws->ew && ws->lab &&
              ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
              ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->csplit &&
@@ -225,6 +229,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->kw);
     free(ws->kown);
     free(ws->dirty);
+    free(ws->gone);
     free(ws->touch);
     free(ws->ehead);
     free(ws->etail);
@@ -401,6 +406,7 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
     const size_t h0 = g->off[0];
     if (ws->iter == UINT32_MAX) {
         memset(ws->dirty, 0, (size_t)g->n * sizeof(uint32_t));
+        memset(ws->gone, 0, (size_t)g->n * sizeof(uint32_t));
         memset(ws->est, 0, (size_t)g->n * sizeof(uint32_t));
         ws->iter = 0;
     }
@@ -655,14 +661,24 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
             }
         } else {
             const size_t j0 = off[v] - h0, j1 = j0 + ws->kown[v];
-            /* the front part may still hold neighbours that have left v's cluster since */
-            for (size_t j = j0; j < j1; j++)
-                if (lab[ws->knbr[j]] == from)
+            if (ws->gone[v] == ws->iter) {
+                /* the front part may still hold neighbours that have left v's cluster since */
+                for (size_t j = j0; j < j1; j++)
+                    if (lab[ws->knbr[j]] == from)
+                        kl_touch(pv, heap, &hs, own, ws->knbr[j], 1, ws->kw[j], moved, stamp);
+                if (ws->est[v] == ws->iter)
+                    for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
+                        if (lab[ws->enbr[q]] == from)
+                            kl_touch(pv, heap, &hs, own, ws->enbr[q], 1, ws->ew[q], moved,
+                                     stamp);
+            } else {
+                /* no neighbour left v's cluster: every entry is in it */
+                for (size_t j = j0; j < j1; j++)
                     kl_touch(pv, heap, &hs, own, ws->knbr[j], 1, ws->kw[j], moved, stamp);
-            if (ws->est[v] == ws->iter)
-                for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
-                    if (lab[ws->enbr[q]] == from)
+                if (ws->est[v] == ws->iter)
+                    for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
                         kl_touch(pv, heap, &hs, own, ws->enbr[q], 1, ws->ew[q], moved, stamp);
+            }
             if (pv[v].xst == stamp)
                 for (uint32_t q = pv[v].xhead; q != KL_NIL; q = t->xnext[q])
                     kl_touch(pv, heap, &hs, own, t->xnbr[q], 0, t->xw[q], moved, stamp);
@@ -752,6 +768,7 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
                 const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
                     ws->touch[nbr[j]] = ev;
+                    ws->gone[nbr[j]] = ws->iter;
                     own[nbr[j]] -= w[j];
                 } else if (lw == to) {
                     ws->touch[nbr[j]] = ev;
