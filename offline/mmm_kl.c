@@ -83,6 +83,7 @@ typedef struct kl_out {
     uint32_t va, vb; /* versions of the two clusters it was computed on */
     uint32_t len;    /* moves of the prefix (kind 1) */
     uint32_t nm;     /* tentative moves of the pass */
+    double gain;     /* objective decrease of the move prefix or join (kind 1, 2) */
     uint32_t thr;    /* thread whose rbuf holds the prefix */
     size_t off;      /* offset of the prefix in that rbuf */
 } kl_out_t;
@@ -555,7 +556,7 @@ static inline void kl_touch(kl_pv_t *pv, kl_he_t *heap, uint32_t *hs, const doub
  * than eps, else 0; *out_nm = tentative moves. */
 static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
                         const mmm_kl_ws_t *ws, kl_thr_t *t, uint32_t a, uint32_t b, int b_new,
-                        uint32_t *out_len, uint32_t *out_nm)
+                        uint32_t *out_len, uint32_t *out_nm, double *out_gain)
 {
     const uint32_t stamp = kl_next_vstamp(t, g->n);
     kl_pv_t *pv = t->pv;
@@ -688,11 +689,15 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
         pv[heap[i].v].hpos = KL_NIL;
     *out_nm = nm;
     *out_len = 0;
+    *out_gain = 0.0;
     const double eps = s->epsilon;
-    if (!b_new && join > best && join > eps)
+    if (!b_new && join > best && join > eps) {
+        *out_gain = join;
         return 2;
+    }
     if (best > eps) {
         *out_len = best_i;
+        *out_gain = best;
         return 1;
     }
     return 0;
@@ -798,7 +803,9 @@ static void kl_compute(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl
 {
     kl_thr_t *t = &ws->thr[ti];
     uint32_t len = 0, nm = 0;
-    uint32_t kind = kl_pass(g, s, ws, t, a, b, b_new, &len, &nm);
+    double gain = 0.0;
+    uint32_t kind = kl_pass(g, s, ws, t, a, b, b_new, &len, &nm, &gain);
+    o->gain = gain;
     o->va = ws->ver[a];
     o->vb = ws->ver[b];
     o->nm = nm;
@@ -955,20 +962,22 @@ static void kl_team_run(kl_team_t *tm, int kind, uint32_t njobs)
 /* Use a computed outcome (or recompute it on thread 0 when it is stale or was not kept) and
  * apply it. Returns 1 if something was applied. */
 static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out_t *o,
-                  mmm_kl_stats_t *st)
+                  mmm_kl_stats_t *st, double *gained)
 {
     mmm_kl_ws_t *ws = tm->ws;
     uint32_t kind, len, nm;
+    double gain;
     const uint32_t *list;
     /* a pass into an empty cluster does not depend on that cluster's id */
     if (o && o->kind != KL_NOTDONE && o->va == ws->ver[a] && (b_new || o->vb == ws->ver[b])) {
         kind = o->kind;
+        gain = o->gain;
         len = o->len;
         nm = o->nm;
         list = ws->thr[o->thr].rbuf + o->off;
     } else {
         /* the prefix stays in thread 0's move log, which no kept outcome points into */
-        kind = kl_pass(tm->g, tm->s, ws, &ws->thr[0], a, b, b_new, &len, &nm);
+        kind = kl_pass(tm->g, tm->s, ws, &ws->thr[0], a, b, b_new, &len, &nm, &gain);
         list = ws->thr[0].mlog;
     }
     st->pairs_tried++;
@@ -976,6 +985,7 @@ static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out
     if (kind == 0)
         return 0;
     kl_apply(tm->g, ws, a, b, kind, list, len, st);
+    *gained += gain;
     return 1;
 }
 
@@ -1025,8 +1035,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     kl_rebuild_lists(n, ws);
     kl_split(g, ws, 1);
     kl_own_all(g, ws, 1);
-    double obj = kl_objective(g, ws);
-    st.objective_before = obj;
+    st.objective_before = kl_objective(g, ws);
     const uint32_t outer_max = s->outer_max ? s->outer_max : MMM_MC_KL_OUTER_DEFAULT;
 
     kl_team_t tm;
@@ -1102,6 +1111,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         tm.pa = pa;
         tm.pb = pb;
         uint32_t applied = 0;
+        double gained = 0.0; /* summed objective decrease of what was applied */
         /* step 1: windows of consecutive pairs */
         size_t p0 = 0;
         while (p0 < np) {
@@ -1134,7 +1144,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 pev[p] = ws->event;
                 if (quiet)
                     continue;
-                applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st);
+                applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st, &gained);
             }
             p0 = p1;
         }
@@ -1167,22 +1177,21 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             const uint32_t b = ws->freeids[--ws->nfree];
             ws->ver[b]++;
             ws->newexam[b] = KL_NEVER;
-            const int r = kl_use(&tm, c, b, 1, o, &st);
+            const int r = kl_use(&tm, c, b, 1, o, &st, &gained);
             if (!r)
                 ws->freeids[ws->nfree++] = b;
             applied += (uint32_t)r;
         }
         if (!applied)
             break;
-        kl_split(g, ws, 0);
-        kl_own_all(g, ws, 0); /* drop rounding drift of the incremental sums */
-        double obj_new = kl_objective(g, ws);
-        if (!(obj_new < obj - s->epsilon)) {
+        if (!(gained > s->epsilon)) {
             /* not an improvement (rounding): undo this iteration and stop */
             memcpy(lab, ws->lab_save, (size_t)n * sizeof(uint32_t));
             break;
         }
-        obj = obj_new;
+        kl_split(g, ws, 0);
+        kl_own_all(g, ws, 0); /* drop rounding drift of the incremental sums */
+        /* the objective is computed exactly once, at the end */
         np_prev = np;
         cur ^= 1;
     }
@@ -1199,7 +1208,13 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     }
     if (ret != MMM_OK)
         return ret;
-    st.objective_after = obj;
+    st.objective_after = kl_objective(g, ws);
+    if (st.objective_after > st.objective_before) {
+        /* rounding made the run worse than its input (never seen): give the input back */
+        memcpy(lab, labels, (size_t)n * sizeof(uint32_t));
+        kl_split(g, ws, 1);
+        st.objective_after = st.objective_before;
+    }
     /* labels 0..k-1 in order of each cluster's smallest vertex */
     uint32_t *map = ws->newlab, k = 0;
     for (uint32_t c = 0; c < n; c++)
