@@ -12,9 +12,11 @@
  *  2. for every cluster changed since its last such pass: the same pass between it and a new,
  *     empty cluster (a split);
  *  3. clusters are split into their connected components (objective unchanged).
- * The iteration is kept only when it lowers the objective by more than epsilon; otherwise the
- * labelling from before it is restored and the run ends. So the result is never worse than
- * the input.
+ * The iteration is kept only when it lowers the objective by more than epsilon (the sum of
+ * the gains it applied); otherwise the labelling from before it is restored and the run ends.
+ * The objective is computed exactly once, at the end; should rounding have made it worse than
+ * the input's, the input (split into connected classes) is returned. So the result is never
+ * worse than the input.
  *
  * Parallel passes (settings.threads > 1): a pass reads and changes only the two clusters it
  * is given (neighbouring vertices are only tested for membership in them), so the passes of
