@@ -83,6 +83,7 @@ typedef struct kl_out {
     uint32_t va, vb; /* versions of the two clusters it was computed on */
     uint32_t len;    /* moves of the prefix (kind 1) */
     uint32_t nm;     /* tentative moves of the pass */
+    double gain;     /* objective decrease of the move prefix or join (kind 1, 2) */
     uint32_t thr;    /* thread whose rbuf holds the prefix */
     size_t off;      /* offset of the prefix in that rbuf */
 } kl_out_t;
@@ -99,6 +100,9 @@ struct mmm_kl_ws {
     double *kw;                /* per half-edge */
     uint32_t *kown;            /* per vertex: same-cluster neighbours at the front */
     uint32_t *dirty;           /* per vertex: iter when its front part went stale */
+    uint32_t *gone;            /* per vertex: iter when a same-cluster neighbour left (so its
+                                  front part and joined list may hold vertices of other
+                                  clusters; otherwise every entry is still in its cluster) */
     uint32_t iter;             /* partition stamp */
     /* neighbours that joined a vertex's cluster since the partition (first move of the
      * joining vertex in this iteration; later moves make the neighbours dirty instead) */
@@ -152,6 +156,7 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->kw = malloc(nhh * sizeof(double));
     ws->kown = malloc(nv * sizeof(uint32_t));
     ws->dirty = calloc(nv, sizeof(uint32_t));
+    ws->gone = calloc(nv, sizeof(uint32_t));
     ws->touch = calloc(nv, sizeof(uint32_t));
     ws->ehead = malloc(nv * sizeof(uint32_t));
     ws->etail = malloc(nv * sizeof(uint32_t));
@@ -175,7 +180,7 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
     ws->newout = malloc(nv * sizeof(kl_out_t));
-    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->touch && ws->ehead &&
+    int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->gone && ws->touch && ws->ehead &&
              ws->etail && ws->est && ws->enbr && ws->enext && ws->ew && ws->lab &&
              ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
              ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->csplit &&
@@ -225,6 +230,7 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->kw);
     free(ws->kown);
     free(ws->dirty);
+    free(ws->gone);
     free(ws->touch);
     free(ws->ehead);
     free(ws->etail);
@@ -401,6 +407,7 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
     const size_t h0 = g->off[0];
     if (ws->iter == UINT32_MAX) {
         memset(ws->dirty, 0, (size_t)g->n * sizeof(uint32_t));
+        memset(ws->gone, 0, (size_t)g->n * sizeof(uint32_t));
         memset(ws->est, 0, (size_t)g->n * sizeof(uint32_t));
         ws->iter = 0;
     }
@@ -549,7 +556,7 @@ static inline void kl_touch(kl_pv_t *pv, kl_he_t *heap, uint32_t *hs, const doub
  * than eps, else 0; *out_nm = tentative moves. */
 static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
                         const mmm_kl_ws_t *ws, kl_thr_t *t, uint32_t a, uint32_t b, int b_new,
-                        uint32_t *out_len, uint32_t *out_nm)
+                        uint32_t *out_len, uint32_t *out_nm, double *out_gain)
 {
     const uint32_t stamp = kl_next_vstamp(t, g->n);
     kl_pv_t *pv = t->pv;
@@ -655,14 +662,24 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
             }
         } else {
             const size_t j0 = off[v] - h0, j1 = j0 + ws->kown[v];
-            /* the front part may still hold neighbours that have left v's cluster since */
-            for (size_t j = j0; j < j1; j++)
-                if (lab[ws->knbr[j]] == from)
+            if (ws->gone[v] == ws->iter) {
+                /* the front part may still hold neighbours that have left v's cluster since */
+                for (size_t j = j0; j < j1; j++)
+                    if (lab[ws->knbr[j]] == from)
+                        kl_touch(pv, heap, &hs, own, ws->knbr[j], 1, ws->kw[j], moved, stamp);
+                if (ws->est[v] == ws->iter)
+                    for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
+                        if (lab[ws->enbr[q]] == from)
+                            kl_touch(pv, heap, &hs, own, ws->enbr[q], 1, ws->ew[q], moved,
+                                     stamp);
+            } else {
+                /* no neighbour left v's cluster: every entry is in it */
+                for (size_t j = j0; j < j1; j++)
                     kl_touch(pv, heap, &hs, own, ws->knbr[j], 1, ws->kw[j], moved, stamp);
-            if (ws->est[v] == ws->iter)
-                for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
-                    if (lab[ws->enbr[q]] == from)
+                if (ws->est[v] == ws->iter)
+                    for (uint32_t q = ws->ehead[v]; q != KL_NIL; q = ws->enext[q])
                         kl_touch(pv, heap, &hs, own, ws->enbr[q], 1, ws->ew[q], moved, stamp);
+            }
             if (pv[v].xst == stamp)
                 for (uint32_t q = pv[v].xhead; q != KL_NIL; q = t->xnext[q])
                     kl_touch(pv, heap, &hs, own, t->xnbr[q], 0, t->xw[q], moved, stamp);
@@ -672,11 +689,15 @@ static uint32_t kl_pass(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
         pv[heap[i].v].hpos = KL_NIL;
     *out_nm = nm;
     *out_len = 0;
+    *out_gain = 0.0;
     const double eps = s->epsilon;
-    if (!b_new && join > best && join > eps)
+    if (!b_new && join > best && join > eps) {
+        *out_gain = join;
         return 2;
+    }
     if (best > eps) {
         *out_len = best_i;
+        *out_gain = best;
         return 1;
     }
     return 0;
@@ -752,6 +773,7 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
                 const uint32_t lw = lab[nbr[j]];
                 if (lw == from) {
                     ws->touch[nbr[j]] = ev;
+                    ws->gone[nbr[j]] = ws->iter;
                     own[nbr[j]] -= w[j];
                 } else if (lw == to) {
                     ws->touch[nbr[j]] = ev;
@@ -781,7 +803,9 @@ static void kl_compute(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl
 {
     kl_thr_t *t = &ws->thr[ti];
     uint32_t len = 0, nm = 0;
-    uint32_t kind = kl_pass(g, s, ws, t, a, b, b_new, &len, &nm);
+    double gain = 0.0;
+    uint32_t kind = kl_pass(g, s, ws, t, a, b, b_new, &len, &nm, &gain);
+    o->gain = gain;
     o->va = ws->ver[a];
     o->vb = ws->ver[b];
     o->nm = nm;
@@ -938,20 +962,22 @@ static void kl_team_run(kl_team_t *tm, int kind, uint32_t njobs)
 /* Use a computed outcome (or recompute it on thread 0 when it is stale or was not kept) and
  * apply it. Returns 1 if something was applied. */
 static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out_t *o,
-                  mmm_kl_stats_t *st)
+                  mmm_kl_stats_t *st, double *gained)
 {
     mmm_kl_ws_t *ws = tm->ws;
     uint32_t kind, len, nm;
+    double gain;
     const uint32_t *list;
     /* a pass into an empty cluster does not depend on that cluster's id */
     if (o && o->kind != KL_NOTDONE && o->va == ws->ver[a] && (b_new || o->vb == ws->ver[b])) {
         kind = o->kind;
+        gain = o->gain;
         len = o->len;
         nm = o->nm;
         list = ws->thr[o->thr].rbuf + o->off;
     } else {
         /* the prefix stays in thread 0's move log, which no kept outcome points into */
-        kind = kl_pass(tm->g, tm->s, ws, &ws->thr[0], a, b, b_new, &len, &nm);
+        kind = kl_pass(tm->g, tm->s, ws, &ws->thr[0], a, b, b_new, &len, &nm, &gain);
         list = ws->thr[0].mlog;
     }
     st->pairs_tried++;
@@ -959,6 +985,7 @@ static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out
     if (kind == 0)
         return 0;
     kl_apply(tm->g, ws, a, b, kind, list, len, st);
+    *gained += gain;
     return 1;
 }
 
@@ -1008,8 +1035,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     kl_rebuild_lists(n, ws);
     kl_split(g, ws, 1);
     kl_own_all(g, ws, 1);
-    double obj = kl_objective(g, ws);
-    st.objective_before = obj;
+    st.objective_before = kl_objective(g, ws);
     const uint32_t outer_max = s->outer_max ? s->outer_max : MMM_MC_KL_OUTER_DEFAULT;
 
     kl_team_t tm;
@@ -1085,6 +1111,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         tm.pa = pa;
         tm.pb = pb;
         uint32_t applied = 0;
+        double gained = 0.0; /* summed objective decrease of what was applied */
         /* step 1: windows of consecutive pairs */
         size_t p0 = 0;
         while (p0 < np) {
@@ -1117,7 +1144,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 pev[p] = ws->event;
                 if (quiet)
                     continue;
-                applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st);
+                applied += (uint32_t)kl_use(&tm, a, b, 0, o, &st, &gained);
             }
             p0 = p1;
         }
@@ -1150,22 +1177,21 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             const uint32_t b = ws->freeids[--ws->nfree];
             ws->ver[b]++;
             ws->newexam[b] = KL_NEVER;
-            const int r = kl_use(&tm, c, b, 1, o, &st);
+            const int r = kl_use(&tm, c, b, 1, o, &st, &gained);
             if (!r)
                 ws->freeids[ws->nfree++] = b;
             applied += (uint32_t)r;
         }
         if (!applied)
             break;
-        kl_split(g, ws, 0);
-        kl_own_all(g, ws, 0); /* drop rounding drift of the incremental sums */
-        double obj_new = kl_objective(g, ws);
-        if (!(obj_new < obj - s->epsilon)) {
+        if (!(gained > s->epsilon)) {
             /* not an improvement (rounding): undo this iteration and stop */
             memcpy(lab, ws->lab_save, (size_t)n * sizeof(uint32_t));
             break;
         }
-        obj = obj_new;
+        kl_split(g, ws, 0);
+        kl_own_all(g, ws, 0); /* drop rounding drift of the incremental sums */
+        /* the objective is computed exactly once, at the end */
         np_prev = np;
         cur ^= 1;
     }
@@ -1182,7 +1208,13 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     }
     if (ret != MMM_OK)
         return ret;
-    st.objective_after = obj;
+    st.objective_after = kl_objective(g, ws);
+    if (st.objective_after > st.objective_before) {
+        /* rounding made the run worse than its input (never seen): give the input back */
+        memcpy(lab, labels, (size_t)n * sizeof(uint32_t));
+        kl_split(g, ws, 1);
+        st.objective_after = st.objective_before;
+    }
     /* labels 0..k-1 in order of each cluster's smallest vertex */
     uint32_t *map = ws->newlab, k = 0;
     for (uint32_t c = 0; c < n; c++)

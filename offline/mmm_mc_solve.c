@@ -23,6 +23,14 @@
 static const double mc_start_tau[MMM_MC_STARTS_MAX] = {0.0, 0.7, 0.07, 0.14,
                                                        0.35, 0.5, 0.25, 0.1};
 
+/* CPU time of the calling thread, ms (the per-job log). */
+static double mc_thread_cpu_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
 static double mc_now_ms(void)
 {
     struct timespec ts;
@@ -43,8 +51,13 @@ typedef struct mc_job {
     uint32_t *xlab;        /* labels of the starts > 0 */
     uint32_t *jkc;         /* [njobs] clusters found by each job */
     double *jobj;          /* [njobs] objective (internal edges) found by each job */
+    double *jms;           /* [njobs] CPU time of each job, ms (log only) */
+    double *jgms;          /* [njobs] of which GAEC, ms (log only) */
+    uint32_t *jpairs;      /* [njobs] KL passes of each job (log only) */
     double *obj_g;         /* [nsub] GAEC objective (internal edges) */
     uint8_t *jdone;        /* [njobs] */
+    atomic_int *jready;    /* [njobs] of a start-0 job: GAEC labels of all its starts written */
+    const uint32_t *jorder; /* [njobs] order in which the workers take the jobs */
     const mmm_mc_settings_t *s;
     atomic_uint next;
     atomic_int stop;
@@ -74,23 +87,64 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
     const uint32_t b = job->vbeg[k];
     mmm_mc_csr_t g = {job->vbeg[k + 1] - b, job->off + b, job->nbr, job->w};
     uint32_t *lab = start ? job->xlab + job->joff[j] : job->loclab + b;
-    double tau = 0.0;
+    const double tj0 = mc_thread_cpu_ms();
+    uint32_t kc = 0;
+    mmm_status_t st = MMM_OK;
     if (start) {
-        /* stop in units of the mean positive cost (scale-free), summed in CSR order */
+        /* the job of start 0 (j - start) ran GAEC for every start of this sub-problem */
+        while (!atomic_load(&job->jready[j - start])) {
+            if (atomic_load(&job->stop))
+                return MMM_OK; /* left undone */
+            struct timespec ts = {0, 200 * 1000};
+            nanosleep(&ts, NULL);
+        }
+        kc = job->jkc[j];
+    } else {
+        /* one GAEC for all starts: start i > 0 stops once the best merge gains <= tau_i x
+         * the mean positive cost (scale-free, summed in CSR order), a prefix of start 0's
+         * contraction sequence; the stops are taken in decreasing order */
+        uint32_t ns = 1;
+        while (j + ns < job->njobs && job->jk[j + ns] == k)
+            ns++;
         double sp = 0.0;
         size_t np = 0;
-        for (size_t h = g.off[0]; h < g.off[g.n]; h++) {
-            if (g.w[h] > 0.0) {
-                sp += g.w[h];
-                np++;
+        if (ns > 1) {
+            for (size_t h = g.off[0]; h < g.off[g.n]; h++) {
+                if (g.w[h] > 0.0) {
+                    sp += g.w[h];
+                    np++;
+                }
             }
         }
-        tau = np ? mc_start_tau[start] * sp / (double)np : 0.0;
+        const double mean = np ? sp / (double)np : 0.0;
+        double stop[MMM_MC_STARTS_MAX];
+        uint32_t *slab[MMM_MC_STARTS_MAX], sk[MMM_MC_STARTS_MAX], sid[MMM_MC_STARTS_MAX];
+        for (uint32_t i = 0; i < ns; i++) {
+            /* insertion by decreasing stop (ties: lower start first); start 0 (stop 0) last */
+            const double t = mc_start_tau[i] * mean;
+            uint32_t q = i;
+            while (q > 0 && stop[q - 1] < t) {
+                stop[q] = stop[q - 1];
+                sid[q] = sid[q - 1];
+                q--;
+            }
+            stop[q] = t;
+            sid[q] = i;
+        }
+        for (uint32_t q = 0; q < ns; q++)
+            slab[q] = sid[q] ? job->xlab + job->joff[j + sid[q]] : lab;
+        st = mmm_gaec_run_stops(&g, ns, stop, wk->gws, slab, sk);
+        if (st != MMM_OK)
+            return st;
+        for (uint32_t q = 0; q < ns; q++) {
+            if (sid[q])
+                job->jkc[j + sid[q]] = sk[q];
+            else
+                kc = sk[q];
+        }
+        atomic_store(&job->jready[j], 1);
     }
-    uint32_t kc = 0;
-    mmm_status_t st = mmm_gaec_run_until(&g, tau, wk->gws, lab, &kc);
-    if (st != MMM_OK)
-        return st;
+    job->jgms[j] = mc_thread_cpu_ms() - tj0;
     double og = mmm_mc_csr_objective(&g, lab), ofin = og;
     if (s->run_kl && kc < g.n) {
         memcpy(wk->save, lab, (size_t)g.n * sizeof(uint32_t));
@@ -100,11 +154,16 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
                                       : s->kl_singleton_patience};
         if (start && !ks.singleton_patience)
             ks.singleton_patience = s->kl_singleton_patience;
+        /* start 0: passes against a single vertex get more patience on large sub-problems */
+        if (!start && ks.singleton_patience && s->kl_singleton_scale &&
+            g.n / s->kl_singleton_scale > ks.singleton_patience)
+            ks.singleton_patience = g.n / s->kl_singleton_scale;
         uint32_t kk = 0;
         mmm_kl_stats_t kst;
         st = mmm_kl_run(&g, &ks, wk->kws, lab, &kk, &kst);
         if (st != MMM_OK)
             return st;
+        job->jpairs[j] = (uint32_t)kst.pairs_tried;
         atomic_fetch_add(&job->kl_pairs, (unsigned long long)kst.pairs_tried);
         atomic_fetch_add(&job->kl_moves, (unsigned long long)kst.moves_tried);
         unsigned most = atomic_load(&job->kl_outer_most);
@@ -120,6 +179,7 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
     }
     job->jkc[j] = kc;
     job->jobj[j] = ofin;
+    job->jms[j] = mc_thread_cpu_ms() - tj0;
     if (start == 0)
         job->obj_g[k] = og;
     job->jdone[j] = 1;
@@ -135,6 +195,7 @@ static void mc_work(mc_worker_t *wk)
         unsigned i = atomic_fetch_add(&job->next, 1u);
         if (i >= job->njobs)
             break;
+        i = job->jorder[i];
         uint32_t k = job->jk[i];
         mmm_status_t st = mc_solve_one(wk, i, 1);
         if (st != MMM_OK) {
@@ -209,10 +270,12 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     const size_t nv = n ? n : 1;
     uint32_t *uf = NULL, *cid = NULL, *cnt = NULL, *pos = NULL, *vbeg = NULL, *loclab = NULL;
     uint32_t *order = NULL, *kc = NULL, *nbr = NULL, *lmap = NULL, *lbase = NULL;
-    uint32_t *jk = NULL, *jkc = NULL, *xlab = NULL;
+    uint32_t *jk = NULL, *jkc = NULL, *xlab = NULL, *jpairs = NULL;
     size_t *off = NULL, *cur = NULL, *joff = NULL;
-    double *w = NULL, *obj_g = NULL, *jobj = NULL;
+    double *w = NULL, *obj_g = NULL, *jobj = NULL, *jms = NULL, *jgms = NULL;
     uint8_t *solved = NULL, *jv = NULL, *jdone = NULL;
+    atomic_int *jready = NULL;
+    uint32_t *jorder = NULL;
     mc_sortkey_t *keys = NULL;
     mc_worker_t *wk = NULL;
     uint32_t nthreads = 0;
@@ -354,9 +417,16 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     const uint32_t nstarts = s->starts ? s->starts : 1;
     uint32_t njobs = 0;
     size_t nxlab = 0;
+    uint32_t vlargest = 0;
+    for (uint32_t i = 0; i < nsub; i++)
+        if (vbeg[i + 1] - vbeg[i] > vlargest)
+            vlargest = vbeg[i + 1] - vbeg[i];
+    /* several starts on sub-problems of >= MMM_MC_STARTS_MIN_V vertices and at least half the
+     * largest's (those that set the wall time; the extra starts run beside them) */
+    const uint32_t vstarts = vlargest / 2 > MMM_MC_STARTS_MIN_V ? vlargest / 2 : MMM_MC_STARTS_MIN_V;
     for (uint32_t i = 0; i < nsub; i++) {
         const uint32_t vn = vbeg[order[i] + 1] - vbeg[order[i]];
-        const uint32_t ns = vn >= MMM_MC_STARTS_MIN_V ? nstarts : 1;
+        const uint32_t ns = vn >= vstarts ? nstarts : 1;
         njobs += ns;
         nxlab += (size_t)(ns - 1) * vn;
     }
@@ -365,16 +435,22 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     joff = malloc(((size_t)njobs + 1) * sizeof(size_t));
     jkc = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
     jobj = malloc(((size_t)njobs + 1) * sizeof(double));
+    jms = calloc((size_t)njobs + 1, sizeof(double));
+    jgms = calloc((size_t)njobs + 1, sizeof(double));
+    jpairs = calloc((size_t)njobs + 1, sizeof(uint32_t));
     jdone = calloc((size_t)njobs + 1, 1);
+    jready = malloc(((size_t)njobs + 1) * sizeof(atomic_int));
+    jorder = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
     xlab = malloc((nxlab + 1) * sizeof(uint32_t));
-    if (!jk || !jv || !joff || !jkc || !jobj || !jdone || !xlab)
+    if (!jk || !jv || !joff || !jkc || !jobj || !jms || !jgms || !jpairs || !jdone || !jready ||
+        !jorder || !xlab)
         goto nomem;
     {
         uint32_t j = 0;
         size_t xo = 0;
         for (uint32_t i = 0; i < nsub; i++) {
             const uint32_t k = order[i], vn = vbeg[k + 1] - vbeg[k];
-            const uint32_t ns = vn >= MMM_MC_STARTS_MIN_V ? nstarts : 1;
+            const uint32_t ns = vn >= vstarts ? nstarts : 1;
             for (uint32_t si = 0; si < ns; si++, j++) {
                 jk[j] = k;
                 jv[j] = (uint8_t)si;
@@ -384,6 +460,37 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
             }
         }
     }
+    for (uint32_t j = 0; j < njobs; j++)
+        atomic_init(&jready[j], 0);
+    {
+        /* the order the workers take the jobs in: largest sub-problem first; the starts
+         * i > 0 of a sub-problem wait for its start 0's GAEC, so (unless kl_team, whose
+         * sub-problems go one at a time) they are queued after the next sub-problem's
+         * start 0, when that GAEC has had a job's time to finish */
+        uint32_t q = 0, pend = MC_NIL; /* first job of the sub-problem whose starts wait */
+        for (uint32_t j = 0; j < njobs;) {
+            uint32_t j1 = j + 1;
+            while (j1 < njobs && jk[j1] == jk[j])
+                j1++;
+            jorder[q++] = j;
+            if (pend != MC_NIL) {
+                for (uint32_t i = pend + 1; i < njobs && jk[i] == jk[pend]; i++)
+                    jorder[q++] = i;
+                pend = MC_NIL;
+            }
+            if (j1 - j > 1) {
+                if (s->kl_team)
+                    for (uint32_t i = j + 1; i < j1; i++)
+                        jorder[q++] = i;
+                else
+                    pend = j;
+            }
+            j = j1;
+        }
+        if (pend != MC_NIL)
+            for (uint32_t i = pend + 1; i < njobs && jk[i] == jk[pend]; i++)
+                jorder[q++] = i;
+    }
     r.time_decompose_ms = mc_now_ms() - t0;
 
     const uint32_t team_threads = s->threads ? s->threads : MMM_MC_THREADS_DEFAULT;
@@ -392,8 +499,9 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
      * all threads, the rest one sub-problem per thread. Either way the labels are the same. */
     uint32_t nteam = 0;
     if (s->kl_team && team_threads > 1)
-        while (nteam < njobs && vbeg[jk[nteam] + 1] - vbeg[jk[nteam]] >= MC_TEAM_MIN_V &&
-               4 * (off[vbeg[jk[nteam] + 1]] - off[vbeg[jk[nteam]]]) >= nh)
+        while (nteam < njobs &&
+               vbeg[jk[jorder[nteam]] + 1] - vbeg[jk[jorder[nteam]]] >= MC_TEAM_MIN_V &&
+               4 * (off[vbeg[jk[jorder[nteam]] + 1]] - off[vbeg[jk[jorder[nteam]]]]) >= nh)
             nteam++; /* jobs of giant sub-problems */
     nthreads = team_threads;
     if (nthreads > njobs - nteam)
@@ -417,8 +525,13 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     job.xlab = xlab;
     job.jkc = jkc;
     job.jobj = jobj;
+    job.jms = jms;
+    job.jgms = jgms;
+    job.jpairs = jpairs;
     job.obj_g = obj_g;
     job.jdone = jdone;
+    job.jready = jready;
+    job.jorder = jorder;
     job.s = s;
     atomic_init(&job.next, 0u);
     atomic_init(&job.stop, 0);
@@ -441,7 +554,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     for (uint32_t i = 0; i < nteam && st == MMM_OK; i++) {
         if (atomic_load(&job.stop))
             break;
-        const uint32_t jj = atomic_fetch_add(&job.next, 1u), k = jk[jj];
+        const uint32_t jj = jorder[atomic_fetch_add(&job.next, 1u)], k = jk[jj];
         mmm_status_t st1 = mc_solve_one(&wk[0], jj, team_threads);
         if (st1 != MMM_OK) {
             int zero = 0;
@@ -478,6 +591,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                 unsigned i = atomic_fetch_add(&job.next, 1u);
                 if (i >= njobs)
                     break;
+                i = jorder[i];
                 mmm_status_t st1 = mc_solve_one(&wk[0], i, 1);
                 if (st1 != MMM_OK) {
                     int zero = 0;
@@ -504,6 +618,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
             }
         }
     }
+    const double t_jobs = mc_now_ms();
     for (uint32_t t = 1; t < nthreads; t++)
         if (wk[t].started)
             pthread_join(wk[t].th, NULL);
@@ -527,6 +642,14 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
                 if (jdone[i] && jobj[i] < jobj[best])
                     best = i;
             kc[k] = jkc[best];
+            if (j1 - j > 1)
+                for (uint32_t i = j; i < j1; i++)
+                    mmm_logf(s->log, s->log_user, MMM_LOG_DEBUG,
+                             "multicut: sub-problem of %u vertices, start %u: objective %.6f, "
+                             "%u KL passes, %.1f CPU ms (GAEC %.1f)%s",
+                             vbeg[k + 1] - vbeg[k], (unsigned)jv[i], jobj[i], jpairs[i], jms[i],
+                             jgms[i],
+                             i == best ? " (kept)" : "");
             if (best != j)
                 memcpy(loclab + vbeg[k], xlab + joff[best],
                        (size_t)(vbeg[k + 1] - vbeg[k]) * sizeof(uint32_t));
@@ -541,6 +664,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     free(wk);
     wk = NULL;
 
+    const double t_joined = mc_now_ms();
     /* 5. assemble: labels numbered by smallest vertex id */
     lbase = malloc(((size_t)nsub + 1) * sizeof(uint32_t));
     if (!lbase)
@@ -586,6 +710,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     nbr = NULL;
     w = NULL;
 
+    const double t_assembled = mc_now_ms();
     /* 6. validate and score */
     int valid = 0;
     uint32_t comps = 0;
@@ -607,6 +732,11 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     r.kl_outer_most = atomic_load(&job.kl_outer_most);
     r.components = nl;
     r.time_ms = mc_now_ms() - t0;
+    mmm_logf(s->log, s->log_user, MMM_LOG_DEBUG,
+             "multicut: phases (wall ms): decompose and set up %.1f, until the calling thread "
+             "ran out of jobs %.1f, until all joined %.1f, assemble %.1f, check and score %.1f",
+             r.time_decompose_ms, t_jobs - t0 - r.time_decompose_ms, t_joined - t_jobs,
+             t_assembled - t_joined, mc_now_ms() - t_assembled);
     if (r.objective > r.objective_gaec + 1e-9 * (1.0 + fabs(r.objective_gaec)))
         mmm_logf(s->log, s->log_user, MMM_LOG_WARN,
                  "multicut: objective %.6f above GAEC's %.6f (rounding?)", r.objective,
@@ -639,7 +769,12 @@ done:
     free(joff);
     free(jkc);
     free(jobj);
+    free(jms);
+    free(jgms);
+    free(jpairs);
     free(jdone);
+    free(jready);
+    free(jorder);
     free(xlab);
     free(lmap);
     free(lbase);
