@@ -35,21 +35,38 @@ static const char *const k_stage_names[MMM_MS_COUNT] = {"decode", "klt", "detect
 static const char k_node[] = "mmm-mapper";
 
 /* Two-stage pipeline (threads = 2, detector yolo): frame slots, each with its gray and BGR
- * buffers and its boxes. A frame is decoded into a slot; its BGR image goes to the detector
- * thread as a job while the mapper thread tracks it; edges are built when both are done. */
-#define PIPE_SLOTS 2u
+ * buffers and its boxes (pipe_depth + 1 of them: the frame in hand and the frames taken
+ * ahead). A frame is decoded into a slot; its BGR image goes to the detector as a job while
+ * the mapper thread tracks it; edges are built when both are done. Jobs are claimed in
+ * submission order by the detector thread and, with pipe_share, by the mapper thread while
+ * it waits for a frame's boxes (on its own copy of the network). */
+#define PIPE_SLOTS_MAX (MMM_MAPPER_PIPE_DEPTH_MAX + 1u)
 
 /* A detector job: filled by the mapper thread before it is submitted, the results by the
- * detector thread before it is marked done (both under the mutex). */
+ * thread that claimed it before it is marked done (flags under the mutex). */
 typedef struct pipe_job {
     mmm_img_u8_t bgr;       /* the frame, in its slot (or in the queued message) */
-    uint32_t slot;          /* frame slot: boxes go to boxes[slot] */
+    uint32_t slot;          /* frame slot */
+    mmm_box_det_t *boxes;   /* boxes[slot]: [max_boxes] results */
+    int cancel;             /* dropped before it ran: the claimer skips the detector */
+    int done;               /* results written */
+    int on_caller;          /* run by the mapper thread (pipe_share) */
     mmm_status_t st;        /* result of the detector */
     uint32_t n;             /* boxes written */
-    double ms;              /* detector time, ms (wall, on the detector thread) */
-    double cpu_ms;          /* the detector thread's CPU time on it, ms */
+    double ms;              /* detector time, ms (wall, on the thread that ran it) */
+    double cpu_ms;          /* that thread's CPU time on it, ms */
     mmm_box_stats_t counts; /* the detector's counters of this job, added when taken */
 } pipe_job_t;
+
+/* A frame taken ahead: decoded, its job submitted, waiting at queue position i + 1 while
+ * the frame in hand finishes (position i once that one is popped). */
+typedef struct pipe_ahead {
+    int64_t fi;             /* frame index */
+    int64_t utime;          /* frame utime */
+    uint64_t seq;           /* its job */
+    mmm_img_u8_t gray;      /* its gray view (slot or queued message) */
+    double ms;              /* time spent decoding it, ms (added to its decode stage) */
+} pipe_ahead_t;
 
 struct mmm_mapper {
     mmm_mapper_config_t cfg;
@@ -57,27 +74,28 @@ struct mmm_mapper {
     mmm_posering_t poses;
     mmm_klt_t klt;
     mmm_box_t box;
+    mmm_box_t box2;         /* pipe_share: the mapper thread's network (have_box2) */
+    int have_box2;
     mmm_pub_t pub;
-    uint32_t nslots;        /* frame slots: 1, or PIPE_SLOTS with the pipeline */
-    uint8_t *gray[PIPE_SLOTS];        /* max_w * max_h */
-    uint8_t *bgr[PIPE_SLOTS];         /* max_w * max_h * 3 (detector yolo only) */
-    mmm_box_det_t *boxes[PIPE_SLOTS]; /* [max_boxes] */
+    uint32_t nslots;        /* frame slots: 1, or pipe_depth + 1 with the pipeline */
+    uint8_t *gray[PIPE_SLOTS_MAX];        /* max_w * max_h */
+    uint8_t *bgr[PIPE_SLOTS_MAX];         /* max_w * max_h * 3 (detector yolo only) */
+    mmm_box_det_t *boxes[PIPE_SLOTS_MAX]; /* [max_boxes] */
     uint32_t dec_count;     /* frames decoded (the next decode goes to slot dec_count % nslots) */
     /* pipeline (threaded = 1): the detector thread and its jobs */
     int threaded;
+    uint32_t depth;         /* frames taken ahead at most */
+    int share;              /* the mapper thread detects while it waits */
     pthread_t worker;
     pthread_mutex_t mu;
     pthread_cond_t cv_job, cv_done;
-    pipe_job_t job[PIPE_SLOTS]; /* job seq lives in job[seq % PIPE_SLOTS] */
+    pipe_job_t job[PIPE_SLOTS_MAX]; /* job seq lives in job[seq % nslots] */
     uint64_t sub_seq;       /* jobs submitted */
-    uint64_t done_seq;      /* jobs finished (the worker runs them in order) */
+    uint64_t claim_seq;     /* jobs claimed (in order, by either thread) */
     int quit;
-    /* lookahead: the next queued frame, decoded and submitted while this one finishes */
-    int la_valid;
-    int64_t la_fi;          /* its frame index */
-    uint64_t la_seq;        /* its job */
-    mmm_img_u8_t la_gray;   /* its gray view (slot or queued message) */
-    double la_ms;           /* time spent decoding it, ms (added to its decode stage) */
+    /* lookahead: the next queued frames, decoded and submitted while this one finishes */
+    pipe_ahead_t la[MMM_MAPPER_PIPE_DEPTH_MAX];
+    uint32_t la_n;          /* frames taken ahead, la[0] the oldest */
     mmm_edge_t *edges;      /* [max_edges] */
     uint32_t max_edges;
     int have_frame;         /* a frame was processed since the (re)start */
@@ -116,6 +134,8 @@ void mmm_mapper_config_default(mmm_mapper_config_t *cfg)
     cfg->max_msg_bytes = 0;
     cfg->queue_len = 4;
     cfg->threads = 1;
+    cfg->pipe_depth = 1;
+    cfg->pipe_share = 0;
     cfg->pose_ring_len = 64;
     cfg->pose_max_gap_us = 500000;
     mmm_klt_config_default(&cfg->klt, cfg->max_width_px, cfg->max_height_px);
@@ -203,6 +223,8 @@ mmm_status_t mmm_mapper_config_set(mmm_mapper_config_t *c, const char *key, cons
     U32("max_msg_bytes", c->max_msg_bytes);
     U32("queue_len", c->queue_len);
     U32("threads", c->threads);
+    U32("pipe_depth", c->pipe_depth);
+    U32("pipe_share", c->pipe_share);
     U32("pose_ring_len", c->pose_ring_len);
     I64("pose_max_gap_us", c->pose_max_gap_us);
     U32("max_tracks", c->klt.max_tracks);
@@ -277,6 +299,8 @@ typedef struct derived {
     size_t gray_bytes, bgr_bytes;
     uint32_t max_edges;
     uint32_t nslots;
+    uint32_t depth; /* frames taken ahead at most: pipe_depth, below the queue length */
+    int share; /* a second network for the mapper thread */
 } derived_t;
 
 static int derive(const mmm_mapper_config_t *c, derived_t *d)
@@ -284,9 +308,13 @@ static int derive(const mmm_mapper_config_t *c, derived_t *d)
     if (!c || c->max_width_px == 0 || c->max_height_px == 0 || c->max_width_px > 16384 ||
         c->max_height_px > 16384 || c->pose_max_gap_us < 0 || c->status_period_us <= 0 ||
         c->log_period_us < 0 || !(c->weight_floor > 0.0f && c->weight_floor <= 1.0f) ||
-        c->threads < 1 || c->threads > 2)
+        c->threads < 1 || c->threads > 2 || c->pipe_depth < 1 ||
+        c->pipe_depth > MMM_MAPPER_PIPE_DEPTH_MAX || c->pipe_share > 1)
         return 0;
-    d->nslots = c->threads == 2 && c->box.kind == MMM_BOX_YOLO ? PIPE_SLOTS : 1;
+    const int pipeline = c->threads == 2 && c->box.kind == MMM_BOX_YOLO;
+    d->depth = c->pipe_depth < c->queue_len ? c->pipe_depth : c->queue_len > 1 ? c->queue_len - 1 : 1;
+    d->nslots = pipeline ? d->depth + 1 : 1;
+    d->share = pipeline && c->pipe_share;
     d->klt = c->klt;
     d->klt.max_width_px = c->max_width_px;
     d->klt.max_height_px = c->max_height_px;
@@ -328,6 +356,8 @@ size_t mmm_mapper_mem_size(const mmm_mapper_config_t *cfg)
     n += mmm_posering_mem_size(cfg->pose_ring_len) + MMM_ARENA_ALIGN;
     n += mmm_klt_mem_size(&d.klt) + MMM_ARENA_ALIGN;
     n += mmm_box_mem_size(&d.box) + MMM_ARENA_ALIGN;
+    if (d.share)
+        n += mmm_box_mem_size(&d.box) + MMM_ARENA_ALIGN;
     n += mmm_pub_mem_size(&d.pub) + MMM_ARENA_ALIGN;
     for (uint32_t i = 0; i < d.nslots; i++) {
         n += mmm_arena_need(d.gray_bytes);
@@ -373,28 +403,45 @@ static double thread_cpu_ms(void)
     return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
 }
 
+/* Run job j (claimed by this thread) on network b, unless it was dropped before it ran. */
+static void pipe_run(mmm_box_t *b, pipe_job_t *j, int cancel)
+{
+    const double t0 = now_ms(), c0 = thread_cpu_ms();
+    memset(&j->counts, 0, sizeof j->counts);
+    j->n = 0;
+    j->st = MMM_OK;
+    if (!cancel)
+        j->st = mmm_box_detect_counted(b, &j->bgr, j->boxes, &j->n, &j->counts);
+    j->ms = now_ms() - t0;
+    j->cpu_ms = thread_cpu_ms() - c0;
+}
+
+/* Claim the oldest unclaimed job (the mutex held); returns it and whether it was dropped. */
+static pipe_job_t *pipe_claim(mmm_mapper_t *m, int *cancel)
+{
+    pipe_job_t *j = &m->job[m->claim_seq % m->nslots];
+    m->claim_seq++;
+    *cancel = j->cancel;
+    return j;
+}
+
 static void *pipe_worker(void *arg)
 {
     mmm_mapper_t *m = arg;
     pthread_mutex_lock(&m->mu);
     for (;;) {
-        while (!m->quit && m->done_seq == m->sub_seq)
+        while (!m->quit && m->claim_seq == m->sub_seq)
             pthread_cond_wait(&m->cv_job, &m->mu);
-        if (m->done_seq == m->sub_seq) /* quit, nothing left */
+        if (m->claim_seq == m->sub_seq) /* quit, nothing left */
             break;
-        const uint64_t seq = m->done_seq;
-        pipe_job_t *j = &m->job[seq % PIPE_SLOTS];
+        int cancel;
+        pipe_job_t *j = pipe_claim(m, &cancel);
         pthread_mutex_unlock(&m->mu);
-        /* Only this thread touches the network and the candidate scratch while jobs run;
-         * the counts go to the job, the mapper thread adds them when it takes the boxes. */
-        const double t0 = now_ms(), c0 = thread_cpu_ms();
-        memset(&j->counts, 0, sizeof j->counts);
-        j->n = 0;
-        j->st = mmm_box_detect_counted(&m->box, &j->bgr, m->boxes[j->slot], &j->n, &j->counts);
-        j->ms = now_ms() - t0;
-        j->cpu_ms = thread_cpu_ms() - c0;
+        /* Only this thread touches this network and its candidate scratch; the counts go to
+         * the job, the mapper thread adds them when it takes the boxes. */
+        pipe_run(&m->box, j, cancel);
         pthread_mutex_lock(&m->mu);
-        m->done_seq = seq + 1;
+        j->done = 1;
         pthread_cond_broadcast(&m->cv_done);
     }
     pthread_mutex_unlock(&m->mu);
@@ -414,9 +461,9 @@ static mmm_status_t pipe_start(mmm_mapper_t *m)
         pthread_mutex_destroy(&m->mu);
         return MMM_E_BACKEND;
     }
-    m->sub_seq = m->done_seq = 0;
+    m->sub_seq = m->claim_seq = 0;
     m->quit = 0;
-    m->la_valid = 0;
+    m->la_n = 0;
     if (pthread_create(&m->worker, NULL, pipe_worker, m)) {
         pthread_cond_destroy(&m->cv_done);
         pthread_cond_destroy(&m->cv_job);
@@ -427,50 +474,77 @@ static mmm_status_t pipe_start(mmm_mapper_t *m)
     return MMM_OK;
 }
 
-/* Hand the frame in `slot` to the detector thread; returns the job's sequence number. At
- * most PIPE_SLOTS jobs are ever outstanding (this frame's and the lookahead's). */
+/* Hand the frame in `slot` to the detector; returns the job's sequence number. At most
+ * nslots jobs are ever outstanding (this frame's and those of the frames taken ahead), so
+ * the job this one reuses is done and its results taken. */
 static uint64_t pipe_submit(mmm_mapper_t *m, const mmm_img_u8_t *bgr, uint32_t slot)
 {
     pthread_mutex_lock(&m->mu);
-    assert(m->sub_seq - m->done_seq < PIPE_SLOTS);
     const uint64_t seq = m->sub_seq;
-    pipe_job_t *j = &m->job[seq % PIPE_SLOTS];
+    pipe_job_t *j = &m->job[seq % m->nslots];
+    assert(seq < m->nslots || j->done);
     m->st.pipe_jobs++;
     j->bgr = *bgr;
     j->slot = slot;
+    j->boxes = m->boxes[slot];
+    j->cancel = j->done = j->on_caller = 0;
     m->sub_seq = seq + 1;
     pthread_cond_signal(&m->cv_job);
     pthread_mutex_unlock(&m->mu);
     return seq;
 }
 
-/* Wait until job `seq` is done; its results are then safe to read. */
+/* Wait until job `seq` is done; its results are then safe to read. With pipe_share, the
+ * mapper thread meanwhile runs the oldest unclaimed jobs (its own among them) on its own
+ * network, so both cores detect while the tracker has nothing to do. */
 static const pipe_job_t *pipe_wait(mmm_mapper_t *m, uint64_t seq)
 {
+    pipe_job_t *j = &m->job[seq % m->nslots];
     pthread_mutex_lock(&m->mu);
-    while (m->done_seq <= seq)
+    while (!j->done) {
+        if (m->share && m->claim_seq < m->sub_seq) {
+            int cancel;
+            pipe_job_t *k = pipe_claim(m, &cancel);
+            pthread_mutex_unlock(&m->mu);
+            pipe_run(&m->box2, k, cancel);
+            k->on_caller = 1;
+            if (!cancel)
+                m->st.pipe_shared++;
+            pthread_mutex_lock(&m->mu);
+            k->done = 1;
+            continue;
+        }
         pthread_cond_wait(&m->cv_done, &m->mu);
+    }
     pthread_mutex_unlock(&m->mu);
-    return &m->job[seq % PIPE_SLOTS];
+    return j;
 }
 
-/* Forget the lookahead frame (it was evicted from the queue, or is not the next one after
- * all): wait for its job and drop the results, counters included, so the counters stay those
- * of the one-thread run. */
-static void pipe_discard_la(mmm_mapper_t *m)
+/* Forget the k oldest frames taken ahead (evicted from the queue, or not the next ones after
+ * all): their jobs are dropped (skipped when not yet started, else awaited) with their
+ * results and counters, so the counters stay those of the one-thread run. */
+static void pipe_drop_ahead(mmm_mapper_t *m, uint32_t k)
 {
-    if (!m->la_valid)
+    assert(k <= m->la_n);
+    if (!k)
         return;
-    (void)pipe_wait(m, m->la_seq);
-    m->la_valid = 0;
-    m->st.pipe_discarded++;
+    pthread_mutex_lock(&m->mu);
+    for (uint32_t i = 0; i < k; i++)
+        m->job[m->la[i].seq % m->nslots].cancel = 1;
+    pthread_mutex_unlock(&m->mu);
+    for (uint32_t i = 0; i < k; i++) {
+        (void)pipe_wait(m, m->la[i].seq);
+        m->st.pipe_discarded++;
+    }
+    memmove(&m->la[0], &m->la[k], (m->la_n - k) * sizeof m->la[0]);
+    m->la_n -= k;
 }
 
 static void pipe_stop(mmm_mapper_t *m)
 {
     if (!m->threaded)
         return;
-    pipe_discard_la(m);
+    pipe_drop_ahead(m, m->la_n);
     pthread_mutex_lock(&m->mu);
     m->quit = 1;
     pthread_cond_signal(&m->cv_job);
@@ -570,8 +644,23 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
         mmm_klt_fini(&m->klt);
         return st;
     }
+    if (d.share) { /* the mapper thread's own network (the same model, loaded again) */
+        p = carve(&a, mmm_box_mem_size(&bc), &n);
+        if (!p || (st = mmm_box_init(&m->box2, &bc, p, n)) != MMM_OK) {
+            mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR,
+                     "cannot load the second YOLO network (pipe_share)");
+            mmm_box_fini(&m->box);
+            mmm_klt_fini(&m->klt);
+            return p ? st : MMM_E_NOMEM;
+        }
+        m->have_box2 = 1;
+    }
+    m->depth = d.depth;
+    m->share = d.share;
     if (d.nslots > 1 && (st = pipe_start(m)) != MMM_OK) {
         mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR, "cannot start the detector thread");
+        if (m->have_box2)
+            mmm_box_fini(&m->box2);
         mmm_box_fini(&m->box);
         mmm_klt_fini(&m->klt);
         return st;
@@ -587,6 +676,8 @@ void mmm_mapper_fini(mmm_mapper_t *m)
     if (!m)
         return;
     pipe_stop(m);
+    if (m->have_box2)
+        mmm_box_fini(&m->box2);
     mmm_box_fini(&m->box);
     mmm_klt_fini(&m->klt);
 }
@@ -612,8 +703,8 @@ mmm_status_t mmm_mapper_on_camera(mmm_mapper_t *m, const void *buf, size_t len)
                   v.width, v.height, m->cfg.max_width_px, m->cfg.max_height_px);
         return MMM_OK;
     }
-    if (m->la_valid && mmm_fqueue_count(&m->q) == m->q.cap && len <= m->q.slot_bytes)
-        pipe_discard_la(m); /* the push evicts the lookahead frame and reuses its slot */
+    if (m->la_n && mmm_fqueue_count(&m->q) == m->q.cap && len <= m->q.slot_bytes)
+        pipe_drop_ahead(m, 1); /* the push evicts the oldest frame taken ahead (the front) */
     int evicted = 0;
     mmm_status_t st = mmm_fqueue_push(&m->q, buf, len, v.utime, frame_index, &evicted);
     if (st == MMM_E_FULL) {
@@ -830,34 +921,40 @@ static int frame_pixels(mmm_mapper_t *m, const mmm_camview_t *v, int64_t fi, int
 }
 #undef FP_BAD
 
-/* Pipeline: decode the next queued frame (queue position 1) into the free slot and submit it
- * to the detector while this frame finishes, so the detector goes from one frame to the next
- * without waiting for this thread's edges, publishing and decoding. Only the common case is
- * taken ahead (newer utime, same size, detector due, decodes cleanly); any other frame is
- * left to its turn, so every count and log line comes exactly as in the one-thread run. */
+/* Pipeline: decode the next queued frames (queue positions 1 .. pipe_depth, after those
+ * already taken) into free slots and submit them to the detector while this frame finishes,
+ * so the detector goes from one frame to the next without waiting for this thread's edges,
+ * publishing and decoding. Only the common case is taken ahead (newer utime than the frame
+ * before it, same size, detector due, decodes cleanly), and the first other frame ends the
+ * run; any other frame is left to its turn, so every count and log line comes exactly as in
+ * the one-thread run. */
 static void pipe_lookahead(mmm_mapper_t *m, int64_t cur_utime)
 {
-    const mmm_fslot_t *n = mmm_fqueue_at(&m->q, 1);
-    if (!n || m->la_valid)
-        return;
-    const double a = now_ms();
-    mmm_camview_t v;
-    if (mmm_camview_parse(n->bytes, n->len, &v) != MMM_OK || v.utime <= cur_utime ||
-        !mmm_box_due(&m->box, n->frame_index))
-        return;
-    const uint32_t slot = m->dec_count % m->nslots;
-    mmm_img_u8_t gray, bgr;
-    memset(&bgr, 0, sizeof bgr);
-    if (!frame_pixels(m, &v, n->frame_index, 1, slot, 1, &gray, &bgr) ||
-        gray.width != m->cur_w || gray.height != m->cur_h)
-        return;
-    m->dec_count++;
-    m->la_seq = pipe_submit(m, &bgr, slot);
-    m->st.pipe_ahead++;
-    m->la_valid = 1;
-    m->la_fi = n->frame_index;
-    m->la_gray = gray;
-    m->la_ms = now_ms() - a;
+    while (m->la_n < m->depth) {
+        const mmm_fslot_t *n = mmm_fqueue_at(&m->q, m->la_n + 1);
+        if (!n)
+            return;
+        const double a = now_ms();
+        const int64_t prev = m->la_n ? m->la[m->la_n - 1].utime : cur_utime;
+        mmm_camview_t v;
+        if (mmm_camview_parse(n->bytes, n->len, &v) != MMM_OK || v.utime <= prev ||
+            !mmm_box_due(&m->box, n->frame_index))
+            return;
+        const uint32_t slot = m->dec_count % m->nslots;
+        mmm_img_u8_t gray, bgr;
+        memset(&bgr, 0, sizeof bgr);
+        if (!frame_pixels(m, &v, n->frame_index, 1, slot, 1, &gray, &bgr) ||
+            gray.width != m->cur_w || gray.height != m->cur_h)
+            return;
+        m->dec_count++;
+        pipe_ahead_t *e = &m->la[m->la_n++];
+        e->seq = pipe_submit(m, &bgr, slot);
+        m->st.pipe_ahead++;
+        e->fi = n->frame_index;
+        e->utime = v.utime;
+        e->gray = gray;
+        e->ms = now_ms() - a;
+    }
 }
 
 static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
@@ -869,8 +966,8 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
         return;
     }
     const int64_t fi = s->frame_index;
-    if (m->la_valid && m->la_fi != fi)
-        pipe_discard_la(m);
+    if (m->la_n && m->la[0].fi != fi)
+        pipe_drop_ahead(m, m->la_n);
     if (m->have_frame && v.utime == m->last_utime) {
         count_log(m, MMM_MC_UTIME_BACKWARDS, MMM_LOG_WARN,
                   "frame %lld repeats utime %lld: dropped", (long long)fi, (long long)v.utime);
@@ -888,12 +985,13 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     int have_job = 0;      /* the detector thread works on this frame */
     uint64_t job = 0;
     double decode_ahead_ms = 0.0;
-    if (m->la_valid) { /* decoded and submitted while the previous frame finished */
-        gray = m->la_gray;
-        job = m->la_seq;
+    if (m->la_n) { /* decoded and submitted while an earlier frame finished */
+        gray = m->la[0].gray;
+        job = m->la[0].seq;
         have_job = 1;
-        decode_ahead_ms = m->la_ms;
-        m->la_valid = 0;
+        decode_ahead_ms = m->la[0].ms;
+        m->la_n--;
+        memmove(&m->la[0], &m->la[1], m->la_n * sizeof m->la[0]);
     } else {
         const uint32_t slot = m->dec_count++ % m->nslots;
         if (!frame_pixels(m, &v, fi, want_bgr, slot, 0, &gray, &bgr))
@@ -932,9 +1030,10 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     if (have_job) {
         const pipe_job_t *j = pipe_wait(m, job);
         mmm_box_add_stats(&m->box, &j->counts);
-        boxes = m->boxes[j->slot];
+        boxes = j->boxes;
         detect_ms = j->ms;
-        m->st.detect_thread_cpu_ms += j->cpu_ms;
+        if (!j->on_caller)
+            m->st.detect_thread_cpu_ms += j->cpu_ms;
         nboxes = j->st == MMM_OK ? j->n : 0;
         if (j->st != MMM_OK)
             count_log(m, MMM_MC_BACKEND_ERROR, MMM_LOG_ERROR, "frame %lld: detector failed (%s)",
@@ -1048,6 +1147,11 @@ mmm_status_t mmm_mapper_step(mmm_mapper_t *m, int flush, int *out_processed)
 uint32_t mmm_mapper_queued(const mmm_mapper_t *m)
 {
     return mmm_fqueue_count(&m->q);
+}
+
+uint32_t mmm_mapper_read_ahead(const mmm_mapper_t *m)
+{
+    return m->threaded ? m->depth : 0;
 }
 
 mmm_status_t mmm_mapper_finish(mmm_mapper_t *m, int flush)

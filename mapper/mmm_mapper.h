@@ -29,10 +29,14 @@
  * mmm_mapper_mem_size -> mmm_mapper_init -> (on_camera | on_pose | on_boxes | step)... ->
  * mmm_mapper_finish -> mmm_mapper_fini.
  * Two threads (`threads = 2`, detector yolo): mmm_mapper_init starts one detector thread
- * (joined by mmm_mapper_fini) and sizes two frame slots (gray, BGR, boxes). A frame is decoded
- * into a slot and its BGR image handed to the detector thread while the calling thread runs
- * KLT on it; when the next frame is already queued, it is decoded into the other slot and
- * handed over too before this frame's boxes are awaited, so the detector runs back to back.
+ * (joined by mmm_mapper_fini) and sizes pipe_depth + 1 frame slots (gray, BGR, boxes). A
+ * frame is decoded into a slot and its BGR image handed to the detector thread while the
+ * calling thread runs KLT on it; when the next frames are already queued, up to pipe_depth
+ * of them are decoded into the other slots and handed over too before this frame's boxes are
+ * awaited, so the detector runs back to back. With pipe_share, the calling thread, instead of
+ * waiting for a frame's boxes, detects the oldest frame not yet started on a second network
+ * (both cores detect while KLT has nothing to do); every frame's boxes are the same whichever
+ * network finds them.
  * Edges, pose and publishing stay on the calling thread, in frame order. The output (every
  * MMM_EDGES and MMM_STATUS byte but the stage timings) is the one-thread run's: a frame taken
  * ahead and then evicted from the queue is dropped with its counts, and frames that would
@@ -58,6 +62,9 @@
 extern "C" {
 #endif
 
+/** Most frames the two-thread pipeline takes ahead ([pipe_depth]). */
+#define MMM_MAPPER_PIPE_DEPTH_MAX 8u
+
 /** Longest channel name / path in the config, bytes incl. NUL. */
 #define MMM_MAPPER_NAME_MAX 64u
 #define MMM_MAPPER_PATH_MAX 1024u
@@ -76,6 +83,14 @@ typedef struct mmm_mapper_config {
     uint32_t threads;           /**< [threads] 1 = one thread: KLT, then the detector; 2 = a
                                      two-stage pipeline with tiny YOLO on a second thread
                                      (detector yolo only; else as 1). Same output (1) */
+    uint32_t pipe_depth;        /**< [pipe_depth] threads = 2: queued frames decoded and handed
+                                     to the detector ahead, 1..MMM_MAPPER_PIPE_DEPTH_MAX, at
+                                     most queue_len - 1 (more is taken as that) (1) */
+    uint32_t pipe_share;        /**< [pipe_share] threads = 2: 1 = the calling thread detects
+                                     too while it waits for a frame's boxes, on a second copy
+                                     of the network loaded at init (best with OpenCV on one
+                                     thread, mmm_cv_set_threads(1)); 0 = only the detector
+                                     thread detects (0) */
     uint32_t pose_ring_len;     /**< [pose_ring_len] poses kept, power of two (64) */
     int64_t pose_max_gap_us;    /**< [pose_max_gap_us] hold the nearest pose this long (0.5 s) */
     mmm_klt_config_t klt;       /**< [max_tracks klt_max_corners klt_quality klt_min_distance_px
@@ -150,6 +165,8 @@ typedef struct mmm_mapper_stats {
     uint64_t pipe_jobs;             /**< frames detected on the detector thread (threads = 2) */
     uint64_t pipe_ahead;            /**< of them, decoded and submitted ahead (lookahead) */
     uint64_t pipe_discarded;        /**< frames taken ahead, then evicted or passed over */
+    uint64_t pipe_shared;           /**< of pipe_jobs, detected on the calling thread
+                                         (pipe_share) */
     double detect_thread_cpu_ms;    /**< CPU time of the detector thread in its jobs, ms */
 } mmm_mapper_stats_t;
 
@@ -208,6 +225,11 @@ MMM_NODISCARD mmm_status_t mmm_mapper_step(mmm_mapper_t *m, int flush, int *out_
 
 /** Frames waiting in the queue. Allocates: never. */
 uint32_t mmm_mapper_queued(const mmm_mapper_t *m);
+
+/** Frames the mapper can take ahead of the one it processes (the two-thread pipeline's depth;
+ *  0 without the pipeline): a log replay that wants full speed queues this many frames
+ *  beyond the next one before it steps (mmm-mapper on a file does). Allocates: never. */
+uint32_t mmm_mapper_read_ahead(const mmm_mapper_t *m);
 
 /** End of the stream: process every queued frame (when `flush`; else they are left queued)
  *  and publish a final MMM_STATUS.

@@ -100,7 +100,7 @@ typedef struct run_result {
     double fps, cpu_ms, load_before, load_after;
     uint64_t hash, frames;
     double ms[MMM_MS_COUNT];
-    uint64_t ahead;
+    uint64_t ahead, shared;
     double main_cpu_ms, det_cpu_ms, bound_fps;
 } run_result_t;
 
@@ -111,13 +111,26 @@ static double thread_cpu_s(void)
     return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
-/* One run of prepared frames through a fresh mapper on `threads` threads, OpenCV on
- * `cv_threads`; fed as a log replay. Returns 0, or 1 on failure (message printed). */
-static int run_once(const mmm_mapper_config_t *base, uint32_t threads, int cv_threads,
-                    uint8_t *const *msg, const size_t *len, uint32_t n, run_result_t *r)
+/* A --compare mode: threads, OpenCV threads, pipeline depth and sharing. */
+typedef struct mode {
+    uint32_t threads, depth, share;
+    int cv;
+} mode_t;
+
+/* One run of prepared frames through a fresh mapper in mode `md`; fed as a log replay (the
+ * mapper steps once its read-ahead is queued beyond the next frame). Returns 0, or 1 on
+ * failure (message printed). */
+static int run_once(const mmm_mapper_config_t *base, const mode_t *md, uint8_t *const *msg,
+                    const size_t *len, uint32_t n, run_result_t *r)
 {
     mmm_mapper_config_t cfg = *base;
+    const uint32_t threads = md->threads;
+    const int cv_threads = md->cv;
     cfg.threads = threads;
+    cfg.pipe_depth = md->depth;
+    cfg.pipe_share = md->share;
+    if (cfg.queue_len <= md->depth) /* room for the frame in hand and those taken ahead */
+        cfg.queue_len = md->depth < 4 ? 4 : md->depth < 8 ? 8 : 16;
     uint64_t h = 1469598103934665603ull;
     cfg.publish = hash_edges;
     cfg.publish_user = &h;
@@ -131,12 +144,13 @@ static int run_once(const mmm_mapper_config_t *base, uint32_t threads, int cv_th
         return 1;
     }
     r->load_before = load1();
+    const uint32_t ahead = mmm_mapper_read_ahead(m);
     double t0 = now_s(), c0 = cpu_s(), tc0 = thread_cpu_s();
     for (uint32_t t = 0; t < n; t++) {
         int done = 1;
         if (mmm_mapper_on_camera(m, msg[t], len[t]) != MMM_OK)
             return 1;
-        while (done)
+        while (done && mmm_mapper_queued(m) > ahead)
             if (mmm_mapper_step(m, 0, &done) != MMM_OK)
                 return 1;
     }
@@ -151,6 +165,7 @@ static int run_once(const mmm_mapper_config_t *base, uint32_t threads, int cv_th
     r->cpu_ms = 1e3 * cpu / nf;
     r->hash = h;
     r->ahead = st->pipe_ahead;
+    r->shared = st->pipe_shared;
     r->main_cpu_ms = 1e3 * tcpu / nf;
     r->det_cpu_ms = st->detect_thread_cpu_ms / nf;
     /* Frames/s that 2 idle cores would allow at most, from CPU times (less load-sensitive
@@ -187,17 +202,19 @@ static double median(double *v, int n)
 
 enum { MAX_MODES = 6 };
 
-/* --compare: every mode `reps` times, alternating the order. */
+/* --compare: every mode `reps` times, alternating the order. A mode is T[:CV][dK][s]:
+ * threads, OpenCV threads (default T), pipeline depth K (default 1) and s = the mapper thread
+ * detects too (pipe_share; default off). */
 static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, const char *modes,
                          int reps, uint8_t *const *msg, const size_t *len, uint32_t n)
 {
-    uint32_t th[MAX_MODES];
-    int cv[MAX_MODES], nm = 0;
+    mode_t md[MAX_MODES];
+    int nm = 0;
     const char *p = modes;
     while (*p && nm < MAX_MODES) {
         char *e;
         long t = strtol(p, &e, 10);
-        long c = t;
+        long c = t, d = 1, sh = 0;
         if (e == p || t < 1 || t > 2)
             goto bad;
         if (*e == ':') {
@@ -206,8 +223,17 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
             if (e == p || c < 0 || c > 64)
                 goto bad;
         }
-        th[nm] = (uint32_t)t;
-        cv[nm++] = (int)c;
+        if (*e == 'd') {
+            p = e + 1;
+            d = strtol(p, &e, 10);
+            if (e == p || d < 1 || d > (long)MMM_MAPPER_PIPE_DEPTH_MAX)
+                goto bad;
+        }
+        if (*e == 's') {
+            sh = 1;
+            e++;
+        }
+        md[nm++] = (mode_t){(uint32_t)t, (uint32_t)d, (uint32_t)sh, (int)c};
         if (*e == ',')
             e++;
         else if (*e)
@@ -224,7 +250,7 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
         for (int k = 0; k < nm; k++) {
             int i = rep % 2 ? nm - 1 - k : k; /* alternate the order */
             run_result_t r;
-            if (run_once(cfg, th[i], cv[i], msg, len, n, &r))
+            if (run_once(cfg, &md[i], msg, len, n, &r))
                 return 1;
             if (rep == 0 && k == 0)
                 hash0 = r.hash;
@@ -234,15 +260,18 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
             cpu[i][rep] = r.cpu_ms;
             bound[i][rep] = r.bound_fps;
             printf("{\"label\":\"%s\",\"rep\":%d,\"threads\":%u,\"cv_threads\":%d,"
+                   "\"depth\":%u,\"share\":%u,"
                    "\"frames\":%llu,\"fps\":%.2f,\"cpu_ms_per_frame\":%.2f,"
                    "\"main_thread_cpu_ms\":%.2f,\"detector_thread_cpu_ms\":%.2f,"
                    "\"fps_bound_2_idle_cores\":%.2f,"
                    "\"load_before\":%.2f,\"load_after\":%.2f,\"taken_ahead\":%llu,"
+                   "\"detected_on_main\":%llu,"
                    "\"edges_hash\":\"%016llx\",\"ms\":{",
-                   label, rep, th[i], cv[i], (unsigned long long)r.frames, r.fps, r.cpu_ms,
+                   label, rep, md[i].threads, md[i].cv, md[i].depth, md[i].share,
+                   (unsigned long long)r.frames, r.fps, r.cpu_ms,
                    r.main_cpu_ms, r.det_cpu_ms, r.bound_fps,
                    r.load_before, r.load_after, (unsigned long long)r.ahead,
-                   (unsigned long long)r.hash);
+                   (unsigned long long)r.shared, (unsigned long long)r.hash);
             for (int s = 0; s < MMM_MS_COUNT; s++)
                 printf("%s\"%s\":%.3f", s ? "," : "", mmm_mapper_stage_name((mmm_mapper_stage_t)s),
                        r.ms[s]);
@@ -252,14 +281,15 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
     printf("{\"label\":\"%s\",\"summary\":true,\"reps\":%d,\"same_edges\":%s,\"modes\":[",
            label, reps, same ? "true" : "false");
     for (int i = 0; i < nm; i++)
-        printf("%s{\"threads\":%u,\"cv_threads\":%d,\"fps_median\":%.2f,"
+        printf("%s{\"threads\":%u,\"cv_threads\":%d,\"depth\":%u,\"share\":%u,"
+               "\"fps_median\":%.2f,"
                "\"cpu_ms_per_frame_median\":%.2f,\"fps_bound_2_idle_cores_median\":%.2f}",
-               i ? "," : "", th[i], cv[i], median(fps[i], reps), median(cpu[i], reps),
-               median(bound[i], reps));
+               i ? "," : "", md[i].threads, md[i].cv, md[i].depth, md[i].share,
+               median(fps[i], reps), median(cpu[i], reps), median(bound[i], reps));
     printf("]}\n");
     return same ? 0 : 1;
 bad:
-    fprintf(stderr, PROG ": error: bad --compare '%s' (e.g. 1,2 or 1:1,2:2,2:1)\n", modes);
+    fprintf(stderr, PROG ": error: bad --compare '%s' (e.g. 1,2 or 1:1,2:2,2:1,2:1d3s)\n", modes);
     return 2;
 }
 
@@ -494,8 +524,10 @@ int main(int argc, char **argv)
                    "[--compare MODES] [--label S] [--reps N]\n"
                    "  --threads 1|2     mapper threads (2: detector on a second thread)\n"
                    "  --cv-threads N    OpenCV threads (default: as --threads)\n"
-                   "  --compare MODES   e.g. 1,2 or 1:1,2:2,2:1 (threads:cv_threads): each mode "
-                   "--reps times, alternating\n");
+                   "  --compare MODES   e.g. 1,2 or 1:1,2:2,2:1,2:1d3s (threads[:cv_threads]"
+                   "[dDEPTH][s]; d: frames taken ahead, default 1; s: the mapper thread\n"
+                   "                    detects too, default off): each mode --reps times, "
+                   "alternating\n");
             return 0;
         case 'V': printf(PROG " 0.1.0\n"); return 0;
         default: return 2;
