@@ -54,9 +54,13 @@ static void usage(FILE *f)
             "                        sequential);\n"
             "                        2: two-stage pipeline, tiny YOLO on a second thread (same\n"
             "                        output). Default: 2 with 2+ online CPUs, else 1\n"
+            "                        --set pipe_depth=K takes up to K queued frames ahead;\n"
+            "                        --set pipe_share=1 lets this thread detect too (on a\n"
+            "                        second network) while it would wait for boxes\n"
             "  --cv-threads N        OpenCV worker threads (0/1 = sequential); default: 1 with\n"
-            "                        --threads 1, 2 with --threads 2 (see README: lets the\n"
-            "                        network use the core the tracker leaves idle)\n"
+            "                        --threads 1 or pipe_share=1, else 2 with --threads 2 (see\n"
+            "                        README: lets the network use the core the tracker leaves\n"
+            "                        idle)\n"
             "  --lcm-queue N         LCM subscription queue capacity (default 1000)\n"
             "  -q, --quiet           no progress on stderr\n"
             "  -v, --verbose         more detail on stderr\n"
@@ -337,7 +341,9 @@ int main(int argc, char **argv)
      * parallel loop started while another one runs on the calling thread alone, so the two
      * threads never wait for each other inside OpenCV). */
     cfg.threads = threads == 2 ? 2u : 1u;
-    mmm_cv_set_threads(cv_threads >= 0 ? cv_threads : threads);
+    /* pipe_share: both threads run the network, each on its own core: OpenCV sequential */
+    const int cv_default = cfg.threads == 2 && cfg.pipe_share ? 1 : threads;
+    mmm_cv_set_threads(cv_threads >= 0 ? cv_threads : cv_default);
     size_t need = mmm_mapper_mem_size(&cfg);
     if (!need) {
         fprintf(stderr, PROG ": error: invalid configuration (check capacities and constants)\n");
@@ -399,7 +405,7 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
 
     const mmm_mapper_stats_t *ms = mmm_mapper_stats(app.m);
-    const int pipeline_ahead = cfg.threads == 2 && cfg.box.kind == MMM_BOX_YOLO;
+    const uint32_t read_ahead = mmm_mapper_read_ahead(app.m);
     double t_start = wall_s(), t_progress = t_start, t_idle = t_start;
     int processed = 0;
     while (!g_stop) {
@@ -409,13 +415,14 @@ int main(int argc, char **argv)
             int rc = lcm_handle_timeout(app.in, 2000);
             if (rc <= 0) /* < 0: end of log (or read error); 0: nothing more arrives */
                 break;
-            /* Pipeline: read one frame ahead (step only while 2 are queued), so the detector
-             * can take the next frame while this one finishes. The frame order and the data
-             * each frame sees are those of stepping at once (a newer frame makes the oldest
-             * ready anyway), so the output is the same. */
+            /* Pipeline: read pipe_depth frames ahead (step only while 1 + pipe_depth are
+             * queued; below the queue length), so the detector can take the next frames while
+             * this one finishes. The frame order and the data each frame sees are those of
+             * stepping at once (a newer frame makes the oldest ready anyway), so the output
+             * is the same. */
             do {
                 processed = 0;
-                if ((pipeline_ahead && mmm_mapper_queued(app.m) < 2) ||
+                if ((read_ahead && mmm_mapper_queued(app.m) < 1 + read_ahead) ||
                     mmm_mapper_step(app.m, 0, &processed) != MMM_OK)
                     processed = 0;
             } while (processed && !(max_frames >= 0 &&

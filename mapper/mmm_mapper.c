@@ -68,9 +68,19 @@ typedef struct pipe_ahead {
     double ms;              /* time spent decoding it, ms (added to its decode stage) */
 } pipe_ahead_t;
 
+/* A queued frame's pose, looked up when the frame became ready to process (the moment the
+ * one-thread run that steps after every message processes it), so a frame processed later
+ * (read ahead for the pipeline, or stepped late) sees the poses it would have seen then. */
+typedef struct bound_pose {
+    int bound;              /* looked up */
+    int ok;                 /* a usable pose was found */
+    mmm_pose_t pose;
+} bound_pose_t;
+
 struct mmm_mapper {
     mmm_mapper_config_t cfg;
     mmm_fqueue_t q;
+    bound_pose_t *bpose;    /* [queue_len], by queue slot */
     mmm_posering_t poses;
     mmm_klt_t klt;
     mmm_box_t box;
@@ -354,6 +364,7 @@ size_t mmm_mapper_mem_size(const mmm_mapper_config_t *cfg)
     size_t n = mmm_arena_need(sizeof(struct mmm_mapper));
     n += mmm_fqueue_mem_size(cfg->queue_len, d.slot_bytes) + MMM_ARENA_ALIGN;
     n += mmm_posering_mem_size(cfg->pose_ring_len) + MMM_ARENA_ALIGN;
+    n += mmm_arena_need((size_t)cfg->queue_len * sizeof(bound_pose_t));
     n += mmm_klt_mem_size(&d.klt) + MMM_ARENA_ALIGN;
     n += mmm_box_mem_size(&d.box) + MMM_ARENA_ALIGN;
     if (d.share)
@@ -589,6 +600,9 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
     p = carve(&a, mmm_fqueue_mem_size(cfg->queue_len, d.slot_bytes), &n);
     if (!p || (st = mmm_fqueue_init(&m->q, cfg->queue_len, d.slot_bytes, p, n)) != MMM_OK)
         return MMM_E_NOMEM;
+    m->bpose = mmm_arena_alloc(&a, (size_t)cfg->queue_len * sizeof(bound_pose_t));
+    if (!m->bpose)
+        return MMM_E_NOMEM;
     p = carve(&a, mmm_posering_mem_size(cfg->pose_ring_len), &n);
     if (!p || (st = mmm_posering_init(&m->poses, cfg->pose_ring_len, p, n)) != MMM_OK)
         return MMM_E_NOMEM;
@@ -684,7 +698,59 @@ void mmm_mapper_fini(mmm_mapper_t *m)
 
 /* ---- intake -------------------------------------------------------------------------- */
 
+static bound_pose_t *slot_pose(const mmm_mapper_t *m, const mmm_fslot_t *s)
+{
+    return &m->bpose[s - m->q.slot];
+}
+
+static int frame_ready_at(const mmm_mapper_t *m, uint32_t i);
+
+/* Look up the pose of every queued frame that is ready now, in order (each one is ready
+ * only once those before it are: the one-thread run processes them in order). */
+static void bind_poses(mmm_mapper_t *m)
+{
+    const uint32_t n = mmm_fqueue_count(&m->q);
+    for (uint32_t i = 0; i < n; i++) {
+        const mmm_fslot_t *s = mmm_fqueue_at(&m->q, i);
+        bound_pose_t *b = slot_pose(m, s);
+        if (b->bound)
+            continue;
+        if (!frame_ready_at(m, i))
+            return;
+        b->ok = mmm_posering_lookup(&m->poses, s->utime, m->cfg.pose_max_gap_us, &b->pose);
+        b->bound = 1;
+    }
+}
+
+static mmm_status_t on_camera(mmm_mapper_t *m, const void *buf, size_t len);
+static mmm_status_t on_pose(mmm_mapper_t *m, const void *buf, size_t len);
+static mmm_status_t on_boxes(mmm_mapper_t *m, const void *buf, size_t len);
+
 mmm_status_t mmm_mapper_on_camera(mmm_mapper_t *m, const void *buf, size_t len)
+{
+    mmm_status_t st = on_camera(m, buf, len);
+    if (m)
+        bind_poses(m);
+    return st;
+}
+
+mmm_status_t mmm_mapper_on_pose(mmm_mapper_t *m, const void *buf, size_t len)
+{
+    mmm_status_t st = on_pose(m, buf, len);
+    if (m)
+        bind_poses(m);
+    return st;
+}
+
+mmm_status_t mmm_mapper_on_boxes(mmm_mapper_t *m, const void *buf, size_t len)
+{
+    mmm_status_t st = on_boxes(m, buf, len);
+    if (m)
+        bind_poses(m);
+    return st;
+}
+
+static mmm_status_t on_camera(mmm_mapper_t *m, const void *buf, size_t len)
 {
     if (!m || (!buf && len))
         return MMM_E_INVAL;
@@ -713,13 +779,14 @@ mmm_status_t mmm_mapper_on_camera(mmm_mapper_t *m, const void *buf, size_t len)
                   (long long)frame_index, len, m->q.slot_bytes);
         return MMM_OK;
     }
+    slot_pose(m, mmm_fqueue_back(&m->q))->bound = 0;
     if (evicted)
         count_log(m, MMM_MC_DROPPED_QUEUE, MMM_LOG_WARN,
                   "frame queue full (%u): oldest frame dropped", m->q.cap);
     return MMM_OK;
 }
 
-mmm_status_t mmm_mapper_on_pose(mmm_mapper_t *m, const void *buf, size_t len)
+static mmm_status_t on_pose(mmm_mapper_t *m, const void *buf, size_t len)
 {
     if (!m || (!buf && len))
         return MMM_E_INVAL;
@@ -742,7 +809,7 @@ mmm_status_t mmm_mapper_on_pose(mmm_mapper_t *m, const void *buf, size_t len)
     return MMM_OK;
 }
 
-mmm_status_t mmm_mapper_on_boxes(mmm_mapper_t *m, const void *buf, size_t len)
+static mmm_status_t on_boxes(mmm_mapper_t *m, const void *buf, size_t len)
 {
     if (!m || (!buf && len))
         return MMM_E_INVAL;
@@ -954,6 +1021,8 @@ static void pipe_lookahead(mmm_mapper_t *m, int64_t cur_utime)
         e->utime = v.utime;
         e->gray = gray;
         e->ms = now_ms() - a;
+        if (m->la_n > m->st.pipe_ahead_peak)
+            m->st.pipe_ahead_peak = m->la_n;
     }
 }
 
@@ -1068,7 +1137,12 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     double t4 = now_ms();
 
     mmm_pose_t pose;
-    int pose_ok = mmm_posering_lookup(&m->poses, v.utime, m->cfg.pose_max_gap_us, &pose);
+    const bound_pose_t *bp = slot_pose(m, s);
+    int pose_ok = bp->bound ? bp->ok
+                            : mmm_posering_lookup(&m->poses, v.utime, m->cfg.pose_max_gap_us,
+                                                  &pose);
+    if (bp->bound && pose_ok)
+        pose = bp->pose;
     if (!pose_ok)
         m->st.counter[MMM_MC_POSE_MISSING]++;
     mmm_pub_frame_t f = {
@@ -1116,18 +1190,24 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     maybe_status(m, v.utime, 0);
 }
 
-static int frame_ready(const mmm_mapper_t *m, const mmm_fslot_t *s)
+/* Queue position i is ready when the frame's own data is complete: a pose at or after it (so
+ * the bracket for interpolation is final) and, for the lcm detector, its BOXES or newer ones.
+ * Until a first pose arrives, and whenever the data is late, a newer queued frame releases it
+ * (a stream without POSE then runs one frame behind). */
+static int frame_ready_at(const mmm_mapper_t *m, uint32_t i)
 {
-    /* Ready when the frame's own data is complete: a pose at or after it (so the bracket
-     * for interpolation is final) and, for the lcm detector, its BOXES or newer ones. Until
-     * a first pose arrives, and whenever the data is late, a newer queued frame releases it
-     * (a stream without POSE then runs one frame behind). */
-    if (mmm_fqueue_count(&m->q) >= 2)
+    const mmm_fslot_t *s = mmm_fqueue_at(&m->q, i);
+    if (mmm_fqueue_count(&m->q) - i >= 2)
         return 1;
     if (m->st.counter[MMM_MC_POSES_IN] == 0 ||
         mmm_posering_newest_utime(&m->poses) < s->utime)
         return 0;
     return mmm_box_ready(&m->box, s->utime);
+}
+
+static int frame_ready(const mmm_mapper_t *m, const mmm_fslot_t *s)
+{
+    return slot_pose(m, s)->bound || frame_ready_at(m, 0);
 }
 
 mmm_status_t mmm_mapper_step(mmm_mapper_t *m, int flush, int *out_processed)

@@ -165,6 +165,7 @@ typedef struct mmm_mapper_stats {
     uint64_t pipe_jobs;             /**< frames detected on the detector thread (threads = 2) */
     uint64_t pipe_ahead;            /**< of them, decoded and submitted ahead (lookahead) */
     uint64_t pipe_discarded;        /**< frames taken ahead, then evicted or passed over */
+    uint64_t pipe_ahead_peak;       /**< most frames held taken ahead at once (<= pipe_depth) */
     uint64_t pipe_shared;           /**< of pipe_jobs, detected on the calling thread
                                          (pipe_share) */
     double detect_thread_cpu_ms;    /**< CPU time of the detector thread in its jobs, ms */

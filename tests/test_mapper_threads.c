@@ -154,70 +154,100 @@ static uint8_t *status_untimed(const uint8_t *buf, size_t len, int *out_len)
     return out;
 }
 
-/* Both modes on the script: same messages, byte for byte, and the same counters; the
- * two-thread run handed min_jobs..max_jobs frames to its detector thread, some of them ahead
- * (when min_jobs > 0). Returns the boxes published. */
+/* A two-thread variant: frames taken ahead, the mapper thread detecting too, and the OpenCV
+ * threads it runs with (-1: 2, or MMM_TEST_PIPE_CV_THREADS; tools/tsan.sh runs with 1, where
+ * only our two threads run). */
+typedef struct variant {
+    uint32_t depth, share;
+    int cv;
+} variant_t;
+
+static const variant_t k_variants[] = {
+    {1, 0, -1}, /* one frame ahead, the detector on its thread (OpenCV on 2) */
+    {3, 0, -1}, /* three frames ahead */
+    {3, 1, 1},  /* three ahead, both threads detect (OpenCV sequential) */
+};
+#define NVARIANTS (sizeof k_variants / sizeof k_variants[0])
+
+/* The one-thread run and every two-thread variant on the script: same messages, byte for
+ * byte, and the same counters; each two-thread run (vars[0..nvars)) handed min_jobs..max_jobs frames to the
+ * detector, some of them ahead (when min_jobs > 0). *out2 gets the stats of every variant.
+ * Returns the boxes published. */
 static uint64_t compare_modes(const mmm_mapper_config_t *c, const script_t *s, const char *what,
-                              uint64_t min_jobs, uint64_t max_jobs, mmm_mapper_stats_t *out2)
+                              uint64_t min_jobs, uint64_t max_jobs, const variant_t *vars,
+                              size_t nvars, mmm_mapper_stats_t *out2)
 {
-    outlog_t o1 = {0}, o2 = {0};
-    mmm_mapper_stats_t s1, s2;
-    /* each mode with the OpenCV threads mmm-mapper gives it: 1 and 2 (MMM_TEST_PIPE_CV_THREADS
-     * overrides the second: tools/tsan.sh runs with 1, where only our two threads run) */
+    outlog_t o1 = {0};
+    mmm_mapper_stats_t s1;
     const char *e = getenv("MMM_TEST_PIPE_CV_THREADS");
     mmm_cv_set_threads(1);
     run(c, 1, s, &o1, &s1);
-    mmm_cv_set_threads(e && *e ? atoi(e) : 2);
-    run(c, 2, s, &o2, &s2);
-    mmm_cv_set_threads(1);
-    print_message("%s: %zu messages (1 thread) / %zu (2 threads); %llu frames, %llu boxes, "
-                  "%llu edges; detector thread: %llu jobs, %llu taken ahead, %llu dropped\n",
-                  what, o1.n, o2.n, (unsigned long long)s1.counter[MMM_MC_FRAMES_PROCESSED],
-                  (unsigned long long)s1.counter[MMM_MC_BOXES_OUT],
-                  (unsigned long long)s1.counter[MMM_MC_EDGES_OUT],
-                  (unsigned long long)s2.pipe_jobs, (unsigned long long)s2.pipe_ahead,
-                  (unsigned long long)s2.pipe_discarded);
     assert_int_equal(s1.pipe_jobs, 0);
-    assert_int_equal(o1.n, o2.n);
-    size_t nedges = 0, nstatus = 0;
-    for (size_t i = 0; i < o1.n; i++) {
-        assert_string_equal(o1.chan[i], o2.chan[i]);
-        if (!strcmp(o1.chan[i], "MMM_EDGES")) {
-            if (o1.len[i] != o2.len[i] || memcmp(o1.buf[i], o2.buf[i], o1.len[i])) {
-                mmm_msg_edges_t a, b;
-                assert_true(mmm_msg_edges_t_decode(o1.buf[i], 0, (int)o1.len[i], &a) >= 0);
-                assert_true(mmm_msg_edges_t_decode(o2.buf[i], 0, (int)o2.len[i], &b) >= 0);
-                print_message("MMM_EDGES %zu differs: frame %lld / %lld, %d / %d boxes, %d / %d "
-                              "edges, %d / %d live tracks\n",
-                              i, (long long)a.frame_index, (long long)b.frame_index, a.nboxes,
-                              b.nboxes, a.nedges, b.nedges, a.ntracks_live, b.ntracks_live);
-                mmm_msg_edges_t_decode_cleanup(&a);
-                mmm_msg_edges_t_decode_cleanup(&b);
+    for (size_t v = 0; v < nvars; v++) {
+        const variant_t *vr = &vars[v];
+        mmm_mapper_config_t c2 = *c;
+        c2.pipe_depth = vr->depth;
+        c2.pipe_share = vr->share;
+        outlog_t o2 = {0};
+        mmm_mapper_stats_t s2;
+        mmm_cv_set_threads(vr->cv >= 0 ? vr->cv : e && *e ? atoi(e) : 2);
+        run(&c2, 2, s, &o2, &s2);
+        mmm_cv_set_threads(1);
+        print_message("%s, depth %u%s: %zu messages (1 thread) / %zu (2 threads); %llu frames, "
+                      "%llu boxes, %llu edges; detector: %llu jobs, %llu taken ahead, %llu "
+                      "dropped, %llu on the mapper thread\n",
+                      what, vr->depth, vr->share ? " shared" : "", o1.n, o2.n,
+                      (unsigned long long)s1.counter[MMM_MC_FRAMES_PROCESSED],
+                      (unsigned long long)s1.counter[MMM_MC_BOXES_OUT],
+                      (unsigned long long)s1.counter[MMM_MC_EDGES_OUT],
+                      (unsigned long long)s2.pipe_jobs, (unsigned long long)s2.pipe_ahead,
+                      (unsigned long long)s2.pipe_discarded, (unsigned long long)s2.pipe_shared);
+        assert_int_equal(o1.n, o2.n);
+        size_t nedges = 0, nstatus = 0;
+        for (size_t i = 0; i < o1.n; i++) {
+            assert_string_equal(o1.chan[i], o2.chan[i]);
+            if (!strcmp(o1.chan[i], "MMM_EDGES")) {
+                if (o1.len[i] != o2.len[i] || memcmp(o1.buf[i], o2.buf[i], o1.len[i])) {
+                    mmm_msg_edges_t a, b;
+                    assert_true(mmm_msg_edges_t_decode(o1.buf[i], 0, (int)o1.len[i], &a) >= 0);
+                    assert_true(mmm_msg_edges_t_decode(o2.buf[i], 0, (int)o2.len[i], &b) >= 0);
+                    print_message("MMM_EDGES %zu differs: frame %lld / %lld, %d / %d boxes, "
+                                  "%d / %d edges, %d / %d live tracks\n",
+                                  i, (long long)a.frame_index, (long long)b.frame_index,
+                                  a.nboxes, b.nboxes, a.nedges, b.nedges, a.ntracks_live,
+                                  b.ntracks_live);
+                    mmm_msg_edges_t_decode_cleanup(&a);
+                    mmm_msg_edges_t_decode_cleanup(&b);
+                }
+                assert_int_equal(o1.len[i], o2.len[i]);
+                assert_memory_equal(o1.buf[i], o2.buf[i], o1.len[i]);
+                nedges++;
+            } else {
+                int l1, l2;
+                uint8_t *a = status_untimed(o1.buf[i], o1.len[i], &l1);
+                uint8_t *b = status_untimed(o2.buf[i], o2.len[i], &l2);
+                assert_int_equal(l1, l2);
+                assert_memory_equal(a, b, (size_t)l1);
+                free(a);
+                free(b);
+                nstatus++;
             }
-            assert_int_equal(o1.len[i], o2.len[i]);
-            assert_memory_equal(o1.buf[i], o2.buf[i], o1.len[i]);
-            nedges++;
-        } else {
-            int l1, l2;
-            uint8_t *a = status_untimed(o1.buf[i], o1.len[i], &l1);
-            uint8_t *b = status_untimed(o2.buf[i], o2.len[i], &l2);
-            assert_int_equal(l1, l2);
-            assert_memory_equal(a, b, (size_t)l1);
-            free(a);
-            free(b);
-            nstatus++;
         }
+        assert_int_equal(nedges, s1.counter[MMM_MC_FRAMES_PROCESSED]);
+        assert_true(nstatus >= 1);
+        for (int i = 0; i < MMM_MC_COUNT; i++)
+            assert_int_equal(s1.counter[i], s2.counter[i]);
+        assert_true(s2.pipe_jobs >= min_jobs && s2.pipe_jobs <= max_jobs);
+        assert_true(s2.pipe_ahead <= s2.pipe_jobs && s2.pipe_discarded <= s2.pipe_ahead);
+        assert_true(s2.pipe_shared <= s2.pipe_jobs);
+        if (min_jobs)
+            assert_true(s2.pipe_ahead > 0);
+        if (!vr->share)
+            assert_int_equal(s2.pipe_shared, 0);
+        outlog_free(&o2);
+        out2[v] = s2;
     }
-    assert_int_equal(nedges, s1.counter[MMM_MC_FRAMES_PROCESSED]);
-    assert_true(nstatus >= 1);
-    for (int i = 0; i < MMM_MC_COUNT; i++)
-        assert_int_equal(s1.counter[i], s2.counter[i]);
-    assert_true(s2.pipe_jobs >= min_jobs && s2.pipe_jobs <= max_jobs);
-    if (min_jobs)
-        assert_true(s2.pipe_ahead > 0);
     outlog_free(&o1);
-    outlog_free(&o2);
-    *out2 = s2;
     return s1.counter[MMM_MC_BOXES_OUT];
 }
 
@@ -352,21 +382,76 @@ static void test_mapper_threads_same_output_yolo_synthetic(void **state)
     assert_int_equal(mmm_mapper_config_set(&c, "yolo_input_px", "160"), MMM_OK); /* CI time */
     script_t s = {0};
     synthetic_script(&s, 40);
-    mmm_mapper_stats_t s2;
-    uint64_t boxes = compare_modes(&c, &s, "synthetic, tiny YOLO", 30, 40, &s2);
+    mmm_mapper_stats_t s2[NVARIANTS];
+    uint64_t boxes = compare_modes(&c, &s, "synthetic, tiny YOLO", 30, 40, k_variants,
+                                   NVARIANTS, s2);
     assert_true(boxes > 0);
-    /* the odd paths ran, in both modes alike (counters compared above) */
-    assert_true(s2.counter[MMM_MC_BAD_DECODE] >= 1);
-    assert_true(s2.counter[MMM_MC_UTIME_BACKWARDS] >= 2);
-    assert_true(s2.counter[MMM_MC_SIZE_CHANGE] >= 2);
-    assert_true(s2.counter[MMM_MC_DROPPED_QUEUE] >= 1);
-    assert_true(s2.pipe_discarded >= 1);
+    /* the odd paths ran, in every mode alike (counters compared above) */
+    assert_true(s2[0].counter[MMM_MC_BAD_DECODE] >= 1);
+    assert_true(s2[0].counter[MMM_MC_UTIME_BACKWARDS] >= 2);
+    assert_true(s2[0].counter[MMM_MC_SIZE_CHANGE] >= 2);
+    assert_true(s2[0].counter[MMM_MC_DROPPED_QUEUE] >= 1);
+    for (size_t v = 0; v < NVARIANTS; v++)
+        assert_true(s2[v].pipe_discarded >= 1); /* the eviction of a frame taken ahead */
+    /* the bursts that fill the 4-frame queue hold up to pipe_depth frames ahead at once */
+    for (size_t v = 0; v < NVARIANTS; v++)
+        assert_int_equal(s2[v].pipe_ahead_peak, k_variants[v].depth);
     /* every k-th frame only: frames without a job between frames with one */
     script_free(&s);
     synthetic_script(&s, 16);
     assert_int_equal(mmm_mapper_config_set(&c, "yolo_every_k", "3"), MMM_OK);
-    (void)compare_modes(&c, &s, "synthetic, tiny YOLO every 3rd frame", 3, 6, &s2);
+    (void)compare_modes(&c, &s, "synthetic, tiny YOLO every 3rd frame", 3, 6, k_variants,
+                        NVARIANTS, s2);
     script_free(&s);
+}
+
+/* pipe_share: with a detector much slower than the tracker (input 416 on 320 x 240 frames)
+ * and bursts of queued frames, the mapper thread detects some frames itself, the detector
+ * thread the others, and the output is still the one-thread run's. The depth is capped below
+ * the queue length (read-ahead). */
+static void test_mapper_threads_share_detects_on_both_threads(void **state)
+{
+    (void)state;
+    char dir[1100];
+    if (!have_model(dir, sizeof dir)) {
+        print_message("skip: no tiny YOLO model in %s (tools/setup.sh installs it)\n", dir);
+        skip();
+    }
+    mmm_mapper_config_t c;
+    yolo_config(&c, dir);
+    assert_int_equal(mmm_mapper_config_set(&c, "max_width_px", "320"), MMM_OK);
+    assert_int_equal(mmm_mapper_config_set(&c, "max_height_px", "240"), MMM_OK);
+    assert_int_equal(mmm_mapper_config_set(&c, "yolo_input_px", "416"), MMM_OK);
+    script_t s = {0};
+    synthetic_script(&s, 24);
+    /* only with OpenCV sequential: at input 416, OpenCV on 2 threads finds other boxes than
+     * on 1 (seen on frame 0 of this script), so the OpenCV-2 variants are left out here */
+    static const variant_t shared[1] = {{3, 1, 1}};
+    mmm_mapper_stats_t s2[1];
+    uint64_t boxes = compare_modes(&c, &s, "synthetic, tiny YOLO 416", 18, 24, shared, 1, s2);
+    assert_true(boxes > 0);
+    const mmm_mapper_stats_t *sh = &s2[0];
+    assert_true(sh->pipe_shared >= 1);            /* the mapper thread detected */
+    assert_true(sh->pipe_shared < sh->pipe_jobs); /* and the detector thread too */
+    assert_true(sh->detect_thread_cpu_ms > 0.0);
+    script_free(&s);
+
+    /* read-ahead: pipe_depth, capped at queue_len - 1; 0 on one thread */
+    c.pipe_depth = 3;
+    c.pipe_share = 1;
+    static const uint32_t qlen[3] = {2, 4, 8}, want[3] = {1, 3, 3};
+    for (int k = 0; k < 4; k++) {
+        c.queue_len = qlen[k < 3 ? k : 1];
+        c.threads = k < 3 ? 2 : 1;
+        size_t need = mmm_mapper_mem_size(&c);
+        assert_true(need > 0);
+        void *mem = malloc(need);
+        mmm_mapper_t *m = NULL;
+        assert_int_equal(mmm_mapper_init(&m, &c, mem, need), MMM_OK);
+        assert_int_equal(mmm_mapper_read_ahead(m), k < 3 ? want[k] : 0);
+        mmm_mapper_fini(m);
+        free(mem);
+    }
 }
 
 static int cmp_str(const void *a, const void *b)
@@ -428,8 +513,9 @@ static void test_mapper_threads_same_output_yolo_gardens(void **state)
     free(msg);
     for (int i = 0; i < nn; i++)
         free(names[i]);
-    mmm_mapper_stats_t s2;
-    uint64_t boxes = compare_modes(&c, &s, "gardens_point day_left, tiny YOLO", 12, 12, &s2);
+    mmm_mapper_stats_t s2[NVARIANTS];
+    uint64_t boxes = compare_modes(&c, &s, "gardens_point day_left, tiny YOLO", 12, 12,
+                                   k_variants, NVARIANTS, s2);
     assert_true(boxes > 12);
     script_free(&s);
 }
@@ -463,8 +549,8 @@ static void test_mapper_threads_lcm_boxes_stay_on_one_thread(void **state)
         }
     }
     free(msg);
-    mmm_mapper_stats_t st;
-    uint64_t boxes = compare_modes(&c, &s2, "lcm boxes", 0, 0, &st);
+    mmm_mapper_stats_t st[NVARIANTS];
+    uint64_t boxes = compare_modes(&c, &s2, "lcm boxes", 0, 0, k_variants, NVARIANTS, st);
     assert_true(boxes > 0);
     script_free(&s);
     script_free(&s2);
@@ -488,7 +574,7 @@ static void read_log(const char *path, outlog_t *o)
 static void test_mapper_threads_program_same_log(void **state)
 {
     (void)state;
-    char dir[1100], bin[1200], in[1200], out[2][1200];
+    char dir[1100], bin[1200], in[1200], out[3][1200];
     if (!have_model(dir, sizeof dir)) {
         print_message("skip: no tiny YOLO model in %s (tools/setup.sh installs it)\n", dir);
         skip();
@@ -511,42 +597,46 @@ static void test_mapper_threads_program_same_log(void **state)
                                (int)s.ev[i].len);
     lcm_eventlog_destroy(log);
     script_free(&s);
-    outlog_t o[2] = {{0}, {0}};
+    outlog_t o[3] = {{0}, {0}, {0}};
     const char *e = getenv("MMM_TEST_PIPE_CV_THREADS");
     char cvt[32] = "";
     if (e && *e)
         snprintf(cvt, sizeof cvt, "--cv-threads %d", atoi(e));
-    for (int k = 0; k < 2; k++) {
+    /* --threads 1; --threads 2 (one frame ahead); --threads 2, three ahead, both detect */
+    for (int k = 0; k < 3; k++) {
         snprintf(out[k], sizeof out[k], "%s/threads_out%d.lcmlog", mmm_test_tmp_dir(), k + 1);
         assert_int_equal(mmm_test_sh("'%s' --lcm-url 'file://%s?speed=0' --out-url "
                                      "'file://%s?mode=w' --detector yolo --model '%s' --set "
                                      "max_width_px=320 --set max_height_px=240 --set "
-                                     "yolo_input_px=160 --threads %d %s -q > /dev/null 2>&1",
-                                     bin, in, out[k], dir, k + 1, k ? cvt : ""),
+                                     "yolo_input_px=160 --threads %d %s %s -q > /dev/null 2>&1",
+                                     bin, in, out[k], dir, k ? 2 : 1, k ? cvt : "",
+                                     k == 2 ? "--set pipe_depth=3 --set pipe_share=1" : ""),
                          0);
         read_log(out[k], &o[k]);
     }
-    print_message("mmm-mapper: %zu messages with --threads 1, %zu with --threads 2\n", o[0].n,
-                  o[1].n);
+    print_message("mmm-mapper: %zu messages with --threads 1, %zu with --threads 2, %zu with "
+                  "--threads 2 pipe_depth=3 pipe_share=1\n", o[0].n, o[1].n, o[2].n);
     assert_true(o[0].n >= 20);
-    assert_int_equal(o[0].n, o[1].n);
-    for (size_t i = 0; i < o[0].n; i++) {
-        assert_string_equal(o[0].chan[i], o[1].chan[i]);
-        if (!strcmp(o[0].chan[i], "MMM_EDGES")) {
-            assert_int_equal(o[0].len[i], o[1].len[i]);
-            assert_memory_equal(o[0].buf[i], o[1].buf[i], o[0].len[i]);
-        } else {
-            int l1, l2;
-            uint8_t *a = status_untimed(o[0].buf[i], o[0].len[i], &l1);
-            uint8_t *b = status_untimed(o[1].buf[i], o[1].len[i], &l2);
-            assert_int_equal(l1, l2);
-            assert_memory_equal(a, b, (size_t)l1);
-            free(a);
-            free(b);
+    for (int k = 1; k < 3; k++) {
+        assert_int_equal(o[0].n, o[k].n);
+        for (size_t i = 0; i < o[0].n; i++) {
+            assert_string_equal(o[0].chan[i], o[k].chan[i]);
+            if (!strcmp(o[0].chan[i], "MMM_EDGES")) {
+                assert_int_equal(o[0].len[i], o[k].len[i]);
+                assert_memory_equal(o[0].buf[i], o[k].buf[i], o[0].len[i]);
+            } else {
+                int l1, l2;
+                uint8_t *a = status_untimed(o[0].buf[i], o[0].len[i], &l1);
+                uint8_t *b = status_untimed(o[k].buf[i], o[k].len[i], &l2);
+                assert_int_equal(l1, l2);
+                assert_memory_equal(a, b, (size_t)l1);
+                free(a);
+                free(b);
+            }
         }
     }
-    outlog_free(&o[0]);
-    outlog_free(&o[1]);
+    for (int k = 0; k < 3; k++)
+        outlog_free(&o[k]);
 }
 
 /* Config: threads is 1 or 2. */
@@ -567,6 +657,29 @@ static void test_mapper_threads_config(void **state)
     assert_int_equal(mmm_mapper_mem_size(&c), 0);
     c.threads = 0;
     assert_int_equal(mmm_mapper_mem_size(&c), 0);
+    /* pipe_depth: 1..8, one more frame slot each (capped at queue_len - 1); pipe_share 0/1 */
+    assert_int_equal(c.pipe_depth, 1);
+    assert_int_equal(c.pipe_share, 0);
+    c.threads = 2;
+    assert_int_equal(mmm_mapper_config_set(&c, "pipe_depth", "3"), MMM_OK);
+    assert_int_equal(c.pipe_depth, 3);
+    size_t n3 = mmm_mapper_mem_size(&c);
+    assert_true(n3 >= n2 + 2 * (size_t)c.max_width_px * c.max_height_px * 4);
+    assert_int_equal(mmm_mapper_config_set(&c, "queue_len", "16"), MMM_OK);
+    assert_int_equal(mmm_mapper_config_set(&c, "pipe_depth", "8"), MMM_OK);
+    size_t n8 = mmm_mapper_mem_size(&c);
+    assert_true(n8 >= n3 + 5 * (size_t)c.max_width_px * c.max_height_px * 4);
+    assert_int_equal(mmm_mapper_config_set(&c, "queue_len", "4"), MMM_OK);
+    assert_true(mmm_mapper_mem_size(&c) < n8); /* depth 8 taken as 3 below a 4-frame queue */
+    assert_int_equal(mmm_mapper_config_set(&c, "pipe_share", "1"), MMM_OK);
+    assert_true(mmm_mapper_mem_size(&c) > 0);
+    c.pipe_depth = 0;
+    assert_int_equal(mmm_mapper_mem_size(&c), 0);
+    c.pipe_depth = MMM_MAPPER_PIPE_DEPTH_MAX + 1;
+    assert_int_equal(mmm_mapper_mem_size(&c), 0);
+    c.pipe_depth = 1;
+    c.pipe_share = 2;
+    assert_int_equal(mmm_mapper_mem_size(&c), 0);
 }
 
 int main(void)
@@ -577,6 +690,7 @@ int main(void)
         cmocka_unit_test(test_mapper_threads_lcm_boxes_stay_on_one_thread),
         cmocka_unit_test(test_mapper_threads_same_output_yolo_synthetic),
         cmocka_unit_test(test_mapper_threads_same_output_yolo_gardens),
+        cmocka_unit_test(test_mapper_threads_share_detects_on_both_threads),
         cmocka_unit_test(test_mapper_threads_program_same_log),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
