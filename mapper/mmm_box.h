@@ -15,7 +15,8 @@
  * Thread-safety: one object per thread. The mapper's two-thread pipeline hands the network to
  * its detector thread through mmm_box_detect_counted, which touches only the network, the
  * candidate scratch and the caller's counters (never b->stats), while the mapper thread keeps
- * to the other calls (mmm_box_due, mmm_box_reset: fields the detector does not read).
+ * to the other calls (mmm_box_due, mmm_box_reset: fields the detector does not read); with
+ * pipe_share the mapper thread detects on a second object of its own (same config).
  * Allocates: mmm_box_init loads the network in the shim (heap, once); our code never
  * allocates. OpenCV DNN uses internal scratch inside the shim calls. */
 #ifndef MMM_BOX_H

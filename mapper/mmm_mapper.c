@@ -322,7 +322,9 @@ static int derive(const mmm_mapper_config_t *c, derived_t *d)
         c->pipe_depth > MMM_MAPPER_PIPE_DEPTH_MAX || c->pipe_share > 1)
         return 0;
     const int pipeline = c->threads == 2 && c->box.kind == MMM_BOX_YOLO;
-    d->depth = c->pipe_depth < c->queue_len ? c->pipe_depth : c->queue_len > 1 ? c->queue_len - 1 : 1;
+    d->depth = c->pipe_depth < c->queue_len  ? c->pipe_depth
+               : c->queue_len > 1            ? c->queue_len - 1
+                                             : 1;
     d->nslots = pipeline ? d->depth + 1 : 1;
     d->share = pipeline && c->pipe_share;
     d->klt = c->klt;

@@ -170,8 +170,9 @@ static const variant_t k_variants[] = {
 #define NVARIANTS (sizeof k_variants / sizeof k_variants[0])
 
 /* The one-thread run and every two-thread variant on the script: same messages, byte for
- * byte, and the same counters; each two-thread run (vars[0..nvars)) handed min_jobs..max_jobs frames to the
- * detector, some of them ahead (when min_jobs > 0). *out2 gets the stats of every variant.
+ * byte, and the same counters; each two-thread run (vars[0..nvars)) handed min_jobs..max_jobs
+ * frames to the detector, some of them ahead (when min_jobs > 0). out2[v] gets the stats of
+ * variant v.
  * Returns the boxes published. */
 static uint64_t compare_modes(const mmm_mapper_config_t *c, const script_t *s, const char *what,
                               uint64_t min_jobs, uint64_t max_jobs, const variant_t *vars,

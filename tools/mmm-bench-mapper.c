@@ -12,12 +12,14 @@
  * frame counts (synthetic frames are made on the fly, so the input costs no memory).
  * --threads N runs the mapper on N threads (1: KLT then the detector; 2: the two-stage
  * pipeline), OpenCV on as many unless --cv-threads says otherwise.
- * --compare 1,2 (modes T or T:CV, e.g. 1:1,2:2,1:2) runs every mode --reps times on the same
- * frames, alternating the order (1 2, 2 1, ...), fed as a log replay (a frame is processed
- * when the next one arrives, so the pipeline can take it ahead): one JSON line per run with
- * wall frames/s, CPU ms per frame (all threads) and the 1-minute load average before and
- * after, then a summary line (median of each mode, and whether every mode published the same
- * MMM_EDGES bytes).
+ * --compare 1,2 (modes T[:CV][dK][s], e.g. 1:1,2:2,1:2,2:1d3s: threads, OpenCV threads,
+ * K = pipe_depth (default 1), s = pipe_share (default off)) runs every mode --reps times on
+ * the same frames, alternating the order (1 2, 2 1, ...), fed as a log replay (a frame is
+ * processed once its read-ahead is queued behind it: the next frame, or the next K with the
+ * pipeline, so the pipeline can take them ahead; queue_len is raised to fit): one JSON line
+ * per run with wall frames/s, CPU ms per frame (all threads), the frames detected on the
+ * calling thread and the 1-minute load average before and after, then a summary line (median
+ * of each mode, and whether every mode published the same MMM_EDGES bytes).
  * stdout: one JSON line (--compare: one per run and a summary). */
 #include <getopt.h>
 #include <stdint.h>
