@@ -18,9 +18,11 @@
  * processed once its read-ahead is queued behind it: the next frame, or the next K with the
  * pipeline, so the pipeline can take them ahead; queue_len is raised to fit): one JSON line
  * per run with wall frames/s, CPU ms per frame (all threads), the frames detected on the
- * calling thread and the 1-minute load average before and after, then a summary line (median
+ * calling thread, the ms a frame the threads spent runnable but waiting for a CPU (other
+ * load; schedstat) and the 1-minute load average before and after, then a summary line (median
  * of each mode, and whether every mode published the same MMM_EDGES bytes).
  * stdout: one JSON line (--compare: one per run and a summary). */
+#include <dirent.h>
 #include <getopt.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -86,6 +88,32 @@ static int hash_edges(void *u, const char *c, const void *b, size_t l)
     return 0;
 }
 
+/* ms the process's threads have waited for a CPU, runnable (the second field of every
+ * /proc/self/task/TID/schedstat, ns; threads that ended are not counted). */
+static double cpu_wait_ms(void)
+{
+    double ns = 0.0;
+    DIR *d = opendir("/proc/self/task");
+    if (!d)
+        return 0.0;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        if (e->d_name[0] == '.')
+            continue;
+        char p[300];
+        snprintf(p, sizeof p, "/proc/self/task/%s/schedstat", e->d_name);
+        FILE *f = fopen(p, "r");
+        unsigned long long run = 0, wait = 0;
+        if (f) {
+            if (fscanf(f, "%llu %llu", &run, &wait) == 2)
+                ns += (double)wait;
+            fclose(f);
+        }
+    }
+    closedir(d);
+    return ns * 1e-6;
+}
+
 static double load1(void)
 {
     double l = -1.0;
@@ -103,6 +131,7 @@ typedef struct run_result {
     uint64_t hash, frames;
     double ms[MMM_MS_COUNT];
     uint64_t ahead, shared;
+    double cpu_wait_ms; /* per frame: the threads' time runnable but waiting for a CPU */
     double main_cpu_ms, det_cpu_ms, bound_fps;
 } run_result_t;
 
@@ -147,6 +176,7 @@ static int run_once(const mmm_mapper_config_t *base, const mode_t *md, uint8_t *
     }
     r->load_before = load1();
     const uint32_t ahead = mmm_mapper_read_ahead(m);
+    const double w0 = cpu_wait_ms();
     double t0 = now_s(), c0 = cpu_s(), tc0 = thread_cpu_s();
     for (uint32_t t = 0; t < n; t++) {
         int done = 1;
@@ -159,6 +189,7 @@ static int run_once(const mmm_mapper_config_t *base, const mode_t *md, uint8_t *
     if (mmm_mapper_finish(m, 1) != MMM_OK)
         return 1;
     double wall = now_s() - t0, cpu = cpu_s() - c0, tcpu = thread_cpu_s() - tc0;
+    const double waited = cpu_wait_ms() - w0;
     r->load_after = load1();
     const mmm_mapper_stats_t *st = mmm_mapper_stats(m);
     r->frames = st->counter[MMM_MC_FRAMES_PROCESSED];
@@ -168,6 +199,7 @@ static int run_once(const mmm_mapper_config_t *base, const mode_t *md, uint8_t *
     r->hash = h;
     r->ahead = st->pipe_ahead;
     r->shared = st->pipe_shared;
+    r->cpu_wait_ms = waited / nf;
     r->main_cpu_ms = 1e3 * tcpu / nf;
     r->det_cpu_ms = st->detect_thread_cpu_ms / nf;
     /* Frames/s that 2 idle cores would allow at most, from CPU times (less load-sensitive
@@ -245,7 +277,7 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
     if (nm < 1 || *p)
         goto bad;
     double fps[MAX_MODES][BENCH_MAX_REPS], cpu[MAX_MODES][BENCH_MAX_REPS],
-        bound[MAX_MODES][BENCH_MAX_REPS];
+        bound[MAX_MODES][BENCH_MAX_REPS], wait[MAX_MODES][BENCH_MAX_REPS];
     uint64_t hash0 = 0;
     int same = 1;
     for (int rep = 0; rep < reps; rep++)
@@ -261,19 +293,20 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
             fps[i][rep] = r.fps;
             cpu[i][rep] = r.cpu_ms;
             bound[i][rep] = r.bound_fps;
+            wait[i][rep] = r.cpu_wait_ms;
             printf("{\"label\":\"%s\",\"rep\":%d,\"threads\":%u,\"cv_threads\":%d,"
                    "\"depth\":%u,\"share\":%u,"
                    "\"frames\":%llu,\"fps\":%.2f,\"cpu_ms_per_frame\":%.2f,"
                    "\"main_thread_cpu_ms\":%.2f,\"detector_thread_cpu_ms\":%.2f,"
                    "\"fps_bound_2_idle_cores\":%.2f,"
                    "\"load_before\":%.2f,\"load_after\":%.2f,\"taken_ahead\":%llu,"
-                   "\"detected_on_main\":%llu,"
+                   "\"detected_on_main\":%llu,\"cpu_wait_ms_per_frame\":%.2f,"
                    "\"edges_hash\":\"%016llx\",\"ms\":{",
                    label, rep, md[i].threads, md[i].cv, md[i].depth, md[i].share,
                    (unsigned long long)r.frames, r.fps, r.cpu_ms,
                    r.main_cpu_ms, r.det_cpu_ms, r.bound_fps,
                    r.load_before, r.load_after, (unsigned long long)r.ahead,
-                   (unsigned long long)r.shared, (unsigned long long)r.hash);
+                   (unsigned long long)r.shared, r.cpu_wait_ms, (unsigned long long)r.hash);
             for (int s = 0; s < MMM_MS_COUNT; s++)
                 printf("%s\"%s\":%.3f", s ? "," : "", mmm_mapper_stage_name((mmm_mapper_stage_t)s),
                        r.ms[s]);
@@ -285,9 +318,11 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
     for (int i = 0; i < nm; i++)
         printf("%s{\"threads\":%u,\"cv_threads\":%d,\"depth\":%u,\"share\":%u,"
                "\"fps_median\":%.2f,"
-               "\"cpu_ms_per_frame_median\":%.2f,\"fps_bound_2_idle_cores_median\":%.2f}",
+               "\"cpu_ms_per_frame_median\":%.2f,\"fps_bound_2_idle_cores_median\":%.2f,"
+               "\"cpu_wait_ms_per_frame_median\":%.2f}",
                i ? "," : "", md[i].threads, md[i].cv, md[i].depth, md[i].share,
-               median(fps[i], reps), median(cpu[i], reps), median(bound[i], reps));
+               median(fps[i], reps), median(cpu[i], reps), median(bound[i], reps),
+               median(wait[i], reps));
     printf("]}\n");
     return same ? 0 : 1;
 bad:
