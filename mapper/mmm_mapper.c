@@ -508,14 +508,17 @@ static uint64_t pipe_submit(mmm_mapper_t *m, const mmm_img_u8_t *bgr, uint32_t s
 }
 
 /* Wait until job `seq` is done; its results are then safe to read. With pipe_share, the
- * mapper thread meanwhile runs the oldest unclaimed jobs (its own among them) on its own
- * network, so both cores detect while the tracker has nothing to do. */
+ * mapper thread meanwhile runs the oldest unclaimed job on its own network: its own job when
+ * that has not started, else a later one only while another is left for the detector thread
+ * (taking the last one would leave that thread idle once it finishes `seq`), so both cores
+ * detect while the tracker has nothing to do. */
 static const pipe_job_t *pipe_wait(mmm_mapper_t *m, uint64_t seq)
 {
     pipe_job_t *j = &m->job[seq % m->nslots];
     pthread_mutex_lock(&m->mu);
     while (!j->done) {
-        if (m->share && m->claim_seq < m->sub_seq) {
+        if (m->share && m->claim_seq < m->sub_seq &&
+            (m->claim_seq == seq || m->sub_seq - m->claim_seq >= 2)) {
             int cancel;
             pipe_job_t *k = pipe_claim(m, &cancel);
             pthread_mutex_unlock(&m->mu);
