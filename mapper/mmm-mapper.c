@@ -54,13 +54,12 @@ static void usage(FILE *f)
             "                        sequential);\n"
             "                        2: two-stage pipeline, tiny YOLO on a second thread (same\n"
             "                        output). Default: 2 with 2+ online CPUs, else 1\n"
-            "                        --set pipe_depth=K takes up to K queued frames ahead;\n"
+            "                        --set pipe_depth=K takes up to K queued frames ahead\n"
+            "                        (default 3);\n"
             "                        --set pipe_share=1 lets this thread detect too (on a\n"
             "                        second network) while it would wait for boxes\n"
-            "  --cv-threads N        OpenCV worker threads (0/1 = sequential); default: 1 with\n"
-            "                        --threads 1 or pipe_share=1, else 2 with --threads 2 (see\n"
-            "                        README: lets the network use the core the tracker leaves\n"
-            "                        idle)\n"
+            "  --cv-threads N        OpenCV worker threads (0/1 = sequential; default 1: each\n"
+            "                        pipeline stage has its own core, see README)\n"
             "  --lcm-queue N         LCM subscription queue capacity (default 1000)\n"
             "  -q, --quiet           no progress on stderr\n"
             "  -v, --verbose         more detail on stderr\n"
@@ -336,13 +335,12 @@ int main(int argc, char **argv)
     }
     if (threads < 0)
         threads = sysconf(_SC_NPROCESSORS_ONLN) >= 2 ? 2 : 1;
-    /* OpenCV: sequential on one thread; with the pipeline, 2 workers, so a layer of the
-     * network can use the core the tracker leaves idle while it waits (OpenCV runs a
-     * parallel loop started while another one runs on the calling thread alone, so the two
-     * threads never wait for each other inside OpenCV). */
+    /* OpenCV sequential by default, also with the pipeline: there each stage has its own core
+     * and the pipeline reads pipe_depth (3) frames ahead, so neither waits for the other; two
+     * OpenCV workers beside the tracker left the threads waiting for a CPU (28-32 ms a frame
+     * in mmm-bench-mapper, session 9) and ran slower than sequential OpenCV at depth 3 */
     cfg.threads = threads == 2 ? 2u : 1u;
-    /* pipe_share: both threads run the network, each on its own core: OpenCV sequential */
-    const int cv_default = cfg.threads == 2 && cfg.pipe_share ? 1 : threads;
+    const int cv_default = cfg.threads == 2 ? 1 : threads;
     mmm_cv_set_threads(cv_threads >= 0 ? cv_threads : cv_default);
     size_t need = mmm_mapper_mem_size(&cfg);
     if (!need) {

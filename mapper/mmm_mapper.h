@@ -85,7 +85,7 @@ typedef struct mmm_mapper_config {
                                      (detector yolo only; else as 1). Same output (1) */
     uint32_t pipe_depth;        /**< [pipe_depth] threads = 2: queued frames decoded and handed
                                      to the detector ahead, 1..MMM_MAPPER_PIPE_DEPTH_MAX, at
-                                     most queue_len - 1 (more is taken as that) (1) */
+                                     most queue_len - 1 (more is taken as that) (3) */
     uint32_t pipe_share;        /**< [pipe_share] threads = 2: 1 = the calling thread detects
                                      too while it waits for a frame's boxes, on a second copy
                                      of the network loaded at init (best with OpenCV on one

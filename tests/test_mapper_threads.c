@@ -647,6 +647,8 @@ static void test_mapper_threads_config(void **state)
     mmm_mapper_config_t c;
     mmm_mapper_config_default(&c);
     assert_int_equal(c.threads, 1);
+    assert_int_equal(c.pipe_depth, 3); /* the default: three frames taken ahead */
+    assert_int_equal(mmm_mapper_config_set(&c, "pipe_depth", "1"), MMM_OK);
     assert_int_equal(mmm_mapper_config_set(&c, "threads", "2"), MMM_OK);
     assert_int_equal(c.threads, 2);
     size_t n2 = mmm_mapper_mem_size(&c);
