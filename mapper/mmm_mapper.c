@@ -608,6 +608,7 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
     m->bpose = mmm_arena_alloc(&a, (size_t)cfg->queue_len * sizeof(bound_pose_t));
     if (!m->bpose)
         return MMM_E_NOMEM;
+    memset(m->bpose, 0, (size_t)cfg->queue_len * sizeof(bound_pose_t));
     p = carve(&a, mmm_posering_mem_size(cfg->pose_ring_len), &n);
     if (!p || (st = mmm_posering_init(&m->poses, cfg->pose_ring_len, p, n)) != MMM_OK)
         return MMM_E_NOMEM;
@@ -1141,13 +1142,12 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
     }
     double t4 = now_ms();
 
-    mmm_pose_t pose;
+    /* the pose bound when the frame became ready (bind_poses), else looked up now */
     const bound_pose_t *bp = slot_pose(m, s);
+    mmm_pose_t pose = bp->pose;
     int pose_ok = bp->bound ? bp->ok
                             : mmm_posering_lookup(&m->poses, v.utime, m->cfg.pose_max_gap_us,
                                                   &pose);
-    if (bp->bound && pose_ok)
-        pose = bp->pose;
     if (!pose_ok)
         m->st.counter[MMM_MC_POSE_MISSING]++;
     mmm_pub_frame_t f = {

@@ -276,6 +276,21 @@ static void yolo_config(mmm_mapper_config_t *c, const char *dir)
     assert_int_equal(mmm_mapper_config_set(c, "status_period_us", "200000"), MMM_OK);
 }
 
+/* yolo_config on 320 x 240 frames with the network input `input_px`; skips the test when the
+ * model is not installed */
+static void small_yolo_config(mmm_mapper_config_t *c, const char *input_px)
+{
+    char dir[1100];
+    if (!have_model(dir, sizeof dir)) {
+        print_message("skip: no tiny YOLO model in %s (tools/setup.sh installs it)\n", dir);
+        skip();
+    }
+    yolo_config(c, dir);
+    assert_int_equal(mmm_mapper_config_set(c, "max_width_px", "320"), MMM_OK);
+    assert_int_equal(mmm_mapper_config_set(c, "max_height_px", "240"), MMM_OK);
+    assert_int_equal(mmm_mapper_config_set(c, "yolo_input_px", input_px), MMM_OK);
+}
+
 /* Texture with drawn objects: bright and dark discs and bars with a rim. */
 static uint8_t *scene(void)
 {
@@ -371,16 +386,8 @@ static void synthetic_script(script_t *s, int nframes)
 static void test_mapper_threads_same_output_yolo_synthetic(void **state)
 {
     (void)state;
-    char dir[1100];
-    if (!have_model(dir, sizeof dir)) {
-        print_message("skip: no tiny YOLO model in %s (tools/setup.sh installs it)\n", dir);
-        skip();
-    }
     mmm_mapper_config_t c;
-    yolo_config(&c, dir);
-    assert_int_equal(mmm_mapper_config_set(&c, "max_width_px", "320"), MMM_OK);
-    assert_int_equal(mmm_mapper_config_set(&c, "max_height_px", "240"), MMM_OK);
-    assert_int_equal(mmm_mapper_config_set(&c, "yolo_input_px", "160"), MMM_OK); /* CI time */
+    small_yolo_config(&c, "160"); /* CI time */
     script_t s = {0};
     synthetic_script(&s, 40);
     mmm_mapper_stats_t s2[NVARIANTS];
@@ -413,16 +420,8 @@ static void test_mapper_threads_same_output_yolo_synthetic(void **state)
 static void test_mapper_threads_share_detects_on_both_threads(void **state)
 {
     (void)state;
-    char dir[1100];
-    if (!have_model(dir, sizeof dir)) {
-        print_message("skip: no tiny YOLO model in %s (tools/setup.sh installs it)\n", dir);
-        skip();
-    }
     mmm_mapper_config_t c;
-    yolo_config(&c, dir);
-    assert_int_equal(mmm_mapper_config_set(&c, "max_width_px", "320"), MMM_OK);
-    assert_int_equal(mmm_mapper_config_set(&c, "max_height_px", "240"), MMM_OK);
-    assert_int_equal(mmm_mapper_config_set(&c, "yolo_input_px", "416"), MMM_OK);
+    small_yolo_config(&c, "416");
     script_t s = {0};
     synthetic_script(&s, 24);
     /* only with OpenCV sequential: at input 416, OpenCV on 2 threads finds other boxes than
