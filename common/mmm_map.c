@@ -1,6 +1,7 @@
 #include "mmm_map.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -67,7 +68,8 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
         return MMM_E_INVAL;
     if (m->nimages < 0 || m->nclasses < 0 || m->nentries < 0 || m->ninv < 0 || m->ndesc < 0 ||
         m->nproto < 0 || m->proto_dim < 0 || m->packed_bytes < 0 || m->ndesc_image < 0 ||
-        m->nproto_image < 0 || m->nbg_desc < 0 || m->nbg_proto < 0) {
+        m->nproto_image < 0 || m->nbg_desc < 0 || m->nbg_proto < 0 || m->proto_qdim < 0 ||
+        m->nproto_qscale < 0) {
         seterr(err, errlen, "negative count");
         return MMM_E_DECODE;
     }
@@ -183,9 +185,33 @@ mmm_status_t mmm_map_check(const mmm_msg_map_t *m, char *err, size_t errlen)
             seterr(err, errlen, "prototype %d: image %d out of range", k, m->proto_image[k]);
             return MMM_E_DECODE;
         }
-    if (m->nbg_proto > 0 && m->proto_dim == 0) {
+    if (m->nbg_proto > 0 && m->proto_dim == 0 && m->proto_qdim == 0) {
         seterr(err, errlen, "%d background prototypes of dimension 0", m->nbg_proto);
         return MMM_E_DECODE;
+    }
+    /* int8 prototypes: as encoded (proto_dim 0, a scale per prototype) or as loaded / to be
+     * written (the floats of proto_qdim dimensions, which the writer quantises) */
+    if (m->proto_qdim == 0 && m->nproto_qscale != 0) {
+        seterr(err, errlen, "%d prototype scales without int8 prototypes", m->nproto_qscale);
+        return MMM_E_DECODE;
+    }
+    if (m->proto_qdim > 0 && m->proto_dim != 0 && m->proto_dim != m->proto_qdim) {
+        seterr(err, errlen, "int8 prototypes of dimension %d beside float ones of %d",
+               m->proto_qdim, m->proto_dim);
+        return MMM_E_DECODE;
+    }
+    if (m->proto_qdim > 0 && m->proto_dim == 0) {
+        if ((int64_t)m->nproto_qscale != (int64_t)m->nproto + m->nbg_proto) {
+            seterr(err, errlen, "%d prototype scales for %d + %d int8 prototypes",
+                   m->nproto_qscale, m->nproto, m->nbg_proto);
+            return MMM_E_DECODE;
+        }
+        for (int32_t k = 0; k < m->nproto_qscale; k++)
+            if (!(m->proto_qscale[k] >= 0 && m->proto_qscale[k] < 1e30f)) {
+                seterr(err, errlen, "prototype %d: scale %g out of range", k,
+                       (double)m->proto_qscale[k]);
+                return MMM_E_DECODE;
+            }
     }
     return MMM_OK;
 }
@@ -216,10 +242,99 @@ static mmm_msg_map_t map_strings_set(const mmm_msg_map_t *m)
     return c;
 }
 
+/* The arrays the encoded form needs beyond the caller's map: row pointers for the int8
+ * fields (LCM's encoder reads a pointer per row even for empty rows) and, when the map asks for
+ * int8 prototypes (proto_qdim > 0 with float rows), the quantised rows and their scales. */
+typedef struct map_qbuf {
+    int8_t **rows;  /**< nproto + nbg_proto row pointers (class rows, then background) */
+    int8_t *q;      /**< (nproto + nbg_proto) * proto_qdim, or NULL */
+    float *scale;   /**< nproto + nbg_proto, or NULL */
+    float **frows;  /**< nproto + nbg_proto empty float rows (proto_dim 0), or NULL */
+} map_qbuf_t;
+
+static void map_qbuf_free(map_qbuf_t *b)
+{
+    free(b->rows);
+    free(b->q);
+    free(b->scale);
+    free(b->frows);
+    memset(b, 0, sizeof *b);
+}
+
+/* v ~ scale * q, q in [-127, 127], scale = max |v| / 127 (0 for a zero row) */
+static float map_quantize_row(const float *v, int32_t dim, int8_t *q)
+{
+    float amax = 0;
+    for (int32_t i = 0; i < dim; i++) {
+        float a = v[i] < 0 ? -v[i] : v[i];
+        if (a > amax)
+            amax = a;
+    }
+    if (!(amax > 0) || !(amax < 1e30f)) {
+        memset(q, 0, (size_t)dim);
+        return 0;
+    }
+    const float inv = 127.0f / amax;
+    for (int32_t i = 0; i < dim; i++) {
+        long r = lrintf(v[i] * inv);
+        q[i] = (int8_t)(r > 127 ? 127 : r < -127 ? -127 : r);
+    }
+    return amax / 127.0f;
+}
+
+/* *out := the map as encoded: m's fields, with the int8 prototypes made from the float rows
+ * when m->proto_qdim > 0 and m->proto_dim == proto_qdim (then proto_dim 0 in *out). */
+static mmm_status_t map_file_form(const mmm_msg_map_t *m, mmm_msg_map_t *out, map_qbuf_t *b)
+{
+    memset(b, 0, sizeof *b);
+    *out = map_strings_set(m);
+    if (m->proto_qdim > 0 && m->proto_dim == 0)
+        return MMM_OK; /* already as encoded: the caller's int8 rows and scales */
+    const size_t n = (size_t)(m->nproto > 0 ? m->nproto : 0) +
+                     (size_t)(m->nbg_proto > 0 ? m->nbg_proto : 0);
+    const int quant = m->proto_qdim > 0 && m->proto_dim == m->proto_qdim;
+    const size_t dim = quant ? (size_t)m->proto_qdim : 0;
+    b->rows = malloc((n + 1) * sizeof *b->rows);
+    b->q = quant ? malloc(n * dim + 1) : NULL;
+    b->scale = quant ? malloc((n + 1) * sizeof *b->scale) : NULL;
+    b->frows = quant ? malloc((n + 1) * sizeof *b->frows) : NULL;
+    if (!b->rows || (quant && (!b->q || !b->scale || !b->frows))) {
+        map_qbuf_free(b);
+        return MMM_E_NOMEM;
+    }
+    static int8_t empty_q[1];
+    static float empty_f[1];
+    for (size_t k = 0; k < n; k++) {
+        b->rows[k] = quant ? b->q + k * dim : empty_q;
+        if (quant) {
+            const float *v = k < (size_t)m->nproto ? m->proto[k] : m->bg_proto[k - (size_t)m->nproto];
+            b->scale[k] = map_quantize_row(v, (int32_t)dim, b->rows[k]);
+            b->frows[k] = empty_f;
+        }
+    }
+    out->proto_q = b->rows;
+    out->bg_proto_q = b->rows + (m->nproto > 0 ? m->nproto : 0);
+    if (quant) {
+        out->proto_dim = 0;
+        out->proto = b->frows;
+        out->bg_proto = b->frows + (m->nproto > 0 ? m->nproto : 0);
+        out->nproto_qscale = (int32_t)n;
+        out->proto_qscale = b->scale;
+    } else if (m->proto_qdim == 0) {
+        out->nproto_qscale = 0;
+    }
+    return MMM_OK;
+}
+
 size_t mmm_map_file_bytes(const mmm_msg_map_t *m)
 {
-    const mmm_msg_map_t c = map_strings_set(m);
-    return MMM_MAP_HEADER_BYTES + (size_t)mmm_msg_map_t_encoded_size(&c);
+    mmm_msg_map_t c;
+    map_qbuf_t b;
+    if (map_file_form(m, &c, &b) != MMM_OK)
+        return 0;
+    size_t n = MMM_MAP_HEADER_BYTES + (size_t)mmm_msg_map_t_encoded_size(&c);
+    map_qbuf_free(&b);
+    return n;
 }
 
 mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *m_in, char *err,
@@ -227,17 +342,30 @@ mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *m_in, char *er
 {
     if (!path || !m_in)
         return MMM_E_INVAL;
-    const mmm_msg_map_t mc = map_strings_set(m_in), *m = &mc;
     char why[256];
+    if (mmm_map_check(m_in, why, sizeof why) != MMM_OK) {
+        seterr(err, errlen, "%s: refusing to write an inconsistent map: %s", path, why);
+        return MMM_E_DECODE;
+    }
+    mmm_msg_map_t mc;
+    map_qbuf_t qb;
+    if (map_file_form(m_in, &mc, &qb) != MMM_OK)
+        return MMM_E_NOMEM;
+    const mmm_msg_map_t *m = &mc;
     if (mmm_map_check(m, why, sizeof why) != MMM_OK) {
+        map_qbuf_free(&qb);
         seterr(err, errlen, "%s: refusing to write an inconsistent map: %s", path, why);
         return MMM_E_DECODE;
     }
     int n = mmm_msg_map_t_encoded_size(m);
     uint8_t *buf = malloc((size_t)n + MMM_MAP_HEADER_BYTES);
-    if (!buf)
+    if (!buf) {
+        map_qbuf_free(&qb);
         return MMM_E_NOMEM;
-    if (mmm_msg_map_t_encode(buf + MMM_MAP_HEADER_BYTES, 0, n, m) != n) {
+    }
+    int enc = mmm_msg_map_t_encode(buf + MMM_MAP_HEADER_BYTES, 0, n, m);
+    map_qbuf_free(&qb);
+    if (enc != n) {
         free(buf);
         seterr(err, errlen, "%s: encode failed", path);
         return MMM_E_DECODE;
@@ -384,7 +512,7 @@ static int64_t sc_count(scan_t *s)
 /* Payload offsets of map_t's main count fields, recorded by map_prescan so that an
  * inconsistency found after the decode can name where the counts lie in the file. */
 typedef struct map_counts_at {
-    size_t nimages, nclasses, nentries, ninv, ndesc, nproto, nbg_proto;
+    size_t nimages, nclasses, nentries, ninv, ndesc, nproto, nbg_proto, proto_qdim;
 } map_counts_at_t;
 
 static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts_at_t *at)
@@ -433,6 +561,11 @@ static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts
     at->nbg_proto = s.off; /* format 6 */
     int64_t nbgp = sc_count(&s);
     sc_skip(&s, (uint64_t)nbgp * (uint64_t)dim * 4);
+    at->proto_qdim = s.off; /* format 7 */
+    int64_t qdim = sc_count(&s);
+    sc_skip(&s, (uint64_t)(np + nbgp) * (uint64_t)qdim);
+    int64_t nqs = sc_count(&s);
+    sc_skip(&s, (uint64_t)nqs * 4);
     *bad_off = s.off;
     return s.ok && s.off == len;
 }
@@ -474,21 +607,24 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
         seterr(err, errlen, "offset %d: checksum mismatch (corrupt file)", MMM_MAP_HEADER_BYTES);
         return MMM_E_DECODE;
     }
-    /* format 5: format 6's encoding without its last count (nbg_proto), under another
-     * fingerprint: read a copy with this build's fingerprint and nbg_proto = 0 appended */
+    /* formats 5 and 6: format 7's encoding without its last counts (nbg_proto; proto_qdim
+     * and nproto_qscale), under other fingerprints: read a copy with this build's fingerprint
+     * and those counts appended as 0 */
     uint8_t *up = NULL;
     const size_t n_file = (size_t)n;
     int32_t want_version = MMM_MAP_FORMAT_VERSION;
-    if (n >= 8 && get_be(buf, 8) == MMM_MAP_FORMAT5_FINGERPRINT) {
-        up = malloc((size_t)n + 4);
+    const uint64_t fp = n >= 8 ? get_be(buf, 8) : 0;
+    if (fp == MMM_MAP_FORMAT5_FINGERPRINT || fp == MMM_MAP_FORMAT6_FINGERPRINT) {
+        const size_t add = fp == MMM_MAP_FORMAT5_FINGERPRINT ? 12 : 8;
+        up = malloc((size_t)n + add);
         if (!up)
             return MMM_E_NOMEM;
         memcpy(up, buf, (size_t)n);
         put_be(up, (uint64_t)__mmm_msg_map_t_get_hash(), 8);
-        put_be(up + n, 0, 4);
+        memset(up + n, 0, add);
         buf = up;
-        n += 4;
-        want_version = 5;
+        n += add;
+        want_version = fp == MMM_MAP_FORMAT5_FINGERPRINT ? 5 : 6;
     }
     if (n >= 8 && get_be(buf, 8) != (uint64_t)__mmm_msg_map_t_get_hash()) {
         /* every format so far starts fingerprint, utime_created, format_version: name an
@@ -497,20 +633,20 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
         if (v >= 1 && v < MMM_MAP_FORMAT_VERSION)
             seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t of this build "
                    "(fingerprint %016llx; the version field reads %d: a map of an older format? "
-                   "this build reads formats %d and %d: rebuild the map with mmm-segment)",
+                   "this build reads formats %d to %d: rebuild the map with mmm-segment)",
                    MMM_MAP_HEADER_BYTES, (unsigned long long)get_be(buf, 8), (int)v,
                    MMM_MAP_FORMAT_OLDEST_READ, MMM_MAP_FORMAT_VERSION);
         else
             seterr(err, errlen, "offset %d: payload is not an mmm_msg.map_t (foreign LCM type, "
                    "fingerprint %016llx)", MMM_MAP_HEADER_BYTES,
                    (unsigned long long)get_be(buf, 8));
-        return MMM_E_DECODE; /* up is NULL: a format-5 copy carries this build's fingerprint */
+        return MMM_E_DECODE; /* up is NULL: a format-5/6 copy carries this build's fingerprint */
     }
     size_t bad_off = 0;
     map_counts_at_t at;
     if (!map_prescan(buf, (size_t)n, &bad_off, &at)) {
         free(up);
-        if (bad_off > n_file) /* in the count appended to a format-5 payload */
+        if (bad_off > n_file) /* in the counts appended to a format-5/6 payload */
             bad_off = n_file;
         seterr(err, errlen, "offset %zu: payload is not a well-formed mmm_msg.map_t (a count "
                "exceeds the bytes that follow, or trailing bytes)", MMM_MAP_HEADER_BYTES + bad_off);
@@ -541,22 +677,47 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
                    "nimages %zu, nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu)",
                    why, h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv,
                    h + at.ndesc, h + at.nproto);
+        else if (want_version == 6)
+            seterr(err, errlen, "inconsistent map (format 6): %s (count fields at offsets: "
+                   "nimages %zu, nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu, "
+                   "nbg_proto %zu)", why, h + at.nimages, h + at.nclasses, h + at.nentries,
+                   h + at.ninv, h + at.ndesc, h + at.nproto, h + at.nbg_proto);
         else
             seterr(err, errlen, "inconsistent map: %s (count fields at offsets: nimages %zu, "
                    "nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu, nbg_proto "
-                   "%zu)", why, h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv,
-                   h + at.ndesc, h + at.nproto, h + at.nbg_proto);
+                   "%zu, proto_qdim %zu)", why, h + at.nimages, h + at.nclasses, h + at.nentries,
+                   h + at.ninv, h + at.ndesc, h + at.nproto, h + at.nbg_proto, h + at.proto_qdim);
         return MMM_E_DECODE;
     }
     if (map->m.format_version != want_version) {
         int v = map->m.format_version;
         mmm_map_free(map);
-        if (want_version == 5)
-            seterr(err, errlen, "map format version %d in a format-5 encoding", v);
+        if (want_version < MMM_MAP_FORMAT_VERSION)
+            seterr(err, errlen, "map format version %d in a format-%d encoding", v,
+                   (int)want_version);
         else
             seterr(err, errlen, "map format version %d, this build reads %d", v,
                    MMM_MAP_FORMAT_VERSION);
         return MMM_E_DECODE;
+    }
+    if (map->m.proto_qdim > 0) { /* int8 prototypes: expanded into the float rows */
+        mmm_msg_map_t *w = &map->m;
+        const int32_t dim = w->proto_qdim;
+        for (int32_t k = 0; k < w->nproto + w->nbg_proto; k++) {
+            float **row = k < w->nproto ? &w->proto[k] : &w->bg_proto[k - w->nproto];
+            const int8_t *q = k < w->nproto ? w->proto_q[k] : w->bg_proto_q[k - w->nproto];
+            float *v = malloc((size_t)dim * sizeof *v);
+            if (!v) {
+                mmm_map_free(map);
+                return MMM_E_NOMEM;
+            }
+            const float sc = w->proto_qscale[k];
+            for (int32_t i = 0; i < dim; i++)
+                v[i] = sc * (float)q[i];
+            free(*row); /* the decoder's empty row */
+            *row = v;
+        }
+        w->proto_dim = dim;
     }
     const mmm_msg_map_t *m = &map->m;
     map->entry_begin = malloc(sizeof(uint32_t) * ((size_t)m->nimages + 1));

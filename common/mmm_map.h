@@ -9,7 +9,10 @@
  * The writer writes PATH.tmp.<pid> and renames it, so a reader never sees half a file.
  * The reader refuses a wrong magic, a truncated or overlong file, a bad checksum, a foreign
  * fingerprint and any inconsistent count or index, with a message naming the file and offset.
- * It reads this format and format 5 (MMM_MAP_FORMAT_OLDEST_READ; format_version tells which).
+ * It reads this format and formats 5 and 6 (MMM_MAP_FORMAT_OLDEST_READ; format_version tells
+ * which). Int8 prototypes (format 7, proto_qdim > 0) are expanded into the float proto /
+ * bg_proto rows at load, so every user of a loaded map sees floats; proto_qdim stays set and
+ * the int8 rows stay in the map (a write of the loaded map quantises again, to the same rows).
  *
  * Call sequence: mmm_map_read -> (mmm_map_entry_* / inverted file accessors) -> mmm_map_free.
  * Library: mmm_mapfile (not mmm_core: it allocates at load time, which happens once at start).
@@ -32,12 +35,14 @@ extern "C" {
 /* 1: first; 2: desc_image (each class descriptor's map image); 3: proto_image (each
  * prototype's map image); 4: the ORB front end (orb_pre_mode .. orb_grid_step_px) and the CNN
  * descriptor of the prototypes (cnn_layer .. cnn_grid); 5: background descriptors (nbg_desc,
- * bg_desc); 6: background CNN prototypes (nbg_proto, bg_proto). The reader also reads format
- * 5 (its encoding is format 6's without the last count: it reads as nbg_proto = 0); older
- * formats are refused, named. */
-#define MMM_MAP_FORMAT_VERSION 6
+ * bg_desc); 6: background CNN prototypes (nbg_proto, bg_proto); 7: int8 prototypes
+ * (proto_qdim .. proto_qscale). The reader also reads formats 5 and 6 (their encodings are
+ * format 7's without the last counts: they read as nbg_proto = 0, proto_qdim = 0 and
+ * nproto_qscale = 0); older formats are refused, named. */
+#define MMM_MAP_FORMAT_VERSION 7
 #define MMM_MAP_FORMAT_OLDEST_READ 5
 #define MMM_MAP_FORMAT5_FINGERPRINT 0x697e60e9011896c9ull /* map_t's LCM fingerprint, format 5 */
+#define MMM_MAP_FORMAT6_FINGERPRINT 0x00b49fd9e905c842ull /* map_t's LCM fingerprint, format 6 */
 #define MMM_MAP_HEADER_BYTES 24
 #define MMM_MAP_DESC_BYTES 32
 #define MMM_MAP_CNN_LAYER_CHARS 64 /* longest cnn_layer + NUL (= MMM_CV_CNN_LAYER_CHARS) */

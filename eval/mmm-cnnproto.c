@@ -54,11 +54,14 @@ static void usage(FILE *f)
                "                    one, evenly spaced along the route; each described as the\n"
                "                    whole image with the class prototypes' settings (map\n"
                "                    format 6; mmm-cnn's \"none of the classes\" outcome)\n"
+               "                    q8=1: store the prototypes as int8 rows with one scale\n"
+               "                    each (map format 7): a quarter of the bytes, cosines\n"
+               "                    within about 1 %% of the float ones; 0 (default) = floats\n"
                "  --equalize 0|1    histogram-equalise frames (must match the localizer)\n"
                "  --camera-channel NAME (CAMERA)\n"
                "  -q, --quiet   -h, --help   --version\n"
                "stdout: one JSON line {classes, covered, prototypes, tagged, dim, proto_bytes,\n"
-               "bg_protos, nbg_proto, bg_proto_bytes, map_bytes}.\n");
+               "bg_protos, nbg_proto, bg_proto_bytes, map_bytes, proto_type}.\n");
 }
 
 int main(int argc, char **argv)
@@ -196,6 +199,11 @@ int main(int argc, char **argv)
     m.proto_image = PI;
     m.nbg_proto = (int32_t)nbg; /* the input map's (other descriptor, maybe) are replaced */
     m.bg_proto = nbg ? bgrows : NULL;
+    /* int8 prototypes: mmm_map_write quantises the float rows (format 7) */
+    m.proto_qdim = o.quant8 ? (int32_t)dim : 0;
+    m.nproto_qscale = 0;
+    m.proto_qscale = NULL;
+    m.proto_q = m.bg_proto_q = NULL;
     m.format_version = MMM_MAP_FORMAT_VERSION;
     /* the descriptor the prototypes were made with: mmm-cnn describes live crops alike */
     const mmm_cv_cnn_params_t *np_ = mmm_cv_cnn_get_params(ct->net);
@@ -209,17 +217,18 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": error: %s\n", err);
         goto done;
     }
-    /* proto_bytes: the float prototypes, their class codes and (tagged) image indices as
-     * stored in the map file */
+    /* proto_bytes: the prototypes (floats, or int8 rows and a float scale each), their class
+     * codes and (tagged) image indices as stored in the map file */
+    const size_t row_bytes = o.quant8 ? (size_t)dim + 4 : (size_t)dim * 4;
     printf("{\"map\":\"%s\",\"out\":\"%s\",\"classes\":%d,\"covered\":%u,\"prototypes\":%u,"
            "\"tagged\":%s,\"protos_per_class\":%u,\"max_protos\":%u,\"dim\":%u,"
            "\"layer\":\"%s\",\"min_box_px\":%u,\"min_box_px_from\":\"%s\","
            "\"proto_bytes\":%zu,\"bg_protos\":%u,\"bg_away\":%u,\"nbg_proto\":%u,"
-           "\"bg_proto_bytes\":%zu,\"map_bytes\":%zu}\n",
+           "\"bg_proto_bytes\":%zu,\"map_bytes\":%zu,\"proto_type\":\"%s\"}\n",
            map_path, out_path, map->m.nclasses, covered, np, PI ? "true" : "false",
            o.protos_per_class, o.max_protos, dim, o.net.layer, o.min_box_px, minbox_from,
-           (size_t)np * dim * 4 + (size_t)np * 4 + (PI ? (size_t)np * 4 : 0), o.bg_protos,
-           o.bg_away, nbg, (size_t)nbg * dim * 4, mmm_map_file_bytes(&m));
+           (size_t)np * row_bytes + (size_t)np * 4 + (PI ? (size_t)np * 4 : 0), o.bg_protos,
+           o.bg_away, nbg, (size_t)nbg * row_bytes, mmm_map_file_bytes(&m), o.quant8 ? "int8" : "float");
     rc = 0;
 done:
     free(bgrows);

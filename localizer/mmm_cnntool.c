@@ -143,10 +143,12 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = ct_u32(v, 0, 1, &u), o->use_cache = (int)u;
         else if (!strcmp(k, "mapprotos"))
             ok = ct_u32(v, 0, 1, &u), o->map_protos = (int)u;
+        else if (!strcmp(k, "q8"))
+            ok = ct_u32(v, 0, 1, &u), o->quant8 = (int)u;
         else {
             ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
                    "crops onepass context protos maxprotos classsim minbox grow bgprotos "
-                   "bgaway none center cache mapprotos)", k);
+                   "bgaway none center cache mapprotos q8)", k);
             return MMM_E_INVAL;
         }
         if (!ok) {

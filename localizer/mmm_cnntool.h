@@ -63,6 +63,9 @@ typedef struct mmm_ct_opts {
     uint32_t none;              /**< mmm-cnn's none outcome (MMM_VPC_CNN_NONE_*; 1 = hard) */
     uint32_t center;            /**< mmm-cnn: descriptors centred on their run's mean
                                      (extra.center; 0 = off, the default) */
+    int quant8;                 /**< mmm-cnnproto: write the prototypes as int8 rows with a
+                                     scale each (map format 7; a quarter of the bytes), 0 =
+                                     floats (the default) */
     int equalize;               /**< histogram-equalise map frames (as the localizer) */
     int use_cache;              /**< read/write MAP.cnn (1) */
     int map_protos;             /**< 1 = use the map's prototypes when they fit (1) */
@@ -80,7 +83,7 @@ mmm_ct_opts_t mmm_ct_opts_default(void);
  *  class), maxprotos (total budget), classsim (max|mean), minbox, grow (prototype region =
  *  box scaled about its centre), bgprotos (background prototypes), bgaway (their least
  *  distance to a class image, map images), none (0 off|1 hard|2 soft), cache (0|1),
- *  mapprotos (0|1).
+ *  mapprotos (0|1), q8 (0|1: mmm-cnnproto writes int8 prototypes).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */
 MMM_NODISCARD mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err,

@@ -414,10 +414,12 @@ static size_t mmmcnn_model_bytes(const void *self)
     size_t img_bytes = s->proto_image ? mmm_map_packed_bytes(s->nproto,
                                                              mmm_map_class_bits((uint32_t)m->nimages))
                                       : 0;
-    /* plus the background prototypes in use */
-    return (size_t)s->nproto * s->dim * sizeof(float) + (size_t)s->nproto * 4 +
-           (size_t)m->ninv * 4 + (size_t)m->nclasses * 4 + img_bytes +
-           (size_t)s->nbg * s->dim * sizeof(float);
+    /* plus the background prototypes in use; a prototype is dim floats, or (the map's int8
+     * prototypes, format 7) dim bytes and its scale */
+    const size_t row = (!s->e->proto && m->proto_qdim > 0) ? (size_t)s->dim + sizeof(float)
+                                                           : (size_t)s->dim * sizeof(float);
+    return (size_t)s->nproto * row + (size_t)s->nproto * 4 + (size_t)m->ninv * 4 +
+           (size_t)m->nclasses * 4 + img_bytes + (size_t)s->nbg * row;
 }
 
 const mmm_vpc_ops_t mmm_vpc_ops_mmmcnn = {"mmm-cnn", 0, mmmcnn_mem_size, mmmcnn_init,

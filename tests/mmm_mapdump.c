@@ -129,6 +129,13 @@ int main(int argc, char **argv)
         printf("]");
     }
     printf("]");
+    /* format 7: the int8 prototypes' dimension and scales (their rows are proto / bg_proto,
+     * expanded by the reader) */
+    printf(",\n\"proto_qdim\": %d", m->proto_qdim);
+    printf(",\n\"proto_qscale\": [");
+    for (int32_t k = 0; k < m->nproto_qscale; k++)
+        printf("%s%.9g", k ? ", " : "", (double)m->proto_qscale[k]);
+    printf("]");
     put_u32s("entry_class", map->entry_class, m->nentries);
     put_u32s("entry_begin", map->entry_begin, m->nimages + 1);
     put_u32s("inv_begin", map->inv_begin, m->nclasses + 1);

@@ -1133,7 +1133,7 @@ static void test_cnn_mmmcnn_background_prototypes_say_none(void **state)
                                  "\"bg_proto_bytes\":%u,' '%s'", 2 * dim * 4, js), 0);
     mmm_map_t *out = NULL;
     assert_int_equal(mmm_map_read(opath, &out, err, sizeof err), MMM_OK);
-    assert_int_equal(out->m.format_version, 6);
+    assert_int_equal(out->m.format_version, MMM_MAP_FORMAT_VERSION);
     assert_int_equal(out->m.nproto, 2);
     assert_int_equal(out->m.nbg_proto, 2);
     assert_int_equal(out->m.proto_dim, (int32_t)dim);
@@ -1240,6 +1240,52 @@ static void test_cnn_mmmcnn_background_prototypes_say_none(void **state)
         assert_int_equal(mmm_vpc_mem_size(ops, map, &cfg), 0);
         free(prow);
         free(brow);
+    }
+    /* q8=1: the same prototypes as int8 rows (map format 7), a quarter of the bytes; the
+     * classifier on that map answers as on the float one */
+    {
+        char qpath[1100];
+        snprintf(qpath, sizeof qpath, "%s.q8", opath);
+        rc = mmm_test_sh("'%s/mmm-cnnproto' -q --map '%s' --map-log '%s' -o '%s' "
+                         "--cnn model='%s/models',protos=0,context=0,grid=2,bgprotos=2,q8=1 "
+                         "> '%s'", mmm_test_bin_dir(), mpath, lpath, qpath, MMM_SOURCE_DIR, js);
+        assert_int_equal(rc, 0);
+        assert_int_equal(mmm_test_sh("grep -q '\"bg_proto_bytes\":%u,.*\"proto_type\":\"int8\"' "
+                                     "'%s'", 2 * (dim + 4), js), 0);
+        mmm_map_t *qm = NULL;
+        assert_int_equal(mmm_map_read(qpath, &qm, err, sizeof err), MMM_OK);
+        assert_int_equal(qm->m.proto_qdim, (int32_t)dim);
+        assert_int_equal(qm->m.proto_dim, (int32_t)dim);
+        assert_int_equal(qm->m.nproto, 2);
+        assert_int_equal(qm->m.nbg_proto, 2);
+        for (int k = 0; k < 4; k++) {
+            const float *a = k < 2 ? out->m.proto[k] : out->m.bg_proto[k - 2];
+            const float *b = k < 2 ? qm->m.proto[k] : qm->m.bg_proto[k - 2];
+            const float half = 0.5f * qm->m.proto_qscale[k] + 1e-7f;
+            assert_true(qm->m.proto_qscale[k] > 0);
+            for (uint32_t i = 0; i < dim; i++)
+                assert_true(fabsf(a[i] - b[i]) <= half);
+        }
+        e = mmm_vpc_cnn_extra_default(); /* the map's prototypes (none hard) */
+        e.net = x->net;
+        e.dim = dim;
+        e.crop_grid = 0;
+        mmm_vpc_config_t cfg = mmm_vpc_config_default();
+        cfg.extra = &e;
+        size_t need = mmm_vpc_mem_size(ops, qm, &cfg);
+        void *mem = malloc(need);
+        mmm_vpc_t v;
+        assert_int_equal(mmm_vpc_init(&v, ops, qm, &cfg, mem, need), MMM_OK);
+        /* each of the 4 prototypes: dim bytes and a 4-byte scale instead of dim floats */
+        assert_int_equal(mmm_vpc_model_bytes(&v), bytes[1] - (size_t)4 * (3 * dim - 4));
+        assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, q_cls, 1, sc), MMM_OK);
+        assert_int_equal(argmax(sc, LF_NIMG), 0);
+        assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, q_bg, 1, sc), MMM_OK);
+        assert_true(sum_of(sc, LF_NIMG) == 0.0); /* none of the classes */
+        mmm_vpc_fini(&v);
+        free(mem);
+        mmm_map_free(qm);
+        remove(qpath);
     }
     mmm_map_free(out);
     /* bgprotos=0 (the default) writes no background prototypes */

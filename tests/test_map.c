@@ -1,6 +1,7 @@
 /* test_map: the segment map file codec (common/mmm_map.h). */
 #include "mmm_test.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "mmm_crc32.h"
@@ -265,10 +266,10 @@ static void test_map_proto_image_round_trip_and_range(void **state)
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     assert_true(n > 40 && n < sizeof buf);
-    /* proto_image[0] is the 4 bytes (big-endian) before the format-4..6 tail (32 bytes of ORB
+    /* proto_image[0] is the 4 bytes (big-endian) before the format-4..7 tail (32 bytes of ORB
      * front end, 5 of empty cnn_layer, 12 of CNN numbers, 4 of nbg_desc = 0, 4 of
-     * nbg_proto = 0): make it 7, fix the CRC */
-    enum { TAIL = 32 + 5 + 12 + 4 + 4 };
+     * nbg_proto = 0, 4 + 4 of proto_qdim = nproto_qscale = 0): make it 7, fix the CRC */
+    enum { TAIL = 32 + 5 + 12 + 4 + 4 + 8 };
     buf[n - 1 - TAIL] = 7;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
@@ -310,9 +311,9 @@ static void test_map_background_round_trip_and_range(void **state)
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     /* nbg_desc is the 4 bytes before the 3 x 32 descriptor bytes, which the 4 bytes of
-     * nbg_proto = 0 end: promise 4 */
-    assert_int_equal(buf[n - 4 - 96 - 1], 3);
-    buf[n - 4 - 96 - 1] = 4;
+     * nbg_proto = 0 and the 8 of proto_qdim = nproto_qscale = 0 end: promise 4 */
+    assert_int_equal(buf[n - 8 - 4 - 96 - 1], 3);
+    buf[n - 8 - 4 - 96 - 1] = 4;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
@@ -339,18 +340,19 @@ static void test_map_bg_proto_round_trip_and_range(void **state)
     assert_int_equal(mmm_map_write(path, &f.m, err, sizeof err), MMM_OK);
     mmm_map_t *map = NULL;
     assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
-    assert_int_equal(map->m.format_version, 6);
+    assert_int_equal(map->m.format_version, MMM_MAP_FORMAT_VERSION);
     assert_int_equal(map->m.nbg_proto, 2);
     assert_int_equal(map->m.proto_dim, 4);
     for (int k = 0; k < 2; k++)
         assert_memory_equal(map->m.bg_proto[k], bgp[k], sizeof bgp[k]);
     MMM_ASSERT_NEAR(map->m.proto[0][1], 0.5, 0); /* the class prototype is untouched */
     mmm_map_free(map);
-    /* nbg_proto is the 4 bytes before the 2 x 4 floats at the end: promise 3 */
+    /* nbg_proto is the 4 bytes before the 2 x 4 floats (then 8 bytes of proto_qdim =
+     * nproto_qscale = 0): promise 3 */
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
-    assert_int_equal(buf[n - 32 - 1], 2);
-    buf[n - 32 - 1] = 3;
+    assert_int_equal(buf[n - 8 - 32 - 1], 2);
+    buf[n - 8 - 32 - 1] = 3;
     fix_header(buf, n);
     map = NULL;
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
@@ -368,14 +370,14 @@ static void test_map_bg_proto_round_trip_and_range(void **state)
     assert_non_null(strstr(err, "2 background prototypes of dimension 0"));
     f.m.nbg_proto = 0;
     n = write_and_read_back(&f.m, path, buf, sizeof buf);
-    assert_int_equal(buf[n - 1], 0);
-    buf[n - 1] = 2;
+    assert_int_equal(buf[n - 8 - 1], 0);
+    buf[n - 8 - 1] = 2;
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
     assert_non_null(strstr(err, "2 background prototypes of dimension 0"));
     char at[64];
-    snprintf(at, sizeof at, "nbg_proto %zu)", n - 4);
+    snprintf(at, sizeof at, "nbg_proto %zu,", n - 8 - 4);
     assert_non_null(strstr(err, at));
     remove(path);
 }
@@ -396,9 +398,10 @@ static void test_map_reads_format5(void **state)
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     const size_t h = MMM_MAP_HEADER_BYTES;
-    /* format 6 -> 5: the format-5 fingerprint, version 5, no trailing nbg_proto */
-    assert_memory_equal(buf + n - 4, "\0\0\0\0", 4);
-    n -= 4;
+    /* format 7 -> 5: the format-5 fingerprint, version 5, no trailing nbg_proto, proto_qdim,
+     * nproto_qscale */
+    assert_memory_equal(buf + n - 12, "\0\0\0\0\0\0\0\0\0\0\0\0", 12);
+    n -= 12;
     for (int i = 0; i < 8; i++)
         buf[h + (size_t)i] = (uint8_t)(MMM_MAP_FORMAT5_FINGERPRINT >> (56 - 8 * i));
     buf[h + 19] = 5;
@@ -431,8 +434,172 @@ static void test_map_reads_format5(void **state)
     fix_header(buf, n);
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
     assert_non_null(strstr(err, "older format"));
-    assert_non_null(strstr(err, "reads formats 5 and 6"));
+    assert_non_null(strstr(err, "reads formats 5 to 7"));
     remove(path);
+}
+
+/* format 6 (format 7's encoding without proto_qdim and nproto_qscale, its own fingerprint)
+ * still reads, with float prototypes and no int8 ones; its fingerprint with version 7 is
+ * refused */
+static void test_map_reads_format6(void **state)
+{
+    (void)state;
+    fixture_t f;
+    make(&f);
+    float bgp[4] = {0.25f, -0.5f, 0.0f, 1.0f}, *bgrow[1] = {bgp};
+    f.m.nbg_proto = 1;
+    f.m.bg_proto = bgrow;
+    char path[4200], err[512];
+    path_in_tmp(path, sizeof path, "v6.mmmmap");
+    uint8_t buf[8192];
+    size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
+    const size_t h = MMM_MAP_HEADER_BYTES;
+    assert_memory_equal(buf + n - 8, "\0\0\0\0\0\0\0\0", 8);
+    n -= 8;
+    for (int i = 0; i < 8; i++)
+        buf[h + (size_t)i] = (uint8_t)(MMM_MAP_FORMAT6_FINGERPRINT >> (56 - 8 * i));
+    buf[h + 19] = 6;
+    fix_header(buf, n);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.format_version, 6);
+    assert_int_equal(map->m.proto_qdim, 0);
+    assert_int_equal(map->m.nproto_qscale, 0);
+    assert_int_equal(map->m.nbg_proto, 1);
+    assert_memory_equal(map->m.bg_proto[0], bgp, sizeof bgp);
+    MMM_ASSERT_NEAR(map->m.proto[0][1], 0.5, 0);
+    mmm_map_free(map);
+    buf[h + 19] = 7;
+    fix_header(buf, n);
+    map = NULL;
+    assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "format version 7 in a format-6 encoding"));
+    remove(path);
+}
+
+/* format 7: with proto_qdim set the writer stores every prototype (class and background) as
+ * int8 with a scale; the reader expands them to within half a step (scale / 2) of the floats;
+ * the file is smaller by 3 bytes a dimension less the scale's 4; a loaded map written again
+ * gives the same bytes; a zero row stays zero; inconsistent int8 fields are refused */
+static void test_map_int8_prototypes_round_trip(void **state)
+{
+    (void)state;
+    enum { D = 64, NP = 3, NB = 2 };
+    static float cls[NP][D], bgp[NB][D];
+    float *crow[NP], *brow[NB];
+    int32_t pclass[NP] = {0, 2, 2};
+    for (int k = 0; k < NP; k++) {
+        for (int i = 0; i < D; i++)
+            cls[k][i] = k == 1 ? 0.0f : sinf(0.37f * (float)(i + 11 * k)) / (1.0f + (float)k);
+        crow[k] = cls[k];
+    }
+    for (int k = 0; k < NB; k++) {
+        for (int i = 0; i < D; i++)
+            bgp[k][i] = cosf(0.21f * (float)(i * (k + 2))) * 0.03f;
+        brow[k] = bgp[k];
+    }
+    fixture_t f;
+    make(&f);
+    f.m.proto_dim = D;
+    f.m.nproto = NP;
+    f.m.proto_class = pclass;
+    f.m.proto = crow;
+    f.m.nbg_proto = NB;
+    f.m.bg_proto = brow;
+    char path[4200], path2[4200], err[512];
+    path_in_tmp(path, sizeof path, "q8f.mmmmap");
+    static uint8_t fbuf[65536], qbuf[65536], qbuf2[65536];
+    const size_t nf = write_and_read_back(&f.m, path, fbuf, sizeof fbuf);
+    assert_int_equal(nf, mmm_map_file_bytes(&f.m));
+    f.m.proto_qdim = D;
+    path_in_tmp(path, sizeof path, "q8.mmmmap");
+    const size_t nq = write_and_read_back(&f.m, path, qbuf, sizeof qbuf);
+    assert_int_equal(nq, mmm_map_file_bytes(&f.m));
+    assert_int_equal(nf - nq, (size_t)(NP + NB) * (3 * D - 4));
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(path, &map, err, sizeof err), MMM_OK);
+    assert_int_equal(map->m.format_version, MMM_MAP_FORMAT_VERSION);
+    assert_int_equal(map->m.proto_dim, D);
+    assert_int_equal(map->m.proto_qdim, D);
+    assert_int_equal(map->m.nproto_qscale, NP + NB);
+    assert_int_equal(map->m.nproto, NP);
+    assert_int_equal(map->m.nbg_proto, NB);
+    for (int k = 0; k < NP + NB; k++) {
+        const float *v = k < NP ? cls[k] : bgp[k - NP];
+        const float *w = k < NP ? map->m.proto[k] : map->m.bg_proto[k - NP];
+        float amax = 0;
+        for (int i = 0; i < D; i++)
+            amax = fmaxf(amax, fabsf(v[i]));
+        MMM_ASSERT_NEAR(map->m.proto_qscale[k], amax / 127.0f, 1e-9);
+        int at_max = 0;
+        for (int i = 0; i < D; i++) {
+            assert_true(fabsf(w[i] - v[i]) <= 0.5f * amax / 127.0f + 1e-9f);
+            at_max += fabsf(w[i]) == amax && amax > 0;
+        }
+        if (k == 1) /* the zero row: scale 0, zeros */
+            for (int i = 0; i < D; i++)
+                assert_true(w[i] == 0.0f);
+        else
+            assert_true(at_max >= 1); /* the largest magnitude is a whole step count */
+    }
+    assert_int_equal(map->m.proto_class[2], 2);
+    /* the loaded (expanded) map written again: the same bytes (the utime is the map's) */
+    path_in_tmp(path2, sizeof path2, "q8b.mmmmap");
+    const size_t nq2 = write_and_read_back(&map->m, path2, qbuf2, sizeof qbuf2);
+    assert_int_equal(nq2, nq);
+    assert_memory_equal(qbuf2, qbuf, nq);
+    mmm_map_free(map);
+    /* the check: int8 rows beside floats of another dimension; a scale count that does not
+     * match the prototypes, a negative scale (as encoded: proto_dim 0); scales without rows */
+    f.m.proto_qdim = D / 2;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "int8 prototypes of dimension 32 beside float ones of 64"));
+    static int8_t q[NP + NB][D];
+    int8_t *qrow[NP + NB];
+    float sc[NP + NB];
+    for (int k = 0; k < NP + NB; k++) {
+        qrow[k] = q[k];
+        sc[k] = 0.01f;
+    }
+    f.m.proto_qdim = D;
+    f.m.proto_dim = 0;
+    f.m.proto_q = qrow;
+    f.m.bg_proto_q = qrow + NP;
+    f.m.proto_qscale = sc;
+    f.m.nproto_qscale = NP + NB;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_OK);
+    f.m.nproto_qscale = NP;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "3 prototype scales for 3 + 2 int8 prototypes"));
+    f.m.nproto_qscale = NP + NB;
+    sc[4] = -1.0f;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "prototype 4: scale -1 out of range"));
+    sc[4] = 0.01f;
+    f.m.proto_qdim = 0;
+    f.m.proto_dim = D;
+    assert_int_equal(mmm_map_check(&f.m, err, sizeof err), MMM_E_DECODE);
+    assert_non_null(strstr(err, "5 prototype scales without int8 prototypes"));
+    /* a file whose scale count promises more than follows: refused by the prescan */
+    assert_true(nq > 4);
+    memcpy(qbuf2, qbuf, nq);
+    assert_int_equal(qbuf2[nq - (NP + NB) * 4 - 1], NP + NB);
+    qbuf2[nq - (NP + NB) * 4 - 1] = NP + NB + 1;
+    fix_header(qbuf2, nq);
+    map = NULL;
+    assert_int_equal(mmm_map_parse(qbuf2, nq, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "count exceeds"));
+    /* an encoded scale that is NaN: refused by the check, naming the prototype */
+    memcpy(qbuf2, qbuf, nq);
+    memset(qbuf2 + nq - 4, 0xff, 4);
+    fix_header(qbuf2, nq);
+    assert_int_equal(mmm_map_parse(qbuf2, nq, &map, err, sizeof err), MMM_E_DECODE);
+    assert_null(map);
+    assert_non_null(strstr(err, "prototype 4: scale"));
+    remove(path);
+    remove(path2);
 }
 
 static void test_map_orb_front_end_round_trip_and_range(void **state)
@@ -488,8 +655,10 @@ static void test_map_orb_front_end_round_trip_and_range(void **state)
      * LCM decodes it */
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
-    size_t nul = n - 4 - 4 - 12 - 1; /* the layer's NUL, before the three CNN numbers and
-                                        the empty backgrounds (nbg_desc, nbg_proto 0) */
+    size_t nul = n - 8 - 4 - 4 - 12 - 1; /* the layer's NUL, before the three CNN numbers,
+                                            the empty backgrounds (nbg_desc, nbg_proto 0)
+                                            and no int8 prototypes (proto_qdim, nproto_qscale
+                                            0) */
     assert_int_equal(buf[nul], 0);
     assert_int_equal(buf[nul - 1], '1');
     buf[nul] = 'x';
@@ -563,6 +732,8 @@ int main(void)
         cmocka_unit_test(test_map_background_round_trip_and_range),
         cmocka_unit_test(test_map_bg_proto_round_trip_and_range),
         cmocka_unit_test(test_map_reads_format5),
+        cmocka_unit_test(test_map_reads_format6),
+        cmocka_unit_test(test_map_int8_prototypes_round_trip),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -24,7 +24,9 @@
 #     with mmm-cnn center=100: every descriptor centred on its traversal's mean, the map's
 #     prototypes on theirs and the live crops on a running mean of the live frames; W = 50 / 100 /
 #     200 tried on the Gardens pairs, 100 kept and then run on the synthetic worlds; the 2 km
-#     route of tools/bench_vpr.sh is the check); ctrs (ctr with none=2).
+#     route of tools/bench_vpr.sh is the check); ctrs (ctr with none=2); ctrg (session 11: the
+#     bgp prototypes pooled on a 2 x 2 grid, grid=2, 2048 dimensions, stored as int8 rows, q8=1,
+#     so the map keeps bgp's bytes; mmm-cnn crops=5,center=100 as ctr).
 #   tools/bench_ablation.sh [--out DIR] [--bin DIR] [--data DIR] [--only gardens|synth]
 #                           [--seeds "1 2"] [--seasons "3 1"] [--reuse] [--rows LIST]
 #   --rows LIST: only these rows (comma-separated names as above, plus base for the BOW and
@@ -93,12 +95,14 @@ make_map() {
     for v in "paper:,protos=1,context=0,grid=2" "tagged:,protos=0,context=0,grid=2" \
              "context:,protos=1,context=1,grid=2" "ctxg1:,context=1,protos=0,grid=1" \
              "grow:,context=1,protos=0,grid=1,grow=4" \
-             "bgp:,context=1,protos=0,grid=1,grow=4,bgprotos=32"; do
+             "bgp:,context=1,protos=0,grid=1,grow=4,bgprotos=32" \
+             "bgpg:,context=1,protos=0,grid=2,grow=4,bgprotos=32,q8=1"; do
         # the paper's prototypes carry the baselines' map (base); ctxg1 also serves multi
         case "${v%%:*}" in
             paper) want paper || want base || continue ;;
             ctxg1) want ctxg1 || want multi || continue ;;
             bgp) want bgp || want bgps || want ctr || want ctrs || continue ;;
+            bgpg) want ctrg || continue ;;
             *) want "${v%%:*}" || continue ;;
         esac
         step "cnnproto ${v%%:*} $d" "$d/cnn_${v%%:*}.mmmmap" "$bin/mmm-cnnproto" --map "$d/map.mmmmap" \
@@ -148,7 +152,7 @@ pair() {
     local spec mp co
     for spec in "multi:ctxg1:crops=5" "grow:grow:crops=5" "bgp:bgp:crops=5" \
                 "bgps:bgp:crops=5,none=2" "ctr:bgp:crops=5,center=100" \
-                "ctrs:bgp:crops=5,center=100,none=2"; do
+                "ctrs:bgp:crops=5,center=100,none=2" "ctrg:bgpg:crops=5,center=100"; do
         IFS=: read -r r mp co <<< "$spec"
         want "$r" || continue
         step "$name cnn $r" "$e/cnn_$r/eval.json" "$bin/mmm-eval" --map "$d/cnn_$mp.mmmmap" --map-log "$mlog" \

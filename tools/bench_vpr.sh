@@ -4,7 +4,8 @@
 #   synthetic 2 km route, map season 0 -> query seasons 1, 2, 3 (same world seed).
 # Chain per map: mmm-import | mmm-synth -> mmm-mapper --detector yolo -> mmm-segment -> mmm-vocab
 # -> mmm-cnnproto (the paper's prototypes, and the issue-14 candidate) -> mmm-ocdtrain; per pair:
-# mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, the candidates MMM-CNN*, MMM-CNN*c (centred)
+# mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, the candidates MMM-CNN*, MMM-CNN*c (centred),
+# MMM-CNN*g (grid 2, int8 prototypes)
 # and MMM-BOW* / MMM-index* (class background + vote margins)
 # on the same runs, and mmm-diag's oracle row (the true classes given: the ceiling of the map).
 # Prints one table per pair (its fixed flags on top), then the ratio summary and the goals;
@@ -88,6 +89,12 @@ EVAL_CNN="model=$models,crops=2"
 # three scales; fixed before any 2 km outcome was seen
 CAND_CNNPROTO="model=$models,context=1,protos=0,grid=1,grow=4,bgprotos=32"
 CAND_EVAL_CNN="model=$models,crops=5"
+# the grid-2 form (row MMM-CNN*g, session 11): the same prototypes pooled on a 2 x 2 grid (2048
+# dimensions instead of 512) stored as int8 rows (q8=1, map format 7: the bytes of the 512 floats),
+# centred as MMM-CNN*c; fixed on the Gardens pairs and the 200 m ablation worlds before any 2 km
+# outcome was seen
+CANDG_CNNPROTO="model=$models,context=1,protos=0,grid=2,grow=4,bgprotos=32,q8=1"
+CANDG_EVAL_CNN="model=$models,crops=5,center=100"
 # its centred form (row MMM-CNN*c, session 8): the same map and live crops, mmm-cnn center=100
 # (every descriptor centred on its traversal's mean); 100 fixed on the Gardens pairs and the
 # 200 m synthetic worlds before any 2 km outcome was seen
@@ -266,6 +273,10 @@ map_chain() {
         "$dir/cnnproto_cand.json" \
         "$bin/mmm-cnnproto" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map_cand.mmmmap" \
         --cnn "$CAND_CNNPROTO"
+    run_step "$tag: mmm-cnnproto (candidate MMM-CNN*g)" "$dir/map_candg.mmmmap" \
+        "$dir/cnnproto_candg.log" "$dir/cnnproto_candg.json" \
+        "$bin/mmm-cnnproto" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map_candg.mmmmap" \
+        --cnn "$CANDG_CNNPROTO"
     run_step "$tag: mmm-ocdtrain" "$dir/map_cnn.mmmmap.ocd.cfg" "$dir/ocdtrain.log" \
         "$dir/ocdtrain.json" \
         "$bin/mmm-ocdtrain" --map "$dir/map_cnn.mmmmap" --map-log "$log" \
@@ -295,12 +306,14 @@ eval_pair() {
         "$bin/mmm-eval" --map "$mdir/map_cnn.mmmmap" --map-log "$mlog" --query-log "$qlog" \
         --vocab "$mdir/map.vocab" --vpc "$EVAL_VPC" --cnn "$EVAL_CNN" --config "$EVAL_CONF" --report "$edir/report" "$@"
     [ -f "$edir/report/eval.json" ] || die "step '$name: mmm-eval' wrote no $edir/report/eval.json (log: $edir/eval.log)"
-    # the candidates on the candidate map, same runs: ROW:OUTPUT NAME:mmm-cnn options
-    local spec row tag co
-    for spec in "MMM-CNN*:cand:$CAND_EVAL_CNN" "MMM-CNN*c:cand2:$CAND2_EVAL_CNN"; do
-        row=${spec%%:*}; spec=${spec#*:}; tag=${spec%%:*}; co=${spec#*:}
+    # the candidates on their maps, same runs: ROW:OUTPUT NAME:MAP:mmm-cnn options
+    local spec row tag co cmap
+    for spec in "MMM-CNN*:cand:map_cand:$CAND_EVAL_CNN" "MMM-CNN*c:cand2:map_cand:$CAND2_EVAL_CNN" \
+                "MMM-CNN*g:candg:map_candg:$CANDG_EVAL_CNN"; do
+        row=${spec%%:*}; spec=${spec#*:}; tag=${spec%%:*}; spec=${spec#*:}
+        cmap=${spec%%:*}; co=${spec#*:}
         run_step "$name: mmm-eval (candidate $row)" "$edir/$tag.txt" "$edir/$tag.log" "$edir/$tag.txt" \
-            "$bin/mmm-eval" --map "$mdir/map_cand.mmmmap" --map-log "$mlog" --query-log "$qlog" \
+            "$bin/mmm-eval" --map "$mdir/$cmap.mmmmap" --map-log "$mlog" --query-log "$qlog" \
             --vpc mmm-cnn --cnn "$co" --config "$EVAL_CONF" --report "$edir/$tag" "$@"
         [ -f "$edir/$tag/eval.json" ] || die "step '$name: mmm-eval (candidate $row)' wrote no $edir/$tag/eval.json (log: $edir/$tag.log)"
     done
@@ -329,13 +342,16 @@ eval_pair() {
         grep '^MMM-CNN ' "$edir/cand.txt" | sed 's/^MMM-CNN /MMM-CNN*/'
         echo "# candidate MMM-CNN*c: the same map, mmm-eval --vpc mmm-cnn --cnn ${CAND2_EVAL_CNN/$models/models} (descriptors centred on their traversal's mean), same runs:"
         grep '^MMM-CNN ' "$edir/cand2.txt" | sed 's/^MMM-CNN  /MMM-CNN*c/'
+        echo "# candidate MMM-CNN*g: mmm-cnnproto --cnn ${CANDG_CNNPROTO/$models/models} (2 x 2 grid, int8 prototypes); mmm-eval --vpc mmm-cnn --cnn ${CANDG_EVAL_CNN/$models/models}, same runs:"
+        grep '^MMM-CNN ' "$edir/candg.txt" | sed 's/^MMM-CNN  /MMM-CNN*g/'
         echo "# candidates MMM-BOW* / MMM-index*: the same map as MMM-BOW, mmm-eval --vpc mmm-bow,index --config ($(tr '\n' ',' < "$CAND_BOW_CONF" | sed 's/,$//; s/,/, /g')), same runs:"
         grep -E '^MMM-(BOW|index) ' "$edir/cand3.txt" | sed -E 's/^MMM-BOW   /MMM-BOW*  /; s/^MMM-index /MMM-index*/'
         echo "# oracle (mmm-diag): the MCL fed the true classes of every query frame, the most any classifier can reach on this map's classes (same runs; no interval):"
         grep '^oracle ' "$edir/diag.txt"
     }
-    printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
-        "$edir/diag.txt" "$edir/cand2/eval.json" "$edir/cand3/eval.json" >> "$pairs_tsv"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
+        "$edir/diag.txt" "$edir/cand2/eval.json" "$edir/cand3/eval.json" "$edir/candg/eval.json" \
+        >> "$pairs_tsv"
 }
 
 say "start $(date '+%F %T'); load: $(uptime)"
@@ -434,10 +450,12 @@ def rtxt(r):
 rows = []  # pair, x, quantity, value, goal, verdict
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
-hdr = "%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s" % (
+fmt = ("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s"
+       " %9s %13s")
+hdr = fmt % (
     "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN",
     "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN", "MMM-CNN*c", "MMMCNN*c/CNN", "MMM-BOW*", "MMMBOW*/BOW",
-    "index*", "index*/BOW")
+    "index*", "index*/BOW", "MMM-CNN*g", "MMMCNN*g/CNN")
 print(hdr)
 goals_txt = []
 for pr in pairs:
@@ -473,6 +491,13 @@ for pr in pairs:
                 m["MMM-CNN*c"] = c2["MMM-CNN"]
         except (OSError, ValueError):
             pass
+    if len(pr) > 6:  # the grid-2 int8 candidate MMM-CNN*g (same runs)
+        try:
+            cg = {e.get("method"): e for e in json.load(open(pr[6])).get("methods", [])}
+            if "MMM-CNN" in cg:
+                m["MMM-CNN*g"] = cg["MMM-CNN"]
+        except (OSError, ValueError):
+            pass
     if len(pr) > 5:  # the MMM-BOW* / MMM-index* candidates (same runs)
         try:
             c3 = {e.get("method"): e for e in json.load(open(pr[5])).get("methods", [])}
@@ -502,9 +527,14 @@ for pr in pairs:
         r5 = ratio(mz, c)
         mb2, mi2 = acc("MMM-BOW*", i), acc("MMM-index*", i)
         r6, r7 = ratio(mb2, b), ratio(mi2, b)
-        print("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s" % (
+        mg = acc("MMM-CNN*g", i)
+        r8 = ratio(mg, c)
+        print(fmt % (
             name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo),
-            pct(ms), rtxt(r4), pct(mz), rtxt(r5), pct(mb2), rtxt(r6), pct(mi2), rtxt(r7)))
+            pct(ms), rtxt(r4), pct(mz), rtxt(r5), pct(mb2), rtxt(r6), pct(mi2), rtxt(r7), pct(mg),
+            rtxt(r8)))
+        rows.append([name, x, "MMM-CNN*g Top-X %", "" if mg is None else "%.1f" % (100 * mg), "", ""])
+        rows.append([name, x, "MMM-CNN*g/CNN", "" if r8 is None else "%.4f" % r8, "", ""])
         for q, v in (("MMM-BOW*", mb2), ("MMM-index*", mi2)):
             rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
         for q, v in (("MMM-BOW*/BOW", r6), ("MMM-index*/BOW", r7)):
@@ -520,11 +550,12 @@ for pr in pairs:
             rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
     # goals (issue): at the two smallest X; point values (a >= k*b, so a 0 baseline still counts)
     g = ["%s  (runs used: %s)" % (name, ", ".join("%s %s" % (k, nruns(k)) for k in
-         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-BOW*",
-          "MMM-index*") if k in m))]
+         ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g",
+          "MMM-BOW*", "MMM-index*") if k in m))]
     order = sorted(range(len(xs)), key=lambda i: xs[i])[:2]
     for num_m, den_m, k in (("MMM-BOW", "BOW", 0.8), ("MMM-CNN", "CNN", 0.8), ("MMM-index", "BOW", 0.6),
                             ("MMM-CNN*", "CNN", 0.8), ("MMM-CNN*c", "CNN", 0.8),
+                            ("MMM-CNN*g", "CNN", 0.8),
                             ("MMM-BOW*", "BOW", 0.8), ("MMM-index*", "BOW", 0.6)):
         if num_m not in m and "*" in num_m:
             continue
@@ -551,7 +582,7 @@ for pr in pairs:
              d.get("classes"), d.get("map_images")))
     rows.append([name, "", "R_i", "" if ri is None else "%.4f" % ri, "<= 0.30", ok])
     bb = num(m.get("BOW", {}).get("model_bytes"))
-    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c"):
+    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g"):
         if meth not in m and "*" in meth:
             continue
         mbytes = num(m.get(meth, {}).get("model_bytes"))

@@ -12,8 +12,10 @@ same order: header length, magic, payload length (truncated or trailing bytes), 
 LCM fingerprint, a walk over the encoding that checks every count against the bytes that
 follow (so a crafted count never makes the decoder loop or allocate), the decode itself, the
 consistency checks of ``mmm_map_check`` (counts, class codes, indices, ORB front end and CNN
-descriptor ranges), and last the format version. Like the C reader it also reads format 5 (the
-encoding without format 6's last count, ``nbg_proto``, which then reads as 0). A failure
+descriptor ranges), and last the format version. Like the C reader it also reads formats 5 and
+6 (the encodings without format 7's last counts: ``nbg_proto``, ``proto_qdim`` and
+``nproto_qscale`` read as 0), and it expands int8 prototypes (format 7, ``proto_qdim`` > 0)
+into float ``proto`` / ``bg_proto`` rows (scale times the int8 row) as the C reader does. A failure
 raises :class:`MapError`, whose message names the file, the byte offset where one is known,
 and the reason.
 """
@@ -27,11 +29,12 @@ from mmm_msg import map_t
 
 MAGIC = b"MMMMAP\x00\x01"
 HEADER_BYTES = 24
-FORMAT_VERSION = 6
+FORMAT_VERSION = 7
 FORMAT_OLDEST_READ = 5
-# map_t's LCM fingerprint in format 5, whose encoding is format 6's without the last count
-# (nbg_proto): the reader reads it as format 6 with nbg_proto = 0
+# map_t's LCM fingerprints in formats 5 and 6, whose encodings are format 7's without the last
+# counts (nbg_proto; proto_qdim and nproto_qscale): the reader reads them with those counts 0
 FORMAT5_FINGERPRINT = struct.pack(">Q", 0x697E60E9011896C9)
+FORMAT6_FINGERPRINT = struct.pack(">Q", 0x00B49FD9E905C842)
 DESC_BYTES = 32
 CNN_LAYER_CHARS = 64  # longest cnn_layer + NUL
 CNN_POOL_CONTEXT = 2
@@ -143,13 +146,19 @@ def _prescan(payload):
     at["nbg_proto"] = s.off  # format 6: background CNN prototypes
     nbgp = s.count()
     s.skip(nbgp * dim * 4)
+    at["proto_qdim"] = s.off  # format 7: int8 prototypes
+    qdim = s.count()
+    s.skip((npr + nbgp) * qdim)
+    nqs = s.count()
+    s.skip(nqs * 4)
     return s.ok and s.off == len(payload), s.off, at
 
 
 def check(m):
     """Consistency checks of mmm_map_check on a decoded map_t; returns None or the reason."""
     if min(m.nimages, m.nclasses, m.nentries, m.ninv, m.ndesc, m.nproto, m.proto_dim,
-           m.packed_bytes, m.ndesc_image, m.nproto_image, m.nbg_desc, m.nbg_proto) < 0:
+           m.packed_bytes, m.ndesc_image, m.nproto_image, m.nbg_desc, m.nbg_proto,
+           m.proto_qdim, m.nproto_qscale) < 0:
         return "negative count"
     g = m.orb_gamma
     if (m.orb_pre_mode < 0 or m.orb_pre_mode > ORBPRE_PATCHNORM
@@ -212,8 +221,20 @@ def check(m):
     for k, i in enumerate(m.proto_image):
         if i < 0 or i >= m.nimages:
             return "prototype %d: image %d out of range" % (k, i)
-    if m.nbg_proto > 0 and m.proto_dim == 0:
+    if m.nbg_proto > 0 and m.proto_dim == 0 and m.proto_qdim == 0:
         return "%d background prototypes of dimension 0" % m.nbg_proto
+    if m.proto_qdim == 0 and m.nproto_qscale != 0:
+        return "%d prototype scales without int8 prototypes" % m.nproto_qscale
+    if m.proto_qdim > 0 and m.proto_dim not in (0, m.proto_qdim):
+        return ("int8 prototypes of dimension %d beside float ones of %d"
+                % (m.proto_qdim, m.proto_dim))
+    if m.proto_qdim > 0 and m.proto_dim == 0:
+        if m.nproto_qscale != m.nproto + m.nbg_proto:
+            return ("%d prototype scales for %d + %d int8 prototypes"
+                    % (m.nproto_qscale, m.nproto, m.nbg_proto))
+        for k, v in enumerate(m.proto_qscale):
+            if not (0 <= v < 1e30):
+                return "prototype %d: scale %g out of range" % (k, v)
     return None
 
 
@@ -242,15 +263,16 @@ def parse_map(data):
         raise MapError("offset %d: checksum mismatch (corrupt file)" % HEADER_BYTES)
     fp = map_t._get_packed_fingerprint()
     want_version, n_file = FORMAT_VERSION, n
-    if n >= 8 and payload[:8] == FORMAT5_FINGERPRINT:
-        payload = fp + payload[8:] + b"\0" * 4  # as format 6 with nbg_proto = 0
-        want_version = 5
+    if n >= 8 and payload[:8] in (FORMAT5_FINGERPRINT, FORMAT6_FINGERPRINT):
+        # as format 7 with the missing counts 0
+        want_version = 5 if payload[:8] == FORMAT5_FINGERPRINT else 6
+        payload = fp + payload[8:] + b"\0" * (12 if want_version == 5 else 8)
     if n >= 8 and payload[:8] != fp:
         v = struct.unpack_from(">i", payload, 16)[0] if n >= 20 else 0
         if 1 <= v < FORMAT_VERSION:
             raise MapError("offset %d: payload is not an mmm_msg.map_t of this build "
                            "(fingerprint %s; the version field reads %d: a map of an older "
-                           "format? this reader reads formats %d and %d: rebuild the map with "
+                           "format? this reader reads formats %d to %d: rebuild the map with "
                            "mmm-segment)" % (HEADER_BYTES, payload[:8].hex(), v,
                                              FORMAT_OLDEST_READ, FORMAT_VERSION))
         raise MapError("offset %d: payload is not an mmm_msg.map_t (foreign LCM type, "
@@ -269,19 +291,37 @@ def parse_map(data):
     if why is not None:
         if want_version == 5:
             at.pop("nbg_proto")
+        if want_version < FORMAT_VERSION:
+            at.pop("proto_qdim")
         raise MapError("inconsistent map%s: %s (count fields at offsets: %s)" % (
-            " (format 5)" if want_version == 5 else "", why,
+            " (format %d)" % want_version if want_version < FORMAT_VERSION else "", why,
             ", ".join("%s %d" % (k, HEADER_BYTES + v) for k, v in at.items())))
     if m.format_version != want_version:
-        if want_version == 5:
-            raise MapError("map format version %d in a format-5 encoding" % m.format_version)
+        if want_version < FORMAT_VERSION:
+            raise MapError("map format version %d in a format-%d encoding"
+                           % (m.format_version, want_version))
         raise MapError("map format version %d, this reader reads %d"
                        % (m.format_version, FORMAT_VERSION))
     return _to_dict(m)
 
 
+def _expand_int8(m):
+    """Format 7's int8 prototypes as float rows (scale times the row), as the C reader."""
+    dim = m.proto_qdim
+    sc = np.array(m.proto_qscale, dtype=np.float32)
+    q = np.array(list(m.proto_q) + list(m.bg_proto_q), dtype=np.int8).reshape(-1, dim)
+    rows = sc[:, None] * q.astype(np.float32)
+    return rows[: m.nproto], rows[m.nproto :]
+
+
 def _to_dict(m):
     i32, i64, f64 = np.int32, np.int64, np.float64
+    if m.proto_qdim > 0:
+        proto, bg_proto, proto_dim = (*_expand_int8(m), m.proto_qdim)
+    else:
+        proto_dim = m.proto_dim
+        proto = np.array(m.proto, dtype=np.float32).reshape(m.nproto, proto_dim)
+        bg_proto = np.array(m.bg_proto, dtype=np.float32).reshape(m.nbg_proto, proto_dim)
     d = {
         "utime_created": m.utime_created,
         "format_version": m.format_version,
@@ -306,9 +346,9 @@ def _to_dict(m):
         "class_ndesc": np.array(m.class_ndesc, dtype=i32),
         "desc": np.frombuffer(b"".join(m.desc), dtype=np.uint8).reshape(m.ndesc, DESC_BYTES),
         "desc_image": np.array(m.desc_image, dtype=i32),
-        "proto_dim": m.proto_dim,
+        "proto_dim": proto_dim,
         "proto_class": np.array(m.proto_class, dtype=i32),
-        "proto": np.array(m.proto, dtype=np.float32).reshape(m.nproto, m.proto_dim),
+        "proto": proto,
         "proto_image": np.array(m.proto_image, dtype=i32),
         "orb_pre_mode": m.orb_pre_mode,
         "orb_clahe_clip": m.orb_clahe_clip,
@@ -322,7 +362,9 @@ def _to_dict(m):
         "cnn_grid": m.cnn_grid,
         "bg_desc": np.frombuffer(b"".join(m.bg_desc), dtype=np.uint8).reshape(m.nbg_desc,
                                                                                DESC_BYTES),
-        "bg_proto": np.array(m.bg_proto, dtype=np.float32).reshape(m.nbg_proto, m.proto_dim),
+        "bg_proto": bg_proto,
+        "proto_qdim": m.proto_qdim,
+        "proto_qscale": np.array(m.proto_qscale, dtype=np.float32),
     }
     # derived tables, as the C reader's mmm_map_t
     d["entry_class"] = unpack_codes(m.packed_classes, m.nentries, max(m.class_bits, 1))

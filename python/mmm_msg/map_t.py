@@ -10,7 +10,7 @@ except ImportError:
 import struct
 
 class map_t(object):
-    __slots__ = ["utime_created", "format_version", "image_width_px", "image_height_px", "route_length_m", "spacing_m", "nimages", "image_utime", "image_s_m", "image_x_m", "image_y_m", "image_nentries", "nclasses", "class_bits", "nentries", "packed_bytes", "packed_classes", "entry_box_px", "class_nimages", "class_ntrajectories", "ninv", "inv_images", "class_ndesc", "ndesc", "desc", "ndesc_image", "desc_image", "proto_dim", "nproto", "proto_class", "proto", "nproto_image", "proto_image", "orb_pre_mode", "orb_clahe_clip", "orb_clahe_tiles", "orb_gamma", "orb_grid_width_px", "orb_grid_step_px", "cnn_layer", "cnn_input_px", "cnn_pool", "cnn_grid", "nbg_desc", "bg_desc", "nbg_proto", "bg_proto"]
+    __slots__ = ["utime_created", "format_version", "image_width_px", "image_height_px", "route_length_m", "spacing_m", "nimages", "image_utime", "image_s_m", "image_x_m", "image_y_m", "image_nentries", "nclasses", "class_bits", "nentries", "packed_bytes", "packed_classes", "entry_box_px", "class_nimages", "class_ntrajectories", "ninv", "inv_images", "class_ndesc", "ndesc", "desc", "ndesc_image", "desc_image", "proto_dim", "nproto", "proto_class", "proto", "nproto_image", "proto_image", "orb_pre_mode", "orb_clahe_clip", "orb_clahe_tiles", "orb_gamma", "orb_grid_width_px", "orb_grid_step_px", "cnn_layer", "cnn_input_px", "cnn_pool", "cnn_grid", "nbg_desc", "bg_desc", "nbg_proto", "bg_proto", "proto_qdim", "proto_q", "bg_proto_q", "nproto_qscale", "proto_qscale"]
 
     def __init__(self):
         self.utime_created = 0
@@ -60,6 +60,11 @@ class map_t(object):
         self.bg_desc = []
         self.nbg_proto = 0
         self.bg_proto = []
+        self.proto_qdim = 0
+        self.proto_q = []
+        self.bg_proto_q = []
+        self.nproto_qscale = 0
+        self.proto_qscale = []
 
     def encode(self):
         buf = BytesIO()
@@ -105,6 +110,13 @@ class map_t(object):
         buf.write(struct.pack(">i", self.nbg_proto))
         for i0 in range(self.nbg_proto):
             buf.write(struct.pack('>%df' % self.proto_dim, *self.bg_proto[i0][:self.proto_dim]))
+        buf.write(struct.pack(">i", self.proto_qdim))
+        for i0 in range(self.nproto):
+            buf.write(struct.pack('>%db' % self.proto_qdim, *self.proto_q[i0][:self.proto_qdim]))
+        for i0 in range(self.nbg_proto):
+            buf.write(struct.pack('>%db' % self.proto_qdim, *self.bg_proto_q[i0][:self.proto_qdim]))
+        buf.write(struct.pack(">i", self.nproto_qscale))
+        buf.write(struct.pack('>%df' % self.nproto_qscale, *self.proto_qscale[:self.nproto_qscale]))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -158,13 +170,22 @@ class map_t(object):
         self.bg_proto = []
         for i0 in range(self.nbg_proto):
             self.bg_proto.append(struct.unpack('>%df' % self.proto_dim, buf.read(self.proto_dim * 4)))
+        self.proto_qdim = struct.unpack(">i", buf.read(4))[0]
+        self.proto_q = []
+        for i0 in range(self.nproto):
+            self.proto_q.append(struct.unpack('>%db' % self.proto_qdim, buf.read(self.proto_qdim)))
+        self.bg_proto_q = []
+        for i0 in range(self.nbg_proto):
+            self.bg_proto_q.append(struct.unpack('>%db' % self.proto_qdim, buf.read(self.proto_qdim)))
+        self.nproto_qscale = struct.unpack(">i", buf.read(4))[0]
+        self.proto_qscale = struct.unpack('>%df' % self.nproto_qscale, buf.read(self.nproto_qscale * 4))
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if map_t in parents: return 0
-        tmphash = (0x5a4fecf482e421) & 0xffffffffffffffff
+        tmphash = (0x14344bec48f9e1bc) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)

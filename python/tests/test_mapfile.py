@@ -118,6 +118,7 @@ def _with_bg_proto(good, rows):
     m = map_t.decode(good[mapfile.HEADER_BYTES:])
     assert m.nproto == 0, "the fixture map has no class prototypes (no mmm-cnnproto)"
     m.proto_dim, m.nbg_proto, m.bg_proto = len(rows[0]), len(rows), [list(r) for r in rows]
+    m.bg_proto_q = [[] for _ in rows]  # no int8 rows (proto_qdim 0)
     return _reframe(m.encode())
 
 
@@ -126,7 +127,7 @@ def test_bg_proto_matches_c_reader(world, tmp_path):
     path = tmp_path / "bgp.mmmmap"
     path.write_bytes(_with_bg_proto(world.map.read_bytes(), rows))
     p = mmm.read_map(path)
-    assert p["format_version"] == mapfile.FORMAT_VERSION == 6
+    assert p["format_version"] == mapfile.FORMAT_VERSION == 7
     assert p["bg_proto"].shape == (2, 3) and p["bg_proto"].dtype == np.float32
     assert np.array_equal(p["bg_proto"], np.array(rows, dtype=np.float32))
     r = c_dump(path)
@@ -137,7 +138,7 @@ def test_bg_proto_matches_c_reader(world, tmp_path):
     # the same offset
     good = path.read_bytes()
     payload = good[mapfile.HEADER_BYTES:]
-    at = len(payload) - 24 - 4
+    at = len(payload) - 8 - 24 - 4  # (then proto_qdim = nproto_qscale = 0)
     assert struct.unpack_from(">i", payload, at)[0] == 2
     bad = tmp_path / "bgp_bad.mmmmap"
     bad.write_bytes(_reframe(payload[:at] + struct.pack(">i", 3) + payload[at + 4:]))
@@ -150,12 +151,13 @@ def test_bg_proto_matches_c_reader(world, tmp_path):
 
 
 def test_format5_map_reads_like_c(world, tmp_path):
-    """A format-5 file (format 6 without the last count) reads in both readers as nbg_proto 0."""
+    """A format-5 file (format 7 without the last three counts) reads in both readers as
+    nbg_proto 0."""
     good = world.map.read_bytes()
     payload = good[mapfile.HEADER_BYTES:]
-    assert payload[-4:] == b"\0" * 4, "the fixture map has no background prototypes"
+    assert payload[-12:] == b"\0" * 12, "the fixture map has no CNN prototypes"
     old = (mapfile.FORMAT5_FINGERPRINT + payload[8:16] + struct.pack(">i", 5)
-           + payload[20:-4])
+           + payload[20:-12])
     path = tmp_path / "v5.mmmmap"
     path.write_bytes(_reframe(old))
     p = mmm.read_map(path)
@@ -175,6 +177,70 @@ def test_format5_map_reads_like_c(world, tmp_path):
     assert "format version 6 in a format-5 encoding" in str(e.value)
     r = c_dump(bad)
     assert r.returncode == 1 and "format version 6 in a format-5 encoding" in r.stderr
+
+
+def test_format6_map_reads_like_c(world, tmp_path):
+    """A format-6 file (format 7 without proto_qdim and nproto_qscale) reads in both readers,
+    its float background prototypes as they were."""
+    rows = [[0.5, -0.25, 0.125], [1.0, 0.0, -1.0]]
+    payload = _with_bg_proto(world.map.read_bytes(), rows)[mapfile.HEADER_BYTES:]
+    assert payload[-8:] == b"\0" * 8
+    old = (mapfile.FORMAT6_FINGERPRINT + payload[8:16] + struct.pack(">i", 6)
+           + payload[20:-8])
+    path = tmp_path / "v6.mmmmap"
+    path.write_bytes(_reframe(old))
+    p = mmm.read_map(path)
+    assert p["format_version"] == 6 and p["proto_qdim"] == 0
+    assert np.array_equal(p["bg_proto"], np.array(rows, dtype=np.float32))
+    r = c_dump(path)
+    assert r.returncode == 0, r.stderr
+    c = json.loads(r.stdout)
+    assert c["format_version"] == 6 and c["proto_qdim"] == 0
+    assert np.array_equal(np.array(c["bg_proto"], dtype=np.float32), p["bg_proto"])
+    bad = tmp_path / "v6_bad.mmmmap"
+    bad.write_bytes(_reframe(old[:16] + struct.pack(">i", 7) + old[20:]))
+    with pytest.raises(mmm.MapError) as e:
+        mmm.read_map(bad)
+    assert "format version 7 in a format-6 encoding" in str(e.value)
+    r = c_dump(bad)
+    assert r.returncode == 1 and "format version 7 in a format-6 encoding" in r.stderr
+
+
+def test_int8_prototypes_match_c_reader(world, tmp_path):
+    """Format 7's int8 prototypes (proto_dim 0, a scale a row) expand alike in both readers:
+    scale times the row, class rows then background rows; a scale count that does not match
+    is refused by both."""
+    m = map_t.decode(world.map.read_bytes()[mapfile.HEADER_BYTES:])
+    assert m.nproto == 0 and m.nclasses >= 1
+    dim = 5
+    m.proto_dim, m.proto_qdim = 0, dim
+    m.nproto, m.proto_class, m.proto = 2, [0, m.nclasses - 1], [[], []]
+    m.nbg_proto, m.bg_proto = 1, [[]]
+    m.proto_q = [[127, -3, 0, 5, -127], [0, 0, 0, 0, 0]]
+    m.bg_proto_q = [[1, 2, 3, 4, -5]]
+    m.nproto_qscale, m.proto_qscale = 3, [0.004, 0.0, 0.25]
+    path = tmp_path / "q8.mmmmap"
+    path.write_bytes(_reframe(m.encode()))
+    p = mmm.read_map(path)
+    assert p["format_version"] == 7 and p["proto_dim"] == dim and p["proto_qdim"] == dim
+    want = np.array(m.proto_q, dtype=np.float32) * np.array([[0.004], [0.0]], dtype=np.float32)
+    assert p["proto"].dtype == np.float32 and np.array_equal(p["proto"], want)
+    assert np.array_equal(p["bg_proto"], np.array([[0.25, 0.5, 0.75, 1.0, -1.25]], np.float32))
+    r = c_dump(path)
+    assert r.returncode == 0, r.stderr
+    c = json.loads(r.stdout)
+    assert c["proto_dim"] == dim and c["proto_qdim"] == dim
+    assert np.array_equal(np.array(c["proto"], dtype=np.float32), p["proto"])
+    assert np.array_equal(np.array(c["bg_proto"], dtype=np.float32), p["bg_proto"])
+    assert np.array_equal(np.array(c["proto_qscale"], dtype=np.float32), p["proto_qscale"])
+    m.nproto_qscale, m.proto_qscale = 2, [0.004, 0.0]
+    bad = tmp_path / "q8_bad.mmmmap"
+    bad.write_bytes(_reframe(m.encode()))
+    with pytest.raises(mmm.MapError) as e:
+        mmm.read_map(bad)
+    assert "2 prototype scales for 2 + 1 int8 prototypes" in str(e.value)
+    r = c_dump(bad)
+    assert r.returncode == 1 and "2 prototype scales for 2 + 1 int8 prototypes" in r.stderr
 
 
 def test_pack_unpack_roundtrip():
