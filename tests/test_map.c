@@ -382,7 +382,24 @@ static void test_map_bg_proto_round_trip_and_range(void **state)
     remove(path);
 }
 
-/* format 5 (format 6's encoding without nbg_proto, its own fingerprint) still reads, as
+/* A format-7 file in buf (n bytes) as an older format's: its last `strip` payload bytes (the
+ * counts that format lacks, all zero) dropped, fingerprint fp and version field v; the header
+ * fixed. @return the new length. */
+static size_t as_older_format(uint8_t *buf, size_t n, size_t strip, uint64_t fp, uint8_t v)
+{
+    static const uint8_t zeros[16];
+    const size_t h = MMM_MAP_HEADER_BYTES;
+    assert_true(strip <= sizeof zeros && n > h + 20 + strip);
+    assert_memory_equal(buf + n - strip, zeros, strip);
+    n -= strip;
+    for (int i = 0; i < 8; i++)
+        buf[h + (size_t)i] = (uint8_t)(fp >> (56 - 8 * i));
+    buf[h + 19] = v;
+    fix_header(buf, n);
+    return n;
+}
+
+/* format 5 (format 7's encoding without its last three counts, its own fingerprint) still reads, as
  * nbg_proto = 0; its fingerprint with another version field is refused */
 static void test_map_reads_format5(void **state)
 {
@@ -400,12 +417,7 @@ static void test_map_reads_format5(void **state)
     const size_t h = MMM_MAP_HEADER_BYTES;
     /* format 7 -> 5: the format-5 fingerprint, version 5, no trailing nbg_proto, proto_qdim,
      * nproto_qscale */
-    assert_memory_equal(buf + n - 12, "\0\0\0\0\0\0\0\0\0\0\0\0", 12);
-    n -= 12;
-    for (int i = 0; i < 8; i++)
-        buf[h + (size_t)i] = (uint8_t)(MMM_MAP_FORMAT5_FINGERPRINT >> (56 - 8 * i));
-    buf[h + 19] = 5;
-    fix_header(buf, n);
+    n = as_older_format(buf, n, 12, MMM_MAP_FORMAT5_FINGERPRINT, 5);
     mmm_map_t *map = NULL;
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_OK);
     assert_int_equal(map->m.format_version, 5);
@@ -454,12 +466,7 @@ static void test_map_reads_format6(void **state)
     uint8_t buf[8192];
     size_t n = write_and_read_back(&f.m, path, buf, sizeof buf);
     const size_t h = MMM_MAP_HEADER_BYTES;
-    assert_memory_equal(buf + n - 8, "\0\0\0\0\0\0\0\0", 8);
-    n -= 8;
-    for (int i = 0; i < 8; i++)
-        buf[h + (size_t)i] = (uint8_t)(MMM_MAP_FORMAT6_FINGERPRINT >> (56 - 8 * i));
-    buf[h + 19] = 6;
-    fix_header(buf, n);
+    n = as_older_format(buf, n, 8, MMM_MAP_FORMAT6_FINGERPRINT, 6);
     mmm_map_t *map = NULL;
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_OK);
     assert_int_equal(map->m.format_version, 6);

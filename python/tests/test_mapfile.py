@@ -150,14 +150,19 @@ def test_bg_proto_matches_c_reader(world, tmp_path):
     assert str(e.value).split(": ")[1] in r.stderr, (str(e.value), r.stderr)
 
 
+def _as_older_format(payload, strip, fingerprint, version):
+    """A format-7 payload as an older format's: its last ``strip`` bytes (the counts that
+    format lacks, all zero) dropped, the fingerprint and version field replaced."""
+    assert payload[-strip:] == b"\0" * strip
+    return fingerprint + payload[8:16] + struct.pack(">i", version) + payload[20:-strip]
+
+
 def test_format5_map_reads_like_c(world, tmp_path):
     """A format-5 file (format 7 without the last three counts) reads in both readers as
     nbg_proto 0."""
     good = world.map.read_bytes()
     payload = good[mapfile.HEADER_BYTES:]
-    assert payload[-12:] == b"\0" * 12, "the fixture map has no CNN prototypes"
-    old = (mapfile.FORMAT5_FINGERPRINT + payload[8:16] + struct.pack(">i", 5)
-           + payload[20:-12])
+    old = _as_older_format(payload, 12, mapfile.FORMAT5_FINGERPRINT, 5)
     path = tmp_path / "v5.mmmmap"
     path.write_bytes(_reframe(old))
     p = mmm.read_map(path)
@@ -184,9 +189,7 @@ def test_format6_map_reads_like_c(world, tmp_path):
     its float background prototypes as they were."""
     rows = [[0.5, -0.25, 0.125], [1.0, 0.0, -1.0]]
     payload = _with_bg_proto(world.map.read_bytes(), rows)[mapfile.HEADER_BYTES:]
-    assert payload[-8:] == b"\0" * 8
-    old = (mapfile.FORMAT6_FINGERPRINT + payload[8:16] + struct.pack(">i", 6)
-           + payload[20:-8])
+    old = _as_older_format(payload, 8, mapfile.FORMAT6_FINGERPRINT, 6)
     path = tmp_path / "v6.mmmmap"
     path.write_bytes(_reframe(old))
     p = mmm.read_map(path)
