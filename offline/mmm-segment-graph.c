@@ -191,6 +191,8 @@ int mmm_segment_graph_main(int argc, char **argv)
         OPT_KL_SPAT,
         OPT_KL_SSCALE,
         OPT_STARTS,
+        OPT_PERTURB,
+        OPT_PERTURB_MIN,
         OPT_THREADS,
         OPT_LABELS,
         OPT_GRAPH
@@ -206,6 +208,8 @@ int mmm_segment_graph_main(int argc, char **argv)
         {"kl-singleton-patience", required_argument, NULL, OPT_KL_SPAT},
         {"kl-singleton-scale", required_argument, NULL, OPT_KL_SSCALE},
         {"starts", required_argument, NULL, OPT_STARTS},
+        {"kl-perturb", required_argument, NULL, OPT_PERTURB},
+        {"kl-perturb-min-v", required_argument, NULL, OPT_PERTURB_MIN},
         {"quiet", no_argument, NULL, 'q'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
@@ -276,6 +280,16 @@ int mmm_segment_graph_main(int argc, char **argv)
                 s.starts > MMM_MC_STARTS_MAX) {
                 fprintf(stderr, "%s: error: --starts wants 1..%u, got '%s'\n", prog,
                         MMM_MC_STARTS_MAX, optarg);
+                gc_usage(stderr, prog);
+                return 2;
+            }
+            break;
+        case OPT_PERTURB:
+        case OPT_PERTURB_MIN:
+            if (gc_parse_u32(optarg, c == OPT_PERTURB ? &s.kl_perturb : &s.kl_perturb_min_v) !=
+                0) {
+                fprintf(stderr, "%s: error: %s wants an integer >= 0, got '%s'\n", prog,
+                        c == OPT_PERTURB ? "--kl-perturb" : "--kl-perturb-min-v", optarg);
                 gc_usage(stderr, prog);
                 return 2;
             }

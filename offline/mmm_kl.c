@@ -40,6 +40,7 @@
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+#include <stdio.h>
 
 #define KL_NIL UINT32_MAX
 #define KL_NEVER UINT32_MAX /* version: never examined */
@@ -128,6 +129,13 @@ struct mmm_kl_ws {
     uint32_t event;            /* counter of applied outcomes in this run */
     uint32_t ev_own;           /* event of the last kl_own_all */
     uint32_t *newc, *newb;     /* step 2: cluster and the empty id it is paired with */
+    uint8_t *due;              /* per cluster: holds a focus vertex or changed in this run
+                                  (with settings.focus, only their pairs are listed) */
+    uint64_t *pkey;            /* focus: pair keys (a << 32 | b) to sort */
+    uint8_t *pfocus;           /* mmm_kl_perturb: per vertex, the focus of a round's KL */
+    uint32_t *ptrial;          /* mmm_kl_perturb: per vertex, a round's labels */
+    uint32_t *psize;           /* mmm_kl_perturb: per label, cluster size */
+    uint8_t *pwarm;            /* mmm_kl_perturb: per vertex, own sum to recompute */
     kl_out_t *newout;          /* step 2 outcomes, per entry */
     kl_out_t wout[KL_WAVE_MAX]; /* step 1 outcomes of the current window */
     uint32_t wpair[KL_WAVE_MAX]; /* pair of each of them */
@@ -180,12 +188,19 @@ mmm_kl_ws_t *mmm_kl_ws_create_threads(uint32_t max_vertices, size_t max_half_edg
     ws->newc = malloc(nv * sizeof(uint32_t));
     ws->newb = malloc(nv * sizeof(uint32_t));
     ws->newout = malloc(nv * sizeof(kl_out_t));
+    ws->due = calloc(nv, 1);
+    ws->pkey = malloc(np * sizeof(uint64_t));
+    ws->pfocus = calloc(nv, 1);
+    ws->ptrial = malloc(nv * sizeof(uint32_t));
+    ws->psize = malloc(nv * sizeof(uint32_t));
+    ws->pwarm = calloc(nv, 1);
     int ok = ws->own && ws->knbr && ws->kw && ws->kown && ws->dirty && ws->gone && ws->touch && ws->ehead &&
              ws->etail && ws->est && ws->enbr && ws->enext && ws->ew && ws->lab &&
              ws->lab_save && ws->cnext && ws->cprev && ws->chead &&
              ws->csize && ws->ver && ws->newexam && ws->freeids && ws->cst && ws->csplit &&
              ws->stack &&
-             ws->newlab && ws->newc && ws->newb && ws->newout;
+             ws->newlab && ws->newc && ws->newb && ws->newout &&
+             ws->due && ws->pkey && ws->pfocus && ws->ptrial && ws->psize && ws->pwarm;
     for (uint32_t t = 0; t < threads && ok; t++) {
         kl_thr_t *th = &ws->thr[t];
         th->pv = calloc(nv, sizeof(kl_pv_t));
@@ -254,6 +269,12 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws)
     free(ws->newc);
     free(ws->newb);
     free(ws->newout);
+    free(ws->due);
+    free(ws->pkey);
+    free(ws->pfocus);
+    free(ws->ptrial);
+    free(ws->psize);
+    free(ws->pwarm);
     for (uint32_t t = 0; t < MMM_MC_THREADS_MAX; t++) {
         free(ws->thr[t].pv);
         free(ws->thr[t].heap);
@@ -399,7 +420,7 @@ static void kl_rebuild_lists(uint32_t n, mmm_kl_ws_t *ws)
 /* own[v] from scratch, and the adjacency partitioned (same-cluster neighbours first), for
  * every vertex (all) or for those touched since the last call (the others' own sums and
  * same-cluster neighbours did not change, so theirs are still exact). */
-static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
+static void kl_own_all_mask(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all, const uint8_t *mask)
 {
     const uint32_t ev0 = ws->ev_own;
     ws->ev_own = ws->event;
@@ -414,7 +435,7 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
     ws->iter++;
     ws->ne = 0;
     for (uint32_t v = 0; v < g->n; v++) {
-        if (!all && ws->touch[v] <= ev0)
+        if (mask ? !mask[v] : (!all && ws->touch[v] <= ev0))
             continue;
         double s = 0.0;
         const uint32_t l = lab[v];
@@ -435,6 +456,11 @@ static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
         }
         ws->own[v] = s;
     }
+}
+
+static void kl_own_all(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
+{
+    kl_own_all_mask(g, ws, all, NULL);
 }
 
 /* Objective of the working labels (same order and summation as mmm_mc_csr_objective). */
@@ -490,6 +516,7 @@ static void kl_split(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, int all)
             ws->cst[c] = cs;
             ws->ver[c]++;
             ws->ver[l]++;
+            ws->due[c] = ws->due[l] = 1;
             ws->newexam[c] = KL_NEVER;
         }
         nl[s] = c;
@@ -795,6 +822,7 @@ static void kl_apply(const mmm_mc_csr_t *g, mmm_kl_ws_t *ws, uint32_t a, uint32_
     }
     ws->ver[a]++;
     ws->ver[b]++;
+    ws->due[a] = ws->due[b] = 1;
 }
 
 /* Compute a pass into an outcome record; the prefix goes into t->rbuf when it fits. */
@@ -826,6 +854,12 @@ static void kl_compute(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl
 static int kl_cmp_u32(const void *x, const void *y)
 {
     uint32_t a = *(const uint32_t *)x, b = *(const uint32_t *)y;
+    return (a > b) - (a < b);
+}
+
+static int kl_cmp_u64(const void *x, const void *y)
+{
+    uint64_t a = *(const uint64_t *)x, b = *(const uint64_t *)y;
     return (a > b) - (a < b);
 }
 
@@ -989,8 +1023,14 @@ static int kl_use(kl_team_t *tm, uint32_t a, uint32_t b, int b_new, const kl_out
     return 1;
 }
 
-mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
-                        uint32_t *labels, uint32_t *out_k, mmm_kl_stats_t *stats)
+/* mmm_kl_run; warm (mmm_kl_perturb's rounds, with a focus): the workspace's own sums and
+ * partitioned adjacency are those of the input partition except at the vertices with
+ * warm[v] != 0, which are recomputed; the label classes are connected (no split); and no
+ * objective is summed: stats' objective_before is 0 and objective_after minus the gains
+ * applied. */
+static mmm_status_t kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
+                           uint32_t *labels, uint32_t *out_k, mmm_kl_stats_t *stats,
+                           const uint8_t *warm)
 {
     if (!g || !s || !ws || !out_k || (g->n && (!labels || !g->off)))
         return MMM_E_INVAL;
@@ -1032,10 +1072,35 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         ws->thr[t].vstamp = 0;
     }
     ws->event = 0;
+    memset(ws->due, 0, (size_t)n);
     kl_rebuild_lists(n, ws);
-    kl_split(g, ws, 1);
-    kl_own_all(g, ws, 1);
-    st.objective_before = kl_objective(g, ws);
+    const uint8_t *focus = s->focus;
+    if (!warm) {
+        kl_split(g, ws, 1);
+        kl_own_all(g, ws, 1);
+        st.objective_before = kl_objective(g, ws);
+    } else {
+        kl_own_all_mask(g, ws, 0, warm);
+        if (getenv("MMM_WCHK")) {
+            double *o2 = malloc(n * sizeof(double)); uint32_t *k2 = malloc(n * sizeof(uint32_t));
+            memcpy(o2, ws->own, n * sizeof(double)); memcpy(k2, ws->kown, n * sizeof(uint32_t));
+            kl_own_all(g, ws, 1);
+            uint32_t bad = 0;
+            for (uint32_t v = 0; v < n; v++) if (fabs(o2[v] - ws->own[v]) > 1e-9 || k2[v] != ws->kown[v]) bad++;
+            if (bad) fprintf(stderr, "WCHK: %u bad own\n", bad);
+            free(o2); free(k2);
+        }
+    }
+    double gained_all = 0.0;
+    /* focus: the clusters holding a focus vertex are due; the others count as examined, and
+     * their pairs are not listed until they change */
+    if (focus) {
+        for (uint32_t v = 0; v < n; v++)
+            ws->due[lab[v]] |= focus[v] != 0;
+        for (uint32_t c = 0; c < n; c++)
+            if (!ws->due[c])
+                ws->newexam[c] = ws->ver[c];
+    }
     const uint32_t outer_max = s->outer_max ? s->outer_max : MMM_MC_KL_OUTER_DEFAULT;
 
     kl_team_t tm;
@@ -1083,7 +1148,39 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
         const uint32_t *qva = ws->pva[cur ^ 1], *qvb = ws->pvb[cur ^ 1];
         const uint32_t *qev = ws->pev[cur ^ 1];
         size_t np = 0, q = 0;
-        for (uint32_t c = 0; c < n; c++) {
+        if (focus) {
+            /* only pairs with a due cluster (the others were examined in this state) */
+            for (uint32_t c = 0; c < n; c++) {
+                if (ws->csize[c] == 0 || !ws->due[c])
+                    continue;
+                const uint32_t cs = kl_next_cstamp(ws, n);
+                for (uint32_t v = ws->chead[c]; v != KL_NIL; v = ws->cnext[v]) {
+                    for (size_t j = g->off[v]; j < g->off[v + 1]; j++) {
+                        const uint32_t b = lab[g->nbr[j]];
+                        if (b != c && ws->cst[b] != cs && g->w[j] > 0.0) {
+                            ws->cst[b] = cs;
+                            if (b > c || !ws->due[b])
+                                ws->pkey[np++] = b > c ? ((uint64_t)c << 32) | b
+                                                       : ((uint64_t)b << 32) | c;
+                        }
+                    }
+                }
+            }
+            if (np > 1)
+                qsort(ws->pkey, np, sizeof(uint64_t), kl_cmp_u64);
+            for (size_t p = 0; p < np; p++) {
+                const uint32_t a = (uint32_t)(ws->pkey[p] >> 32), b = (uint32_t)ws->pkey[p];
+                pa[p] = a;
+                pb[p] = b;
+                while (q < np_prev && (qa[q] < a || (qa[q] == a && qb[q] < b)))
+                    q++;
+                const int had = q < np_prev && qa[q] == a && qb[q] == b;
+                pva[p] = had ? qva[q] : KL_NEVER;
+                pvb[p] = had ? qvb[q] : KL_NEVER;
+                pev[p] = had ? qev[q] : KL_NEVER;
+            }
+        }
+        for (uint32_t c = 0; c < n && !focus; c++) {
             if (ws->csize[c] == 0)
                 continue;
             const uint32_t cs = kl_next_cstamp(ws, n);
@@ -1106,6 +1203,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
                 pva[p] = had ? qva[q] : KL_NEVER;
                 pvb[p] = had ? qvb[q] : KL_NEVER;
                 pev[p] = had ? qev[q] : KL_NEVER;
+
             }
         }
         tm.pa = pa;
@@ -1189,6 +1287,7 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
             memcpy(lab, ws->lab_save, (size_t)n * sizeof(uint32_t));
             break;
         }
+        gained_all += gained;
         kl_split(g, ws, 0);
         kl_own_all(g, ws, 0); /* drop rounding drift of the incremental sums */
         /* the objective is computed exactly once, at the end */
@@ -1208,8 +1307,11 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     }
     if (ret != MMM_OK)
         return ret;
-    st.objective_after = kl_objective(g, ws);
-    if (st.objective_after > st.objective_before) {
+    if (warm)
+        st.objective_after = -gained_all;
+    else
+        st.objective_after = kl_objective(g, ws);
+    if (!warm && st.objective_after > st.objective_before) {
         /* rounding made the run worse than its input (never seen): give the input back */
         memcpy(lab, labels, (size_t)n * sizeof(uint32_t));
         kl_split(g, ws, 1);
@@ -1228,5 +1330,143 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
     *out_k = k;
     if (stats)
         *stats = st;
+    return MMM_OK;
+}
+
+mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
+                        uint32_t *labels, uint32_t *out_k, mmm_kl_stats_t *stats)
+{
+    return kl_run(g, s, ws, labels, out_k, stats, NULL);
+}
+
+/* ---- perturb and repair ---- */
+
+static uint64_t kl_splitmix(uint64_t *x)
+{
+    uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
+                            uint32_t rounds, uint32_t max_join, uint64_t seed, uint32_t *labels,
+                            uint32_t *out_k, mmm_kl_perturb_stats_t *stats)
+{
+    if (!g || !s || !ws || !out_k || (g->n && (!labels || !g->off)))
+        return MMM_E_INVAL;
+    const uint32_t n = g->n;
+    if (n > ws->max_v)
+        return MMM_E_NOMEM;
+    mmm_kl_perturb_stats_t pst;
+    memset(&pst, 0, sizeof(pst));
+    mmm_kl_settings_t ks = *s;
+    ks.focus = NULL;
+    mmm_kl_stats_t kst;
+    /* the input, split into connected classes and numbered (KL with no pass due) */
+    memset(ws->pfocus, 0, (size_t)(n ? n : 1));
+    ks.focus = ws->pfocus;
+    mmm_status_t st = mmm_kl_run(g, &ks, ws, labels, out_k, &kst);
+    if (st != MMM_OK)
+        return st;
+    double best = kst.objective_after;
+    pst.objective_before = kst.objective_before;
+    pst.moves_tried += kst.moves_tried;
+    uint32_t k = *out_k;
+    uint64_t rs = seed ^ (getenv("MMM_PSEED") ? (uint64_t)atoll(getenv("MMM_PSEED")) : 0u);
+    uint32_t *trial = ws->ptrial;
+    uint8_t *warm = ws->pwarm;
+    memset(warm, 0, (size_t)n); /* the first run left the input's partition in ws */
+    uint32_t *sz = ws->psize;
+    int sizes_ok = 0;
+    uint32_t cap = max_join ? max_join : UINT32_MAX;
+    if (getenv("MMM_PCAP")) cap = (uint32_t)atoi(getenv("MMM_PCAP"));
+    const uint32_t smin = 2;
+    for (uint32_t r = 0; r < rounds && n > 1; r++) {
+        if (!sizes_ok) {
+            memset(sz, 0, (size_t)n * sizeof(uint32_t));
+            for (uint32_t x = 0; x < n; x++)
+                sz[labels[x]]++;
+            sizes_ok = 1;
+        }
+        if (s->stop && atomic_load_explicit(s->stop, memory_order_relaxed))
+            break;
+        /* a vertex with an attractive neighbour in another cluster (a few draws) */
+        uint32_t v = KL_NIL, u = KL_NIL;
+        for (uint32_t tries = 0; tries < 16 && u == KL_NIL; tries++) {
+            v = (uint32_t)(kl_splitmix(&rs) % n);
+            uint32_t cnt = 0;
+            const uint32_t sv = sz[labels[v]];
+            if (sv < smin)
+                continue;
+#define KL_PCAND(j) (g->w[j] > 0.0 && labels[g->nbr[j]] != labels[v] && \
+                     sz[labels[g->nbr[j]]] >= smin && sz[labels[g->nbr[j]]] + sv <= cap)
+            for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
+                if (KL_PCAND(j))
+                    cnt++;
+            if (cnt == 0)
+                continue;
+            uint32_t pick = (uint32_t)(kl_splitmix(&rs) % cnt);
+            for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
+                if (KL_PCAND(j) && pick-- == 0) {
+                    u = g->nbr[j];
+                    break;
+                }
+        }
+        pst.rounds++;
+        if (u == KL_NIL)
+            continue;
+        const uint32_t la = labels[v], lb = labels[u];
+        double cross = 0.0; /* cost between the two clusters: uncut by the join */
+        for (uint32_t x = 0; x < n; x++) {
+            const uint32_t l = labels[x];
+            trial[x] = l == lb ? la : l;
+            ws->pfocus[x] = l == la || l == lb;
+            if (l == la || l == lb) {
+                /* the joined vertices and their neighbours get new own sums */
+                warm[x] = 1;
+                for (size_t j = g->off[x]; j < g->off[x + 1]; j++) {
+                    warm[g->nbr[j]] = 1;
+                    if (l == la && labels[g->nbr[j]] == lb)
+                        cross += g->w[j];
+                }
+            }
+        }
+        uint32_t tk = 0;
+        st = kl_run(g, &ks, ws, trial, &tk, &kst, warm);
+        if (st != MMM_OK)
+            return st;
+        pst.moves_tried += kst.moves_tried;
+        /* next round: the workspace holds this round's final partition; the vertices it
+         * changed and their neighbours get new own sums (whether kept or not, the next input
+         * is the best partition plus a join) */
+        memset(warm, 0, (size_t)n);
+        for (uint32_t x = 0; x < n; x++) {
+            if (ws->touch[x] == 0)
+                continue;
+            warm[x] = 1;
+            for (size_t j = g->off[x]; j < g->off[x + 1]; j++)
+                warm[g->nbr[j]] = 1;
+        }
+        kst.objective_after += best - cross; /* the round's objective */
+        if (getenv("MMM_PDBG")) {
+            uint32_t sa = 0, sb = 0;
+            for (uint32_t x = 0; x < n; x++) { sa += labels[x] == la; sb += labels[x] == lb; }
+            fprintf(stderr, "round %u: |A|=%u |B|=%u obj %.6f best %.6f moves %llu outer %u\n", r, sa, sb,
+                    kst.objective_after, best, (unsigned long long)kst.moves_tried, kst.outer_iterations);
+        }
+        if (kst.objective_after < best - s->epsilon) {
+            best = kst.objective_after;
+            memcpy(labels, trial, (size_t)n * sizeof(uint32_t));
+            k = tk;
+            pst.accepted++;
+            sizes_ok = 0;
+        }
+    }
+    /* the kept labels' objective, summed exactly (the rounds' are from gains) */
+    pst.objective_after = rounds ? mmm_mc_csr_objective(g, labels) : best;
+    *out_k = k;
+    if (stats)
+        *stats = pst;
     return MMM_OK;
 }

@@ -60,6 +60,15 @@ typedef struct mmm_kl_settings {
                               as `patience`). Those passes are most of the work on large
                               components (each moves the whole other cluster) and find their
                               best prefix within a few moves in almost every case. */
+    const uint8_t *focus; /**< optional [g->n]; borrowed. The input is taken as a converged KL
+                              result except at the clusters holding a vertex with focus[v] != 0:
+                              the first outer iteration examines only the pairs with such a
+                              cluster and only those clusters' passes into a new cluster
+                              (NULL = everything, as for any input). With a focus, every
+                              label class of the input must be connected (it is not split
+                              first), and stats.objective_before is the output's objective plus
+                              the gains applied (not summed separately). mmm_kl_perturb uses
+                              it. */
 } mmm_kl_settings_t;
 
 /** Figures of one run. */
@@ -107,6 +116,40 @@ void mmm_kl_ws_destroy(mmm_kl_ws_t *ws);
 MMM_NODISCARD mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
                                       mmm_kl_ws_t *ws, uint32_t *labels, uint32_t *out_k,
                                       mmm_kl_stats_t *stats);
+
+/** Figures of mmm_kl_perturb. */
+typedef struct mmm_kl_perturb_stats {
+    double objective_before; /**< objective of the input labelling */
+    double objective_after;  /**< objective of the output labelling */
+    uint32_t rounds;         /**< rounds run */
+    uint32_t accepted;       /**< rounds whose result was kept (strictly better) */
+    uint64_t moves_tried;    /**< tentative vertex moves of all rounds' KL runs */
+} mmm_kl_perturb_stats_t;
+
+/** Perturb and repair (iterated local search) around a KL result: each round forces one join
+ *  of two neighbouring clusters - the cluster of a vertex drawn at random and the cluster of
+ *  one of its attractive neighbours in another cluster, drawn at random - and runs KL
+ *  (settings s, focus on the joined cluster: mmm_kl_settings_t.focus) on that; the round's
+ *  labelling is kept when its objective is lower by more than s->epsilon, else dropped. So
+ *  the result is never worse than the input. KL alone never leaves a labelling in which every
+ *  single join loses; a forced join lets its passes re-split the union differently, and
+ *  re-cut the union's border with its neighbours. Deterministic for a given seed.
+ *  @param[in]     g, s, ws  as mmm_kl_run (s->focus is ignored)
+ *  @param[in]     rounds    rounds to run (0 = return the input, relabelled)
+ *  @param[in]     max_join  largest union (vertices) a round forms (0 = no limit); both
+ *                           clusters have >= 2 vertices (a single vertex joined to a cluster
+ *                           is what a pass tries anyway)
+ *  @param[in]     seed      random seed
+ *  @param[in,out] labels    [g->n] in: a labelling (a KL result, for the focus to be right);
+ *                           out: the best found, numbered as by mmm_kl_run
+ *  @param[out]    out_k     number of clusters
+ *  @param[out]    stats     figures; may be NULL
+ *  @return as mmm_kl_run. Allocates: never. */
+MMM_NODISCARD mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s,
+                                          mmm_kl_ws_t *ws, uint32_t rounds, uint32_t max_join,
+                                          uint64_t seed,
+                                          uint32_t *labels, uint32_t *out_k,
+                                          mmm_kl_perturb_stats_t *stats);
 
 #ifdef __cplusplus
 }

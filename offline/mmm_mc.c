@@ -28,6 +28,8 @@ void mmm_mc_settings_default(mmm_mc_settings_t *s)
     s->kl_singleton_scale = MMM_MC_KL_SINGLETON_SCALE_DEFAULT;
     s->starts = MMM_MC_STARTS_DEFAULT;
     s->start_singleton_patience = MMM_MC_START_SINGLETON_PATIENCE_DEFAULT;
+    s->kl_perturb = MMM_MC_PERTURB_DEFAULT;
+    s->kl_perturb_min_v = MMM_MC_PERTURB_MIN_V_DEFAULT;
     s->epsilon = MMM_MC_EPSILON_DEFAULT;
 }
 

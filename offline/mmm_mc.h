@@ -55,6 +55,16 @@ extern "C" {
 #define MMM_MC_STARTS_DEFAULT 3u
 /** Most starts per sub-problem. */
 #define MMM_MC_STARTS_MAX 8u
+/** Default perturb-and-repair rounds per 1000 vertices (settings.kl_perturb). */
+#define MMM_MC_PERTURB_DEFAULT 6u
+/** Default smallest sub-problem (vertices) that is perturbed (settings.kl_perturb_min_v). */
+#define MMM_MC_PERTURB_MIN_V_DEFAULT 10000u
+/** KL patience of a perturb round's passes (mmm_kl_perturb). */
+#define MMM_MC_PERTURB_PATIENCE 32u
+/** KL singleton patience of a perturb round's passes. */
+#define MMM_MC_PERTURB_SINGLETON_PATIENCE 8u
+/** Largest union (vertices) a perturb round joins. */
+#define MMM_MC_PERTURB_MAX_JOIN 500u
 /** Smallest sub-problem (vertices) on which more than one start is tried. */
 #define MMM_MC_STARTS_MIN_V 3000u
 
@@ -83,6 +93,11 @@ typedef struct mmm_mc_settings {
                                 on the thread count. Default 3. */
     uint32_t start_singleton_patience; /**< kl_singleton_patience of the starts i > 0 (cheaper
                                 passes; 0 = kl_singleton_patience; default 8) */
+    uint32_t kl_perturb;   /**< perturb-and-repair rounds (mmm_kl_perturb) per 1000 vertices,
+                                run on the best start's labels of a sub-problem of
+                                >= kl_perturb_min_v vertices, by the job that finishes its last
+                                start (0 = none; default 6) */
+    uint32_t kl_perturb_min_v; /**< see kl_perturb (default 10000) */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
     int kl_team;           /**< 1 = a giant sub-problem's KL passes on all threads (see above;
                                 same labels; measured slower than one thread on this loaded

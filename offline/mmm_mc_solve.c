@@ -57,6 +57,7 @@ typedef struct mc_job {
     double *obj_g;         /* [nsub] GAEC objective (internal edges) */
     uint8_t *jdone;        /* [njobs] */
     atomic_int *jready;    /* [njobs] of a start-0 job: GAEC labels of all its starts written */
+    atomic_uint *sdone;    /* [nsub] finished starts of each sub-problem */
     const uint32_t *jorder; /* [njobs] order in which the workers take the jobs */
     const mmm_mc_settings_t *s;
     atomic_uint next;
@@ -151,7 +152,8 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
         mmm_kl_settings_t ks = {s->kl_outer_max, s->kl_inner_max,  s->kl_patience,
                                 s->epsilon,      &job->stop,       kl_threads,
                                 start ? s->start_singleton_patience
-                                      : s->kl_singleton_patience};
+                                      : s->kl_singleton_patience,
+                                NULL};
         if (start && !ks.singleton_patience)
             ks.singleton_patience = s->kl_singleton_patience;
         /* start 0: passes against a single vertex get more patience on large sub-problems */
@@ -183,6 +185,45 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
     if (start == 0)
         job->obj_g[k] = og;
     job->jdone[j] = 1;
+    /* the job that finishes the last start of a large sub-problem perturbs and repairs the best
+     * start's labels (mmm_kl_perturb); the input and seed are fixed, so the labels do not
+     * depend on which thread gets there */
+    if (s->run_kl && s->kl_perturb && g.n >= s->kl_perturb_min_v) {
+        const uint32_t j0 = j - start;
+        uint32_t ns = 1;
+        while (j0 + ns < job->njobs && job->jk[j0 + ns] == k)
+            ns++;
+        if (atomic_fetch_add(&job->sdone[k], 1u) + 1u == ns && !atomic_load(&job->stop)) {
+            const double tp0 = mc_thread_cpu_ms();
+            uint32_t best = j0;
+            for (uint32_t i = j0 + 1; i < j0 + ns; i++)
+                if (job->jobj[i] < job->jobj[best])
+                    best = i;
+            uint32_t *bl = job->jv[best] ? job->xlab + job->joff[best] : job->loclab + b;
+            const uint32_t rounds = (uint32_t)((uint64_t)s->kl_perturb * g.n / 1000u);
+            mmm_kl_settings_t ps = {s->kl_outer_max, s->kl_inner_max,
+                                    MMM_MC_PERTURB_PATIENCE, s->epsilon, &job->stop, 1,
+                                    MMM_MC_PERTURB_SINGLETON_PATIENCE, NULL};
+            if (getenv("MMM_PP")) ps.patience = (uint32_t)atoi(getenv("MMM_PP"));
+            if (getenv("MMM_PSP")) ps.singleton_patience = (uint32_t)atoi(getenv("MMM_PSP"));
+            uint32_t pk = 0;
+            mmm_kl_perturb_stats_t pst;
+            st = mmm_kl_perturb(&g, &ps, wk->kws, rounds, MMM_MC_PERTURB_MAX_JOIN,
+                                0x5EEDull ^ g.n, bl, &pk, &pst);
+            if (st != MMM_OK)
+                return st;
+            atomic_fetch_add(&job->kl_moves, (unsigned long long)pst.moves_tried);
+            mmm_logf(s->log, s->log_user, MMM_LOG_DEBUG,
+                     "multicut: sub-problem of %u vertices: perturbed start %u, %u rounds, %u "
+                     "kept, objective %.6f -> %.6f, %.1f CPU ms",
+                     g.n, (unsigned)job->jv[best], pst.rounds, pst.accepted,
+                     pst.objective_before, pst.objective_after, mc_thread_cpu_ms() - tp0);
+            if (pst.objective_after < job->jobj[best]) {
+                job->jobj[best] = pst.objective_after;
+                job->jkc[best] = pk;
+            }
+        }
+    }
     return MMM_OK;
 }
 
@@ -275,6 +316,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     double *w = NULL, *obj_g = NULL, *jobj = NULL, *jms = NULL, *jgms = NULL;
     uint8_t *solved = NULL, *jv = NULL, *jdone = NULL;
     atomic_int *jready = NULL;
+    atomic_uint *sdone = NULL;
     uint32_t *jorder = NULL;
     mc_sortkey_t *keys = NULL;
     mc_worker_t *wk = NULL;
@@ -442,7 +484,8 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     jready = malloc(((size_t)njobs + 1) * sizeof(atomic_int));
     jorder = malloc(((size_t)njobs + 1) * sizeof(uint32_t));
     xlab = malloc((nxlab + 1) * sizeof(uint32_t));
-    if (!jk || !jv || !joff || !jkc || !jobj || !jms || !jgms || !jpairs || !jdone || !jready ||
+    sdone = malloc(((size_t)nsub + 1) * sizeof(atomic_uint));
+    if (!sdone || !jk || !jv || !joff || !jkc || !jobj || !jms || !jgms || !jpairs || !jdone || !jready ||
         !jorder || !xlab)
         goto nomem;
     {
@@ -462,6 +505,8 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     }
     for (uint32_t j = 0; j < njobs; j++)
         atomic_init(&jready[j], 0);
+    for (uint32_t k = 0; k < nsub; k++)
+        atomic_init(&sdone[k], 0u);
     {
         /* the order the workers take the jobs in: largest sub-problem first; the starts
          * i > 0 of a sub-problem wait for its start 0's GAEC, so (unless kl_team, whose
@@ -531,6 +576,7 @@ mmm_status_t mmm_mc_solve(uint32_t n_vertices, uint32_t n_edges, const uint32_t 
     job.obj_g = obj_g;
     job.jdone = jdone;
     job.jready = jready;
+    job.sdone = sdone;
     job.jorder = jorder;
     job.s = s;
     atomic_init(&job.next, 0u);
@@ -774,6 +820,7 @@ done:
     free(jpairs);
     free(jdone);
     free(jready);
+    free(sdone);
     free(jorder);
     free(xlab);
     free(lmap);

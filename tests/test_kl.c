@@ -42,7 +42,7 @@ static void build_csr(small_csr_t *s, uint32_t n, uint32_t m, const uint32_t *u,
     s->g.w = s->w;
 }
 
-static const mmm_kl_settings_t k_settings = {0, 0, 0, 1e-9, NULL, 1, 0};
+static const mmm_kl_settings_t k_settings = {0, 0, 0, 1e-9, NULL, 1, 0, NULL};
 
 static int setup(void **state)
 {
@@ -413,6 +413,123 @@ static void test_kl_singleton_patience_cuts_work(void **state)
     }
 }
 
+/* An 8-vertex instance (found by a random search against brute force) where KLj from GAEC
+ * stops at -16: every pass between two clusters, every pass into a new cluster and every join
+ * loses. The optimum, -17, is {0,3} {1,2,4,6} {5,7}: reached by mmm_kl_perturb's forced join
+ * of {1,2,5} and {4,6} followed by KL re-splitting the union. */
+static const uint32_t k_trap_u[14] = {1, 2, 3, 4, 5, 6, 7, 0, 1, 4, 5, 4, 5, 7};
+static const uint32_t k_trap_v[14] = {0, 1, 0, 0, 2, 3, 3, 6, 5, 6, 4, 2, 7, 2};
+static const double k_trap_c[14] = {-4, 2, 5, -2, 3, -1, -3, -3, -1, 4, -3, 1, 2, -3};
+
+static void test_kl_perturb_escapes_a_kl_optimum(void **state)
+{
+    small_csr_t s;
+    build_csr(&s, 8, 14, k_trap_u, k_trap_v, k_trap_c);
+    uint32_t lab[8] = {0, 1, 1, 0, 2, 1, 2, 3}, k = 0; /* KLj's result from GAEC */
+    mmm_kl_stats_t st;
+    assert_int_equal(mmm_kl_run(&s.g, &k_settings, *state, lab, &k, &st), MMM_OK);
+    MMM_ASSERT_NEAR(st.objective_after, -16.0, 1e-12); /* KL alone: stuck */
+    assert_int_equal(st.moves_applied + st.joins_applied, 0);
+    uint32_t lab0[8];
+    memcpy(lab0, lab, sizeof(lab0));
+    /* no rounds: the input back */
+    mmm_kl_perturb_stats_t ps;
+    assert_int_equal(mmm_kl_perturb(&s.g, &k_settings, *state, 0, 0, 1, lab, &k, &ps), MMM_OK);
+    assert_memory_equal(lab, lab0, sizeof(lab0));
+    MMM_ASSERT_NEAR(ps.objective_after, -16.0, 1e-12);
+    /* rounds: the optimum (brute force: -17), the partition {0,3} {1,2,4,6} {5,7} */
+    assert_int_equal(mmm_kl_perturb(&s.g, &k_settings, *state, 20, 0, 1, lab, &k, &ps), MMM_OK);
+    MMM_ASSERT_NEAR(ps.objective_before, -16.0, 1e-12);
+    MMM_ASSERT_NEAR(ps.objective_after, -17.0, 1e-12);
+    MMM_ASSERT_NEAR(mmm_mc_csr_objective(&s.g, lab), -17.0, 1e-12);
+    assert_true(ps.accepted >= 1);
+    assert_int_equal(k, 3);
+    assert_int_equal(lab[0], lab[3]);
+    assert_int_equal(lab[1], lab[2]);
+    assert_int_equal(lab[1], lab[4]);
+    assert_int_equal(lab[1], lab[6]);
+    assert_int_equal(lab[5], lab[7]);
+    assert_int_not_equal(lab[0], lab[1]);
+    assert_int_not_equal(lab[1], lab[5]);
+    /* a join limit below the needed union (3 + 2 vertices): no escape */
+    memcpy(lab, lab0, sizeof(lab0));
+    assert_int_equal(mmm_kl_perturb(&s.g, &k_settings, *state, 20, 4, 1, lab, &k, &ps), MMM_OK);
+    MMM_ASSERT_NEAR(ps.objective_after, -16.0, 1e-12);
+    assert_int_equal(ps.accepted, 0);
+}
+
+/* Focus: only the pairs and new-cluster passes of clusters with a focus vertex are examined
+ * in the first outer iteration. */
+static void test_kl_focus_limits_the_first_iteration(void **state)
+{
+    /* two +1 triangles {0,1,2} {3,4,5} (joined by a -4 edge), all singletons */
+    uint32_t u[7] = {0, 1, 0, 3, 4, 3, 2}, v[7] = {1, 2, 2, 4, 5, 5, 3}, k = 0;
+    double c[7] = {1, 1, 1, 1, 1, 1, -4};
+    small_csr_t s;
+    build_csr(&s, 6, 7, u, v, c);
+    uint8_t focus[6] = {0};
+    mmm_kl_settings_t ks = k_settings;
+    ks.focus = focus;
+    uint32_t lab[6] = {0, 1, 2, 3, 4, 5};
+    mmm_kl_stats_t st;
+    /* no focus vertex: taken as converged, nothing examined */
+    assert_int_equal(mmm_kl_run(&s.g, &ks, *state, lab, &k, &st), MMM_OK);
+    assert_int_equal(k, 6);
+    assert_int_equal(st.pairs_tried, 0);
+    /* focus on vertex 4: its triangle joins, the other stays apart */
+    focus[4] = 1;
+    assert_int_equal(mmm_kl_run(&s.g, &ks, *state, lab, &k, &st), MMM_OK);
+    assert_int_equal(k, 4);
+    assert_int_equal(lab[3], lab[4]);
+    assert_int_equal(lab[4], lab[5]);
+    assert_int_not_equal(lab[0], lab[1]);
+    MMM_ASSERT_NEAR(st.objective_after, -1.0, 1e-12); /* -4 + 3 inside {0,1,2} still cut */
+    MMM_ASSERT_NEAR(st.objective_before, -1.0 + 3.0, 1e-12);
+}
+
+/* On a larger graph: never worse than KL's result, deterministic for a seed, and better than
+ * KL on some of these graphs. */
+static void test_kl_perturb_never_worse_and_deterministic(void **state)
+{
+    (void)state;
+    const uint32_t n = 2000;
+    int better = 0;
+    for (uint64_t seed = 1; seed <= 3; seed++) {
+        big_graph_t b;
+        big_graph_make(&b, n, 6, 500 + seed);
+        mmm_gaec_ws_t *gws = mmm_gaec_ws_create(n, 2 * (size_t)b.m);
+        mmm_kl_ws_t *kws = mmm_kl_ws_create(n, 2 * (size_t)b.m);
+        assert_non_null(gws);
+        assert_non_null(kws);
+        uint32_t *lab = malloc(n * sizeof(uint32_t)), *lab2 = malloc(n * sizeof(uint32_t));
+        assert_non_null(lab);
+        assert_non_null(lab2);
+        uint32_t k = 0, k2 = 0;
+        assert_int_equal(mmm_gaec_run(&b.g, gws, lab, &k), MMM_OK);
+        mmm_kl_stats_t st;
+        assert_int_equal(mmm_kl_run(&b.g, &k_settings, kws, lab, &k, &st), MMM_OK);
+        memcpy(lab2, lab, n * sizeof(uint32_t));
+        mmm_kl_perturb_stats_t p1, p2;
+        assert_int_equal(mmm_kl_perturb(&b.g, &k_settings, kws, 40, 200, 9, lab, &k, &p1),
+                         MMM_OK);
+        assert_int_equal(mmm_kl_perturb(&b.g, &k_settings, kws, 40, 200, 9, lab2, &k2, &p2),
+                         MMM_OK);
+        assert_true(p1.objective_after <= st.objective_after);
+        MMM_ASSERT_NEAR(p1.objective_before, st.objective_after, 1e-9);
+        MMM_ASSERT_NEAR(mmm_mc_csr_objective(&b.g, lab), p1.objective_after, 1e-6);
+        assert_int_equal(k, k2);
+        assert_memory_equal(lab, lab2, n * sizeof(uint32_t));
+        assert_int_equal(p1.rounds, 40);
+        better += p1.objective_after < st.objective_after - 1e-9;
+        free(lab);
+        free(lab2);
+        mmm_kl_ws_destroy(kws);
+        mmm_gaec_ws_destroy(gws);
+        big_graph_free(&b);
+    }
+    assert_true(better >= 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -426,6 +543,10 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_kl_stop_flag_keeps_input, setup, teardown),
         cmocka_unit_test(test_kl_threads_do_not_change_the_result),
         cmocka_unit_test(test_kl_singleton_patience_cuts_work),
+        cmocka_unit_test_setup_teardown(test_kl_perturb_escapes_a_kl_optimum, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kl_focus_limits_the_first_iteration, setup,
+                                        teardown),
+        cmocka_unit_test(test_kl_perturb_never_worse_and_deterministic),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
