@@ -76,7 +76,7 @@ static void gc_usage(FILE *f, const char *prog)
             "Usage: %s --graph FILE [--labels OUT] [--threads N] [--no-kl] [--kl-outer N] [-q] "
             "[-v]\n"
             "       [--kl-patience N] [--kl-singleton-patience N] [--kl-singleton-scale N]\n"
-            "       [--starts N] [--kl-team]\n"
+            "       [--starts N] [--kl-team] [--kl-perturb N] [--kl-perturb-min-v N]\n"
             "Solve a minimum-cost multicut instance (line 1 \"n m\", then \"u v cost\" per edge;\n"
             ".gz is read through gzip) by decomposition + GAEC + Kernighan-Lin with joins.\n"
             "Prints objective=... components=... time_ms=... (and more key=value figures).\n"
@@ -95,6 +95,11 @@ static void gc_usage(FILE *f, const char *prog)
             "                   sub-problem of >= %u vertices and >= half the largest, best\n"
             "                   kept (1..%u, default %u)\n"
             "  --kl-team        KL passes of a giant sub-problem on all threads (same labels)\n"
+            "  --kl-perturb N   perturb-and-repair rounds per 1000 vertices (a forced join of\n"
+            "                   two neighbouring clusters, then KL around it; kept when\n"
+            "                   better) on the best start of each sub-problem of >=\n"
+            "                   --kl-perturb-min-v vertices (default %u; 0 = off)\n"
+            "  --kl-perturb-min-v N  see --kl-perturb (default %u)\n"
             "  -q, --quiet      no progress or warnings\n"
             "  -v, --verbose    solver details on stderr\n"
             "  -h, --help       this help\n"
@@ -102,7 +107,8 @@ static void gc_usage(FILE *f, const char *prog)
             "Exit: 0 ok, 1 runtime failure, 2 usage error.\n",
             prog, MMM_MC_KL_OUTER_DEFAULT, MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT,
             MMM_MC_KL_SINGLETON_SCALE_DEFAULT,
-            MMM_MC_STARTS_MIN_V, MMM_MC_STARTS_MAX, MMM_MC_STARTS_DEFAULT);
+            MMM_MC_STARTS_MIN_V, MMM_MC_STARTS_MAX, MMM_MC_STARTS_DEFAULT, MMM_MC_PERTURB_DEFAULT,
+            MMM_MC_PERTURB_MIN_V_DEFAULT);
 }
 
 int mmm_segment_has_graph_opt(int argc, char **argv)

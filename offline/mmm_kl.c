@@ -40,7 +40,6 @@
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
-#include <stdio.h>
 
 #define KL_NIL UINT32_MAX
 #define KL_NEVER UINT32_MAX /* version: never examined */
@@ -1081,15 +1080,6 @@ static mmm_status_t kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mm
         st.objective_before = kl_objective(g, ws);
     } else {
         kl_own_all_mask(g, ws, 0, warm);
-        if (getenv("MMM_WCHK")) {
-            double *o2 = malloc(n * sizeof(double)); uint32_t *k2 = malloc(n * sizeof(uint32_t));
-            memcpy(o2, ws->own, n * sizeof(double)); memcpy(k2, ws->kown, n * sizeof(uint32_t));
-            kl_own_all(g, ws, 1);
-            uint32_t bad = 0;
-            for (uint32_t v = 0; v < n; v++) if (fabs(o2[v] - ws->own[v]) > 1e-9 || k2[v] != ws->kown[v]) bad++;
-            if (bad) fprintf(stderr, "WCHK: %u bad own\n", bad);
-            free(o2); free(k2);
-        }
     }
     double gained_all = 0.0;
     /* focus: the clusters holding a focus vertex are due; the others count as examined, and
@@ -1373,15 +1363,14 @@ mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, m
     pst.objective_before = kst.objective_before;
     pst.moves_tried += kst.moves_tried;
     uint32_t k = *out_k;
-    uint64_t rs = seed ^ (getenv("MMM_PSEED") ? (uint64_t)atoll(getenv("MMM_PSEED")) : 0u);
+    uint64_t rs = seed;
     uint32_t *trial = ws->ptrial;
     uint8_t *warm = ws->pwarm;
     memset(warm, 0, (size_t)n); /* the first run left the input's partition in ws */
     uint32_t *sz = ws->psize;
     int sizes_ok = 0;
-    uint32_t cap = max_join ? max_join : UINT32_MAX;
-    if (getenv("MMM_PCAP")) cap = (uint32_t)atoi(getenv("MMM_PCAP"));
-    const uint32_t smin = 2;
+    const uint32_t cap = max_join ? max_join : UINT32_MAX;
+    const uint32_t smin = 2; /* a single vertex joined to a cluster: a pass tries that */
     for (uint32_t r = 0; r < rounds && n > 1; r++) {
         if (!sizes_ok) {
             memset(sz, 0, (size_t)n * sizeof(uint32_t));
@@ -1423,13 +1412,13 @@ mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, m
             trial[x] = l == lb ? la : l;
             ws->pfocus[x] = l == la || l == lb;
             if (l == la || l == lb) {
-                /* the joined vertices and their neighbours get new own sums */
+                /* the joined vertices get new own sums (their neighbours outside the union
+                 * keep theirs) */
                 warm[x] = 1;
-                for (size_t j = g->off[x]; j < g->off[x + 1]; j++) {
-                    warm[g->nbr[j]] = 1;
-                    if (l == la && labels[g->nbr[j]] == lb)
-                        cross += g->w[j];
-                }
+                if (l == la)
+                    for (size_t j = g->off[x]; j < g->off[x + 1]; j++)
+                        if (labels[g->nbr[j]] == lb)
+                            cross += g->w[j];
             }
         }
         uint32_t tk = 0;
@@ -1437,10 +1426,12 @@ mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, m
         if (st != MMM_OK)
             return st;
         pst.moves_tried += kst.moves_tried;
-        /* next round: the workspace holds this round's final partition; the vertices it
-         * changed and their neighbours get new own sums (whether kept or not, the next input
-         * is the best partition plus a join) */
-        memset(warm, 0, (size_t)n);
+        /* next round: the workspace holds this round's final partition; the next input is
+         * the best partition plus a join, so the vertices this run changed and their
+         * neighbours, and this round's union (which may have stayed joined), get new own
+         * sums */
+        for (uint32_t x = 0; x < n; x++)
+            warm[x] = ws->pfocus[x];
         for (uint32_t x = 0; x < n; x++) {
             if (ws->touch[x] == 0)
                 continue;
@@ -1449,12 +1440,6 @@ mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, m
                 warm[g->nbr[j]] = 1;
         }
         kst.objective_after += best - cross; /* the round's objective */
-        if (getenv("MMM_PDBG")) {
-            uint32_t sa = 0, sb = 0;
-            for (uint32_t x = 0; x < n; x++) { sa += labels[x] == la; sb += labels[x] == lb; }
-            fprintf(stderr, "round %u: |A|=%u |B|=%u obj %.6f best %.6f moves %llu outer %u\n", r, sa, sb,
-                    kst.objective_after, best, (unsigned long long)kst.moves_tried, kst.outer_iterations);
-        }
         if (kst.objective_after < best - s->epsilon) {
             best = kst.objective_after;
             memcpy(labels, trial, (size_t)n * sizeof(uint32_t));

@@ -10,7 +10,10 @@
  * then per sub-problem GAEC (mmm_gaec.h) and Kernighan-Lin with joins (mmm_kl.h); a
  * sub-problem of >= MMM_MC_STARTS_MIN_V vertices and >= half the largest's gets
  * settings.starts such runs from differently stopped GAECs, one job each on the workers, and
- * keeps the best. A giant
+ * keeps the best; on a sub-problem of >= settings.kl_perturb_min_v vertices, the job that
+ * finishes its last start then perturbs and repairs the best start's labels
+ * (mmm_kl_perturb: forced joins of neighbouring clusters, each followed by KL around the
+ * union, kept when better; a fixed seed and round count). A giant
  * sub-problem (>= 1000 vertices and >= a quarter of all sub-problem edges) is solved first,
  * alone, with its KL passes on all `threads` threads when settings.kl_team is set (mmm_kl.h:
  * same result as on one); the other jobs run on `threads` workers, one job each, and each
@@ -56,7 +59,7 @@ extern "C" {
 /** Most starts per sub-problem. */
 #define MMM_MC_STARTS_MAX 8u
 /** Default perturb-and-repair rounds per 1000 vertices (settings.kl_perturb). */
-#define MMM_MC_PERTURB_DEFAULT 6u
+#define MMM_MC_PERTURB_DEFAULT 8u
 /** Default smallest sub-problem (vertices) that is perturbed (settings.kl_perturb_min_v). */
 #define MMM_MC_PERTURB_MIN_V_DEFAULT 10000u
 /** KL patience of a perturb round's passes (mmm_kl_perturb). */
@@ -64,7 +67,7 @@ extern "C" {
 /** KL singleton patience of a perturb round's passes. */
 #define MMM_MC_PERTURB_SINGLETON_PATIENCE 8u
 /** Largest union (vertices) a perturb round joins. */
-#define MMM_MC_PERTURB_MAX_JOIN 500u
+#define MMM_MC_PERTURB_MAX_JOIN 300u
 /** Smallest sub-problem (vertices) on which more than one start is tried. */
 #define MMM_MC_STARTS_MIN_V 3000u
 
@@ -96,7 +99,7 @@ typedef struct mmm_mc_settings {
     uint32_t kl_perturb;   /**< perturb-and-repair rounds (mmm_kl_perturb) per 1000 vertices,
                                 run on the best start's labels of a sub-problem of
                                 >= kl_perturb_min_v vertices, by the job that finishes its last
-                                start (0 = none; default 6) */
+                                start (0 = none; default 8) */
     uint32_t kl_perturb_min_v; /**< see kl_perturb (default 10000) */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
     int kl_team;           /**< 1 = a giant sub-problem's KL passes on all threads (see above;

@@ -204,8 +204,6 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
             mmm_kl_settings_t ps = {s->kl_outer_max, s->kl_inner_max,
                                     MMM_MC_PERTURB_PATIENCE, s->epsilon, &job->stop, 1,
                                     MMM_MC_PERTURB_SINGLETON_PATIENCE, NULL};
-            if (getenv("MMM_PP")) ps.patience = (uint32_t)atoi(getenv("MMM_PP"));
-            if (getenv("MMM_PSP")) ps.singleton_patience = (uint32_t)atoi(getenv("MMM_PSP"));
             uint32_t pk = 0;
             mmm_kl_perturb_stats_t pst;
             st = mmm_kl_perturb(&g, &ps, wk->kws, rounds, MMM_MC_PERTURB_MAX_JOIN,

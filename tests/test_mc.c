@@ -589,6 +589,66 @@ static void test_mc_starts_and_patience_follow_the_sub_problem_size(void **state
     free(l2);
 }
 
+/* Perturb and repair: only on sub-problems of >= kl_perturb_min_v vertices, never worse, better
+ * on this graph, and the same labels on any thread count. */
+static void test_mc_perturb_only_on_large_sub_problems(void **state)
+{
+    (void)state;
+    const uint32_t na = 3200, nb = 6600, n = na + nb;
+    uint32_t *u = malloc((size_t)n * 6 * sizeof(uint32_t));
+    uint32_t *v = malloc((size_t)n * 6 * sizeof(uint32_t));
+    double *c = malloc((size_t)n * 6 * sizeof(double));
+    uint32_t *l0 = malloc(n * sizeof(uint32_t)), *l1 = malloc(n * sizeof(uint32_t));
+    uint32_t *l2 = malloc(n * sizeof(uint32_t));
+    assert_non_null(u);
+    assert_non_null(v);
+    assert_non_null(c);
+    assert_non_null(l0);
+    assert_non_null(l1);
+    assert_non_null(l2);
+    const uint32_t ma = block_graph(0, na, 5, u, v, c, 0);
+    const uint32_t m = block_graph(na, nb, 77, u, v, c, ma);
+    mmm_mc_settings_t s;
+    mmm_mc_settings_default(&s);
+    assert_int_equal(s.kl_perturb, MMM_MC_PERTURB_DEFAULT);
+    assert_int_equal(s.kl_perturb_min_v, MMM_MC_PERTURB_MIN_V_DEFAULT);
+    s.threads = 2;
+    mmm_mc_result_t r0, r1, r2;
+    s.kl_perturb = 0;
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l0, &r0), MMM_OK);
+    /* both below the default size: as without */
+    s.kl_perturb = MMM_MC_PERTURB_DEFAULT;
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r1), MMM_OK);
+    assert_memory_equal(l0, l1, n * sizeof(uint32_t));
+    /* B (6600) perturbed, A (3200) not: A's labels as before, the objective lower */
+    s.kl_perturb = 20;
+    s.kl_perturb_min_v = 5000;
+    assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l1, &r1), MMM_OK);
+    assert_true(r1.objective < r0.objective - 1e-6);
+    for (uint32_t i = 1; i < na; i++) /* same partition of A */
+        assert_int_equal(l1[i] == l1[i - 1], l0[i] == l0[i - 1]);
+    int valid = 0;
+    assert_int_equal(mmm_mc_check(n, m, u, v, l1, &valid, NULL), MMM_OK);
+    assert_int_equal(valid, 1);
+    double obj = 0.0;
+    assert_int_equal(mmm_mc_objective(n, m, u, v, c, l1, &obj), MMM_OK);
+    MMM_ASSERT_NEAR(obj, r1.objective, 1e-9);
+    for (uint32_t t = 1; t <= 3; t++) {
+        s.threads = t;
+        assert_int_equal(mmm_mc_solve(n, m, u, v, c, &s, l2, &r2), MMM_OK);
+        assert_memory_equal(l1, l2, n * sizeof(uint32_t));
+        assert_true(r2.objective == r1.objective);
+    }
+    printf("# perturb on the 6600-vertex sub-problem: %.6f -> %.6f, same on 1-3 threads\n",
+           r0.objective, r1.objective);
+    free(u);
+    free(v);
+    free(c);
+    free(l0);
+    free(l1);
+    free(l2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -605,6 +665,7 @@ int main(void)
         cmocka_unit_test(test_mc_solve_tracks_1e5_valid_and_deterministic),
         cmocka_unit_test(test_mc_solve_giant_component_same_on_any_thread_count),
         cmocka_unit_test(test_mc_starts_and_patience_follow_the_sub_problem_size),
+        cmocka_unit_test(test_mc_perturb_only_on_large_sub_problems),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
