@@ -76,7 +76,7 @@ static void gc_usage(FILE *f, const char *prog)
             "Usage: %s --graph FILE [--labels OUT] [--threads N] [--no-kl] [--kl-outer N] [-q] "
             "[-v]\n"
             "       [--kl-patience N] [--kl-singleton-patience N] [--kl-singleton-scale N]\n"
-            "       [--starts N] [--kl-team] [--kl-perturb N] [--kl-perturb-min-v N]\n"
+            "       [--starts N] [--kl-team] [--kl-perturb N] [--kl-perturb-min-v N] [--seed N]\n"
             "Solve a minimum-cost multicut instance (line 1 \"n m\", then \"u v cost\" per edge;\n"
             ".gz is read through gzip) by decomposition + GAEC + Kernighan-Lin with joins.\n"
             "Prints objective=... components=... time_ms=... (and more key=value figures).\n"
@@ -100,6 +100,7 @@ static void gc_usage(FILE *f, const char *prog)
             "                   better) on the best start of each sub-problem of >=\n"
             "                   --kl-perturb-min-v vertices (default %u; 0 = off)\n"
             "  --kl-perturb-min-v N  see --kl-perturb (default %u)\n"
+            "  --seed N         seed of the perturb rounds' random draws (default 0)\n"
             "  -q, --quiet      no progress or warnings\n"
             "  -v, --verbose    solver details on stderr\n"
             "  -h, --help       this help\n"
@@ -199,6 +200,7 @@ int mmm_segment_graph_main(int argc, char **argv)
         OPT_STARTS,
         OPT_PERTURB,
         OPT_PERTURB_MIN,
+        OPT_SEED,
         OPT_THREADS,
         OPT_LABELS,
         OPT_GRAPH
@@ -216,6 +218,7 @@ int mmm_segment_graph_main(int argc, char **argv)
         {"starts", required_argument, NULL, OPT_STARTS},
         {"kl-perturb", required_argument, NULL, OPT_PERTURB},
         {"kl-perturb-min-v", required_argument, NULL, OPT_PERTURB_MIN},
+        {"seed", required_argument, NULL, OPT_SEED},
         {"quiet", no_argument, NULL, 'q'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
@@ -300,6 +303,19 @@ int mmm_segment_graph_main(int argc, char **argv)
                 return 2;
             }
             break;
+        case OPT_SEED: {
+            char *end = NULL;
+            errno = 0;
+            const unsigned long long v = strtoull(optarg, &end, 10);
+            if (errno != 0 || !end || end == optarg || *end != '\0' || optarg[0] == '-') {
+                fprintf(stderr, "%s: error: --seed wants an integer >= 0, got '%s'\n", prog,
+                        optarg);
+                gc_usage(stderr, prog);
+                return 2;
+            }
+            s.seed = (uint64_t)v;
+            break;
+        }
         case 'q':
             lg.verbose = -1;
             break;

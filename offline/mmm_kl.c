@@ -41,6 +41,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "mmm_rng.h"
+
 #define KL_NIL UINT32_MAX
 #define KL_NEVER UINT32_MAX /* version: never examined */
 #define KL_ARITY 4u         /* heap fan-out: shallower sift-ups, which dominate */
@@ -1193,7 +1195,6 @@ static mmm_status_t kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mm
                 pva[p] = had ? qva[q] : KL_NEVER;
                 pvb[p] = had ? qvb[q] : KL_NEVER;
                 pev[p] = had ? qev[q] : KL_NEVER;
-
             }
         }
         tm.pa = pa;
@@ -1331,12 +1332,15 @@ mmm_status_t mmm_kl_run(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_k
 
 /* ---- perturb and repair ---- */
 
-static uint64_t kl_splitmix(uint64_t *x)
+/* Half-edge j of v leads to a cluster a round may join with v's (of sv vertices): attractive,
+ * another cluster, of >= 2 vertices (a single vertex joined to a cluster is what a pass
+ * tries anyway), the union at most cap vertices. */
+static inline int kl_join_candidate(const mmm_mc_csr_t *g, const uint32_t *labels,
+                                    const uint32_t *sz, uint32_t v, size_t j, uint32_t sv,
+                                    uint32_t cap)
 {
-    uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
+    const uint32_t lu = labels[g->nbr[j]];
+    return g->w[j] > 0.0 && lu != labels[v] && sz[lu] >= 2 && sz[lu] <= cap - sv;
 }
 
 mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, mmm_kl_ws_t *ws,
@@ -1363,14 +1367,14 @@ mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, m
     pst.objective_before = kst.objective_before;
     pst.moves_tried += kst.moves_tried;
     uint32_t k = *out_k;
-    uint64_t rs = seed;
+    mmm_rng_t rng;
+    mmm_rng_seed(&rng, seed);
     uint32_t *trial = ws->ptrial;
     uint8_t *warm = ws->pwarm;
     memset(warm, 0, (size_t)n); /* the first run left the input's partition in ws */
     uint32_t *sz = ws->psize;
     int sizes_ok = 0;
     const uint32_t cap = max_join ? max_join : UINT32_MAX;
-    const uint32_t smin = 2; /* a single vertex joined to a cluster: a pass tries that */
     for (uint32_t r = 0; r < rounds && n > 1; r++) {
         if (!sizes_ok) {
             memset(sz, 0, (size_t)n * sizeof(uint32_t));
@@ -1383,21 +1387,18 @@ mmm_status_t mmm_kl_perturb(const mmm_mc_csr_t *g, const mmm_kl_settings_t *s, m
         /* a vertex with an attractive neighbour in another cluster (a few draws) */
         uint32_t v = KL_NIL, u = KL_NIL;
         for (uint32_t tries = 0; tries < 16 && u == KL_NIL; tries++) {
-            v = (uint32_t)(kl_splitmix(&rs) % n);
+            v = mmm_rng_below(&rng, n);
             uint32_t cnt = 0;
             const uint32_t sv = sz[labels[v]];
-            if (sv < smin)
+            if (sv < 2 || sv >= cap)
                 continue;
-#define KL_PCAND(j) (g->w[j] > 0.0 && labels[g->nbr[j]] != labels[v] && \
-                     sz[labels[g->nbr[j]]] >= smin && sz[labels[g->nbr[j]]] + sv <= cap)
             for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
-                if (KL_PCAND(j))
-                    cnt++;
+                cnt += (uint32_t)kl_join_candidate(g, labels, sz, v, j, sv, cap);
             if (cnt == 0)
                 continue;
-            uint32_t pick = (uint32_t)(kl_splitmix(&rs) % cnt);
+            uint32_t pick = mmm_rng_below(&rng, cnt);
             for (size_t j = g->off[v]; j < g->off[v + 1]; j++)
-                if (KL_PCAND(j) && pick-- == 0) {
+                if (kl_join_candidate(g, labels, sz, v, j, sv, cap) && pick-- == 0) {
                     u = g->nbr[j];
                     break;
                 }

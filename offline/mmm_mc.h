@@ -101,6 +101,8 @@ typedef struct mmm_mc_settings {
                                 >= kl_perturb_min_v vertices, by the job that finishes its last
                                 start (0 = none; default 8) */
     uint32_t kl_perturb_min_v; /**< see kl_perturb (default 10000) */
+    uint64_t seed;         /**< seed of the perturb rounds' draws (default 0); the result
+                                depends on it, not on the thread count */
     int run_kl;            /**< 0 = GAEC only, else GAEC then KLj */
     int kl_team;           /**< 1 = a giant sub-problem's KL passes on all threads (see above;
                                 same labels; measured slower than one thread on this loaded

@@ -207,7 +207,8 @@ static mmm_status_t mc_solve_one(mc_worker_t *wk, uint32_t j, uint32_t kl_thread
             uint32_t pk = 0;
             mmm_kl_perturb_stats_t pst;
             st = mmm_kl_perturb(&g, &ps, wk->kws, rounds, MMM_MC_PERTURB_MAX_JOIN,
-                                0x5EEDull ^ g.n, bl, &pk, &pst);
+                                0x5EEDull ^ g.n ^ (s->seed * 0x9E3779B97F4A7C15ull), bl, &pk,
+                                &pst);
             if (st != MMM_OK)
                 return st;
             atomic_fetch_add(&job->kl_moves, (unsigned long long)pst.moves_tried);
