@@ -59,7 +59,7 @@ extern "C" {
 /** Most starts per sub-problem. */
 #define MMM_MC_STARTS_MAX 8u
 /** Default perturb-and-repair rounds per 1000 vertices (settings.kl_perturb). */
-#define MMM_MC_PERTURB_DEFAULT 8u
+#define MMM_MC_PERTURB_DEFAULT 6u
 /** Default smallest sub-problem (vertices) that is perturbed (settings.kl_perturb_min_v). */
 #define MMM_MC_PERTURB_MIN_V_DEFAULT 10000u
 /** KL patience of a perturb round's passes (mmm_kl_perturb). */
@@ -99,7 +99,7 @@ typedef struct mmm_mc_settings {
     uint32_t kl_perturb;   /**< perturb-and-repair rounds (mmm_kl_perturb) per 1000 vertices,
                                 run on the best start's labels of a sub-problem of
                                 >= kl_perturb_min_v vertices, by the job that finishes its last
-                                start (0 = none; default 8) */
+                                start (0 = none; default 6) */
     uint32_t kl_perturb_min_v; /**< see kl_perturb (default 10000) */
     uint64_t seed;         /**< seed of the perturb rounds' draws (default 0); the result
                                 depends on it, not on the thread count */
