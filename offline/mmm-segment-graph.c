@@ -76,7 +76,7 @@ static void gc_usage(FILE *f, const char *prog)
             "Usage: %s --graph FILE [--labels OUT] [--threads N] [--no-kl] [--kl-outer N] [-q] "
             "[-v]\n"
             "       [--kl-patience N] [--kl-singleton-patience N] [--kl-singleton-scale N]\n"
-            "       [--starts N] [--kl-team]\n"
+            "       [--starts N] [--kl-team] [--kl-perturb N] [--kl-perturb-min-v N] [--seed N]\n"
             "Solve a minimum-cost multicut instance (line 1 \"n m\", then \"u v cost\" per edge;\n"
             ".gz is read through gzip) by decomposition + GAEC + Kernighan-Lin with joins.\n"
             "Prints objective=... components=... time_ms=... (and more key=value figures).\n"
@@ -95,6 +95,12 @@ static void gc_usage(FILE *f, const char *prog)
             "                   sub-problem of >= %u vertices and >= half the largest, best\n"
             "                   kept (1..%u, default %u)\n"
             "  --kl-team        KL passes of a giant sub-problem on all threads (same labels)\n"
+            "  --kl-perturb N   perturb-and-repair rounds per 1000 vertices (a forced join of\n"
+            "                   two neighbouring clusters, then KL around it; kept when\n"
+            "                   better) on the best start of each sub-problem of >=\n"
+            "                   --kl-perturb-min-v vertices (default %u; 0 = off)\n"
+            "  --kl-perturb-min-v N  see --kl-perturb (default %u)\n"
+            "  --seed N         seed of the perturb rounds' random draws (default 0)\n"
             "  -q, --quiet      no progress or warnings\n"
             "  -v, --verbose    solver details on stderr\n"
             "  -h, --help       this help\n"
@@ -102,7 +108,8 @@ static void gc_usage(FILE *f, const char *prog)
             "Exit: 0 ok, 1 runtime failure, 2 usage error.\n",
             prog, MMM_MC_KL_OUTER_DEFAULT, MMM_MC_KL_SINGLETON_PATIENCE_DEFAULT,
             MMM_MC_KL_SINGLETON_SCALE_DEFAULT,
-            MMM_MC_STARTS_MIN_V, MMM_MC_STARTS_MAX, MMM_MC_STARTS_DEFAULT);
+            MMM_MC_STARTS_MIN_V, MMM_MC_STARTS_MAX, MMM_MC_STARTS_DEFAULT, MMM_MC_PERTURB_DEFAULT,
+            MMM_MC_PERTURB_MIN_V_DEFAULT);
 }
 
 int mmm_segment_has_graph_opt(int argc, char **argv)
@@ -191,6 +198,9 @@ int mmm_segment_graph_main(int argc, char **argv)
         OPT_KL_SPAT,
         OPT_KL_SSCALE,
         OPT_STARTS,
+        OPT_PERTURB,
+        OPT_PERTURB_MIN,
+        OPT_SEED,
         OPT_THREADS,
         OPT_LABELS,
         OPT_GRAPH
@@ -206,6 +216,9 @@ int mmm_segment_graph_main(int argc, char **argv)
         {"kl-singleton-patience", required_argument, NULL, OPT_KL_SPAT},
         {"kl-singleton-scale", required_argument, NULL, OPT_KL_SSCALE},
         {"starts", required_argument, NULL, OPT_STARTS},
+        {"kl-perturb", required_argument, NULL, OPT_PERTURB},
+        {"kl-perturb-min-v", required_argument, NULL, OPT_PERTURB_MIN},
+        {"seed", required_argument, NULL, OPT_SEED},
         {"quiet", no_argument, NULL, 'q'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
@@ -280,6 +293,29 @@ int mmm_segment_graph_main(int argc, char **argv)
                 return 2;
             }
             break;
+        case OPT_PERTURB:
+        case OPT_PERTURB_MIN:
+            if (gc_parse_u32(optarg, c == OPT_PERTURB ? &s.kl_perturb : &s.kl_perturb_min_v) !=
+                0) {
+                fprintf(stderr, "%s: error: %s wants an integer >= 0, got '%s'\n", prog,
+                        c == OPT_PERTURB ? "--kl-perturb" : "--kl-perturb-min-v", optarg);
+                gc_usage(stderr, prog);
+                return 2;
+            }
+            break;
+        case OPT_SEED: {
+            char *end = NULL;
+            errno = 0;
+            const unsigned long long v = strtoull(optarg, &end, 10);
+            if (errno != 0 || !end || end == optarg || *end != '\0' || optarg[0] == '-') {
+                fprintf(stderr, "%s: error: --seed wants an integer >= 0, got '%s'\n", prog,
+                        optarg);
+                gc_usage(stderr, prog);
+                return 2;
+            }
+            s.seed = (uint64_t)v;
+            break;
+        }
         case 'q':
             lg.verbose = -1;
             break;
