@@ -49,19 +49,30 @@ int mmm_vpc_cnn_extra_ok(const mmm_vpc_cnn_extra_t *e)
            e->none <= MMM_VPC_CNN_NONE_SOFT && (e->nbg_proto == 0 || e->bg_proto);
 }
 
+/* four floats in one SIMD register (GCC / Clang vector extension: SSE on x86-64, NEON on
+ * ARM); the scalar form with four accumulators compiled to scalar multiplies at -O2, and
+ * mmm-cnn's prototype loop (prototypes x crops x dim, 60 M multiply-adds a frame on a 2 km map
+ * at grid 2) is where its time goes */
+typedef float mmm_v4f __attribute__((vector_size(16)));
+
 float mmm_vpc_cnn_dot(const float *a, const float *b, uint32_t n)
 {
-    float s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+    mmm_v4f s0 = {0, 0, 0, 0}, s1 = {0, 0, 0, 0};
     uint32_t k = 0;
-    for (; k + 4 <= n; k += 4) {
-        s0 += a[k] * b[k];
-        s1 += a[k + 1] * b[k + 1];
-        s2 += a[k + 2] * b[k + 2];
-        s3 += a[k + 3] * b[k + 3];
+    for (; k + 8 <= n; k += 8) {
+        mmm_v4f a0, a1, b0, b1; /* unaligned loads */
+        memcpy(&a0, a + k, sizeof a0);
+        memcpy(&a1, a + k + 4, sizeof a1);
+        memcpy(&b0, b + k, sizeof b0);
+        memcpy(&b1, b + k + 4, sizeof b1);
+        s0 += a0 * b0;
+        s1 += a1 * b1;
     }
+    const mmm_v4f t = s0 + s1;
+    float r = (t[0] + t[1]) + (t[2] + t[3]);
     for (; k < n; k++)
-        s0 += a[k] * b[k];
-    return (s0 + s1) + (s2 + s3);
+        r += a[k] * b[k];
+    return r;
 }
 
 typedef struct vpc_cnn {
