@@ -529,23 +529,49 @@ static uint32_t block_graph(uint32_t base, uint32_t n, uint64_t seed, uint32_t *
     return m;
 }
 
+/* The two-block graph of the start and perturb tests: block A (vertices 0..na-1, seed 5) beside
+ * block B (na..na+nb-1, seed 77), edges of A first (ma of them), m in all. */
+typedef struct two_blocks {
+    uint32_t na, nb, n, ma, m;
+    uint32_t *u, *v;
+    double *c;
+} two_blocks_t;
+
+static void two_blocks_make(two_blocks_t *g, uint32_t na, uint32_t nb)
+{
+    g->na = na;
+    g->nb = nb;
+    g->n = na + nb;
+    g->u = malloc((size_t)g->n * 6 * sizeof(uint32_t));
+    g->v = malloc((size_t)g->n * 6 * sizeof(uint32_t));
+    g->c = malloc((size_t)g->n * 6 * sizeof(double));
+    assert_non_null(g->u);
+    assert_non_null(g->v);
+    assert_non_null(g->c);
+    g->ma = block_graph(0, na, 5, g->u, g->v, g->c, 0);
+    g->m = block_graph(na, nb, 77, g->u, g->v, g->c, g->ma);
+}
+
+static void two_blocks_free(two_blocks_t *g)
+{
+    free(g->u);
+    free(g->v);
+    free(g->c);
+}
+
 /* Several starts only on sub-problems of at least half the largest's vertices; start 0's
  * singleton patience max(kl_singleton_patience, n / kl_singleton_scale). */
 static void test_mc_starts_and_patience_follow_the_sub_problem_size(void **state)
 {
     (void)state;
-    const uint32_t na = 3200, nb = 6600, n = na + nb;
-    uint32_t *u = malloc((size_t)n * 6 * sizeof(uint32_t));
-    uint32_t *v = malloc((size_t)n * 6 * sizeof(uint32_t));
-    double *c = malloc((size_t)n * 6 * sizeof(double));
+    two_blocks_t g;
+    two_blocks_make(&g, 3200, 6600);
+    const uint32_t na = g.na, nb = g.nb, n = g.n, ma = g.ma, m = g.m;
+    const uint32_t *u = g.u, *v = g.v;
+    const double *c = g.c;
     uint32_t *l1 = malloc(n * sizeof(uint32_t)), *l2 = malloc(n * sizeof(uint32_t));
-    assert_non_null(u);
-    assert_non_null(v);
-    assert_non_null(c);
     assert_non_null(l1);
     assert_non_null(l2);
-    const uint32_t ma = block_graph(0, na, 5, u, v, c, 0);
-    const uint32_t m = block_graph(na, nb, 77, u, v, c, ma);
     mmm_mc_settings_t s;
     mmm_mc_settings_default(&s);
     s.threads = 2;
@@ -582,9 +608,7 @@ static void test_mc_starts_and_patience_follow_the_sub_problem_size(void **state
     assert_memory_equal(l1, l2, na * sizeof(uint32_t));
     assert_true(r1.kl_moves == r2.kl_moves);
     assert_true(r1.kl_moves > moves64); /* deeper passes than with patience 64 */
-    free(u);
-    free(v);
-    free(c);
+    two_blocks_free(&g);
     free(l1);
     free(l2);
 }
@@ -594,20 +618,16 @@ static void test_mc_starts_and_patience_follow_the_sub_problem_size(void **state
 static void test_mc_perturb_only_on_large_sub_problems(void **state)
 {
     (void)state;
-    const uint32_t na = 3200, nb = 6600, n = na + nb;
-    uint32_t *u = malloc((size_t)n * 6 * sizeof(uint32_t));
-    uint32_t *v = malloc((size_t)n * 6 * sizeof(uint32_t));
-    double *c = malloc((size_t)n * 6 * sizeof(double));
+    two_blocks_t g;
+    two_blocks_make(&g, 3200, 6600);
+    const uint32_t na = g.na, n = g.n, m = g.m;
+    const uint32_t *u = g.u, *v = g.v;
+    const double *c = g.c;
     uint32_t *l0 = malloc(n * sizeof(uint32_t)), *l1 = malloc(n * sizeof(uint32_t));
     uint32_t *l2 = malloc(n * sizeof(uint32_t));
-    assert_non_null(u);
-    assert_non_null(v);
-    assert_non_null(c);
     assert_non_null(l0);
     assert_non_null(l1);
     assert_non_null(l2);
-    const uint32_t ma = block_graph(0, na, 5, u, v, c, 0);
-    const uint32_t m = block_graph(na, nb, 77, u, v, c, ma);
     mmm_mc_settings_t s;
     mmm_mc_settings_default(&s);
     assert_int_equal(s.kl_perturb, MMM_MC_PERTURB_DEFAULT);
@@ -641,9 +661,7 @@ static void test_mc_perturb_only_on_large_sub_problems(void **state)
     }
     printf("# perturb on the 6600-vertex sub-problem: %.6f -> %.6f, same on 1-3 threads\n",
            r0.objective, r1.objective);
-    free(u);
-    free(v);
-    free(c);
+    two_blocks_free(&g);
     free(l0);
     free(l1);
     free(l2);
