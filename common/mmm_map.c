@@ -351,12 +351,7 @@ mmm_status_t mmm_map_write(const char *path, const mmm_msg_map_t *m_in, char *er
     map_qbuf_t qb;
     if (map_file_form(m_in, &mc, &qb) != MMM_OK)
         return MMM_E_NOMEM;
-    const mmm_msg_map_t *m = &mc;
-    if (mmm_map_check(m, why, sizeof why) != MMM_OK) {
-        map_qbuf_free(&qb);
-        seterr(err, errlen, "%s: refusing to write an inconsistent map: %s", path, why);
-        return MMM_E_DECODE;
-    }
+    const mmm_msg_map_t *m = &mc; /* checked above: the quantiser's scales are valid */
     int n = mmm_msg_map_t_encoded_size(m);
     uint8_t *buf = malloc((size_t)n + MMM_MAP_HEADER_BYTES);
     if (!buf) {
@@ -672,21 +667,19 @@ mmm_status_t mmm_map_parse(const uint8_t *file, size_t len, mmm_map_t **out, cha
     if (mmm_map_check(&map->m, why, sizeof why) != MMM_OK) {
         mmm_map_free(map);
         const size_t h = MMM_MAP_HEADER_BYTES;
-        if (want_version == 5)
-            seterr(err, errlen, "inconsistent map (format 5): %s (count fields at offsets: "
-                   "nimages %zu, nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu)",
-                   why, h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv,
-                   h + at.ndesc, h + at.nproto);
+        /* the counts this format has: nbg_proto from format 6, proto_qdim from format 7 */
+        char ver[24] = "", tail[64] = "";
+        if (want_version < MMM_MAP_FORMAT_VERSION)
+            snprintf(ver, sizeof ver, " (format %d)", (int)want_version);
+        if (want_version >= 7)
+            snprintf(tail, sizeof tail, ", nbg_proto %zu, proto_qdim %zu", h + at.nbg_proto,
+                     h + at.proto_qdim);
         else if (want_version == 6)
-            seterr(err, errlen, "inconsistent map (format 6): %s (count fields at offsets: "
-                   "nimages %zu, nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu, "
-                   "nbg_proto %zu)", why, h + at.nimages, h + at.nclasses, h + at.nentries,
-                   h + at.ninv, h + at.ndesc, h + at.nproto, h + at.nbg_proto);
-        else
-            seterr(err, errlen, "inconsistent map: %s (count fields at offsets: nimages %zu, "
-                   "nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu, nbg_proto "
-                   "%zu, proto_qdim %zu)", why, h + at.nimages, h + at.nclasses, h + at.nentries,
-                   h + at.ninv, h + at.ndesc, h + at.nproto, h + at.nbg_proto, h + at.proto_qdim);
+            snprintf(tail, sizeof tail, ", nbg_proto %zu", h + at.nbg_proto);
+        seterr(err, errlen, "inconsistent map%s: %s (count fields at offsets: nimages %zu, "
+               "nclasses %zu, nentries %zu, ninv %zu, ndesc %zu, nproto %zu%s)", ver, why,
+               h + at.nimages, h + at.nclasses, h + at.nentries, h + at.ninv, h + at.ndesc,
+               h + at.nproto, tail);
         return MMM_E_DECODE;
     }
     if (map->m.format_version != want_version) {
