@@ -438,6 +438,13 @@ def num(v):
     except ValueError:
         return None
 
+def methods_of(path):
+    """method name -> its entry in an eval.json ({} when the file is missing or unreadable)"""
+    try:
+        return {e.get("method"): e for e in json.load(open(path)).get("methods", [])}
+    except (OSError, ValueError):
+        return {}
+
 def pct(v):
     return "n/a" if v is None else "%.1f" % (100 * v)
 
@@ -460,12 +467,6 @@ print(hdr)
 goals_txt = []
 for pr in pairs:
     name, path = pr[0], pr[1]
-    cand = {}
-    if len(pr) > 2:  # the candidate MMM-CNN* eval (same runs)
-        try:
-            cand = {e.get("method"): e for e in json.load(open(pr[2])).get("methods", [])}
-        except (OSError, ValueError):
-            cand = {}
     try:
         d = json.load(open(path))
     except (OSError, ValueError) as e:
@@ -482,30 +483,13 @@ for pr in pairs:
                     oracle = [float(v) / 100 if v != "n/a" else None for v in f[2:]]
         except (OSError, ValueError):
             oracle = []
-    if "MMM-CNN" in cand:
-        m["MMM-CNN*"] = cand["MMM-CNN"]
-    if len(pr) > 4:  # the centred candidate MMM-CNN*c (same runs)
-        try:
-            c2 = {e.get("method"): e for e in json.load(open(pr[4])).get("methods", [])}
-            if "MMM-CNN" in c2:
-                m["MMM-CNN*c"] = c2["MMM-CNN"]
-        except (OSError, ValueError):
-            pass
-    if len(pr) > 6:  # the grid-2 int8 candidate MMM-CNN*g (same runs)
-        try:
-            cg = {e.get("method"): e for e in json.load(open(pr[6])).get("methods", [])}
-            if "MMM-CNN" in cg:
-                m["MMM-CNN*g"] = cg["MMM-CNN"]
-        except (OSError, ValueError):
-            pass
-    if len(pr) > 5:  # the MMM-BOW* / MMM-index* candidates (same runs)
-        try:
-            c3 = {e.get("method"): e for e in json.load(open(pr[5])).get("methods", [])}
-            for k in ("MMM-BOW", "MMM-index"):
-                if k in c3:
-                    m[k + "*"] = c3[k]
-        except (OSError, ValueError):
-            pass
+    # the candidates' evals (same runs): column of pairs.tsv, method in it -> row name
+    for col, meth, row in ((2, "MMM-CNN", "MMM-CNN*"), (4, "MMM-CNN", "MMM-CNN*c"),
+                           (6, "MMM-CNN", "MMM-CNN*g"), (5, "MMM-BOW", "MMM-BOW*"),
+                           (5, "MMM-index", "MMM-index*")):
+        c = methods_of(pr[col]) if len(pr) > col else {}
+        if meth in c:
+            m[row] = c[meth]
     def acc(meth, i):
         e = m.get(meth)
         if not e:
