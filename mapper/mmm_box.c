@@ -95,6 +95,15 @@ mmm_status_t mmm_box_init(mmm_box_t *b, const mmm_box_config_t *cfg, void *mem, 
             return st;
         }
         mmm_cv_dnn_keep_aspect(b->dnn, (int)cfg->keep_aspect);
+        if (cfg->split_layers) {
+            st = mmm_cv_dnn_split(b->dnn, cfg->cfg_path, cfg->weights_path, cfg->split_layers,
+                                  cfg->split_bufs);
+            if (st != MMM_OK) {
+                mmm_cv_dnn_destroy(b->dnn);
+                b->dnn = NULL;
+                return st;
+            }
+        }
     }
     b->cfg.cfg_path = b->cfg.weights_path = NULL; /* borrowed during init only */
     return MMM_OK;
@@ -137,17 +146,10 @@ void mmm_box_add_stats(mmm_box_t *b, const mmm_box_stats_t *add)
     b->stats.frames_no_boxes += add->frames_no_boxes;
 }
 
-mmm_status_t mmm_box_detect_counted(mmm_box_t *b, const mmm_img_u8_t *bgr, mmm_box_det_t *out,
-                                    uint32_t *out_n, mmm_box_stats_t *stats)
+/* The shim's detections, checked, into out[], counted into *stats. */
+static void take_dets(const mmm_box_t *b, uint32_t n, uint32_t over, mmm_box_det_t *out,
+                      uint32_t *out_n, mmm_box_stats_t *stats)
 {
-    if (!b || b->cfg.kind != MMM_BOX_YOLO || !b->dnn || !bgr || !out || !out_n || !stats)
-        return MMM_E_INVAL;
-    *out_n = 0;
-    uint32_t n = 0, over = 0;
-    mmm_status_t st = mmm_cv_dnn_detect(b->dnn, bgr, b->cfg.obj_thresh, b->cfg.nms_iou, b->cvdet,
-                                        b->cfg.max_boxes, &n, &over);
-    if (st != MMM_OK)
-        return st;
     uint32_t k = 0;
     for (uint32_t i = 0; i < n; i++) {
         const mmm_cv_det_t *d = &b->cvdet[i];
@@ -167,6 +169,44 @@ mmm_status_t mmm_box_detect_counted(mmm_box_t *b, const mmm_img_u8_t *bgr, mmm_b
     stats->frames_detected++;
     stats->boxes += k;
     stats->boxes_dropped += over;
+}
+
+mmm_status_t mmm_box_detect_counted(mmm_box_t *b, const mmm_img_u8_t *bgr, mmm_box_det_t *out,
+                                    uint32_t *out_n, mmm_box_stats_t *stats)
+{
+    if (!b || b->cfg.kind != MMM_BOX_YOLO || !b->dnn || !bgr || !out || !out_n || !stats)
+        return MMM_E_INVAL;
+    *out_n = 0;
+    uint32_t n = 0, over = 0;
+    mmm_status_t st = mmm_cv_dnn_detect(b->dnn, bgr, b->cfg.obj_thresh, b->cfg.nms_iou, b->cvdet,
+                                        b->cfg.max_boxes, &n, &over);
+    if (st != MMM_OK)
+        return st;
+    take_dets(b, n, over, out, out_n, stats);
+    return MMM_OK;
+}
+
+mmm_status_t mmm_box_front(mmm_box_t *b, const mmm_img_u8_t *bgr, uint32_t buf)
+{
+    if (!b || b->cfg.kind != MMM_BOX_YOLO || !b->dnn || !bgr || !b->cfg.split_layers)
+        return MMM_E_INVAL;
+    return mmm_cv_dnn_front(b->dnn, bgr, buf);
+}
+
+mmm_status_t mmm_box_detect_mid_counted(mmm_box_t *b, const mmm_box_t *src, uint32_t buf,
+                                        mmm_box_det_t *out, uint32_t *out_n,
+                                        mmm_box_stats_t *stats)
+{
+    if (!b || !src || b->cfg.kind != MMM_BOX_YOLO || !b->dnn || !src->dnn || !out || !out_n ||
+        !stats)
+        return MMM_E_INVAL;
+    *out_n = 0;
+    uint32_t n = 0, over = 0;
+    mmm_status_t st = mmm_cv_dnn_detect_mid(b->dnn, src->dnn, buf, b->cfg.obj_thresh,
+                                            b->cfg.nms_iou, b->cvdet, b->cfg.max_boxes, &n, &over);
+    if (st != MMM_OK)
+        return st;
+    take_dets(b, n, over, out, out_n, stats);
     return MMM_OK;
 }
 

@@ -69,6 +69,11 @@ typedef struct mmm_box_config {
     uint32_t max_boxes;       /**< boxes per frame, 1..MMM_BOX_MAX_PER_FRAME */
     uint32_t ring_len;        /**< LCM: pending BOXES messages, power of two */
     int64_t match_tol_us;     /**< LCM: |frame utime - boxes utime| allowed, us (>= 0) */
+    uint32_t split_layers;    /**< YOLO: 0 = the network whole; k = also load it as a front
+                                   of its first k layers and a back (mmm_box_front,
+                                   mmm_box_detect_mid_counted; mmm_cv_dnn_split) */
+    uint32_t split_bufs;      /**< YOLO with split_layers: front outputs kept (pipeline slots; 0 for
+                                   an object that runs only backs) */
 } mmm_box_config_t;
 
 /** Counters. */
@@ -135,6 +140,21 @@ MMM_NODISCARD mmm_status_t mmm_box_detect(mmm_box_t *b, const mmm_img_u8_t *bgr,
 MMM_NODISCARD mmm_status_t mmm_box_detect_counted(mmm_box_t *b, const mmm_img_u8_t *bgr,
                                                   mmm_box_det_t *out, uint32_t *out_n,
                                                   mmm_box_stats_t *stats);
+
+/** Run the front of a split network (split_layers > 0) on a frame into buffer `buf`
+ *  (0 .. split_bufs - 1). Thread-safety: touches only the front and that buffer, so the
+ *  mapper thread runs it while its detector thread runs mmm_box_detect_mid_counted on this
+ *  object's other buffers.
+ *  @return MMM_OK, MMM_E_INVAL (not split, buf out of range, bad view), MMM_E_BACKEND.
+ *  Allocates: never in our code (OpenCV DNN scratch inside the shim). */
+MMM_NODISCARD mmm_status_t mmm_box_front(mmm_box_t *b, const mmm_img_u8_t *bgr, uint32_t buf);
+
+/** The back of b's split network on buffer `buf` of `src` (b itself, or another object split
+ *  alike), counted into *stats as mmm_box_detect_counted counts: the same boxes, bit for bit,
+ *  as mmm_box_detect on the frame given to mmm_box_front. Allocates: never in our code. */
+MMM_NODISCARD mmm_status_t mmm_box_detect_mid_counted(mmm_box_t *b, const mmm_box_t *src,
+                                                      uint32_t buf, mmm_box_det_t *out,
+                                                      uint32_t *out_n, mmm_box_stats_t *stats);
 
 /** Add counters gathered by mmm_box_detect_counted to b->stats. Allocates: never. */
 void mmm_box_add_stats(mmm_box_t *b, const mmm_box_stats_t *add);

@@ -51,6 +51,8 @@ typedef struct pipe_job {
     int cancel;             /* dropped before it ran: the claimer skips the detector */
     int done;               /* results written */
     int on_caller;          /* run by the mapper thread (pipe_share) */
+    mmm_status_t front_st;  /* pipe_split: the front's result (run by the mapper thread) */
+    double front_ms;        /* pipe_split: the front's time, ms (mapper thread, wall) */
     mmm_status_t st;        /* result of the detector */
     uint32_t n;             /* boxes written */
     double ms;              /* detector time, ms (wall, on the thread that ran it) */
@@ -96,6 +98,7 @@ struct mmm_mapper {
     int threaded;
     uint32_t depth;         /* frames taken ahead at most */
     int share;              /* the mapper thread detects while it waits */
+    uint32_t split;         /* the mapper thread runs the network's first `split` layers */
     pthread_t worker;
     pthread_mutex_t mu;
     pthread_cond_t cv_job, cv_done;
@@ -146,6 +149,7 @@ void mmm_mapper_config_default(mmm_mapper_config_t *cfg)
     cfg->threads = 1;
     cfg->pipe_depth = 3;
     cfg->pipe_share = 0;
+    cfg->pipe_split = 2;
     cfg->pose_ring_len = 64;
     cfg->pose_max_gap_us = 500000;
     mmm_klt_config_default(&cfg->klt, cfg->max_width_px, cfg->max_height_px);
@@ -235,6 +239,7 @@ mmm_status_t mmm_mapper_config_set(mmm_mapper_config_t *c, const char *key, cons
     U32("threads", c->threads);
     U32("pipe_depth", c->pipe_depth);
     U32("pipe_share", c->pipe_share);
+    U32("pipe_split", c->pipe_split);
     U32("pose_ring_len", c->pose_ring_len);
     I64("pose_max_gap_us", c->pose_max_gap_us);
     U32("max_tracks", c->klt.max_tracks);
@@ -311,6 +316,7 @@ typedef struct derived {
     uint32_t nslots;
     uint32_t depth; /* frames taken ahead at most: pipe_depth, below the queue length */
     int share; /* a second network for the mapper thread */
+    uint32_t split; /* layers the mapper thread runs of each frame (0: none) */
 } derived_t;
 
 static int derive(const mmm_mapper_config_t *c, derived_t *d)
@@ -319,7 +325,8 @@ static int derive(const mmm_mapper_config_t *c, derived_t *d)
         c->max_height_px > 16384 || c->pose_max_gap_us < 0 || c->status_period_us <= 0 ||
         c->log_period_us < 0 || !(c->weight_floor > 0.0f && c->weight_floor <= 1.0f) ||
         c->threads < 1 || c->threads > 2 || c->pipe_depth < 1 ||
-        c->pipe_depth > MMM_MAPPER_PIPE_DEPTH_MAX || c->pipe_share > 1)
+        c->pipe_depth > MMM_MAPPER_PIPE_DEPTH_MAX || c->pipe_share > 1 ||
+        c->pipe_split > MMM_MAPPER_PIPE_SPLIT_MAX)
         return 0;
     const int pipeline = c->threads == 2 && c->box.kind == MMM_BOX_YOLO;
     d->depth = c->pipe_depth < c->queue_len  ? c->pipe_depth
@@ -333,6 +340,9 @@ static int derive(const mmm_mapper_config_t *c, derived_t *d)
     d->box = c->box;
     d->box.cfg_path = "cfg"; /* placeholders for validation; real paths set at init */
     d->box.weights_path = "weights";
+    d->split = pipeline ? c->pipe_split : 0;
+    d->box.split_layers = d->split;
+    d->box.split_bufs = d->split ? d->nslots : 0;
     uint64_t px = (uint64_t)c->max_width_px * c->max_height_px;
     d->slot_bytes = c->max_msg_bytes ? c->max_msg_bytes : (size_t)(px * 4 + 65536);
     d->gray_bytes = (size_t)px;
@@ -416,14 +426,19 @@ static double thread_cpu_ms(void)
     return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
 }
 
-/* Run job j (claimed by this thread) on network b, unless it was dropped before it ran. */
-static void pipe_run(mmm_box_t *b, pipe_job_t *j, int cancel)
+/* Run job j (claimed by this thread) on network b, unless it was dropped before it ran; with
+ * pipe_split, b's back on the front output the mapper thread left in the slot's buffer. */
+static void pipe_run(const mmm_mapper_t *m, mmm_box_t *b, pipe_job_t *j, int cancel)
 {
     const double t0 = now_ms(), c0 = thread_cpu_ms();
     memset(&j->counts, 0, sizeof j->counts);
     j->n = 0;
     j->st = MMM_OK;
-    if (!cancel)
+    if (!cancel && m->split)
+        j->st = j->front_st != MMM_OK ? j->front_st
+                                      : mmm_box_detect_mid_counted(b, &m->box, j->slot, j->boxes,
+                                                                   &j->n, &j->counts);
+    else if (!cancel)
         j->st = mmm_box_detect_counted(b, &j->bgr, j->boxes, &j->n, &j->counts);
     j->ms = now_ms() - t0;
     j->cpu_ms = thread_cpu_ms() - c0;
@@ -452,7 +467,7 @@ static void *pipe_worker(void *arg)
         pthread_mutex_unlock(&m->mu);
         /* Only this thread touches this network and its candidate scratch; the counts go to
          * the job, the mapper thread adds them when it takes the boxes. */
-        pipe_run(&m->box, j, cancel);
+        pipe_run(m, &m->box, j, cancel);
         pthread_mutex_lock(&m->mu);
         j->done = 1;
         pthread_cond_broadcast(&m->cv_done);
@@ -489,9 +504,18 @@ static mmm_status_t pipe_start(mmm_mapper_t *m)
 
 /* Hand the frame in `slot` to the detector; returns the job's sequence number. At most
  * nslots jobs are ever outstanding (this frame's and those of the frames taken ahead), so
- * the job this one reuses is done and its results taken. */
+ * the job this one reuses is done and its results taken, and the slot's front buffer is
+ * free. With pipe_split this thread first runs the network's front on the frame (the
+ * detector thread's share of a frame is then the back only). */
 static uint64_t pipe_submit(mmm_mapper_t *m, const mmm_img_u8_t *bgr, uint32_t slot)
 {
+    mmm_status_t front_st = MMM_OK;
+    double front_ms = 0.0;
+    if (m->split) {
+        const double t0 = now_ms();
+        front_st = mmm_box_front(&m->box, bgr, slot);
+        front_ms = now_ms() - t0;
+    }
     pthread_mutex_lock(&m->mu);
     const uint64_t seq = m->sub_seq;
     pipe_job_t *j = &m->job[seq % m->nslots];
@@ -501,6 +525,8 @@ static uint64_t pipe_submit(mmm_mapper_t *m, const mmm_img_u8_t *bgr, uint32_t s
     j->slot = slot;
     j->boxes = m->boxes[slot];
     j->cancel = j->done = j->on_caller = 0;
+    j->front_st = front_st;
+    j->front_ms = front_ms;
     m->sub_seq = seq + 1;
     pthread_cond_signal(&m->cv_job);
     pthread_mutex_unlock(&m->mu);
@@ -522,7 +548,7 @@ static const pipe_job_t *pipe_wait(mmm_mapper_t *m, uint64_t seq)
             int cancel;
             pipe_job_t *k = pipe_claim(m, &cancel);
             pthread_mutex_unlock(&m->mu);
-            pipe_run(&m->box2, k, cancel);
+            pipe_run(m, &m->box2, k, cancel);
             k->on_caller = 1;
             if (!cancel)
                 m->st.pipe_shared++;
@@ -658,6 +684,12 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
             mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR,
                      "OpenCV rejected the YOLO model %s + %s (corrupt or wrong format)",
                      m->cfg_path, m->weights_path);
+        else if (st == MMM_E_INVAL && bc.split_layers)
+            mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR,
+                     "cannot split the YOLO model %s after %u layers (pipe_split): the front "
+                     "may hold only convolutions of stride 1 and 2 x 2 max-pools, and no later "
+                     "layer may refer into it; pipe_split=0 runs it whole",
+                     m->cfg_path, bc.split_layers);
         else
             mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR, "detector init failed: %s",
                      mmm_status_str(st));
@@ -665,6 +697,7 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
         return st;
     }
     if (d.share) { /* the mapper thread's own network (the same model, loaded again) */
+        bc.split_bufs = 0; /* it runs backs only, on the fronts of m->box's buffers */
         p = carve(&a, mmm_box_mem_size(&bc), &n);
         if (!p || (st = mmm_box_init(&m->box2, &bc, p, n)) != MMM_OK) {
             mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR,
@@ -677,6 +710,7 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
     }
     m->depth = d.depth;
     m->share = d.share;
+    m->split = d.split;
     if (d.nslots > 1 && (st = pipe_start(m)) != MMM_OK) {
         mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR, "cannot start the detector thread");
         if (m->have_box2)
@@ -1106,7 +1140,7 @@ static void process_frame(mmm_mapper_t *m, const mmm_fslot_t *s)
         const pipe_job_t *j = pipe_wait(m, job);
         mmm_box_add_stats(&m->box, &j->counts);
         boxes = j->boxes;
-        detect_ms = j->ms;
+        detect_ms = j->ms + j->front_ms;
         if (!j->on_caller)
             m->st.detect_thread_cpu_ms += j->cpu_ms;
         nboxes = j->st == MMM_OK ? j->n : 0;

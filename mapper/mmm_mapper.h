@@ -64,6 +64,7 @@ extern "C" {
 
 /** Most frames the two-thread pipeline takes ahead ([pipe_depth]). */
 #define MMM_MAPPER_PIPE_DEPTH_MAX 8u
+#define MMM_MAPPER_PIPE_SPLIT_MAX 16u /**< pipe_split at most (layers) */
 
 /** Longest channel name / path in the config, bytes incl. NUL. */
 #define MMM_MAPPER_NAME_MAX 64u
@@ -91,6 +92,12 @@ typedef struct mmm_mapper_config {
                                      of the network loaded at init (best with OpenCV on one
                                      thread, mmm_cv_set_threads(1)); 0 = only the detector
                                      thread detects (0) */
+    uint32_t pipe_split;        /**< [pipe_split] threads = 2: the calling thread runs the
+                                     network's first pipe_split Darknet layers of each frame
+                                     (before handing it over) and the detector thread the rest,
+                                     the same boxes bit for bit, so the two threads' work per
+                                     frame is closer to even; 0 = the detector thread runs the
+                                     whole network; at most MMM_MAPPER_PIPE_SPLIT_MAX (2) */
     uint32_t pose_ring_len;     /**< [pose_ring_len] poses kept, power of two (64) */
     int64_t pose_max_gap_us;    /**< [pose_max_gap_us] hold the nearest pose this long (0.5 s) */
     mmm_klt_config_t klt;       /**< [max_tracks klt_max_corners klt_quality klt_min_distance_px

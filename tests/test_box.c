@@ -150,6 +150,107 @@ static void test_box_yolo_finds_objects_in_dashcam(void **state)
     free(img.data);
 }
 
+/* A network split into a front (the first k layers) and a back gives the whole network's
+ * boxes bit for bit (k = 2, the mapper's default pipe_split, and 4), also when another
+ * object's back runs on this object's front output (pipe_share); splits the model cannot take
+ * are refused and leave the object whole. Frames: the dashcam frame when present, and a drawn
+ * one (always). */
+static void test_box_split_network_same_boxes(void **state)
+{
+    (void)state;
+    if (!have_model()) {
+        print_message("skip: models/yolov3-tiny.* absent (tools/setup.sh fetches them)\n");
+        skip();
+    }
+    enum { W = 320, H = 240 };
+    uint8_t *drawn = malloc((size_t)W * H * 3);
+    assert_non_null(drawn);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            uint8_t *p = &drawn[((size_t)y * W + x) * 3];
+            const int in_a = (x - 90) * (x - 90) + (y - 120) * (y - 120) < 50 * 50;
+            const int in_b = x > 180 && x < 290 && y > 60 && y < 200;
+            p[0] = (uint8_t)(in_a ? 30 : in_b ? 200 : (x * 3 + y) & 255);
+            p[1] = (uint8_t)(in_a ? 40 : in_b ? 60 : (x + 2 * y) & 255);
+            p[2] = (uint8_t)(in_a ? 220 : in_b ? 90 : (x ^ y) & 255);
+        }
+    mmm_img_u8_mut_t dash;
+    const int have_dash = dashcam_frame(&dash);
+    mmm_img_u8_t frames[2] = {{W, H, W * 3, 3, drawn}, {0, 0, 0, 3, NULL}};
+    if (have_dash)
+        frames[1] = (mmm_img_u8_t){dash.width, dash.height, dash.stride, 3, dash.data};
+    mmm_box_config_t c;
+    mmm_box_config_default(&c);
+    c.cfg_path = g_cfg;
+    c.weights_path = g_weights;
+    mmm_box_t whole, part, other;
+    void *m0 = NULL, *m1 = NULL, *m2 = NULL;
+    assert_int_equal(init_box(&whole, &c, &m0), MMM_OK);
+    static const uint32_t ks[2] = {2, 4};
+    for (int ki = 0; ki < 2; ki++) {
+        mmm_box_config_t cs = c;
+        cs.split_layers = ks[ki];
+        cs.split_bufs = 2;
+        assert_int_equal(init_box(&part, &cs, &m1), MMM_OK);
+        cs.split_bufs = 0; /* backs only */
+        assert_int_equal(init_box(&other, &cs, &m2), MMM_OK);
+        for (int f = 0; f < (have_dash ? 2 : 1); f++) {
+            mmm_box_det_t a[MMM_BOX_MAX_PER_FRAME], b[MMM_BOX_MAX_PER_FRAME],
+                o[MMM_BOX_MAX_PER_FRAME];
+            uint32_t na = 0, nb = 0, no = 0;
+            mmm_box_stats_t sb, so;
+            memset(&sb, 0, sizeof sb);
+            memset(&so, 0, sizeof so);
+            assert_int_equal(mmm_box_detect(&whole, &frames[f], a, &na), MMM_OK);
+            assert_int_equal(mmm_box_front(&part, &frames[f], (uint32_t)f), MMM_OK);
+            assert_int_equal(mmm_box_detect_mid_counted(&part, &part, (uint32_t)f, b, &nb, &sb),
+                             MMM_OK);
+            assert_int_equal(mmm_box_detect_mid_counted(&other, &part, (uint32_t)f, o, &no, &so),
+                             MMM_OK);
+            print_message("split %u, frame %d (%ux%u): %u boxes whole, %u split, %u on "
+                          "another back\n", ks[ki], f, frames[f].width, frames[f].height, na, nb,
+                          no);
+            assert_true(f == 0 || na >= 1);
+            assert_int_equal(na, nb);
+            assert_int_equal(na, no);
+            assert_memory_equal(a, b, na * sizeof a[0]);
+            assert_memory_equal(a, o, na * sizeof a[0]);
+            assert_int_equal(sb.frames_detected, 1);
+            assert_int_equal(sb.boxes, na);
+        }
+        /* buffer out of range; a buffer never filled; a front on an object without buffers */
+        mmm_box_det_t d[MMM_BOX_MAX_PER_FRAME];
+        uint32_t nd = 0;
+        mmm_box_stats_t st;
+        memset(&st, 0, sizeof st);
+        assert_int_equal(mmm_box_front(&part, &frames[0], 2), MMM_E_INVAL);
+        assert_int_equal(mmm_box_front(&other, &frames[0], 0), MMM_E_INVAL);
+        assert_int_equal(mmm_box_detect_mid_counted(&part, &other, 0, d, &nd, &st), MMM_E_INVAL);
+        assert_int_equal(mmm_box_front(&whole, &frames[0], 0), MMM_E_INVAL); /* not split */
+        mmm_box_fini(&part);
+        mmm_box_fini(&other);
+        free(m1);
+        free(m2);
+    }
+    /* layer 20 of tiny YOLO (a route) reads layer 8: no front of 9 or more layers; layer 11
+     * is a stride-1 pool; 0 layers is no split */
+    static const uint32_t bad[3] = {9, 12, 0};
+    mmm_cv_dnn_t *dn = NULL;
+    assert_int_equal(mmm_cv_dnn_create(g_cfg, g_weights, 256, 64, &dn), MMM_OK);
+    for (int k = 0; k < 3; k++)
+        assert_int_equal(mmm_cv_dnn_split(dn, g_cfg, g_weights, bad[k], 1), MMM_E_INVAL);
+    assert_int_equal(mmm_cv_dnn_front(dn, &frames[0], 0), MMM_E_INVAL); /* still whole */
+    assert_int_equal(mmm_cv_dnn_split(dn, g_cfg, "/nonexistent/w", 2, 1), MMM_E_IO);
+    assert_int_equal(mmm_cv_dnn_split(dn, g_cfg, g_weights, 2, 1), MMM_OK);
+    assert_int_equal(mmm_cv_dnn_split(dn, g_cfg, g_weights, 2, 1), MMM_E_INVAL); /* once */
+    mmm_cv_dnn_destroy(dn);
+    mmm_box_fini(&whole);
+    free(m0);
+    free(drawn);
+    if (have_dash)
+        free(dash.data);
+}
+
 static void test_box_input_keeps_aspect(void **state)
 {
     (void)state;
@@ -280,6 +381,7 @@ int main(void)
         cmocka_unit_test(test_box_rejects_invalid_config),
         cmocka_unit_test(test_box_missing_or_corrupt_model_is_clear_error),
         cmocka_unit_test(test_box_yolo_finds_objects_in_dashcam),
+        cmocka_unit_test(test_box_split_network_same_boxes),
         cmocka_unit_test(test_box_input_keeps_aspect),
         cmocka_unit_test(test_box_yolo_aspect_finds_same_object),
         cmocka_unit_test(test_box_lcm_matches_by_utime),

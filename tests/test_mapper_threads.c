@@ -154,18 +154,22 @@ static uint8_t *status_untimed(const uint8_t *buf, size_t len, int *out_len)
     return out;
 }
 
-/* A two-thread variant: frames taken ahead, the mapper thread detecting too, and the OpenCV
+/* A two-thread variant: frames taken ahead, the mapper thread detecting too, the OpenCV
  * threads it runs with (-1: 2, or MMM_TEST_PIPE_CV_THREADS; tools/tsan.sh runs with 1, where
- * only our two threads run). */
+ * only our two threads run), and the network layers the mapper thread runs of each frame
+ * (pipe_split; 2 is the default). */
 typedef struct variant {
     uint32_t depth, share;
     int cv;
+    uint32_t split;
 } variant_t;
 
 static const variant_t k_variants[] = {
-    {1, 0, -1}, /* one frame ahead, the detector on its thread (OpenCV on 2) */
-    {3, 0, -1}, /* three frames ahead */
-    {3, 1, 1},  /* three ahead, both threads detect (OpenCV sequential) */
+    {1, 0, -1, 2}, /* one frame ahead, the detector's back on its thread (OpenCV on 2) */
+    {3, 0, -1, 2}, /* three frames ahead */
+    {3, 0, -1, 0}, /* the whole network on the detector thread */
+    {3, 1, 1, 2},  /* three ahead, both threads run backs (OpenCV sequential) */
+    {3, 1, 1, 4},  /* the same, four layers on the mapper thread */
 };
 #define NVARIANTS (sizeof k_variants / sizeof k_variants[0])
 
@@ -189,15 +193,16 @@ static uint64_t compare_modes(const mmm_mapper_config_t *c, const script_t *s, c
         mmm_mapper_config_t c2 = *c;
         c2.pipe_depth = vr->depth;
         c2.pipe_share = vr->share;
+        c2.pipe_split = vr->split;
         outlog_t o2 = {0};
         mmm_mapper_stats_t s2;
         mmm_cv_set_threads(vr->cv >= 0 ? vr->cv : e && *e ? atoi(e) : 2);
         run(&c2, 2, s, &o2, &s2);
         mmm_cv_set_threads(1);
-        print_message("%s, depth %u%s: %zu messages (1 thread) / %zu (2 threads); %llu frames, "
+        print_message("%s, depth %u%s, split %u: %zu messages (1 thread) / %zu (2 threads); %llu frames, "
                       "%llu boxes, %llu edges; detector: %llu jobs, %llu taken ahead, %llu "
                       "dropped, %llu on the mapper thread\n",
-                      what, vr->depth, vr->share ? " shared" : "", o1.n, o2.n,
+                      what, vr->depth, vr->share ? " shared" : "", vr->split, o1.n, o2.n,
                       (unsigned long long)s1.counter[MMM_MC_FRAMES_PROCESSED],
                       (unsigned long long)s1.counter[MMM_MC_BOXES_OUT],
                       (unsigned long long)s1.counter[MMM_MC_EDGES_OUT],
@@ -426,7 +431,7 @@ static void test_mapper_threads_share_detects_on_both_threads(void **state)
     synthetic_script(&s, 24);
     /* only with OpenCV sequential: at input 416, OpenCV on 2 threads finds other boxes than
      * on 1 (seen on frame 0 of this script), so the OpenCV-2 variants are left out here */
-    static const variant_t shared[1] = {{3, 1, 1}};
+    static const variant_t shared[1] = {{3, 1, 1, 2}};
     mmm_mapper_stats_t s2[1];
     uint64_t boxes = compare_modes(&c, &s, "synthetic, tiny YOLO 416", 18, 24, shared, 1, s2);
     assert_true(boxes > 0);
@@ -682,6 +687,39 @@ static void test_mapper_threads_config(void **state)
     c.pipe_depth = 1;
     c.pipe_share = 2;
     assert_int_equal(mmm_mapper_mem_size(&c), 0);
+    /* pipe_split: 2 by default, 0..MMM_MAPPER_PIPE_SPLIT_MAX */
+    c.pipe_share = 0;
+    mmm_mapper_config_t d;
+    mmm_mapper_config_default(&d);
+    assert_int_equal(d.pipe_split, 2);
+    assert_int_equal(mmm_mapper_config_set(&c, "pipe_split", "0"), MMM_OK);
+    assert_int_equal(c.pipe_split, 0);
+    assert_true(mmm_mapper_mem_size(&c) > 0);
+    c.pipe_split = MMM_MAPPER_PIPE_SPLIT_MAX;
+    assert_true(mmm_mapper_mem_size(&c) > 0);
+    c.pipe_split = MMM_MAPPER_PIPE_SPLIT_MAX + 1;
+    assert_int_equal(mmm_mapper_mem_size(&c), 0);
+}
+
+/* pipe_split that the model cannot take: tiny YOLO's layer 20 (a route) reads layer 8's
+ * output, so no front of 9 layers or more can be split off; init fails, and 0 runs the
+ * network whole. */
+static void test_mapper_threads_split_refused(void **state)
+{
+    (void)state;
+    mmm_mapper_config_t c;
+    small_yolo_config(&c, "160");
+    c.threads = 2;
+    c.pipe_split = 9;
+    size_t need = mmm_mapper_mem_size(&c);
+    assert_true(need > 0);
+    void *mem = malloc(need);
+    mmm_mapper_t *m = NULL;
+    assert_int_equal(mmm_mapper_init(&m, &c, mem, need), MMM_E_INVAL);
+    c.pipe_split = 0;
+    assert_int_equal(mmm_mapper_init(&m, &c, mem, need), MMM_OK);
+    mmm_mapper_fini(m);
+    free(mem);
 }
 
 int main(void)
@@ -689,6 +727,7 @@ int main(void)
     mmm_cv_set_threads(1);
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_mapper_threads_config),
+        cmocka_unit_test(test_mapper_threads_split_refused),
         cmocka_unit_test(test_mapper_threads_lcm_boxes_stay_on_one_thread),
         cmocka_unit_test(test_mapper_threads_same_output_yolo_synthetic),
         cmocka_unit_test(test_mapper_threads_same_output_yolo_gardens),

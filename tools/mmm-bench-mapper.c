@@ -12,8 +12,9 @@
  * frame counts (synthetic frames are made on the fly, so the input costs no memory).
  * --threads N runs the mapper on N threads (1: KLT then the detector; 2: the two-stage
  * pipeline), OpenCV on as many unless --cv-threads says otherwise.
- * --compare 1,2 (modes T[:CV][dK][s], e.g. 1:1,2:2,1:2,2:1d3s: threads, OpenCV threads,
- * K = pipe_depth (default 1), s = pipe_share (default off)) runs every mode --reps times on
+ * --compare 1,2 (modes T[:CV][dK][s][pL], e.g. 1:1,2:2,1:2,2:1d3s,2:1d3p0: threads, OpenCV
+ * threads, K = pipe_depth (default 1), s = pipe_share (default off), L = pipe_split (default:
+ * the config's, 2)) runs every mode --reps times on
  * the same frames, alternating the order (1 2, 2 1, ...), fed as a log replay (a frame is
  * processed once its read-ahead is queued behind it: the next frame, or the next K with the
  * pipeline, so the pipeline can take them ahead; queue_len is raised to fit): one JSON line
@@ -146,6 +147,7 @@ static double thread_cpu_s(void)
 typedef struct mode {
     uint32_t threads, depth, share;
     int cv;
+    uint32_t split;
 } mode_t;
 
 /* One run of prepared frames through a fresh mapper in mode `md`; fed as a log replay (the
@@ -160,6 +162,7 @@ static int run_once(const mmm_mapper_config_t *base, const mode_t *md, uint8_t *
     cfg.threads = threads;
     cfg.pipe_depth = md->depth;
     cfg.pipe_share = md->share;
+    cfg.pipe_split = md->split;
     if (cfg.queue_len <= md->depth) /* room for the frame in hand and those taken ahead */
         cfg.queue_len = md->depth < 4 ? 4 : md->depth < 8 ? 8 : 16;
     uint64_t h = 1469598103934665603ull;
@@ -236,9 +239,10 @@ static double median(double *v, int n)
 
 enum { MAX_MODES = 6 };
 
-/* --compare: every mode `reps` times, alternating the order. A mode is T[:CV][dK][s]:
- * threads, OpenCV threads (default T), pipeline depth K (default 1) and s = the mapper thread
- * detects too (pipe_share; default off). */
+/* --compare: every mode `reps` times, alternating the order. A mode is T[:CV][dK][s][pL]:
+ * threads, OpenCV threads (default T), pipeline depth K (default 1), s = the mapper thread
+ * detects too (pipe_share; default off), L = network layers the mapper thread runs of each
+ * frame (pipe_split; default the config's). */
 static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, const char *modes,
                          int reps, uint8_t *const *msg, const size_t *len, uint32_t n)
 {
@@ -248,7 +252,7 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
     while (*p && nm < MAX_MODES) {
         char *e;
         long t = strtol(p, &e, 10);
-        long c = t, d = 1, sh = 0;
+        long c = t, d = 1, sh = 0, sp = (long)cfg->pipe_split;
         if (e == p || t < 1 || t > 2)
             goto bad;
         if (*e == ':') {
@@ -267,7 +271,13 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
             sh = 1;
             e++;
         }
-        md[nm++] = (mode_t){(uint32_t)t, (uint32_t)d, (uint32_t)sh, (int)c};
+        if (*e == 'p') {
+            p = e + 1;
+            sp = strtol(p, &e, 10);
+            if (e == p || sp < 0 || sp > (long)MMM_MAPPER_PIPE_SPLIT_MAX)
+                goto bad;
+        }
+        md[nm++] = (mode_t){(uint32_t)t, (uint32_t)d, (uint32_t)sh, (int)c, (uint32_t)sp};
         if (*e == ',')
             e++;
         else if (*e)
@@ -295,7 +305,7 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
             bound[i][rep] = r.bound_fps;
             wait[i][rep] = r.cpu_wait_ms;
             printf("{\"label\":\"%s\",\"rep\":%d,\"threads\":%u,\"cv_threads\":%d,"
-                   "\"depth\":%u,\"share\":%u,"
+                   "\"depth\":%u,\"share\":%u,\"split\":%u,"
                    "\"frames\":%llu,\"fps\":%.2f,\"cpu_ms_per_frame\":%.2f,"
                    "\"main_thread_cpu_ms\":%.2f,\"detector_thread_cpu_ms\":%.2f,"
                    "\"fps_bound_2_idle_cores\":%.2f,"
@@ -303,6 +313,7 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
                    "\"detected_on_main\":%llu,\"cpu_wait_ms_per_frame\":%.2f,"
                    "\"edges_hash\":\"%016llx\",\"ms\":{",
                    label, rep, md[i].threads, md[i].cv, md[i].depth, md[i].share,
+                   md[i].threads == 2 ? md[i].split : 0,
                    (unsigned long long)r.frames, r.fps, r.cpu_ms,
                    r.main_cpu_ms, r.det_cpu_ms, r.bound_fps,
                    r.load_before, r.load_after, (unsigned long long)r.ahead,
@@ -317,16 +328,18 @@ static int compare_modes(const mmm_mapper_config_t *cfg, const char *label, cons
            label, reps, same ? "true" : "false");
     for (int i = 0; i < nm; i++)
         printf("%s{\"threads\":%u,\"cv_threads\":%d,\"depth\":%u,\"share\":%u,"
+               "\"split\":%u,"
                "\"fps_median\":%.2f,"
                "\"cpu_ms_per_frame_median\":%.2f,\"fps_bound_2_idle_cores_median\":%.2f,"
                "\"cpu_wait_ms_per_frame_median\":%.2f}",
                i ? "," : "", md[i].threads, md[i].cv, md[i].depth, md[i].share,
+               md[i].threads == 2 ? md[i].split : 0,
                median(fps[i], reps), median(cpu[i], reps), median(bound[i], reps),
                median(wait[i], reps));
     printf("]}\n");
     return same ? 0 : 1;
 bad:
-    fprintf(stderr, PROG ": error: bad --compare '%s' (e.g. 1,2 or 1:1,2:2,2:1,2:1d3s)\n", modes);
+    fprintf(stderr, PROG ": error: bad --compare '%s' (e.g. 1,2 or 1:1,2:2,2:1,2:1d3s,2:1d3p0)\n", modes);
     return 2;
 }
 
@@ -561,9 +574,10 @@ int main(int argc, char **argv)
                    "[--compare MODES] [--label S] [--reps N]\n"
                    "  --threads 1|2     mapper threads (2: detector on a second thread)\n"
                    "  --cv-threads N    OpenCV threads (default: as --threads)\n"
-                   "  --compare MODES   e.g. 1,2 or 1:1,2:2,2:1,2:1d3s (threads[:cv_threads]"
-                   "[dDEPTH][s]; d: frames taken ahead, default 1; s: the mapper thread\n"
-                   "                    detects too, default off): each mode --reps times, "
+                   "  --compare MODES   e.g. 1,2 or 1:1,2:2,2:1,2:1d3s,2:1d3p0 (threads[:cv_threads]"
+                   "[dDEPTH][s][pSPLIT]; d: frames taken ahead, default 1; s: the mapper\n"
+                   "                    thread detects too, default off; p: network layers the\n"
+                   "                    mapper thread runs, default 2): each mode --reps times, "
                    "alternating\n");
             return 0;
         case 'V': printf(PROG " 0.1.0\n"); return 0;

@@ -8,9 +8,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cctype>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <utility>
 #include <vector>
 
 extern "C" {
@@ -37,6 +43,17 @@ struct mmm_cv_dnn {
     std::vector<cv::String> head_conv, head_feat;
     std::vector<cv::Mat> head_outs;
     cv::Mat bgr3; // gray input replicated to 3 channels
+    // split (mmm_cv_dnn_split): the front (first split_layers layers) and the back (the rest);
+    // the front's members are used only by mmm_cv_dnn_front, the back's by detect_mid
+    uint32_t split_layers = 0;
+    cv::dnn::Net front, back;
+    cv::Mat front_blob;
+    std::vector<cv::String> back_names;
+    std::vector<cv::Mat> back_outs;
+    int mid_ch = 0, mid_div = 1;              // front output: channels, input / its size
+    std::vector<std::vector<float>> mid;      // [nbuf] front outputs, NCHW
+    std::vector<int> mid_w, mid_h;            // [nbuf] front output width, height (0: empty)
+    std::vector<uint32_t> mid_img_w, mid_img_h; // [nbuf] frame size of that front call
 };
 
 // Darknet weights: int32 major, minor, revision, then "seen" (int64 from version 0.2 on,
@@ -238,6 +255,62 @@ void mmm_cv_dnn_destroy(mmm_cv_dnn_t *d)
     }
 }
 
+// The boxes of the yolo outputs `outs` for a W x H frame, as mmm_cv_dnn_detect returns them:
+// rows with objectness >= obj_thresh, NMS, strongest first. wh_scale multiplies the size
+// columns first (1, or the exact power of two a split back's smaller input leaves in them).
+static void dnn_decode(mmm_cv_dnn_t *d, const std::vector<cv::Mat> &outs, double W, double H,
+                       float wh_scale, float obj_thresh, float nms_iou, mmm_cv_det_t *out,
+                       uint32_t cap, uint32_t *out_n, uint32_t *out_over)
+{
+    d->cand.clear();
+    d->cand_score.clear();
+    d->cand_class.clear();
+    uint32_t over = 0;
+    for (const cv::Mat &o : outs) {
+        for (int r = 0; r < o.rows; r++) {
+            const float *row = o.ptr<float>(r);
+            const float obj = row[4];
+            if (!(obj >= obj_thresh))
+                continue;
+            if (d->cand.size() >= d->max_dets) {
+                over++;
+                continue;
+            }
+            int best = -1;
+            float bestp = -1.0f;
+            for (int c = 5; c < o.cols; c++)
+                if (row[c] > bestp) {
+                    bestp = row[c];
+                    best = c - 5;
+                }
+            const double cw = (row[2] * wh_scale) * W, ch = (row[3] * wh_scale) * H;
+            d->cand.emplace_back(row[0] * W - cw / 2, row[1] * H - ch / 2, cw, ch);
+            d->cand_score.push_back(obj);
+            d->cand_class.push_back(best);
+        }
+    }
+    d->keep.clear();
+    if (!d->cand.empty())
+        cv::dnn::NMSBoxes(d->cand, d->cand_score, obj_thresh, nms_iou, d->keep);
+    uint32_t n = 0;
+    for (int idx : d->keep) {
+        if (n >= cap) {
+            over++;
+            continue;
+        }
+        const cv::Rect2d &b = d->cand[(size_t)idx];
+        out[n].x_px = (float)b.x;
+        out[n].y_px = (float)b.y;
+        out[n].w_px = (float)b.width;
+        out[n].h_px = (float)b.height;
+        out[n].score = d->cand_score[(size_t)idx];
+        out[n].class_id = d->cand_class[(size_t)idx];
+        n++;
+    }
+    *out_n = n;
+    *out_over = over;
+}
+
 mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float obj_thresh,
                                float nms_iou, mmm_cv_det_t *out, uint32_t cap, uint32_t *out_n,
                                uint32_t *out_over)
@@ -253,54 +326,286 @@ mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float o
                                false, CV_32F);
         d->net.setInput(d->blob);
         d->net.forward(d->outs, d->out_names);
-        const double W = bgr->width, H = bgr->height;
-        d->cand.clear();
-        d->cand_score.clear();
-        d->cand_class.clear();
-        uint32_t over = 0;
-        for (const cv::Mat &o : d->outs) {
-            for (int r = 0; r < o.rows; r++) {
-                const float *row = o.ptr<float>(r);
-                const float obj = row[4];
-                if (!(obj >= obj_thresh))
+        dnn_decode(d, d->outs, bgr->width, bgr->height, 1.0f, obj_thresh, nms_iou, out, cap,
+                   out_n, out_over);
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+/* ---- split --------------------------------------------------------------------------- */
+
+namespace {
+
+// One section of a Darknet cfg: its name ("net", "convolutional", ...) and its key = value
+// lines, in order.
+struct dk_section {
+    std::string name;
+    std::vector<std::pair<std::string, std::string>> kv;
+    const std::string *get(const char *key) const
+    {
+        for (const auto &p : kv)
+            if (p.first == key)
+                return &p.second;
+        return nullptr;
+    }
+    long num(const char *key, long dflt) const
+    {
+        const std::string *v = get(key);
+        return v ? std::strtol(v->c_str(), nullptr, 10) : dflt;
+    }
+};
+
+std::string dk_trim(const std::string &s)
+{
+    size_t a = 0, b = s.size();
+    while (a < b && std::isspace((unsigned char)s[a]))
+        a++;
+    while (b > a && std::isspace((unsigned char)s[b - 1]))
+        b--;
+    return s.substr(a, b - a);
+}
+
+// Darknet's reading of a cfg: '#' and ';' lines are comments; false on a line that is
+// neither a section, a key = value line nor blank, or on text before the first section.
+bool dk_parse(const std::string &text, std::vector<dk_section> &out)
+{
+    size_t at = 0;
+    while (at < text.size()) {
+        size_t nl = text.find('\n', at);
+        if (nl == std::string::npos)
+            nl = text.size();
+        const std::string line = dk_trim(text.substr(at, nl - at));
+        at = nl + 1;
+        if (line.empty() || line[0] == '#' || line[0] == ';')
+            continue;
+        if (line[0] == '[') {
+            if (line.back() != ']')
+                return false;
+            out.push_back(dk_section());
+            out.back().name = dk_trim(line.substr(1, line.size() - 2));
+            continue;
+        }
+        const size_t eq = line.find('=');
+        if (eq == std::string::npos || out.empty())
+            return false;
+        out.back().kv.emplace_back(dk_trim(line.substr(0, eq)), dk_trim(line.substr(eq + 1)));
+    }
+    return !out.empty() && out[0].name == "net";
+}
+
+std::string dk_text(const dk_section &s)
+{
+    std::string t = "[" + s.name + "]\n";
+    for (const auto &p : s.kv)
+        t += p.first + "=" + p.second + "\n";
+    return t;
+}
+
+bool slurp(const char *path, std::string &out)
+{
+    std::ifstream f(path, std::ios::binary);
+    if (!f)
+        return false;
+    out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    return !f.bad();
+}
+
+} // namespace
+
+mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path, const char *weights_path,
+                              uint32_t layers, uint32_t nbuf)
+{
+    try {
+        if (!d || !cfg_path || !weights_path || layers == 0 || d->split_layers)
+            return MMM_E_INVAL;
+        std::string cfg, wts;
+        if (!slurp(cfg_path, cfg) || !slurp(weights_path, wts))
+            return MMM_E_IO;
+        std::vector<dk_section> sec;
+        if (!dk_parse(cfg, sec) || sec.size() <= (size_t)layers + 1)
+            return sec.empty() ? MMM_E_DECODE : MMM_E_INVAL;
+        // the front: convolutions of stride 1 and 2 x 2 max-pools of stride 2
+        long ch = sec[0].num("channels", 3), div = 1;
+        size_t front_floats = 0;
+        std::string front_txt = dk_text(sec[0]);
+        for (uint32_t i = 1; i <= layers; i++) {
+            const dk_section &l = sec[i];
+            if (l.name == "convolutional") {
+                const long f = l.num("filters", 0), k = l.num("size", 0), g = l.num("groups", 1);
+                if (f <= 0 || k <= 0 || g <= 0 || ch % g || l.num("stride", 1) != 1)
+                    return MMM_E_INVAL;
+                front_floats += (size_t)(l.num("batch_normalize", 0) ? 4 * f : f) +
+                                (size_t)f * (size_t)(ch / g) * (size_t)(k * k);
+                ch = f;
+            } else if (l.name == "maxpool") {
+                if (l.num("size", 0) != 2 || l.num("stride", 1) != 2)
+                    return MMM_E_INVAL;
+                div *= 2;
+            } else {
+                return MMM_E_INVAL;
+            }
+            front_txt += dk_text(l);
+        }
+        if (div > 32 || d->input_px % div) // inputs are multiples of 32
+            return MMM_E_INVAL;
+        // the back: its own [net] (the front's output as input), the layers after the
+        // front, absolute layer references moved down by `layers`
+        dk_section net = sec[0];
+        for (auto &p : net.kv) {
+            if (p.first == "channels")
+                p.second = std::to_string(ch);
+            else if (p.first == "width" || p.first == "height")
+                p.second = std::to_string(std::strtol(p.second.c_str(), nullptr, 10) / div);
+        }
+        if (!net.get("channels"))
+            net.kv.emplace_back("channels", std::to_string(ch));
+        std::string back_txt = dk_text(net);
+        for (size_t i = (size_t)layers + 1; i < sec.size(); i++) {
+            dk_section l = sec[i];
+            const long at = (long)i - 1; // this layer's index in the whole network
+            for (auto &p : l.kv) {
+                if (!((l.name == "route" && p.first == "layers") ||
+                      (l.name == "shortcut" && p.first == "from")))
                     continue;
-                if (d->cand.size() >= d->max_dets) {
-                    over++;
-                    continue;
+                std::string moved;
+                size_t a = 0;
+                while (a <= p.second.size()) {
+                    size_t c = p.second.find(',', a);
+                    if (c == std::string::npos)
+                        c = p.second.size();
+                    long v = std::strtol(dk_trim(p.second.substr(a, c - a)).c_str(), nullptr, 10);
+                    const long abs_ix = v < 0 ? at + v : v;
+                    if (abs_ix < (long)layers)
+                        return MMM_E_INVAL; // refers into the front
+                    if (v >= 0)
+                        v -= (long)layers;
+                    moved += (moved.empty() ? "" : ",") + std::to_string(v);
+                    a = c + 1;
                 }
-                int best = -1;
-                float bestp = -1.0f;
-                for (int c = 5; c < o.cols; c++)
-                    if (row[c] > bestp) {
-                        bestp = row[c];
-                        best = c - 5;
-                    }
-                const double cw = row[2] * W, ch = row[3] * H;
-                d->cand.emplace_back(row[0] * W - cw / 2, row[1] * H - ch / 2, cw, ch);
-                d->cand_score.push_back(obj);
-                d->cand_class.push_back(best);
+                p.second = moved;
             }
+            back_txt += dk_text(l);
         }
-        d->keep.clear();
-        if (!d->cand.empty())
-            cv::dnn::NMSBoxes(d->cand, d->cand_score, obj_thresh, nms_iou, d->keep);
-        uint32_t n = 0;
-        for (int idx : d->keep) {
-            if (n >= cap) {
-                over++;
-                continue;
-            }
-            const cv::Rect2d &b = d->cand[(size_t)idx];
-            out[n].x_px = (float)b.x;
-            out[n].y_px = (float)b.y;
-            out[n].w_px = (float)b.width;
-            out[n].h_px = (float)b.height;
-            out[n].score = d->cand_score[(size_t)idx];
-            out[n].class_id = d->cand_class[(size_t)idx];
-            n++;
+        // the weights: the header, then the front's parameters, then the back's
+        if (wts.size() < 12)
+            return MMM_E_DECODE;
+        int32_t ver[2];
+        std::memcpy(ver, wts.data(), sizeof ver);
+        const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
+        if (wts.size() < header + 4 * front_floats)
+            return MMM_E_DECODE;
+        const std::string front_w = wts.substr(0, header + 4 * front_floats);
+        const std::string back_w = wts.substr(0, header) + wts.substr(header + 4 * front_floats);
+        cv::dnn::Net front, back;
+        try {
+            front = cv::dnn::readNetFromDarknet(front_txt.data(), front_txt.size(),
+                                                front_w.data(), front_w.size());
+            back = cv::dnn::readNetFromDarknet(back_txt.data(), back_txt.size(), back_w.data(),
+                                               back_w.size());
+        } catch (const cv::Exception &) {
+            return MMM_E_DECODE;
         }
-        *out_n = n;
-        *out_over = over;
+        if (front.empty() || back.empty())
+            return MMM_E_DECODE;
+        for (cv::dnn::Net *n : {&front, &back}) {
+            n->setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+            n->setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+        }
+        std::vector<cv::String> back_names = back.getUnconnectedOutLayersNames();
+        if (back_names.size() != d->out_names.size())
+            return MMM_E_INVAL;
+        // warm-up on a blank frame, as create does: shapes checked, blobs allocated once
+        const int S = d->input_px;
+        cv::Mat blank(S, S, CV_8UC3, cv::Scalar(0, 0, 0)), blob, mid;
+        cv::dnn::blobFromImage(blank, blob, 1.0 / 255.0, cv::Size(S, S), cv::Scalar(), true, false,
+                               CV_32F);
+        std::vector<cv::Mat> outs;
+        try {
+            front.setInput(blob);
+            mid = front.forward().clone();
+            if (mid.dims != 4 || mid.size[1] != ch || mid.size[2] != S / div ||
+                mid.size[3] != S / div || mid.type() != CV_32F)
+                return MMM_E_DECODE;
+            back.setInput(mid);
+            back.forward(outs, back_names);
+        } catch (const cv::Exception &) {
+            return MMM_E_DECODE;
+        }
+        if (outs.size() != d->out_names.size())
+            return MMM_E_DECODE;
+        for (const cv::Mat &o : outs)
+            if (o.dims != 2 || o.cols < 5 || o.type() != CV_32F)
+                return MMM_E_DECODE;
+        d->mid.assign(nbuf, std::vector<float>((size_t)mid.total()));
+        d->mid_w.assign(nbuf, 0);
+        d->mid_h.assign(nbuf, 0);
+        d->mid_img_w.assign(nbuf, 0);
+        d->mid_img_h.assign(nbuf, 0);
+        d->front = front;
+        d->back = back;
+        d->back_names = back_names;
+        d->front_blob = blob;
+        d->back_outs = outs;
+        d->mid_ch = (int)ch;
+        d->mid_div = (int)div;
+        d->split_layers = layers;
+        return MMM_OK;
+    } catch (const std::bad_alloc &) {
+        return MMM_E_NOMEM;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_dnn_front(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, uint32_t buf)
+{
+    try {
+        if (!d || !d->split_layers || buf >= d->mid.size() || !view_ok(bgr) ||
+            bgr->channels != 3)
+            return MMM_E_INVAL;
+        d->mid_w[buf] = d->mid_h[buf] = 0;
+        const cv::Size in = dnn_input_size(d, bgr->width, bgr->height);
+        cv::dnn::blobFromImage(wrap(bgr), d->front_blob, 1.0 / 255.0, in, cv::Scalar(), true,
+                               false, CV_32F);
+        d->front.setInput(d->front_blob);
+        const cv::Mat o = d->front.forward();
+        const int w = in.width / d->mid_div, h = in.height / d->mid_div;
+        if (o.dims != 4 || o.type() != CV_32F || o.size[0] != 1 || o.size[1] != d->mid_ch ||
+            o.size[2] != h || o.size[3] != w || !o.isContinuous() ||
+            o.total() > d->mid[buf].size())
+            return MMM_E_BACKEND;
+        std::memcpy(d->mid[buf].data(), o.ptr<float>(), o.total() * sizeof(float));
+        d->mid_w[buf] = w;
+        d->mid_h[buf] = h;
+        d->mid_img_w[buf] = bgr->width;
+        d->mid_img_h[buf] = bgr->height;
+        return MMM_OK;
+    } catch (...) {
+        return MMM_E_BACKEND;
+    }
+}
+
+mmm_status_t mmm_cv_dnn_detect_mid(mmm_cv_dnn_t *d, const mmm_cv_dnn_t *src, uint32_t buf,
+                                   float obj_thresh, float nms_iou, mmm_cv_det_t *out,
+                                   uint32_t cap, uint32_t *out_n, uint32_t *out_over)
+{
+    try {
+        if (!d || !src || !d->split_layers || src->split_layers != d->split_layers ||
+            src->mid_ch != d->mid_ch || src->mid_div != d->mid_div || buf >= src->mid.size() ||
+            !src->mid_w[buf] || !out_n || !out_over || (cap && !out) || !(obj_thresh >= 0) ||
+            !(nms_iou > 0 && nms_iou <= 1))
+            return MMM_E_INVAL;
+        *out_n = 0;
+        *out_over = 0;
+        const int dims[4] = {1, src->mid_ch, src->mid_h[buf], src->mid_w[buf]};
+        // a header over the buffer, never written through (setInput only reads it)
+        const cv::Mat mid(4, dims, CV_32F, const_cast<float *>(src->mid[buf].data()));
+        d->back.setInput(mid);
+        d->back.forward(d->back_outs, d->back_names);
+        dnn_decode(d, d->back_outs, src->mid_img_w[buf], src->mid_img_h[buf],
+                   1.0f / (float)d->mid_div, obj_thresh, nms_iou, out, cap, out_n, out_over);
         return MMM_OK;
     } catch (...) {
         return MMM_E_BACKEND;

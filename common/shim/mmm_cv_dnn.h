@@ -81,6 +81,45 @@ MMM_NODISCARD mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t
                                              float obj_thresh, float nms_iou, mmm_cv_det_t *out,
                                              uint32_t cap, uint32_t *out_n, uint32_t *out_over);
 
+/* ---- split: the detector in two parts, for a two-thread pipeline (issue 16) ----------- */
+
+/** Also load the network as two parts: the "front", its first `layers` Darknet layers
+ *  (convolutions of stride 1 and 2 x 2 max-pools of stride 2 only), and the "back", the rest,
+ *  whose input is the front's output (C channels at 1 / 2^pools of the network input). The
+ *  back's layers compute what the whole network computes, so mmm_cv_dnn_front followed by
+ *  mmm_cv_dnn_detect_mid gives mmm_cv_dnn_detect's boxes bit for bit (the yolo layers of the
+ *  back normalise box sizes by its own, smaller, input; the factor is a power of two and is
+ *  taken out exactly). `nbuf` front outputs are kept (one per pipeline slot), each sized for
+ *  the largest input (input_px square). Both parts are run once on a blank frame.
+ *  Call once, after create (and keep_aspect), before any other thread uses the object.
+ *  @return MMM_OK, MMM_E_INVAL (NULL, layers 0, or a front that is not convolutions and
+ *          max-pools, or a back layer that refers into the front), MMM_E_IO, MMM_E_DECODE,
+ *          MMM_E_NOMEM, MMM_E_BACKEND. On failure the object is as before (no split).
+ *  Allocates: at this call only (the two nets, the cfg and weights text, nbuf buffers). */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path,
+                                            const char *weights_path, uint32_t layers,
+                                            uint32_t nbuf);
+
+/** Run the front on a frame (preprocessed as mmm_cv_dnn_detect does) into buffer `buf`.
+ *  Thread-safety: uses only the front's state and buffer `buf`, so it may run while another
+ *  thread runs mmm_cv_dnn_detect_mid on another buffer (of this object or of another).
+ *  @return MMM_OK, MMM_E_INVAL (not split, buf >= nbuf, bad view), MMM_E_BACKEND.
+ *  Allocates: never in our code; OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_front(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr,
+                                            uint32_t buf);
+
+/** Run d's back on buffer `buf` of `src` (d itself or another object split alike, whose
+ *  mmm_cv_dnn_front filled it) and decode the boxes exactly as mmm_cv_dnn_detect does, in the
+ *  pixels of the frame given to that front call.
+ *  Thread-safety: uses d's back and detection scratch and only reads src's buffer.
+ *  @return as mmm_cv_dnn_detect; MMM_E_INVAL also when d or src is not split, the two parts
+ *          differ, or buffer `buf` was never filled.
+ *  Allocates: never in our code; OpenCV DNN scratch inside. */
+MMM_NODISCARD mmm_status_t mmm_cv_dnn_detect_mid(mmm_cv_dnn_t *d, const mmm_cv_dnn_t *src,
+                                                 uint32_t buf, float obj_thresh, float nms_iou,
+                                                 mmm_cv_det_t *out, uint32_t cap,
+                                                 uint32_t *out_n, uint32_t *out_over);
+
 /* ---- end dnn ------------------------------------------------------------------------- */
 
 /* ---- heads: the two YOLO heads' final 1x1 convolutions (MMM-OCD, issue 19) ----------- */
