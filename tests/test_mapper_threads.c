@@ -431,7 +431,9 @@ static void test_mapper_threads_share_detects_on_both_threads(void **state)
     synthetic_script(&s, 24);
     /* only with OpenCV sequential: at input 416, OpenCV on 2 threads finds other boxes than
      * on 1 (seen on frame 0 of this script), so the OpenCV-2 variants are left out here */
-    static const variant_t shared[1] = {{3, 1, 1, 2}};
+    /* the whole network on the detector thread (pipe_split 0) keeps it the slower stage even
+     * under ThreadSanitizer, where the fronts would slow the mapper thread as much */
+    static const variant_t shared[1] = {{3, 1, 1, 0}};
     mmm_mapper_stats_t s2[1];
     uint64_t boxes = compare_modes(&c, &s, "synthetic, tiny YOLO 416", 18, 24, shared, 1, s2);
     assert_true(boxes > 0);
