@@ -148,7 +148,7 @@ void mmm_mapper_config_default(mmm_mapper_config_t *cfg)
     cfg->queue_len = 4;
     cfg->threads = 1;
     cfg->pipe_depth = 3;
-    cfg->pipe_share = 0;
+    cfg->pipe_share = 1;
     cfg->pipe_split = 2;
     cfg->pose_ring_len = 64;
     cfg->pose_max_gap_us = 500000;

@@ -91,7 +91,7 @@ typedef struct mmm_mapper_config {
                                      too while it waits for a frame's boxes, on a second copy
                                      of the network loaded at init (best with OpenCV on one
                                      thread, mmm_cv_set_threads(1)); 0 = only the detector
-                                     thread detects (0) */
+                                     thread detects (1 since session 12; 0 before) */
     uint32_t pipe_split;        /**< [pipe_split] threads = 2: the calling thread runs the
                                      network's first pipe_split Darknet layers of each frame
                                      (before handing it over) and the detector thread the rest,

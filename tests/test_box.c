@@ -217,6 +217,11 @@ static void test_box_split_network_same_boxes(void **state)
             assert_memory_equal(a, o, na * sizeof a[0]);
             assert_int_equal(sb.frames_detected, 1);
             assert_int_equal(sb.boxes, na);
+            /* mmm_box_detect on a split object (its whole network released): front + back */
+            uint32_t nw = 0;
+            assert_int_equal(mmm_box_detect(&part, &frames[f], b, &nw), MMM_OK);
+            assert_int_equal(nw, na);
+            assert_memory_equal(a, b, na * sizeof a[0]);
         }
         /* buffer out of range; a buffer never filled; a front on an object without buffers */
         mmm_box_det_t d[MMM_BOX_MAX_PER_FRAME];
@@ -243,6 +248,10 @@ static void test_box_split_network_same_boxes(void **state)
     assert_int_equal(mmm_cv_dnn_split(dn, g_cfg, "/nonexistent/w", 2, 1), MMM_E_IO);
     assert_int_equal(mmm_cv_dnn_split(dn, g_cfg, g_weights, 2, 1), MMM_OK);
     assert_int_equal(mmm_cv_dnn_split(dn, g_cfg, g_weights, 2, 1), MMM_E_INVAL); /* once */
+    float cls[80];
+    mmm_cv_dnn_heads_t hs;
+    assert_int_equal(mmm_cv_dnn_class_scores(dn, &frames[0], cls, 80), MMM_E_INVAL);
+    assert_int_equal(mmm_cv_dnn_head_shapes(dn, W, H, &hs), MMM_E_INVAL);
     mmm_cv_dnn_destroy(dn);
     mmm_box_fini(&whole);
     free(m0);

@@ -609,7 +609,9 @@ static void test_mapper_threads_program_same_log(void **state)
     char cvt[32] = "";
     if (e && *e)
         snprintf(cvt, sizeof cvt, "--cv-threads %d", atoi(e));
-    /* --threads 1; --threads 2 (one frame ahead); --threads 2, three ahead, both detect */
+    /* --threads 1; --threads 2 as before session 12 (one frame ahead, not shared, the whole
+     * network on the detector thread); --threads 2 with the defaults (three ahead, both
+     * threads detect, two layers of each frame on the mapper thread) */
     for (int k = 0; k < 3; k++) {
         snprintf(out[k], sizeof out[k], "%s/threads_out%d.lcmlog", mmm_test_tmp_dir(), k + 1);
         assert_int_equal(mmm_test_sh("'%s' --lcm-url 'file://%s?speed=0' --out-url "
@@ -617,12 +619,15 @@ static void test_mapper_threads_program_same_log(void **state)
                                      "max_width_px=320 --set max_height_px=240 --set "
                                      "yolo_input_px=160 --threads %d %s %s -q > /dev/null 2>&1",
                                      bin, in, out[k], dir, k ? 2 : 1, k ? cvt : "",
-                                     k == 2 ? "--set pipe_depth=3 --set pipe_share=1" : ""),
+                                     k == 1 ? "--set pipe_depth=1 --set pipe_share=0 --set "
+                                              "pipe_split=0"
+                                            : ""),
                          0);
         read_log(out[k], &o[k]);
     }
-    print_message("mmm-mapper: %zu messages with --threads 1, %zu with --threads 2, %zu with "
-                  "--threads 2 pipe_depth=3 pipe_share=1\n", o[0].n, o[1].n, o[2].n);
+    print_message("mmm-mapper: %zu messages with --threads 1, %zu with --threads 2 "
+                  "pipe_depth=1 pipe_share=0 pipe_split=0, %zu with --threads 2\n", o[0].n,
+                  o[1].n, o[2].n);
     assert_true(o[0].n >= 20);
     for (int k = 1; k < 3; k++) {
         assert_int_equal(o[0].n, o[k].n);
@@ -668,7 +673,7 @@ static void test_mapper_threads_config(void **state)
     assert_int_equal(mmm_mapper_mem_size(&c), 0);
     /* pipe_depth: 1..8, one more frame slot each (capped at queue_len - 1); pipe_share 0/1 */
     assert_int_equal(c.pipe_depth, 1);
-    assert_int_equal(c.pipe_share, 0);
+    assert_int_equal(c.pipe_share, 1); /* the default since session 12 */
     c.threads = 2;
     assert_int_equal(mmm_mapper_config_set(&c, "pipe_depth", "3"), MMM_OK);
     assert_int_equal(c.pipe_depth, 3);

@@ -54,6 +54,7 @@ struct mmm_cv_dnn {
     std::vector<std::vector<float>> mid;      // [nbuf] front outputs, NCHW
     std::vector<int> mid_w, mid_h;            // [nbuf] front output width, height (0: empty)
     std::vector<uint32_t> mid_img_w, mid_img_h; // [nbuf] frame size of that front call
+    std::vector<float> own_mid;               // mmm_cv_dnn_detect on a split object
 };
 
 // Darknet weights: int32 major, minor, revision, then "seen" (int64 from version 0.2 on,
@@ -311,6 +312,12 @@ static void dnn_decode(mmm_cv_dnn_t *d, const std::vector<cv::Mat> &outs, double
     *out_over = over;
 }
 
+static bool front_into(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float *dst, size_t cap, int *w,
+                       int *h);
+static void back_from(mmm_cv_dnn_t *d, const float *mid, int h, int w, uint32_t W, uint32_t H,
+                      float obj_thresh, float nms_iou, mmm_cv_det_t *out, uint32_t cap,
+                      uint32_t *out_n, uint32_t *out_over);
+
 mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float obj_thresh,
                                float nms_iou, mmm_cv_det_t *out, uint32_t cap, uint32_t *out_n,
                                uint32_t *out_over)
@@ -321,6 +328,14 @@ mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float o
             return MMM_E_INVAL;
         *out_n = 0;
         *out_over = 0;
+        if (d->split_layers) { /* the whole net was released at split: front, then back */
+            int w = 0, h = 0;
+            if (!front_into(d, bgr, d->own_mid.data(), d->own_mid.size(), &w, &h))
+                return MMM_E_BACKEND;
+            back_from(d, d->own_mid.data(), h, w, bgr->width, bgr->height, obj_thresh, nms_iou,
+                      out, cap, out_n, out_over);
+            return MMM_OK;
+        }
         cv::dnn::blobFromImage(wrap(bgr), d->blob, 1.0 / 255.0,
                                dnn_input_size(d, bgr->width, bgr->height), cv::Scalar(), true,
                                false, CV_32F);
@@ -496,17 +511,20 @@ mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path, const char 
         const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
         if (wts.size() < header + 4 * front_floats)
             return MMM_E_DECODE;
-        const std::string front_w = wts.substr(0, header + 4 * front_floats);
-        const std::string back_w = wts.substr(0, header) + wts.substr(header + 4 * front_floats);
         cv::dnn::Net front, back;
         try {
-            front = cv::dnn::readNetFromDarknet(front_txt.data(), front_txt.size(),
-                                                front_w.data(), front_w.size());
-            back = cv::dnn::readNetFromDarknet(back_txt.data(), back_txt.size(), back_w.data(),
-                                               back_w.size());
+            front = cv::dnn::readNetFromDarknet(front_txt.data(), front_txt.size(), wts.data(),
+                                                header + 4 * front_floats);
+            // the back's weights: the header moved in place to just before its parameters
+            // (no second copy of the file in memory)
+            const size_t off = 4 * front_floats;
+            std::memmove(&wts[off], wts.data(), header);
+            back = cv::dnn::readNetFromDarknet(back_txt.data(), back_txt.size(), wts.data() + off,
+                                               wts.size() - off);
         } catch (const cv::Exception &) {
             return MMM_E_DECODE;
         }
+        std::string().swap(wts); // released before the warm-up
         if (front.empty() || back.empty())
             return MMM_E_DECODE;
         for (cv::dnn::Net *n : {&front, &back}) {
@@ -550,6 +568,13 @@ mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path, const char 
         d->back_outs = outs;
         d->mid_ch = (int)ch;
         d->mid_div = (int)div;
+        d->own_mid.assign((size_t)mid.total(), 0.0f);
+        // the whole network is no longer needed (mmm_cv_dnn_detect runs front and back): its
+        // weights and activations would double the object's memory
+        d->net = cv::dnn::Net();
+        d->outs.clear();
+        d->head_outs.clear();
+        d->nheads = 0;
         d->split_layers = layers;
         return MMM_OK;
     } catch (const std::bad_alloc &) {
@@ -559,6 +584,38 @@ mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path, const char 
     }
 }
 
+// The front on a frame into dst (cap floats); the output's width and height in *w, *h.
+static bool front_into(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float *dst, size_t cap, int *w,
+                       int *h)
+{
+    const cv::Size in = dnn_input_size(d, bgr->width, bgr->height);
+    cv::dnn::blobFromImage(wrap(bgr), d->front_blob, 1.0 / 255.0, in, cv::Scalar(), true, false,
+                           CV_32F);
+    d->front.setInput(d->front_blob);
+    const cv::Mat o = d->front.forward();
+    *w = in.width / d->mid_div;
+    *h = in.height / d->mid_div;
+    if (o.dims != 4 || o.type() != CV_32F || o.size[0] != 1 || o.size[1] != d->mid_ch ||
+        o.size[2] != *h || o.size[3] != *w || !o.isContinuous() || o.total() > cap)
+        return false;
+    std::memcpy(dst, o.ptr<float>(), o.total() * sizeof(float));
+    return true;
+}
+
+// d's back on a front output (ch x h x w floats) of a W x H frame, decoded.
+static void back_from(mmm_cv_dnn_t *d, const float *mid, int h, int w, uint32_t W, uint32_t H,
+                      float obj_thresh, float nms_iou, mmm_cv_det_t *out, uint32_t cap,
+                      uint32_t *out_n, uint32_t *out_over)
+{
+    const int dims[4] = {1, d->mid_ch, h, w};
+    // a header over the buffer, never written through (setInput only reads it)
+    const cv::Mat m(4, dims, CV_32F, const_cast<float *>(mid));
+    d->back.setInput(m);
+    d->back.forward(d->back_outs, d->back_names);
+    dnn_decode(d, d->back_outs, W, H, 1.0f / (float)d->mid_div, obj_thresh, nms_iou, out, cap,
+               out_n, out_over);
+}
+
 mmm_status_t mmm_cv_dnn_front(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, uint32_t buf)
 {
     try {
@@ -566,17 +623,9 @@ mmm_status_t mmm_cv_dnn_front(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, uint32_t
             bgr->channels != 3)
             return MMM_E_INVAL;
         d->mid_w[buf] = d->mid_h[buf] = 0;
-        const cv::Size in = dnn_input_size(d, bgr->width, bgr->height);
-        cv::dnn::blobFromImage(wrap(bgr), d->front_blob, 1.0 / 255.0, in, cv::Scalar(), true,
-                               false, CV_32F);
-        d->front.setInput(d->front_blob);
-        const cv::Mat o = d->front.forward();
-        const int w = in.width / d->mid_div, h = in.height / d->mid_div;
-        if (o.dims != 4 || o.type() != CV_32F || o.size[0] != 1 || o.size[1] != d->mid_ch ||
-            o.size[2] != h || o.size[3] != w || !o.isContinuous() ||
-            o.total() > d->mid[buf].size())
+        int w = 0, h = 0;
+        if (!front_into(d, bgr, d->mid[buf].data(), d->mid[buf].size(), &w, &h))
             return MMM_E_BACKEND;
-        std::memcpy(d->mid[buf].data(), o.ptr<float>(), o.total() * sizeof(float));
         d->mid_w[buf] = w;
         d->mid_h[buf] = h;
         d->mid_img_w[buf] = bgr->width;
@@ -599,13 +648,8 @@ mmm_status_t mmm_cv_dnn_detect_mid(mmm_cv_dnn_t *d, const mmm_cv_dnn_t *src, uin
             return MMM_E_INVAL;
         *out_n = 0;
         *out_over = 0;
-        const int dims[4] = {1, src->mid_ch, src->mid_h[buf], src->mid_w[buf]};
-        // a header over the buffer, never written through (setInput only reads it)
-        const cv::Mat mid(4, dims, CV_32F, const_cast<float *>(src->mid[buf].data()));
-        d->back.setInput(mid);
-        d->back.forward(d->back_outs, d->back_names);
-        dnn_decode(d, d->back_outs, src->mid_img_w[buf], src->mid_img_h[buf],
-                   1.0f / (float)d->mid_div, obj_thresh, nms_iou, out, cap, out_n, out_over);
+        back_from(d, src->mid[buf].data(), src->mid_h[buf], src->mid_w[buf], src->mid_img_w[buf],
+                  src->mid_img_h[buf], obj_thresh, nms_iou, out, cap, out_n, out_over);
         return MMM_OK;
     } catch (...) {
         return MMM_E_BACKEND;
@@ -703,7 +747,7 @@ mmm_status_t mmm_cv_dnn_class_scores(mmm_cv_dnn_t *d, const mmm_img_u8_t *img, f
 {
     try {
         if (!d || !view_ok(img) || (img->channels != 1 && img->channels != 3) || !class_max ||
-            ncls == 0 || ncls != d->classes)
+            ncls == 0 || ncls != d->classes || d->split_layers)
             return MMM_E_INVAL;
         dnn_blob(d, img);
         d->net.setInput(d->blob);

@@ -90,7 +90,10 @@ MMM_NODISCARD mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t
  *  mmm_cv_dnn_detect_mid gives mmm_cv_dnn_detect's boxes bit for bit (the yolo layers of the
  *  back normalise box sizes by its own, smaller, input; the factor is a power of two and is
  *  taken out exactly). `nbuf` front outputs are kept (one per pipeline slot), each sized for
- *  the largest input (input_px square). Both parts are run once on a blank frame.
+ *  the largest input (input_px square). Both parts are run once on a blank frame. The whole
+ *  network is then released (it would double the object's memory): mmm_cv_dnn_detect runs
+ *  front and back (the same boxes), and the heads calls (head_tensors, head_shapes,
+ *  class_scores) refuse a split object (MMM_E_INVAL).
  *  Call once, after create (and keep_aspect), before any other thread uses the object.
  *  @return MMM_OK, MMM_E_INVAL (NULL, layers 0, or a front that is not convolutions and
  *          max-pools, or a back layer that refers into the front), MMM_E_IO, MMM_E_DECODE,
