@@ -240,6 +240,11 @@ MMM_NODISCARD mmm_status_t mmm_vpc_score(mmm_vpc_t *v, const mmm_vpc_query_t *q,
 /** Model bytes the classifier needs on the robot. */
 size_t mmm_vpc_model_bytes(const mmm_vpc_t *v);
 
+/** The multi-index hash's work so far (mmm-bow and index with match_index 1): query
+ *  descriptors looked up, and the distinct class descriptors measured for them (candidates);
+ *  both 0 for other classifiers or the exact scan. Allocates: never. */
+void mmm_vpc_index_counts(const mmm_vpc_t *v, uint64_t *queries, uint64_t *candidates);
+
 /** Release (the block belongs to the caller). */
 void mmm_vpc_fini(mmm_vpc_t *v);
 

@@ -1,15 +1,17 @@
 /* mmm_vpc_index.c - the segment-class index: the bag of predicted classes alone, looked up in
  * the map's ceil(log2 C)-bit inverted file (see mmm_vpc.h). */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "mmm_vpc_internal.h"
 
 typedef struct vpc_index {
-    mmm_vpc_votes_t vt;
+    mmm_vpc_votes_t vt; /* first: mmm_vpc_index_counts reads it through self */
     float *idf;       /**< nclasses */
     uint8_t *in_bag;  /**< nclasses */
 } vpc_index_t;
+_Static_assert(offsetof(vpc_index_t, vt) == 0, "mmm_vpc_index_counts reads vt at self");
 
 static size_t index_mem_size(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {

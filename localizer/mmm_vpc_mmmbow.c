@@ -2,6 +2,7 @@
  * classes' ORB descriptors from the map (see mmm_vpc.h). */
 #include <assert.h>
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "mmm_vpc_internal.h"
@@ -416,7 +417,7 @@ void mmm_vpc_votes_confidence(const mmm_vpc_votes_t *vt, float *image_scores, ui
 }
 
 typedef struct vpc_mmmbow {
-    mmm_vpc_votes_t vt;
+    mmm_vpc_votes_t vt; /* first: mmm_vpc_index_counts reads it through self */
     float *dscale;   /**< ndesc, or NULL (spread evenly): a match on descriptor d adds
                           dscale[d] * exp(-ds^2 / 2 sigma^2) to each of its class's images, so
                           that the class's total stays norm_c * nimages_c; fixed per map */
@@ -424,6 +425,18 @@ typedef struct vpc_mmmbow {
     float *cw, *cn;  /**< nclasses scratch (cfg.vote_margin, no dscale; else NULL): each
                           class's sum of match margins and its match count in the last frame */
 } vpc_mmmbow_t;
+
+_Static_assert(offsetof(vpc_mmmbow_t, vt) == 0, "mmm_vpc_index_counts reads vt at self");
+
+void mmm_vpc_index_counts(const mmm_vpc_t *v, uint64_t *queries, uint64_t *candidates)
+{
+    *queries = *candidates = 0;
+    if (!v || !v->self || (v->ops != &mmm_vpc_ops_mmmbow && v->ops != &mmm_vpc_ops_index))
+        return;
+    const mmm_vpc_votes_t *vt = v->self; /* the first member of both classifiers' state */
+    *queries = vt->mih_queries;
+    *candidates = vt->mih_cand_total;
+}
 
 static int mmmbow_located(const mmm_map_t *map, const mmm_vpc_config_t *cfg)
 {

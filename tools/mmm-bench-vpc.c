@@ -349,7 +349,7 @@ int main(int argc, char **argv)
     }
     printf("ndesc,nclasses,exact_ms,indexed_ms,speedup,recall,recall_noisy,recall_random,"
            "frame_best_same,frame_best_tied,exact_accept,indexed_accept,mem_exact_bytes,mem_indexed_bytes,"
-           "peak_rss_kb\n");
+           "peak_rss_kb,indexed_cand_per_query\n");
     fflush(stdout);
     mmm_rng_t r;
     mmm_rng_seed(&r, seed);
@@ -436,6 +436,11 @@ int main(int argc, char **argv)
                         best[0] >= 0 ? sc[1][best[0]] : 0.0, best[1],
                         best[1] >= 0 ? sc[1][best[1]] : 0.0, best[1] >= 0 ? sc[0][best[1]] : 0.0);
         }
+        /* the index's candidates a query descriptor over the timed frames (before the recall
+         * calls below add theirs) */
+        uint64_t iq = 0, icand = 0;
+        mmm_vpc_index_counts(&v[1], &iq, &icand);
+        const double cand_per_q = iq ? (double)icand / (double)iq : 0.0;
         /* recall: one descriptor per call, so the best image (= the class) is its decision */
         uint64_t same[2] = {0, 0}, count[2] = {0, 0}, acc[2] = {0, 0};
         for (uint32_t f = 1; f < nf; f++) {
@@ -460,10 +465,10 @@ int main(int argc, char **argv)
         const double nq = (double)frames * qdesc;
         const double rn = count[1] ? (double)same[1] / (double)count[1] : 1.0;
         const double rr = count[0] ? (double)same[0] / (double)count[0] : 1.0;
-        printf("%u,%u,%.3f,%.3f,%.1f,%.4f,%.4f,%.4f,%.3f,%.3f,%.4f,%.4f,%zu,%zu,%ld\n", nd, nc,
+        printf("%u,%u,%.3f,%.3f,%.1f,%.4f,%.4f,%.4f,%.3f,%.3f,%.4f,%.4f,%zu,%zu,%ld,%.1f\n", nd, nc,
                1e3 * t[0] / frames, 1e3 * t[1] / frames, t[1] > 0 ? t[0] / t[1] : 0.0,
                (double)(same[0] + same[1]) / nq, rn, rr, (double)frame_same / frames,
-               (double)frame_tied / frames, (double)acc[0] / nq, (double)acc[1] / nq, need[0], need[1], rss_kb());
+               (double)frame_tied / frames, (double)acc[0] / nq, (double)acc[1] / nq, need[0], need[1], rss_kb(), cand_per_q);
         fflush(stdout);
         for (int k = 0; k < 2; k++) {
             mmm_vpc_fini(&v[k]);
