@@ -13,10 +13,11 @@
  * Call sequence: mmm_box_mem_size -> mmm_box_init -> (mmm_box_offer ... mmm_box_detect /
  * mmm_box_take) ... -> mmm_box_fini.
  * Thread-safety: one object per thread. The mapper's two-thread pipeline hands the network to
- * its detector thread through mmm_box_detect_counted, which touches only the network, the
- * candidate scratch and the caller's counters (never b->stats), while the mapper thread keeps
- * to the other calls (mmm_box_due, mmm_box_reset: fields the detector does not read); with
- * pipe_share the mapper thread detects on a second object of its own (same config).
+ * its detector thread through mmm_box_detect_counted (or, split, mmm_box_detect_mid_counted),
+ * which touches only the network (its back), the candidate scratch and the caller's counters
+ * (never b->stats), while the mapper thread keeps to the other calls (mmm_box_due,
+ * mmm_box_reset, and mmm_box_front on another buffer: fields the detector does not read);
+ * with pipe_share the mapper thread detects on a second object of its own (same config).
  * Allocates: mmm_box_init loads the network in the shim (heap, once); our code never
  * allocates. OpenCV DNN uses internal scratch inside the shim calls. */
 #ifndef MMM_BOX_H

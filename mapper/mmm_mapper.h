@@ -36,7 +36,9 @@
  * awaited, so the detector runs back to back. With pipe_share, the calling thread, instead of
  * waiting for a frame's boxes, detects the oldest frame not yet started on a second network
  * (both cores detect while KLT has nothing to do); every frame's boxes are the same whichever
- * network finds them.
+ * network finds them. With pipe_split (default 2), the calling thread runs the network's first
+ * layers of each frame into the slot's buffer before handing the frame over, and the detector
+ * (either network) runs the rest: the same boxes bit for bit (mmm_cv_dnn_split).
  * Edges, pose and publishing stay on the calling thread, in frame order. The output (every
  * MMM_EDGES and MMM_STATUS byte but the stage timings) is the one-thread run's: a frame taken
  * ahead and then evicted from the queue is dropped with its counts, and frames that would
