@@ -316,7 +316,6 @@ typedef struct derived {
     uint32_t nslots;
     uint32_t depth; /* frames taken ahead at most: pipe_depth, below the queue length */
     int share; /* a second network for the mapper thread */
-    uint32_t split; /* layers the mapper thread runs of each frame (0: none) */
 } derived_t;
 
 static int derive(const mmm_mapper_config_t *c, derived_t *d)
@@ -340,9 +339,8 @@ static int derive(const mmm_mapper_config_t *c, derived_t *d)
     d->box = c->box;
     d->box.cfg_path = "cfg"; /* placeholders for validation; real paths set at init */
     d->box.weights_path = "weights";
-    d->split = pipeline ? c->pipe_split : 0;
-    d->box.split_layers = d->split;
-    d->box.split_bufs = d->split ? d->nslots : 0;
+    d->box.split_layers = pipeline ? c->pipe_split : 0; /* layers the mapper thread runs */
+    d->box.split_bufs = d->box.split_layers ? d->nslots : 0;
     uint64_t px = (uint64_t)c->max_width_px * c->max_height_px;
     d->slot_bytes = c->max_msg_bytes ? c->max_msg_bytes : (size_t)(px * 4 + 65536);
     d->gray_bytes = (size_t)px;
@@ -710,7 +708,7 @@ mmm_status_t mmm_mapper_init(mmm_mapper_t **out, const mmm_mapper_config_t *cfg,
     }
     m->depth = d.depth;
     m->share = d.share;
-    m->split = d.split;
+    m->split = d.box.split_layers;
     if (d.nslots > 1 && (st = pipe_start(m)) != MMM_OK) {
         mmm_logf(cfg->log, cfg->log_user, MMM_LOG_ERROR, "cannot start the detector thread");
         if (m->have_box2)

@@ -61,6 +61,11 @@ struct mmm_cv_dnn {
 // else int32), then the float parameters of every convolution and batch-norm layer. A
 // truncated or foreign weights file makes OpenCV read short without an error, so the size
 // is checked against the parameters the cfg asks for.
+static size_t dnn_weights_header_bytes(int32_t major, int32_t minor)
+{
+    return 12 + ((major * 10 + minor) >= 2 ? 8 : 4);
+}
+
 static bool dnn_weights_size_ok(const char *path, const cv::dnn::Net &net)
 {
     FILE *f = std::fopen(path, "rb");
@@ -74,7 +79,7 @@ static bool dnn_weights_size_ok(const char *path, const cv::dnn::Net &net)
     std::fclose(f);
     if (!ok || size < 0)
         return false;
-    const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
+    const size_t header = dnn_weights_header_bytes(ver[0], ver[1]);
     size_t floats = 0;
     for (const cv::String &name : net.getLayerNames()) {
         cv::Ptr<cv::dnn::Layer> layer = net.getLayer(net.getLayerId(name));
@@ -439,8 +444,10 @@ mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path, const char 
         if (!slurp(cfg_path, cfg) || !slurp(weights_path, wts))
             return MMM_E_IO;
         std::vector<dk_section> sec;
-        if (!dk_parse(cfg, sec) || sec.size() <= (size_t)layers + 1)
-            return sec.empty() ? MMM_E_DECODE : MMM_E_INVAL;
+        if (!dk_parse(cfg, sec))
+            return MMM_E_DECODE;
+        if (sec.size() <= (size_t)layers + 1) // no layer left for the back
+            return MMM_E_INVAL;
         // the front: convolutions of stride 1 and 2 x 2 max-pools of stride 2
         long ch = sec[0].num("channels", 3), div = 1;
         size_t front_floats = 0;
@@ -508,7 +515,7 @@ mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path, const char 
             return MMM_E_DECODE;
         int32_t ver[2];
         std::memcpy(ver, wts.data(), sizeof ver);
-        const size_t header = 12 + ((ver[0] * 10 + ver[1]) >= 2 ? 8 : 4);
+        const size_t header = dnn_weights_header_bytes(ver[0], ver[1]);
         if (wts.size() < header + 4 * front_floats)
             return MMM_E_DECODE;
         cv::dnn::Net front, back;
