@@ -685,6 +685,15 @@ int main(int argc, char **argv)
             printf(" %s", cb); /* no trailing blanks */
     }
     printf("\n");
+    for (uint32_t k = 0; k < nrun; k++) { /* the class lookup's work (match_index 1) */
+        uint64_t iq = 0, ic = 0;
+        if (runs[k].ok)
+            mmm_vpc_index_counts(mmm_localizer_vpc(&runs[k].loc), &iq, &ic);
+        if (iq)
+            printf("# %s class lookup (multi-index hash): %llu query descriptors, %.1f candidates "
+                   "each (%u class descriptors in the map)\n", row_name(runs[k].name),
+                   (unsigned long long)iq, (double)ic / (double)iq, (unsigned)map->m.ndesc);
+    }
     static const uint32_t paper_x[5] = {10, 20, 50, 100, 200};
     static const double paper[5][5] = {{66.5, 74.2, 83.4, 89.8, 95.7}, {54.2, 64.6, 73.5, 80.6, 91.7},
                                        {74.8, 79.4, 88.0, 93.8, 96.6}, {44.6, 54.5, 72.9, 86.2, 95.1},
@@ -764,15 +773,18 @@ int main(int argc, char **argv)
             vpc_run_t *r = &runs[k];
             if (!r->ok)
                 continue;
+            uint64_t iq = 0, ic = 0;
+            mmm_vpc_index_counts(mmm_localizer_vpc(&r->loc), &iq, &ic);
             fprintf(f, "%s\n  {\"method\":\"%s\",\"vpc\":\"%s\",\"runs_total\":%u,\"runs_used\":%u,"
                        "\"left_out_seen\":%u,\"left_out_segment\":%u,\"model_bytes\":%zu,"
                        "\"ms_per_query\":%.4f,\"cpu_ms_per_query\":%.4f,\"frames_scored\":%llu,"
+                       "\"index_queries\":%llu,\"index_candidates\":%llu,"
                        "\"n\":%u,\"accuracy\":[",
                     first ? "" : ",", row_name(r->name), r->name, r->res.runs_total,
                     r->res.runs_used, r->res.left_out_seen, r->res.left_out_segment,
                     r->model_bytes, r->ms_n ? r->ms_sum / (double)r->ms_n : 0.0,
                     r->ms_n ? r->cpu_sum / (double)r->ms_n : 0.0, (unsigned long long)r->scored,
-                    r->res.runs_used);
+                    (unsigned long long)iq, (unsigned long long)ic, r->res.runs_used);
             first = 0;
             int have = r->res.runs_used > 0;
             for (uint32_t x = 0; x < prm.ntopx; x++)

@@ -55,12 +55,13 @@ extern "C" {
  * table j keys each class descriptor by its bits 16j .. 16j + w - 1 (cyclic over the 256:
  * the 16-bit substring j, plus the first w - 16 bits of substring j + 1 when w > 16) and
  * files it in one of 2^t buckets (the key itself when t = w, else a multiplicative hash of
- * it to t bits). t follows the map, so that a bucket holds about one descriptor:
- *   ndesc <= 65536: t = ceil(log2 ndesc) clamped to [MMM_VPC_MIH_MIN_BITS, 16], w = 16
- *                   (disjoint substrings);
- *   ndesc >  65536: t = w = floor(log2 ndesc), at most MMM_VPC_MIH_MAX_BITS (overlapping
- *                   keys; beyond 2^21 descriptors the buckets fill up and the cost grows
- *                   linearly again, 16 (w + 1) / 2^w of the exact scan's). */
+ * it to t bits). t follows the map, so that a bucket holds at most one descriptor on
+ * average: t = ceil(log2 ndesc) clamped to [MMM_VPC_MIH_MIN_BITS, MMM_VPC_MIH_MAX_BITS]
+ * (0.5..1 descriptor a bucket), w = max(16, t): disjoint substrings up to 65536 descriptors,
+ * overlapping keys beyond. So a query descriptor costs 16 (w + 1) probes and, for uniformly
+ * random descriptors, at most as many candidates: O(log ndesc) work. Beyond 2^20
+ * descriptors the buckets fill up and the cost grows linearly again, 16 (w + 1) / 2^w of
+ * the exact scan's. */
 #define MMM_VPC_MIH_TABLES 16
 #define MMM_VPC_MIH_SUB_BITS 16
 #define MMM_VPC_MIH_MIN_BITS 10
@@ -131,8 +132,8 @@ typedef struct mmm_vpc_config {
                                    are the class descriptors whose key j (w bits) equals the
                                    query's key j or differs from it in one bit, for any of
                                    the 16 tables: 16 (w + 1) bucket probes and, for
-                                   uniformly random descriptors, at most about 600
-                                   candidates whatever the map's size up to 2^21 descriptors
+                                   uniformly random descriptors, at most about 340
+                                   candidates whatever the map's size up to 2^20 descriptors
                                    (skewed bits fill some buckets more). d1/c1 (nearest) and
                                    d2 (nearest of any other class) are exact Hamming
                                    distances over the candidates only.
@@ -158,7 +159,8 @@ typedef struct mmm_vpc_config {
                                    ndesc 4 bytes plus MMM_VPC_MIH_SCRATCH_BYTES of per-query
                                    scratch (plus arena padding), t as at MMM_VPC_MIH_TABLES:
                                    68 + 64 2^t / ndesc bytes per class descriptor, at most
-                                   132 beyond 65536 of them; built at init in O(16 ndesc).
+                                   196 beyond 1024 of them (2^t < 2 ndesc); built at init
+                                   in O(16 ndesc).
                                    A map of more than MMM_VPC_MIH_MAX_DESC class
                                    descriptors cannot be served (mem_size 0).
                                    Other values: MMM_E_INVAL */

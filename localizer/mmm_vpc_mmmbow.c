@@ -17,14 +17,8 @@ _Static_assert((2 * MIH_PROBES + MIH_CHUNK) * sizeof(uint32_t) == MMM_VPC_MIH_SC
 
 uint32_t mmm_vpc_votes_index_bits(uint32_t ndesc)
 {
-    uint32_t t = MMM_VPC_MIH_MIN_BITS;
-    if (ndesc <= (1u << MMM_VPC_MIH_SUB_BITS)) { /* ceil(log2 ndesc): 0.5..1 per bucket */
-        while (t < MMM_VPC_MIH_SUB_BITS && (1u << t) < ndesc)
-            t++;
-        return t;
-    }
-    t = MMM_VPC_MIH_SUB_BITS; /* floor(log2 ndesc): 1..2 per bucket, 2^t <= ndesc */
-    while (t < MMM_VPC_MIH_MAX_BITS && ((uint64_t)2 << t) <= ndesc)
+    uint32_t t = MMM_VPC_MIH_MIN_BITS; /* ceil(log2 ndesc): 0.5..1 descriptor a bucket */
+    while (t < MMM_VPC_MIH_MAX_BITS && ((uint64_t)1 << t) < ndesc)
         t++;
     return t;
 }

@@ -345,8 +345,9 @@ static void test_offline_files_loc_cut_tail_used_with_warning(void **state)
 
 /* mmm-eval scores only the frames a test run spans, but a classifier that keeps state from
  * frame to frame (mmm-bow / index with bg_frames) scores every frame, as on the robot; the
- * counts are in eval.json (frames_scored) */
-static int ol_frames_scored(const char *json, const char *method)
+ * counts are in eval.json (frames_scored), with the class lookup's work (index_queries:
+ * query descriptors looked up, index_candidates: class descriptors measured for them) */
+static long long ol_json_count(const char *json, const char *method, const char *field)
 {
     FILE *f = fopen(json, "r");
     assert_non_null(f);
@@ -354,11 +355,17 @@ static int ol_frames_scored(const char *json, const char *method)
     size_t n = fread(buf, 1, sizeof buf - 1, f);
     fclose(f);
     buf[n] = 0;
-    char key[64];
+    char key[64], fk[64];
     snprintf(key, sizeof key, "{\"method\":\"%s\"", method);
-    const char *m = strstr(buf, key), *fs = m ? strstr(m, "\"frames_scored\":") : NULL;
+    snprintf(fk, sizeof fk, "\"%s\":", field);
+    const char *m = strstr(buf, key), *fs = m ? strstr(m, fk) : NULL;
     assert_non_null(fs);
-    return atoi(fs + strlen("\"frames_scored\":"));
+    return atoll(fs + strlen(fk));
+}
+
+static int ol_frames_scored(const char *json, const char *method)
+{
+    return (int)ol_json_count(json, method, "frames_scored");
 }
 
 static void test_offline_files_loc_stateful_classifier_scores_every_frame(void **state)
@@ -374,6 +381,7 @@ static void test_offline_files_loc_stateful_classifier_scores_every_frame(void *
     /* runs of 1 m every 3 m on the 5-frame route: frame 2 lies in none */
     static const char *const variants[3] = {"", "--all-frames", "--config"};
     int scored[3][2];
+    long long lookups[3], cands[3];
     for (int v = 0; v < 3; v++) {
         char dir[OL_PATH];
         snprintf(dir, sizeof dir, "%s/ol_state%d.out", tmp, v);
@@ -386,6 +394,14 @@ static void test_offline_files_loc_stateful_classifier_scores_every_frame(void *
         snprintf(js, sizeof js, "%s/eval.json", dir);
         scored[v][0] = ol_frames_scored(js, "MMM-BOW");
         scored[v][1] = ol_frames_scored(js, "MMM-index");
+        lookups[v] = ol_json_count(js, "MMM-BOW", "index_queries");
+        cands[v] = ol_json_count(js, "MMM-BOW", "index_candidates");
+        /* the default lookup is the multi-index hash: each scored frame looks its ORB
+         * descriptors up, and each lookup measures at least one and at most every class
+         * descriptor of the map */
+        assert_true(lookups[v] >= scored[v][0]);
+        assert_int_equal(ol_json_count(js, "MMM-index", "index_queries"), lookups[v]);
+        assert_true(cands[v] >= lookups[v] && cands[v] <= lookups[v] * s->f.m.ndesc);
         printf("%-14s frames scored: MMM-BOW %d, MMM-index %d of %d\n",
                v == 2 ? "bg_frames = 2" : v ? "--all-frames" : "default", scored[v][0],
                scored[v][1], LF_NIMG);
@@ -395,6 +411,7 @@ static void test_offline_files_loc_stateful_classifier_scores_every_frame(void *
     for (int v = 1; v < 3; v++)
         for (int k = 0; k < 2; k++)
             assert_int_equal(scored[v][k], LF_NIMG);
+    assert_true(lookups[1] > lookups[0]); /* every frame looks up more than the runs' */
 }
 
 /* mmm-diag on the fixture (4 of its 5 map images hold a class): the three tables, the JSON

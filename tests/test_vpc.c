@@ -729,7 +729,7 @@ static void test_vpc_match_index_invalid_rejected(void **state)
 
 /* mem_size of match_index 1 = exact's + 16 ((2^t + 1) + ndesc) 4 + ndesc 4 + the scratch
  * (plus at most 6 arena pieces of padding and 8 bytes of slack), t as mmm_vpc.h says
- * (ceil(log2 ndesc) in [10, 16] up to 65536 descriptors, then floor(log2 ndesc) up to 20);
+ * (ceil(log2 ndesc) in [10, 20]);
  * so it grows with the map: fixture (~1000 descriptors, t = 10) < 10 classes (1250,
  * t = 11) < 40 classes (5000, t = 13). */
 static void test_vpc_indexed_mem_size_grows_with_the_map(void **state)
@@ -765,18 +765,19 @@ static void test_vpc_indexed_mem_size_grows_with_the_map(void **state)
         assert_int_equal(mmm_vpc_init(&v, ops, maps[k], &ci, g_mem, ni), MMM_OK);
         mmm_vpc_fini(&v);
     }
-    /* the bucket bits t beyond the small maps: ceil(log2) up to 2^16, then floor(log2) */
+    /* the bucket bits t beyond the small maps: ceil(log2 ndesc) up to 2^20 */
     assert_int_equal(mmm_vpc_votes_index_bits(1), MMM_VPC_MIH_MIN_BITS);
     assert_int_equal(mmm_vpc_votes_index_bits(40000), 16);
     assert_int_equal(mmm_vpc_votes_index_bits(65536), 16);
-    assert_int_equal(mmm_vpc_votes_index_bits(131071), 16);
+    assert_int_equal(mmm_vpc_votes_index_bits(65537), 17);
     assert_int_equal(mmm_vpc_votes_index_bits(131072), 17);
-    assert_int_equal(mmm_vpc_votes_index_bits(150000), 17);
-    assert_int_equal(mmm_vpc_votes_index_bits(300000), 18);
+    assert_int_equal(mmm_vpc_votes_index_bits(131073), 18);
+    assert_int_equal(mmm_vpc_votes_index_bits(300000), 19);
+    assert_int_equal(mmm_vpc_votes_index_bits(1u << 20), 20);
     assert_int_equal(mmm_vpc_votes_index_bits(UINT32_MAX), MMM_VPC_MIH_MAX_BITS);
-    /* beyond 2^16 the tables take at most 132 bytes per descriptor (2^t <= ndesc) */
+    /* the tables take at most 196 bytes per descriptor (2^t < 2 ndesc) */
     assert_true(mmm_vpc_votes_index_mem_size(300000) <=
-                (size_t)300000 * 132 + 16 * 4 + MMM_VPC_MIH_SCRATCH_BYTES + 6 * 64 + 8);
+                (size_t)300000 * 196 + 16 * 4 + MMM_VPC_MIH_SCRATCH_BYTES + 6 * 64 + 8);
 }
 
 static void build_vocab(st_t *s)
