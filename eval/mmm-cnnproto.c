@@ -57,6 +57,10 @@ static void usage(FILE *f)
                "                    q8=1: store the prototypes as int8 rows with one scale\n"
                "                    each (map format 7): a quarter of the bytes, each value\n"
                "                    within half a step (max |v| / 254); 0 (default) = floats\n"
+               "                    align=G: each prototype's region is the live crop of\n"
+               "                    mmm-cnn crops=G (1..5) that best covers the (grown) class\n"
+               "                    box (largest IoU), so a prototype and the live crop of the\n"
+               "                    same view pool the same layer cells; 0 (default) = the box\n"
                "  --equalize 0|1    histogram-equalise frames (must match the localizer)\n"
                "  --camera-channel NAME (CAMERA)\n"
                "  -q, --quiet   -h, --help   --version\n"
@@ -224,11 +228,12 @@ int main(int argc, char **argv)
            "\"tagged\":%s,\"protos_per_class\":%u,\"max_protos\":%u,\"dim\":%u,"
            "\"layer\":\"%s\",\"min_box_px\":%u,\"min_box_px_from\":\"%s\","
            "\"proto_bytes\":%zu,\"bg_protos\":%u,\"bg_away\":%u,\"nbg_proto\":%u,"
-           "\"bg_proto_bytes\":%zu,\"map_bytes\":%zu,\"proto_type\":\"%s\"}\n",
+           "\"bg_proto_bytes\":%zu,\"map_bytes\":%zu,\"proto_type\":\"%s\",\"align\":%u}\n",
            map_path, out_path, map->m.nclasses, covered, np, PI ? "true" : "false",
            o.protos_per_class, o.max_protos, dim, o.net.layer, o.min_box_px, minbox_from,
            (size_t)np * row_bytes + (size_t)np * 4 + (PI ? (size_t)np * 4 : 0), o.bg_protos,
-           o.bg_away, nbg, (size_t)nbg * row_bytes, mmm_map_file_bytes(&m), o.quant8 ? "int8" : "float");
+           o.bg_away, nbg, (size_t)nbg * row_bytes, mmm_map_file_bytes(&m), o.quant8 ? "int8" : "float",
+           o.align_grid);
     rc = 0;
 done:
     free(bgrows);

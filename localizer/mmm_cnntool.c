@@ -145,10 +145,12 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = ct_u32(v, 0, 1, &u), o->map_protos = (int)u;
         else if (!strcmp(k, "q8"))
             ok = ct_u32(v, 0, 1, &u), o->quant8 = (int)u;
+        else if (!strcmp(k, "align"))
+            ok = ct_u32(v, 0, MMM_VPC_CNN_CROPS_MULTI, &o->align_grid);
         else {
             ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
                    "crops onepass context protos maxprotos classsim minbox grow bgprotos "
-                   "bgaway none center cache mapprotos q8)", k);
+                   "bgaway none center cache mapprotos q8 align)", k);
             return MMM_E_INVAL;
         }
         if (!ok) {
@@ -157,6 +159,32 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
         }
     }
     return MMM_OK;
+}
+
+uint32_t mmm_ct_align_region(uint32_t w, uint32_t h, uint32_t g, const int32_t *roi_xywh,
+                             int32_t *out_xywh)
+{
+    int32_t crops[4 * MMM_VPC_CNN_MAX_CROPS];
+    const uint32_t n = mmm_vpc_cnn_crops(w, h, g, crops);
+    const double rx0 = roi_xywh[0], ry0 = roi_xywh[1], rx1 = rx0 + roi_xywh[2],
+                 ry1 = ry0 + roi_xywh[3];
+    const double ra = (double)roi_xywh[2] * roi_xywh[3];
+    uint32_t best = 0;
+    double best_iou = -1.0;
+    for (uint32_t k = 0; k < n; k++) {
+        const int32_t *c = crops + 4 * k;
+        const double ix = fmin(rx1, (double)c[0] + c[2]) - fmax(rx0, (double)c[0]);
+        const double iy = fmin(ry1, (double)c[1] + c[3]) - fmax(ry0, (double)c[1]);
+        const double in = ix > 0 && iy > 0 ? ix * iy : 0.0;
+        const double un = ra + (double)c[2] * c[3] - in;
+        const double iou = un > 0 ? in / un : 0.0;
+        if (iou > best_iou) {
+            best_iou = iou;
+            best = k;
+        }
+    }
+    memcpy(out_xywh, crops + 4 * best, 4 * sizeof *out_xywh);
+    return best;
 }
 
 int mmm_ct_is_cnn(const char *vpc_name)
@@ -318,6 +346,7 @@ typedef struct ct_protos {
     mmm_cv_cnn_t *net;
     uint32_t dim, min_box;
     float grow;           /* region = box scaled about its centre */
+    uint32_t align_grid;  /* 0, or region = the best-covering live crop of this grid */
     float *crop_desc;     /* ncrop_cap * dim */
     int32_t *crop_class;  /* ncrop_cap */
     int32_t *crop_image;  /* ncrop_cap: map image of the crop */
@@ -346,6 +375,11 @@ static mmm_status_t ct_protos_fn(void *user, uint32_t image, const mmm_img_u8_t 
             roi[1] = (int32_t)y0;
             roi[2] = (int32_t)(x1 - x0);
             roi[3] = (int32_t)(y1 - y0);
+        }
+        if (u->align_grid > 0 && roi[2] > 0 && roi[3] > 0) {
+            int32_t al[4];
+            (void)mmm_ct_align_region(gray->width, gray->height, u->align_grid, roi, al);
+            memcpy(roi, al, sizeof roi);
         }
         mmm_status_t st = mmm_cv_cnn_describe(u->net, gray, roi,
                                               u->crop_desc + (size_t)u->ncrop * u->dim, u->dim);
@@ -425,7 +459,8 @@ mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn
     const uint32_t dim = mmm_cv_cnn_dim(net), nc = (uint32_t)map->m.nclasses;
     uint32_t ne = (uint32_t)map->m.nentries;
     const int tagged = o->protos_per_class != 1;
-    ct_protos_t u = {map, net, dim, o->min_box_px, o->grow, NULL, NULL, NULL, 0, ne};
+    ct_protos_t u = {map, net, dim, o->min_box_px, o->grow, o->align_grid, NULL, NULL, NULL, 0,
+                     ne};
     u.crop_desc = malloc(((size_t)ne + 1) * dim * sizeof(float));
     u.crop_class = malloc(((size_t)ne + 1) * sizeof(int32_t));
     u.crop_image = malloc(((size_t)ne + 1) * sizeof(int32_t));

@@ -54,6 +54,12 @@ typedef struct mmm_ct_opts {
     uint32_t min_box_px;        /**< training crops need w and h >= this (100) */
     float grow;                 /**< prototype region: the class box scaled by this about
                                      its centre, clipped to the image (1 = the box) */
+    uint32_t align_grid;        /**< mmm-cnnproto: 0 = the prototype region is the (grown)
+                                     box (default); G = 1..5: the live crop of mmm-cnn
+                                     crops=G (mmm_vpc_cnn_crops) that best covers the grown
+                                     box (largest IoU), so that a prototype and the live crop
+                                     of the same view pool the same layer cells (use with
+                                     mmm-cnn's crops=G) */
     uint32_t bg_protos;         /**< background prototypes to make with the class ones (0 =
                                      none, the default): whole map images that hold no class
                                      and lie at least bg_away map images from every image
@@ -83,11 +89,21 @@ mmm_ct_opts_t mmm_ct_opts_default(void);
  *  class), maxprotos (total budget), classsim (max|mean), minbox, grow (prototype region =
  *  box scaled about its centre), bgprotos (background prototypes), bgaway (their least
  *  distance to a class image, map images), none (0 off|1 hard|2 soft), cache (0|1),
- *  mapprotos (0|1), q8 (0|1: mmm-cnnproto writes int8 prototypes).
+ *  mapprotos (0|1), q8 (0|1: mmm-cnnproto writes int8 prototypes), align (0 off | G = 1..5:
+ *  prototype region = the live crop of crops=G that best covers the grown box).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */
 MMM_NODISCARD mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err,
                                              size_t errlen);
+
+/** The prototype region under align_grid g: of the live crops of a w x h frame for crop grid g
+ *  (mmm_vpc_cnn_crops), the one with the largest intersection over union with roi (the first
+ *  of equal ones; the whole image comes first).
+ *  @param[in]  roi_xywh  x, y, w, h px (the grown class box, clipped to the frame)
+ *  @param[out] out_xywh  the chosen crop, x, y, w, h px
+ *  @return the chosen crop's index in mmm_vpc_cnn_crops order. Allocates: never. */
+uint32_t mmm_ct_align_region(uint32_t w, uint32_t h, uint32_t g, const int32_t *roi_xywh,
+                             int32_t *out_xywh);
 
 /** 1 when name is one of the CNN classifiers ("cnn", "mmm-cnn"). */
 int mmm_ct_is_cnn(const char *vpc_name);

@@ -968,6 +968,106 @@ static void test_cnn_cnnproto_prototypes_tagged_and_capped(void **state)
     remove(js);
 }
 
+/* align=G (mmm-cnnproto): the prototype region is the live crop of crops=G that best covers
+ * the grown box. 640 x 480 with crops=5: whole, 2 x 2 of 426 x 320 at 0 / 213, 3 x 3 of
+ * 320 x 240 at 0 / 160 / 320, 4 x 4 of 256 x 192 at 0 / 128 / ... */
+static void test_cnn_align_region_picks_the_best_covering_crop(void **state)
+{
+    (void)state;
+    int32_t out[4];
+    const int32_t whole[4] = {0, 0, 640, 480}, br[4] = {320, 240, 320, 240},
+                  tl[4] = {0, 0, 256, 192}, big[4] = {10, 10, 400, 300};
+    assert_int_equal(mmm_ct_align_region(640, 480, 5, whole, out), 0);
+    assert_int_equal(out[2], 640);
+    /* the bottom-right 3 x 3 crop exactly: index 1 + 4 + (2 * 3 + 2) */
+    assert_int_equal(mmm_ct_align_region(640, 480, 5, br, out), 13);
+    assert_int_equal(out[0], 320);
+    assert_int_equal(out[1], 240);
+    assert_int_equal(out[2], 320);
+    assert_int_equal(out[3], 240);
+    /* the top-left 4 x 4 crop: index 1 + 4 + 9 */
+    assert_int_equal(mmm_ct_align_region(640, 480, 5, tl, out), 14);
+    assert_int_equal(out[2], 256);
+    assert_int_equal(out[3], 192);
+    /* 400 x 300 near the corner: IoU 0.88 with the top-left 2 x 2 crop, 0.57 with the
+     * 3 x 3 one, 0.39 with the whole image */
+    assert_int_equal(mmm_ct_align_region(640, 480, 5, big, out), 1);
+    assert_int_equal(out[0], 0);
+    assert_int_equal(out[2], 426);
+    assert_int_equal(out[3], 320);
+    /* crops=2 has no 4 x 4: the top-left quarter goes to the 2 x 2 crop; grid 0 = whole */
+    assert_int_equal(mmm_ct_align_region(640, 480, 2, tl, out), 1);
+    assert_int_equal(mmm_ct_align_region(640, 480, 0, br, out), 0);
+    assert_int_equal(out[3], 480);
+    /* the option: 0..5, default 0 */
+    mmm_ct_opts_t o = mmm_ct_opts_default();
+    char err[256];
+    assert_int_equal(o.align_grid, 0);
+    assert_int_equal(mmm_ct_opts_parse("align=5", &o, err, sizeof err), MMM_OK);
+    assert_int_equal(o.align_grid, 5);
+    assert_int_equal(mmm_ct_opts_parse("align=6", &o, err, sizeof err), MMM_E_INVAL);
+    assert_int_equal(mmm_ct_opts_parse("align=x", &o, err, sizeof err), MMM_E_INVAL);
+}
+
+/* mmm_ct_protos with align=2 on the fixture (320 x 240; crops=2: whole, 2 x 2 of 213 x 160):
+ * class 1's box, the top-left quarter, becomes the top-left crop (IoU 0.56 against 0.25 for
+ * the whole image), so its prototype is exactly that live crop's descriptor; class 0's box
+ * (20, 20, 280 x 200; IoU 0.73 with the whole image) becomes the whole image. */
+static void test_cnn_cnnproto_align_prototype_is_the_live_crop(void **state)
+{
+    cnn_fix_t *x = *state;
+    if (!x) {
+        print_message("skip: models/yolov3-tiny.* absent\n");
+        skip();
+    }
+    pt_map_t t;
+    pt_make(&t, &x->f);
+    char mpath[1024], lpath[1024], err[512];
+    snprintf(mpath, sizeof mpath, "%s/test_cnn_al.mmmmap", mmm_test_tmp_dir());
+    snprintf(lpath, sizeof lpath, "%s/test_cnn_al.lcmlog", mmm_test_tmp_dir());
+    assert_int_equal(mmm_map_write(mpath, &t.m, err, sizeof err), MMM_OK);
+    mmm_map_t *map = NULL;
+    assert_int_equal(mmm_map_read(mpath, &map, err, sizeof err), MMM_OK);
+    write_map_run(x, lpath);
+    float *P[2] = {NULL, NULL};
+    int32_t *PC[2] = {NULL, NULL}, *PI[2] = {NULL, NULL};
+    uint32_t np[2] = {0, 0}, cw = 0;
+    const char *opt[2] = {"protos=4", "protos=4,align=2"};
+    for (int a = 0; a < 2; a++) {
+        mmm_ct_opts_t o = mmm_ct_opts_default();
+        assert_int_equal(mmm_ct_opts_parse(opt[a], &o, err, sizeof err), MMM_OK);
+        assert_int_equal(mmm_ct_protos(map, lpath, x->net, &o, &P[a], &PC[a], &PI[a], &np[a],
+                                       &cw, err, sizeof err), MMM_OK);
+        assert_int_equal(np[a], 6); /* classes 0 0 0 0 1 1 in images 0 1 3 4 1 2 */
+        assert_int_equal(PC[a][4], 1);
+        assert_int_equal(PI[a][4], 1);
+        assert_int_equal(PI[a][1], 1);
+    }
+    int32_t crops[4 * MMM_VPC_CNN_MAX_CROPS];
+    assert_int_equal(mmm_vpc_cnn_crops(LF_W, LF_H, 2, crops), 5);
+    float *live = malloc((size_t)x->dim * sizeof *live);
+    assert_non_null(live);
+    mmm_img_u8_t v1 = {LF_W, LF_H, LF_W, 1, x->f.img[1]};
+    assert_int_equal(mmm_cv_cnn_describe(x->net, &v1, crops + 4, live, x->dim), MMM_OK);
+    const float *al1 = P[1] + (size_t)4 * x->dim, *box1 = P[0] + (size_t)4 * x->dim;
+    MMM_ASSERT_NEAR(dot(al1, live, x->dim), 1.0, 1e-4);
+    assert_true(dot(box1, live, x->dim) < 0.999);
+    /* class 0 in image 1: the whole image's descriptor */
+    MMM_ASSERT_NEAR(dot(P[1] + (size_t)1 * x->dim, x->img_desc + (size_t)1 * x->dim, x->dim),
+                    1.0, 1e-4);
+    assert_true(dot(P[0] + (size_t)1 * x->dim, x->img_desc + (size_t)1 * x->dim, x->dim) <
+                0.999);
+    free(live);
+    for (int a = 0; a < 2; a++) {
+        free(P[a]);
+        free(PC[a]);
+        free(PI[a]);
+    }
+    mmm_map_free(map);
+    remove(mpath);
+    remove(lpath);
+}
+
 /* mmm_ct_bg_images: only images that hold no class and lie >= away images from every one
  * that does, evenly spaced (centres of n equal parts of them in route order), always the same.
  * Route of 20 images, classes in images 3, 4 and 10: with away 2 the eligible images are
@@ -1323,6 +1423,9 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_cnn_mmmcnn_prototype_image_locates_within_class,
                                         fix_setup, fix_teardown),
         cmocka_unit_test_setup_teardown(test_cnn_cnnproto_prototypes_tagged_and_capped,
+                                        fix_setup, fix_teardown),
+        cmocka_unit_test(test_cnn_align_region_picks_the_best_covering_crop),
+        cmocka_unit_test_setup_teardown(test_cnn_cnnproto_align_prototype_is_the_live_crop,
                                         fix_setup, fix_teardown),
         cmocka_unit_test(test_cnn_bg_images_away_from_classes),
         cmocka_unit_test_setup_teardown(test_cnn_mmmcnn_background_prototypes_say_none,

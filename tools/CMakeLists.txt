@@ -30,3 +30,9 @@ add_executable(mmm-bench-ocd mmm-bench-ocd.c)
 target_link_libraries(mmm-bench-ocd PRIVATE mmm_loctool mmm_localizer mmm_mapfile mmm_shim_cv
                       mmm_core m)
 mmm_warnings(mmm-bench-ocd)
+
+# MMM-CNN's class recognition under descriptor transforms, per query traversal (issue 14).
+add_executable(mmm-cnnstat mmm-cnnstat.c)
+target_link_libraries(mmm-cnnstat PRIVATE mmm_loctool mmm_localizer mmm_mapfile mmm_shim_cv
+                      mmm_core mmm_msg mmm::lcm m)
+mmm_warnings(mmm-cnnstat)
