@@ -145,12 +145,15 @@ mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err, size_
             ok = ct_u32(v, 0, 1, &u), o->map_protos = (int)u;
         else if (!strcmp(k, "q8"))
             ok = ct_u32(v, 0, 1, &u), o->quant8 = (int)u;
-        else if (!strcmp(k, "align"))
+        else if (!strcmp(k, "spread")) {
+            ok = !strcmp(v, "total") || !strcmp(v, "peak");
+            o->spread = !strcmp(v, "peak") ? MMM_VPC_CNN_SPREAD_PEAK : MMM_VPC_CNN_SPREAD_TOTAL;
+        } else if (!strcmp(k, "align"))
             ok = ct_u32(v, 0, MMM_VPC_CNN_CROPS_MULTI, &o->align_grid);
         else {
             ct_err(err, errlen, "unknown CNN option '%s' (model layer input pool grid temp "
                    "crops onepass context protos maxprotos classsim minbox grow bgprotos "
-                   "bgaway none center cache mapprotos q8 align)", k);
+                   "bgaway none center cache mapprotos q8 align spread)", k);
             return MMM_E_INVAL;
         }
         if (!ok) {
@@ -885,6 +888,7 @@ mmm_status_t mmm_ct_create(const char *vpc_name, const mmm_map_t *map, const cha
     ct->extra.class_sim = o->class_sim;
     ct->extra.none = o->none;
     ct->extra.center = o->center;
+    ct->extra.spread = o->spread;
     if (!strcmp(vpc_name, "cnn")) {
         char cpath[4200];
         uint32_t crc = 0;

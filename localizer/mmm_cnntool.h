@@ -69,6 +69,8 @@ typedef struct mmm_ct_opts {
     uint32_t none;              /**< mmm-cnn's none outcome (MMM_VPC_CNN_NONE_*; 1 = hard) */
     uint32_t center;            /**< mmm-cnn: descriptors centred on their run's mean
                                      (extra.center; 0 = off, the default) */
+    uint32_t spread;            /**< mmm-cnn: MMM_VPC_CNN_SPREAD_TOTAL (default) or _PEAK
+                                     (extra.spread) */
     int quant8;                 /**< mmm-cnnproto: write the prototypes as int8 rows with a
                                      scale each (map format 7; a quarter of the bytes), 0 =
                                      floats (the default) */
@@ -90,7 +92,8 @@ mmm_ct_opts_t mmm_ct_opts_default(void);
  *  box scaled about its centre), bgprotos (background prototypes), bgaway (their least
  *  distance to a class image, map images), none (0 off|1 hard|2 soft), cache (0|1),
  *  mapprotos (0|1), q8 (0|1: mmm-cnnproto writes int8 prototypes), align (0 off | G = 1..5:
- *  prototype region = the live crop of crops=G that best covers the grown box).
+ *  prototype region = the live crop of crops=G that best covers the grown box), spread
+ *  (total|peak: mmm-cnn's located class weight, extra.spread).
  *  @param[out] err  reason on failure
  *  @return MMM_OK, MMM_E_INVAL (unknown key or bad value). Allocates: never. */
 MMM_NODISCARD mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, char *err,

@@ -46,7 +46,8 @@ int mmm_vpc_cnn_extra_ok(const mmm_vpc_cnn_extra_t *e)
     return e && e->net && e->dim > 0 && e->dim == mmm_cv_cnn_dim(e->net) &&
            e->temperature > 0 && isfinite(e->temperature) &&
            e->crop_grid <= MMM_VPC_CNN_CROPS_MULTI && e->class_sim <= MMM_VPC_CNN_CLASS_MEAN &&
-           e->none <= MMM_VPC_CNN_NONE_SOFT && (e->nbg_proto == 0 || e->bg_proto);
+           e->none <= MMM_VPC_CNN_NONE_SOFT && (e->nbg_proto == 0 || e->bg_proto) &&
+           e->spread <= MMM_VPC_CNN_SPREAD_PEAK;
 }
 
 /* four floats in one SIMD register (GCC / Clang vector extension: SSE on x86-64, NEON on

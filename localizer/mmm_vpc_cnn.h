@@ -64,6 +64,13 @@ extern "C" {
 #define MMM_VPC_CNN_NONE_SOFT 2u /**< class share 1 / (1 + exp((b - best) / temperature)),
                                       the rest flat over the map images */
 
+/** mmm-cnn spreading of a located class's weight w (extra.spread). */
+#define MMM_VPC_CNN_SPREAD_TOTAL 0u /**< the class's total over its images is w * its image
+                                         count (as mmm-bow's inverted file; default) */
+#define MMM_VPC_CNN_SPREAD_PEAK 1u  /**< w at the best prototype's image, w * exp(-ds^2 / 2
+                                         sigma^2) around it: a class with many images does not
+                                         put more on its best image than a short one */
+
 /** Data and settings of the CNN classifiers (mmm_vpc_config_t.extra). */
 typedef struct mmm_vpc_cnn_extra {
     mmm_cv_cnn_t *net;        /**< descriptor network; kept; used by score() */
@@ -102,6 +109,9 @@ typedef struct mmm_vpc_cnn_extra {
                                    live crops, which starts at the map's mean and moves by
                                    max(1 / (n + 1), 1 / W) a frame (n = frames seen): the
                                    shared part of a traversal (light, season) drops out */
+    uint32_t spread;          /**< mmm-cnn, where a class's weight is spread around its best
+                                   prototype's image: MMM_VPC_CNN_SPREAD_TOTAL (default) or
+                                   MMM_VPC_CNN_SPREAD_PEAK */
 } mmm_vpc_cnn_extra_t;
 
 /** Defaults: temperature 0.02, crop_grid 0, none MMM_VPC_CNN_NONE_HARD, everything else

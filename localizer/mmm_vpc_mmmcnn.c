@@ -272,9 +272,11 @@ static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc
             double sum = mmm_vpc_spread_sum(map, c, m->image_s_m[pimg[p]], s->inv2s2);
             /* sum == 0 (a prototype far from every image of its class: not one that
              * mmm-cnnproto writes) falls back to spreading evenly (-1) */
-            s->pscale[p] = sum > 0 ? (float)((double)(map->inv_begin[c + 1] - map->inv_begin[c]) /
-                                             sum)
-                                   : -1.0f;
+            s->pscale[p] = !(sum > 0)                           ? -1.0f
+                           : e->spread == MMM_VPC_CNN_SPREAD_PEAK ? 1.0f
+                                                                  : (float)((double)(map->inv_begin[c + 1] -
+                                                                                     map->inv_begin[c]) /
+                                                                            sum);
         }
     }
     *self = s;

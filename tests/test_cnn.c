@@ -639,6 +639,41 @@ static void test_cnn_mmmcnn_prototype_image_locates_within_class(void **state)
         mmm_vpc_fini(&v);
         free(mem);
     }
+    /* extra.spread = peak: the class's weight (1, the best class) at its best prototype's
+     * image, exp(-ds^2 / 2 sigma^2) around it (images 1 m apart, sigma 1 m), with no
+     * rescaling to the class's image count (total: sum = 5, as above) */
+    {
+        mmm_vpc_config_t cfg = mmm_vpc_config_default();
+        cfg.src_sigma_m = 1.0f;
+        cfg.extra = &e;
+        e.class_sim = MMM_VPC_CNN_CLASS_MAX;
+        e.spread = MMM_VPC_CNN_SPREAD_PEAK + 1; /* unknown: refused */
+        assert_int_equal(mmm_vpc_mem_size(ops, map, &cfg), 0);
+        e.spread = MMM_VPC_CNN_SPREAD_PEAK;
+        size_t need = mmm_vpc_mem_size(ops, map, &cfg);
+        assert_true(need > 0);
+        void *mem = malloc(need);
+        mmm_vpc_t v;
+        assert_int_equal(mmm_vpc_init(&v, ops, map, &cfg, mem, need), MMM_OK);
+        assert_int_equal(mmm_vpc_mmmcnn_score_desc(v.self, prow[2], 1, sc), MMM_OK);
+        MMM_ASSERT_NEAR(sc[2], 1.0, 1e-5);
+        MMM_ASSERT_NEAR(sc[1], exp(-0.5), 1e-5);
+        MMM_ASSERT_NEAR(sc[3], exp(-0.5), 1e-5);
+        MMM_ASSERT_NEAR(sc[0], exp(-2.0), 1e-5);
+        MMM_ASSERT_NEAR(sc[4], exp(-2.0), 1e-5);
+        mmm_vpc_fini(&v);
+        free(mem);
+        e.spread = MMM_VPC_CNN_SPREAD_TOTAL;
+        /* the option */
+        mmm_ct_opts_t o = mmm_ct_opts_default();
+        char perr[256];
+        assert_int_equal(o.spread, MMM_VPC_CNN_SPREAD_TOTAL);
+        assert_int_equal(mmm_ct_opts_parse("spread=peak", &o, perr, sizeof perr), MMM_OK);
+        assert_int_equal(o.spread, MMM_VPC_CNN_SPREAD_PEAK);
+        assert_int_equal(mmm_ct_opts_parse("spread=total", &o, perr, sizeof perr), MMM_OK);
+        assert_int_equal(o.spread, MMM_VPC_CNN_SPREAD_TOTAL);
+        assert_int_equal(mmm_ct_opts_parse("spread=max", &o, perr, sizeof perr), MMM_E_INVAL);
+    }
     /* extra.center: live descriptors carrying a shared shift towards image 0's prototype
      * (a traversal's light or season) all rank image 0 first on the raw cosine; centred on
      * their running mean, against the prototypes centred on theirs, each ranks its own image

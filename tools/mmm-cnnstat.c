@@ -408,7 +408,7 @@ int main(int argc, char **argv)
             normalise(d, dim);
         }
     }
-    uint32_t top1[NV] = {0}, top5[NV] = {0}, ntrue = 0, ptop1 = 0, ptop5 = 0;
+    uint32_t top1[NV] = {0}, top5[NV] = {0}, ntrue = 0, ptop1 = 0, ptop5 = 0, place1[NV] = {0};
     double sum_t[NV] = {0}, sum_f[NV] = {0};
     float *cs = malloc((size_t)nc * sizeof(float));
     uint8_t *tf = malloc(nc);
@@ -484,14 +484,23 @@ int main(int argc, char **argv)
             if (nt) {
                 for (uint32_t cc = 0; cc < nc; cc++)
                     cs[cc] = -2;
+                float bp = -2;
+                uint32_t bpi = 0;
                 for (uint32_t p = 0; p < np; p++) {
                     uint32_t cc = (uint32_t)map->m.proto_class[p];
                     for (uint32_t k = 0; k < ncrop; k++) {
                         float s = dot(PV[v] + (size_t)p * dim, Q + (size_t)k * dim, dim);
                         if (s > cs[cc])
                             cs[cc] = s;
+                        if (s > bp) {
+                            bp = s;
+                            bpi = p;
+                        }
                     }
                 }
+                /* the best prototype's map image within overlap of the truth */
+                place1[v] += fabs(map->m.image_s_m[map->m.proto_image[bpi]] - fr[f].s_gt) <=
+                             overlap;
                 float bt = -2, bf = -2;
                 for (uint32_t cc = 0; cc < nc; cc++) {
                     if (tf[cc] && cs[cc] > bt)
@@ -535,8 +544,9 @@ int main(int argc, char **argv)
         printf("full_image place top1 %.1f top5 %.1f\n", 100.0 * ptop1 / ntrue,
                100.0 * ptop5 / ntrue);
     for (int v = 0; v < NV; v++)
-        printf("class %-6s top1 %5.1f top5 %5.1f mean_best_true %.4f mean_best_false %.4f\n",
-               k_vname[v], 100.0 * top1[v] / ntrue, 100.0 * top5[v] / ntrue, sum_t[v] / ntrue,
+        printf("class %-6s top1 %5.1f top5 %5.1f place1 %5.1f mean_best_true %.4f "
+               "mean_best_false %.4f\n", k_vname[v], 100.0 * top1[v] / ntrue,
+               100.0 * top5[v] / ntrue, 100.0 * place1[v] / ntrue, sum_t[v] / ntrue,
                sum_f[v] / ntrue);
     return 0;
 }
