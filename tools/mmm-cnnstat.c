@@ -521,11 +521,10 @@ int main(int argc, char **argv)
         ntrue += nt > 0;
         /* running means move with this frame's crop mean (raw, and ssr'd) */
         for (uint32_t j = 0; j < dim; j++) {
-            double s = 0, s2 = 0;
+            double s = 0;
             for (uint32_t k = 0; k < ncrop; k++)
                 s += fr[f].q[(size_t)k * dim + j];
             mu_run[j] += (float)(alpha * (s / ncrop - mu_run[j]));
-            (void)s2;
         }
         {
             memcpy(Q, fr[f].q, (size_t)ncrop * dim * sizeof(float));
