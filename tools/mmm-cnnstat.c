@@ -1,5 +1,5 @@
 /* mmm-cnnstat: why MMM-CNN's class recognition changes between query traversals (issue 14,
- * session 14). On every K-th query frame it describes the live crops as mmm-cnn does (the
+ * session 13). On every K-th query frame it describes the live crops as mmm-cnn does (the
  * map's prototype descriptor, crops=G), and ranks the classes by class similarity (max over
  * crops and the class's prototypes of the cosine) under several descriptor transforms:
  *   raw      the L2-normalised descriptors as they are (mmm-cnn without center)
