@@ -5,7 +5,7 @@
 # Chain per map: mmm-import | mmm-synth -> mmm-mapper --detector yolo -> mmm-segment -> mmm-vocab
 # -> mmm-cnnproto (the paper's prototypes, and the issue-14 candidate) -> mmm-ocdtrain; per pair:
 # mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, the candidates MMM-CNN*, MMM-CNN*c (centred),
-# MMM-CNN*g (grid 2, int8 prototypes)
+# MMM-CNN*g (grid 2, int8 prototypes), MMM-CNN*w (whole-image prototypes of the class images)
 # and MMM-BOW* / MMM-index* (class background + vote margins)
 # on the same runs, and mmm-diag's oracle row (the true classes given: the ceiling of the map).
 # Prints one table per pair (its fixed flags on top), then the ratio summary and the goals;
@@ -99,6 +99,12 @@ CANDG_EVAL_CNN="model=$models,crops=5,center=100"
 # (every descriptor centred on its traversal's mean); 100 fixed on the Gardens pairs and the
 # 200 m synthetic worlds before any 2 km outcome was seen
 CAND2_EVAL_CNN="model=$models,crops=5,center=100"
+# the whole-image form (row MMM-CNN*w, session 13; README "why MMM-CNN*g loses at night", row W1):
+# MMM-CNN*g's prototypes with each region the whole map image that holds the class (align=1), the
+# live image described whole (crops=1) and centred; chosen looking at the dense runs of worlds 1
+# and 3 and at Gardens (those are not unseen for it; world 2 was its first unseen check)
+CANDW_CNNPROTO="$CANDG_CNNPROTO,align=1"
+CANDW_EVAL_CNN="model=$models,crops=1,center=100"
 # the MMM-BOW / MMM-index candidate (rows MMM-BOW* and MMM-index*, session 9): the paper's map,
 # the class background as the "none of the classes" outcome (bg_frames 100, bg_k 0) and matches
 # weighed by their ratio-test margin (vote_margin 1); fixed on the ablation pairs (Gardens and
@@ -277,6 +283,10 @@ map_chain() {
         "$dir/cnnproto_candg.log" "$dir/cnnproto_candg.json" \
         "$bin/mmm-cnnproto" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map_candg.mmmmap" \
         --cnn "$CANDG_CNNPROTO"
+    run_step "$tag: mmm-cnnproto (candidate MMM-CNN*w)" "$dir/map_candw.mmmmap" \
+        "$dir/cnnproto_candw.log" "$dir/cnnproto_candw.json" \
+        "$bin/mmm-cnnproto" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map_candw.mmmmap" \
+        --cnn "$CANDW_CNNPROTO"
     run_step "$tag: mmm-ocdtrain" "$dir/map_cnn.mmmmap.ocd.cfg" "$dir/ocdtrain.log" \
         "$dir/ocdtrain.json" \
         "$bin/mmm-ocdtrain" --map "$dir/map_cnn.mmmmap" --map-log "$log" \
@@ -309,7 +319,8 @@ eval_pair() {
     # the candidates on their maps, same runs: ROW:OUTPUT NAME:MAP:mmm-cnn options
     local spec row tag co cmap
     for spec in "MMM-CNN*:cand:map_cand:$CAND_EVAL_CNN" "MMM-CNN*c:cand2:map_cand:$CAND2_EVAL_CNN" \
-                "MMM-CNN*g:candg:map_candg:$CANDG_EVAL_CNN"; do
+                "MMM-CNN*g:candg:map_candg:$CANDG_EVAL_CNN" \
+                "MMM-CNN*w:candw:map_candw:$CANDW_EVAL_CNN"; do
         row=${spec%%:*}; spec=${spec#*:}; tag=${spec%%:*}; spec=${spec#*:}
         cmap=${spec%%:*}; co=${spec#*:}
         run_step "$name: mmm-eval (candidate $row)" "$edir/$tag.txt" "$edir/$tag.log" "$edir/$tag.txt" \
@@ -344,13 +355,16 @@ eval_pair() {
         grep '^MMM-CNN ' "$edir/cand2.txt" | sed 's/^MMM-CNN  /MMM-CNN*c/'
         echo "# candidate MMM-CNN*g: mmm-cnnproto --cnn ${CANDG_CNNPROTO/$models/models} (2 x 2 grid, int8 prototypes); mmm-eval --vpc mmm-cnn --cnn ${CANDG_EVAL_CNN/$models/models}, same runs:"
         grep '^MMM-CNN ' "$edir/candg.txt" | sed 's/^MMM-CNN  /MMM-CNN*g/'
+        echo "# candidate MMM-CNN*w: mmm-cnnproto --cnn ${CANDW_CNNPROTO/$models/models} (whole-image prototypes of the class images); mmm-eval --vpc mmm-cnn --cnn ${CANDW_EVAL_CNN/$models/models}, same runs:"
+        grep '^MMM-CNN ' "$edir/candw.txt" | sed 's/^MMM-CNN  /MMM-CNN*w/'
         echo "# candidates MMM-BOW* / MMM-index*: the same map as MMM-BOW, mmm-eval --vpc mmm-bow,index --config ($(tr '\n' ',' < "$CAND_BOW_CONF" | sed 's/,$//; s/,/, /g')), same runs:"
         grep -E '^MMM-(BOW|index) ' "$edir/cand3.txt" | sed -E 's/^MMM-BOW   /MMM-BOW*  /; s/^MMM-index /MMM-index*/'
         echo "# oracle (mmm-diag): the MCL fed the true classes of every query frame, the most any classifier can reach on this map's classes (same runs; no interval):"
         grep '^oracle ' "$edir/diag.txt"
     }
-    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
         "$edir/diag.txt" "$edir/cand2/eval.json" "$edir/cand3/eval.json" "$edir/candg/eval.json" \
+        "$edir/candw/eval.json" \
         >> "$pairs_tsv"
 }
 
@@ -458,11 +472,11 @@ rows = []  # pair, x, quantity, value, goal, verdict
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
 fmt = ("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s"
-       " %9s %13s")
+       " %9s %13s %9s %13s")
 hdr = fmt % (
     "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN",
     "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN", "MMM-CNN*c", "MMMCNN*c/CNN", "MMM-BOW*", "MMMBOW*/BOW",
-    "index*", "index*/BOW", "MMM-CNN*g", "MMMCNN*g/CNN")
+    "index*", "index*/BOW", "MMM-CNN*g", "MMMCNN*g/CNN", "MMM-CNN*w", "MMMCNN*w/CNN")
 print(hdr)
 goals_txt = []
 for pr in pairs:
@@ -485,7 +499,8 @@ for pr in pairs:
             oracle = []
     # the candidates' evals (same runs): column of pairs.tsv, method in it -> row name
     for col, meth, row in ((2, "MMM-CNN", "MMM-CNN*"), (4, "MMM-CNN", "MMM-CNN*c"),
-                           (6, "MMM-CNN", "MMM-CNN*g"), (5, "MMM-BOW", "MMM-BOW*"),
+                           (6, "MMM-CNN", "MMM-CNN*g"), (7, "MMM-CNN", "MMM-CNN*w"),
+                           (5, "MMM-BOW", "MMM-BOW*"),
                            (5, "MMM-index", "MMM-index*")):
         c = methods_of(pr[col]) if len(pr) > col else {}
         if meth in c:
@@ -513,10 +528,14 @@ for pr in pairs:
         r6, r7 = ratio(mb2, b), ratio(mi2, b)
         mg = acc("MMM-CNN*g", i)
         r8 = ratio(mg, c)
+        mw = acc("MMM-CNN*w", i)
+        r9 = ratio(mw, c)
         print(fmt % (
             name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo),
             pct(ms), rtxt(r4), pct(mz), rtxt(r5), pct(mb2), rtxt(r6), pct(mi2), rtxt(r7), pct(mg),
-            rtxt(r8)))
+            rtxt(r8), pct(mw), rtxt(r9)))
+        rows.append([name, x, "MMM-CNN*w Top-X %", "" if mw is None else "%.1f" % (100 * mw), "", ""])
+        rows.append([name, x, "MMM-CNN*w/CNN", "" if r9 is None else "%.4f" % r9, "", ""])
         rows.append([name, x, "MMM-CNN*g Top-X %", "" if mg is None else "%.1f" % (100 * mg), "", ""])
         rows.append([name, x, "MMM-CNN*g/CNN", "" if r8 is None else "%.4f" % r8, "", ""])
         for q, v in (("MMM-BOW*", mb2), ("MMM-index*", mi2)):
@@ -535,11 +554,11 @@ for pr in pairs:
     # goals (issue): at the two smallest X; point values (a >= k*b, so a 0 baseline still counts)
     g = ["%s  (runs used: %s)" % (name, ", ".join("%s %s" % (k, nruns(k)) for k in
          ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g",
-          "MMM-BOW*", "MMM-index*") if k in m))]
+          "MMM-CNN*w", "MMM-BOW*", "MMM-index*") if k in m))]
     order = sorted(range(len(xs)), key=lambda i: xs[i])[:2]
     for num_m, den_m, k in (("MMM-BOW", "BOW", 0.8), ("MMM-CNN", "CNN", 0.8), ("MMM-index", "BOW", 0.6),
                             ("MMM-CNN*", "CNN", 0.8), ("MMM-CNN*c", "CNN", 0.8),
-                            ("MMM-CNN*g", "CNN", 0.8),
+                            ("MMM-CNN*g", "CNN", 0.8), ("MMM-CNN*w", "CNN", 0.8),
                             ("MMM-BOW*", "BOW", 0.8), ("MMM-index*", "BOW", 0.6)):
         if num_m not in m and "*" in num_m:
             continue
@@ -566,7 +585,7 @@ for pr in pairs:
              d.get("classes"), d.get("map_images")))
     rows.append([name, "", "R_i", "" if ri is None else "%.4f" % ri, "<= 0.30", ok])
     bb = num(m.get("BOW", {}).get("model_bytes"))
-    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g"):
+    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g", "MMM-CNN*w"):
         if meth not in m and "*" in meth:
             continue
         mbytes = num(m.get(meth, {}).get("model_bytes"))
