@@ -156,18 +156,51 @@ int main(int argc, char **argv)
         case 'Q': qlog = optarg; break;
         case 'C': cnn_map = optarg; break;
         case 'o': cnn_opts = optarg; break;
-        case 'e': every = (uint32_t)atoi(optarg); break;
-        case 'w': center_w = (uint32_t)atoi(optarg); break;
-        case 'r': overlap = atof(optarg); break;
+        case 'e':
+        case 'w':
+        case 'r': {
+            char *end = NULL;
+            double v = strtod(optarg, &end);
+            const char *name = c == 'e' ? "--every" : c == 'w' ? "--center" : "--overlap-m";
+            if (!end || end == optarg || *end || !(v > 0) || v > 1e9 ||
+                (c != 'r' && v != floor(v))) {
+                fprintf(stderr, PROG ": error: %s '%s': %s\n", name, optarg,
+                        c == 'r' ? "a distance > 0 in m" : "a whole number > 0");
+                return 2;
+            }
+            if (c == 'e')
+                every = (uint32_t)v;
+            else if (c == 'w')
+                center_w = (uint32_t)v;
+            else
+                overlap = v;
+            break;
+        }
         case 'h':
-            printf("usage: " PROG " --map MAP --map-log LOG --query-log LOG [--cnn-map MAP_CNN] "
-                   "[--cnn OPTS] [--every K] [--center W] [--overlap-m M]\n");
+            printf("usage: " PROG " --map MAP --map-log LOG --query-log LOG [options]\n"
+                   "Why MMM-CNN's class recognition changes between query traversals: on every\n"
+                   "K-th query frame, the live crops as mmm-cnn describes them against the map's\n"
+                   "class prototypes, under several descriptor transforms (raw, centred as\n"
+                   "center=W, centred on the whole query, per frame, signed square root, aligned\n"
+                   "and whole-image regions); class top-1 / top-5 per transform, the full-image\n"
+                   "descriptor's place top-1 / top-5, descriptor statistics. The query's ground\n"
+                   "truth (POSE_GT) is used only to score. Offline diagnostic.\n"
+                   "  --map MAP           map with class prototypes (mmm-cnnproto)\n"
+                   "  --map-log LOG       LCM log of the map run (CAMERA frames)\n"
+                   "  --query-log LOG     LCM log of the query run (CAMERA, POSE_GT)\n"
+                   "  --cnn-map MAP_CNN   full-map CNN map (for the full-image place figures)\n"
+                   "  --cnn OPTS          mmm-cnn options (crops=5; model=DIR ...)\n"
+                   "  --every K           every K-th query frame (4)\n"
+                   "  --center W          window of the running centring, frames (100)\n"
+                   "  --overlap-m M       a class is true within M m of the frame (10)\n"
+                   "  -h, --help\n"
+                   "stdout: key value lines\n");
             return 0;
         default: return 2;
         }
     }
-    if (!map_path || !map_log || !qlog || every == 0 || center_w == 0) {
-        fprintf(stderr, PROG ": error: --map, --map-log and --query-log are required\n");
+    if (!map_path || !map_log || !qlog) {
+        fprintf(stderr, PROG ": error: --map, --map-log and --query-log are required (--help)\n");
         return 2;
     }
     char err[1024];
