@@ -396,7 +396,7 @@ static mmm_status_t ct_protos_fn(void *user, uint32_t image, const mmm_img_u8_t 
     return MMM_OK;
 }
 
-static void ct_normalise(float *v, uint32_t n)
+void mmm_ct_normalise(float *v, uint32_t n)
 {
     double s = 0;
     for (uint32_t k = 0; k < n; k++)
@@ -529,7 +529,7 @@ mmm_status_t mmm_ct_protos(const mmm_map_t *map, const char *map_log, mmm_cv_cnn
             for (uint32_t j = first[c]; j < first[c + 1]; j++)
                 for (uint32_t i = 0; i < dim; i++)
                     d[i] += u.crop_desc[(size_t)order[j] * dim + i];
-            ct_normalise(d, dim);
+            mmm_ct_normalise(d, dim);
             PC[w++] = (int32_t)c;
             continue;
         }

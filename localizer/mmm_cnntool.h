@@ -108,6 +108,9 @@ MMM_NODISCARD mmm_status_t mmm_ct_opts_parse(const char *s, mmm_ct_opts_t *o, ch
 uint32_t mmm_ct_align_region(uint32_t w, uint32_t h, uint32_t g, const int32_t *roi_xywh,
                              int32_t *out_xywh);
 
+/** Scale v[0..n) to unit L2 norm (left as is when all zero). Allocates: never. */
+void mmm_ct_normalise(float *v, uint32_t n);
+
 /** 1 when name is one of the CNN classifiers ("cnn", "mmm-cnn"). */
 int mmm_ct_is_cnn(const char *vpc_name);
 

@@ -44,23 +44,11 @@ static void logq(void *user, int level, const char *msg)
         fprintf(stderr, PROG ": %s\n", msg);
 }
 
-static void normalise(float *v, uint32_t n)
-{
-    double s = 0;
-    for (uint32_t k = 0; k < n; k++)
-        s += (double)v[k] * v[k];
-    if (s > 0) {
-        float inv = (float)(1.0 / sqrt(s));
-        for (uint32_t k = 0; k < n; k++)
-            v[k] *= inv;
-    }
-}
-
 static void ssr(float *v, uint32_t n)
 {
     for (uint32_t k = 0; k < n; k++)
         v[k] = v[k] >= 0 ? sqrtf(v[k]) : -sqrtf(-v[k]);
-    normalise(v, n);
+    mmm_ct_normalise(v, n);
 }
 
 static float dot(const float *a, const float *b, uint32_t n)
@@ -417,7 +405,7 @@ int main(int argc, char **argv)
                     d[j] -= ims[j];
             }
             if (v != 0 && v != 6 && v != 8)
-                normalise(d, dim);
+                mmm_ct_normalise(d, dim);
         }
     }
     /* ssr mean of the map prototypes (for v4) */
@@ -438,7 +426,7 @@ int main(int argc, char **argv)
             ssr(d, dim);
             for (uint32_t j = 0; j < dim; j++)
                 d[j] -= (float)mu_map_s[j];
-            normalise(d, dim);
+            mmm_ct_normalise(d, dim);
         }
     }
     uint32_t top1[NV] = {0}, top5[NV] = {0}, ntrue = 0, ptop1 = 0, ptop5 = 0, place1[NV] = {0};
@@ -512,7 +500,7 @@ int main(int argc, char **argv)
                         q[j] -= mu_run_s[j];
                 }
                 if (v != 0 && v != 6 && v != 8)
-                    normalise(q, dim);
+                    mmm_ct_normalise(q, dim);
             }
             if (nt) {
                 for (uint32_t cc = 0; cc < nc; cc++)
