@@ -555,6 +555,10 @@ static int map_prescan(const uint8_t *p, size_t len, size_t *bad_off, map_counts
     sc_skip(&s, (uint64_t)nbg * 32);
     at->nbg_proto = s.off; /* format 6 */
     int64_t nbgp = sc_count(&s);
+    /* with dim 0 its rows hold no float, but the decoder still allocates a pointer a row: no
+     * valid map has more of them than bytes follow (their int8 rows, or none at all) */
+    if (s.ok && dim == 0 && (uint64_t)nbgp > s.len - s.off)
+        s.ok = 0;
     sc_skip(&s, (uint64_t)nbgp * (uint64_t)dim * 4);
     at->proto_qdim = s.off; /* format 7 */
     int64_t qdim = sc_count(&s);

@@ -376,6 +376,20 @@ static void test_map_bg_proto_round_trip_and_range(void **state)
     assert_int_equal(mmm_map_parse(buf, n, &map, err, sizeof err), MMM_E_DECODE);
     assert_null(map);
     assert_non_null(strstr(err, "2 background prototypes of dimension 0"));
+    /* a huge count of them (rows of no float, so no byte bounds it): refused by the prescan
+     * before the decoder allocates a pointer a row (a fuzzer's find: 2^30 rows, 8.6 GB) */
+    {
+        uint8_t big[8192];
+        memcpy(big, buf, n);
+        big[n - 8 - 4] = 0x40;
+        big[n - 8 - 1] = 0;
+        fix_header(big, n);
+        map = NULL;
+        char e2[512];
+        assert_int_equal(mmm_map_parse(big, n, &map, e2, sizeof e2), MMM_E_DECODE);
+        assert_null(map);
+        assert_non_null(strstr(e2, "count exceeds"));
+    }
     char at[64];
     snprintf(at, sizeof at, "nbg_proto %zu,", n - 8 - 4);
     assert_non_null(strstr(err, at));

@@ -145,6 +145,9 @@ def _prescan(payload):
     s.skip(nbg * DESC_BYTES)
     at["nbg_proto"] = s.off  # format 6: background CNN prototypes
     nbgp = s.count()
+    # with dim 0 its rows hold no float: no valid map has more of them than bytes follow
+    if s.ok and dim == 0 and nbgp > len(payload) - s.off:
+        s.ok = False
     s.skip(nbgp * dim * 4)
     at["proto_qdim"] = s.off  # format 7: int8 prototypes
     qdim = s.count()
