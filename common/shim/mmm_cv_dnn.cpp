@@ -356,6 +356,8 @@ mmm_status_t mmm_cv_dnn_detect(mmm_cv_dnn_t *d, const mmm_img_u8_t *bgr, float o
 
 /* ---- split --------------------------------------------------------------------------- */
 
+} // extern "C": the split's C++ helpers below have C++ linkage
+
 namespace {
 
 // One section of a Darknet cfg: its name ("net", "convolutional", ...) and its key = value
@@ -433,6 +435,8 @@ bool slurp(const char *path, std::string &out)
 }
 
 } // namespace
+
+extern "C" {
 
 mmm_status_t mmm_cv_dnn_split(mmm_cv_dnn_t *d, const char *cfg_path, const char *weights_path,
                               uint32_t layers, uint32_t nbuf)
