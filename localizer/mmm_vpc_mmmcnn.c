@@ -272,11 +272,13 @@ static mmm_status_t mmmcnn_init(void **self, const mmm_map_t *map, const mmm_vpc
             double sum = mmm_vpc_spread_sum(map, c, m->image_s_m[pimg[p]], s->inv2s2);
             /* sum == 0 (a prototype far from every image of its class: not one that
              * mmm-cnnproto writes) falls back to spreading evenly (-1) */
-            s->pscale[p] = !(sum > 0)                           ? -1.0f
-                           : e->spread == MMM_VPC_CNN_SPREAD_PEAK ? 1.0f
-                                                                  : (float)((double)(map->inv_begin[c + 1] -
-                                                                                     map->inv_begin[c]) /
-                                                                            sum);
+            const double nimg = (double)(map->inv_begin[c + 1] - map->inv_begin[c]);
+            if (!(sum > 0))
+                s->pscale[p] = -1.0f;
+            else if (e->spread == MMM_VPC_CNN_SPREAD_PEAK)
+                s->pscale[p] = 1.0f; /* w at the best image, the Gaussian around it */
+            else
+                s->pscale[p] = (float)(nimg / sum); /* the class's total stays w x nimg */
         }
     }
     *self = s;
