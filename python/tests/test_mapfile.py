@@ -82,16 +82,22 @@ def _corrupt(good, kind):
         off = 48 + nimages * 36 + 4
         (bits,) = struct.unpack_from(">i", payload, off)
         return _reframe(payload[:off] + struct.pack(">i", bits + 1) + payload[off + 4:])
+    if kind == "bg_rows":  # nbg_proto = 2^30 with proto_dim 0 (rows of no float: no byte bounds
+        # the count; a fuzzer's find that made the decoders allocate a pointer a row), the 4
+        # bytes before the last 8 (proto_qdim, nproto_qscale), re-checksummed
+        at = len(payload) - 8 - 4
+        assert struct.unpack_from(">i", payload, at)[0] == 0
+        return _reframe(payload[:at] + struct.pack(">i", 1 << 30) + payload[at + 4:])
     raise ValueError(kind)
 
 
 KINDS = ["magic", "truncated", "trailing", "header", "checksum", "foreign", "version", "count",
-         "class_bits"]
+         "class_bits", "bg_rows"]
 EXPECT = {"magic": "offset 0: not an mmm map file", "truncated": "truncated at offset",
           "trailing": "trailing bytes", "header": "the header needs 24 bytes",
           "checksum": "offset 24: checksum mismatch", "foreign": "foreign LCM type",
           "version": "map format version 3", "count": "not a well-formed mmm_msg.map_t",
-          "class_bits": "class_bits"}
+          "class_bits": "class_bits", "bg_rows": "a count exceeds the bytes that follow"}
 
 
 @pytest.mark.parametrize("kind", KINDS)
