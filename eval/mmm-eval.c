@@ -689,7 +689,18 @@ int main(int argc, char **argv)
         uint64_t iq = 0, ic = 0;
         if (runs[k].ok)
             mmm_vpc_index_counts(mmm_localizer_vpc(&runs[k].loc), &iq, &ic);
-        if (iq)
+        uint32_t bcap = 0;
+        uint64_t capped = 0;
+        if (runs[k].ok)
+            mmm_vpc_index_cap(mmm_localizer_vpc(&runs[k].loc), &bcap, &capped);
+        if (iq && bcap)
+            printf("# %s class lookup (multi-index hash): %llu query descriptors, %.1f candidates "
+                   "each (%u class descriptors in the map); bucket cap %u (%s): %.2f probes a "
+                   "query descriptor met a larger bucket\n", row_name(runs[k].name),
+                   (unsigned long long)iq, (double)ic / (double)iq, (unsigned)map->m.ndesc, bcap,
+                   cfg.vpc_cfg.index_bucket_sample ? "sampled" : "skipped",
+                   (double)capped / (double)iq);
+        else if (iq)
             printf("# %s class lookup (multi-index hash): %llu query descriptors, %.1f candidates "
                    "each (%u class descriptors in the map)\n", row_name(runs[k].name),
                    (unsigned long long)iq, (double)ic / (double)iq, (unsigned)map->m.ndesc);

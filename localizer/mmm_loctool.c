@@ -108,6 +108,14 @@ mmm_status_t mmm_lt_config_file(const char *path, mmm_localizer_config_t *cfg, c
             cfg->vpc_cfg.ratio = (float)d;
         } else if (!strcmp(k, "match_index")) {
             ok = lt_u32(v, &cfg->vpc_cfg.match_index) && cfg->vpc_cfg.match_index <= 1;
+        } else if (!strcmp(k, "index_bucket_cap")) {
+            ok = lt_u32(v, &cfg->vpc_cfg.index_bucket_cap);
+        } else if (!strcmp(k, "index_bucket_cap_k")) {
+            ok = lt_dbl(v, &d) && d >= 0 && d <= 1e6;
+            cfg->vpc_cfg.index_bucket_cap_k = (float)d;
+        } else if (!strcmp(k, "index_bucket_sample")) {
+            ok = lt_u32(v, &cfg->vpc_cfg.index_bucket_sample) &&
+                 cfg->vpc_cfg.index_bucket_sample <= 1;
         } else if (!strcmp(k, "index_top_k")) ok = lt_u32(v, &cfg->vpc_cfg.index_top_k);
         else if (!strcmp(k, "index_min_votes")) ok = lt_u32(v, &cfg->vpc_cfg.index_min_votes);
         else if (!strcmp(k, "src_sigma_m")) {

@@ -20,9 +20,11 @@ extern "C" {
 
 /** Apply a config file ("key = value" lines, '#' comments) to a localizer config. Keys:
  *  max_width_px max_height_px work_width_px orb_max_features orb_fast_threshold top_k nms_m
- *  hyp_spacing_m max_hamming ratio match_index index_top_k index_min_votes class_norm_pow
+ *  hyp_spacing_m max_hamming ratio match_index index_bucket_cap index_bucket_cap_k
+ *  index_bucket_sample index_top_k index_min_votes class_norm_pow
  *  src_sigma_m bg_frames bg_k geo_box_scale geo_min_votes none_desc none_k vote_margin equalize
- *  (match_index: 0 exact class-descriptor matching, 1 multi-index hashing, the default; mmm_vpc.h)
+ *  (match_index: 0 exact class-descriptor matching, 1 multi-index hashing, the default;
+ *  index_bucket_cap*: the bounded buckets of that hash, off by default; mmm_vpc.h)
  *  (The ORB front end keys orb_pre, orb_clahe_*, orb_gamma,
  *  orb_grid_* belong to mmm-segment: the map records them; here they are an error that says so.)
  *  @param[out] err  "FILE:LINE: reason" on failure

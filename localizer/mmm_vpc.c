@@ -30,6 +30,9 @@ mmm_vpc_config_t mmm_vpc_config_default(void)
     c.none_k = 0.0f;
     c.vote_margin = 0;
     c.match_index = 1; /* indexed: as accurate as exact on the benchmark routes, flat in the map */
+    c.index_bucket_cap = 0; /* every probed bucket whole */
+    c.index_bucket_cap_k = 0.0f;
+    c.index_bucket_sample = 0;
     return c;
 }
 
@@ -50,7 +53,8 @@ static int vpc_cfg_ok(const mmm_vpc_config_t *cfg)
     return cfg && cfg->max_query_desc > 0 && cfg->max_hamming <= 256 && cfg->ratio > 0 &&
            cfg->ratio <= 1.0f && cfg->class_norm_pow >= 0 && cfg->class_norm_pow <= 2 &&
            cfg->src_sigma_m >= 0 && isfinite(cfg->src_sigma_m) && cfg->match_index <= 1 &&
-           cfg->vote_margin <= 1;
+           cfg->vote_margin <= 1 && cfg->index_bucket_cap_k >= 0 &&
+           cfg->index_bucket_cap_k <= 1e6f && cfg->index_bucket_sample <= 1;
 }
 
 size_t mmm_vpc_mem_size(const mmm_vpc_ops_t *ops, const mmm_map_t *map,

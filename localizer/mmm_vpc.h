@@ -164,6 +164,24 @@ typedef struct mmm_vpc_config {
                                    A map of more than MMM_VPC_MIH_MAX_DESC class
                                    descriptors cannot be served (mem_size 0).
                                    Other values: MMM_E_INVAL */
+    uint32_t index_bucket_cap;/**< mmm-bow/index, match_index 1: bounded buckets (issue 16).
+                                   0 (default) = off: every probed bucket is scanned whole
+                                   (the lookup above, exact within 31 bits). B > 0: a probed
+                                   bucket of more than B entries is a frequent, uninformative
+                                   key (real ORB substrings are skewed: a few keys hold many
+                                   descriptors, like stop words) and is skipped
+                                   (index_bucket_sample 0) or only B of its entries, evenly
+                                   spread over it, are measured (index_bucket_sample 1). So a
+                                   query descriptor costs at most 16 (w + 1) B candidates,
+                                   O(log ndesc) whatever the skew; the guarantee within 31 bits
+                                   then holds only for matches that share a key with the query
+                                   in a bucket of at most B entries */
+    float index_bucket_cap_k; /**< with index_bucket_cap 0: B = ceil(k t), t the bucket bits
+                                   (ceil(log2 ndesc), MMM_VPC_MIH_*); 0 (default) = off.
+                                   0 <= k <= 1e6, else MMM_E_INVAL */
+    uint32_t index_bucket_sample; /**< 0 (default) = skip an over-full bucket; 1 = measure B
+                                   of its entries (positions floor(i n / B), i < B, of its n);
+                                   other values: MMM_E_INVAL */
     const mmm_vocab_t *vocab; /**< bow: vocabulary + database for this map; kept */
     const void *extra;        /**< plug-in data (other classifiers); kept */
 } mmm_vpc_config_t;
@@ -203,7 +221,8 @@ typedef struct mmm_vpc {
 
 /** Defaults: max_query_desc 1000, max_hamming 64, ratio 0.8, index_top_k 0,
  *  index_min_votes 3, class_norm_pow 0.5, src_sigma_m 2, bg_frames 0, bg_k 2,
- *  geo_box_scale 0, geo_min_votes 2, match_index 1 (indexed), vocab NULL. */
+ *  geo_box_scale 0, geo_min_votes 2, match_index 1 (indexed), index_bucket_cap 0,
+ *  index_bucket_cap_k 0, index_bucket_sample 0 (every bucket whole), vocab NULL. */
 mmm_vpc_config_t mmm_vpc_config_default(void);
 
 /** A built-in classifier by name ("mmm-bow", "index", "bow"), or NULL. */
@@ -246,6 +265,11 @@ size_t mmm_vpc_model_bytes(const mmm_vpc_t *v);
  *  descriptors looked up, and the distinct class descriptors measured for them (candidates);
  *  both 0 for other classifiers or the exact scan. Allocates: never. */
 void mmm_vpc_index_counts(const mmm_vpc_t *v, uint64_t *queries, uint64_t *candidates);
+
+/** The bounded buckets of the multi-index hash (cfg.index_bucket_cap / _k): the cap B in
+ *  force (0 = off, or not an indexed mmm-bow/index) and the probes so far that met a bucket
+ *  of more than B entries (skipped or sampled). Allocates: never. */
+void mmm_vpc_index_cap(const mmm_vpc_t *v, uint32_t *cap, uint64_t *capped_probes);
 
 /** Release (the block belongs to the caller). */
 void mmm_vpc_fini(mmm_vpc_t *v);

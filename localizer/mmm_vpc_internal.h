@@ -70,6 +70,8 @@ typedef struct mmm_vpc_votes {
     uint64_t mih_cand_total; /**< candidates measured since init (distinct per query
                                   descriptor) */
     uint64_t mih_queries;/**< query descriptors looked up since init */
+    uint32_t mih_cap;    /**< bucket cap B in force (cfg.index_bucket_cap / _k; 0 = off) */
+    uint64_t mih_capped; /**< probes since init that met a bucket of more than mih_cap */
 } mmm_vpc_votes_t;
 
 /** Bytes of the vote core for this map and config (MMM_VPC_MIH_* tables included when

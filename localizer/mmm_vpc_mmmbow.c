@@ -157,6 +157,10 @@ mmm_status_t mmm_vpc_votes_init(mmm_vpc_votes_t *vt, const mmm_map_t *map,
             return MMM_E_NOMEM;
         mih_build(vt);
         vt->mih_epoch = 0; /* mih_seen is zero-filled by the arena: nothing seen */
+        vt->mih_cap = cfg->index_bucket_cap;
+        if (vt->mih_cap == 0 && cfg->index_bucket_cap_k > 0) /* B = ceil(k t), at least 1 */
+            vt->mih_cap = (uint32_t)ceil((double)cfg->index_bucket_cap_k * vt->mih_bits);
+        vt->mih_capped = 0;
     }
     return MMM_OK;
 }
@@ -266,7 +270,9 @@ static void mih_fold(mmm_vpc_votes_t *vt, const uint8_t *qd, const uint32_t *can
 /* match_index 1: d1/c1/best and d2 over the candidates of the multi-index hash (the class
  * descriptors whose key j equals qd's key j or differs from it in one bit, for some j).
  * Staged so that the random reads overlap: every probe's bucket first (mih_probe), then the
- * buckets' ranges, then the candidates in chunks of MIH_CHUNK (mih_cand). */
+ * buckets' ranges, then the candidates in chunks of MIH_CHUNK (mih_cand). With a bucket cap
+ * B (mih_cap > 0) a bucket of n > B entries gives none of them (skip) or the B at positions
+ * floor(i n / B) (cfg.index_bucket_sample). */
 static void votes_nearest_indexed(mmm_vpc_votes_t *vt, const uint8_t *qd, uint32_t *out_d1,
                                   uint32_t *out_d2, uint32_t *out_c1, uint32_t *out_best)
 {
@@ -287,11 +293,18 @@ static void votes_nearest_indexed(mmm_vpc_votes_t *vt, const uint8_t *qd, uint32
         }
     }
     /* 2: their ranges, as offsets into mih_ids (start; the count in mih_probe) */
+    const uint32_t cap = vt->mih_cap;
+    const int sample = vt->cfg.index_bucket_sample != 0;
     for (uint32_t k = 0; k < np; k++) {
         const uint32_t o = vt->mih_probe[k], j = o / (nb + 1);
         const uint32_t s = vt->mih_begin[o], e = vt->mih_begin[o + 1];
         vt->mih_start[k] = j * nd + s;
         vt->mih_probe[k] = e - s;
+        if (cap && e - s > cap) {
+            vt->mih_capped++;
+            if (!sample)
+                continue; /* a stop-word bucket: none of its entries is read */
+        }
         __builtin_prefetch(vt->mih_ids + vt->mih_start[k]);
     }
     /* 3: the candidates, a chunk at a time */
@@ -300,8 +313,10 @@ static void votes_nearest_indexed(mmm_vpc_votes_t *vt, const uint8_t *qd, uint32
     uint32_t nc = 0;
     for (uint32_t k = 0; k < np; k++) {
         const uint32_t *ids = vt->mih_ids + vt->mih_start[k];
-        for (uint32_t e = 0; e < vt->mih_probe[k]; e++) {
-            vt->mih_cand[nc++] = ids[e];
+        const uint32_t n = vt->mih_probe[k];
+        const uint32_t take = cap && n > cap ? (sample ? cap : 0) : n;
+        for (uint32_t e = 0; e < take; e++) {
+            vt->mih_cand[nc++] = ids[take == n ? e : (uint32_t)((uint64_t)e * n / cap)];
             if (nc == MIH_CHUNK) {
                 mih_fold(vt, qd, vt->mih_cand, nc, &nn, &ncand);
                 nc = 0;
@@ -430,6 +445,19 @@ void mmm_vpc_index_counts(const mmm_vpc_t *v, uint64_t *queries, uint64_t *candi
     const mmm_vpc_votes_t *vt = v->self; /* the first member of both classifiers' state */
     *queries = vt->mih_queries;
     *candidates = vt->mih_cand_total;
+}
+
+void mmm_vpc_index_cap(const mmm_vpc_t *v, uint32_t *cap, uint64_t *capped_probes)
+{
+    *cap = 0;
+    *capped_probes = 0;
+    if (!v || !v->self || (v->ops != &mmm_vpc_ops_mmmbow && v->ops != &mmm_vpc_ops_index))
+        return;
+    const mmm_vpc_votes_t *vt = v->self; /* as mmm_vpc_index_counts */
+    if (!vt->mih_begin)
+        return;
+    *cap = vt->mih_cap;
+    *capped_probes = vt->mih_capped;
 }
 
 static int mmmbow_located(const mmm_map_t *map, const mmm_vpc_config_t *cfg)

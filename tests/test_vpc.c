@@ -2,6 +2,7 @@
  * with real ORB descriptors of synthetic textures, and the BOW vocabulary file. */
 #include "mmm_test.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "mmm_loc_fixture.h"
@@ -551,6 +552,132 @@ static void test_vpc_indexed_finds_the_nearest_of_noisy_copies(void **state)
     }
 }
 
+/* Bounded buckets (index_bucket_cap, issue 16) on a map with one skewed bucket: 2000 of the
+ * 5000 class descriptors (every other one of each class's first 100) share substring 0 =
+ * 0x0000, so table 0's bucket of that key holds 2000+ entries and the others about 0.6 (t 13,
+ * w 16). 200 queries, noisy copies (0..20 bits) of a skewed descriptor or of another one,
+ * looked up one at a time (the candidates each, from mmm_vpc_index_counts).
+ * Before: a skewed query measures >= 2000 candidates. After (cap 8, skipped or sampled): at
+ * most 16 (w + 1) 8 each, and the nearest is still the exact one (at most 20 flips over the
+ * 15 other substrings leave one within a bit, in a bucket of <= 8). Cap 0 (the default) is
+ * the lookup without a cap: the exact nearest of every query, and a cap above every bucket
+ * changes nothing. index_bucket_cap_k gives B = ceil(k t); bad values are refused. */
+static void test_vpc_bucket_cap_bounds_the_candidates_of_a_skewed_bucket(void **state)
+{
+    (void)state;
+    static sm_map_t f;
+    sm_make(&f, SM_NCLS, 161);
+    enum { NQ = 200, MAXFLIP = 20, NSKEW = 2000, CAP = 8 };
+    for (uint32_t c = 0; c < SM_NCLS; c++)
+        for (uint32_t i = 0; i < 2 * NSKEW / SM_NCLS; i += 2)
+            f.desc[c * SM_PER + i][0] = f.desc[c * SM_PER + i][1] = 0;
+    static uint8_t qd[NQ][32];
+    static uint32_t src[NQ], want[NQ];
+    mmm_rng_t r;
+    mmm_rng_seed(&r, 162);
+    for (int i = 0; i < NQ; i++) { /* even i: a skewed source; odd i: any other */
+        uint32_t c = mmm_rng_below(&r, SM_NCLS), k = mmm_rng_below(&r, NSKEW / SM_NCLS);
+        src[i] = c * SM_PER + (i % 2 ? 2 * k + 1 : 2 * k);
+        flip_bits(&r, f.desc[src[i]], mmm_rng_below(&r, MAXFLIP + 1), qd[i]);
+        uint32_t best = 0, hb = 1000; /* brute force: the nearest, lowest index on ties */
+        for (uint32_t d = 0; d < SM_ND; d++) {
+            uint32_t h = mmm_vpc_hamming(qd[i], f.desc[d]);
+            if (h < hb) {
+                hb = h;
+                best = d;
+            }
+        }
+        want[i] = best;
+    }
+    mmm_vpc_config_t c0 = mmm_vpc_config_default();
+    assert_int_equal(c0.index_bucket_cap, 0); /* off by default */
+    assert_true(c0.index_bucket_cap_k == 0 && c0.index_bucket_sample == 0);
+    c0.max_query_desc = 1;
+    c0.ratio = 1.0f; /* accept every nearest: the matched descriptor is the nearest */
+    c0.max_hamming = 256;
+    /* variants: cap 0, cap above every bucket, cap 8 skipped, cap 8 sampled */
+    const uint32_t caps[4] = {0, SM_ND, CAP, CAP}, samp[4] = {0, 0, 0, 1};
+    double mean_skew[4];
+    uint64_t cand_all[4];
+    static uint32_t got[4][NQ];
+    for (int v = 0; v < 4; v++) {
+        mmm_vpc_config_t c = c0;
+        c.index_bucket_cap = caps[v];
+        c.index_bucket_sample = samp[v];
+        mmm_arena_t a;
+        assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
+        assert_true(mmm_vpc_votes_mem_size(&f.map, &c) <= sizeof g_mem);
+        static mmm_vpc_votes_t vt;
+        assert_int_equal(mmm_vpc_votes_init(&vt, &f.map, &c, &a), MMM_OK);
+        assert_int_equal(vt.mih_bits, 13);
+        assert_int_equal(vt.mih_cap, caps[v]);
+        const uint32_t bound = MMM_VPC_MIH_TABLES * (vt.mih_key_bits + 1) * CAP;
+        uint64_t max_cand = 0, skew_sum = 0;
+        for (int i = 0; i < NQ; i++) {
+            mmm_vpc_query_t q = {{0, 0, 0, 1, NULL}, qd[i], 1, NULL};
+            const uint64_t before = vt.mih_cand_total;
+            mmm_vpc_votes_compute(&vt, &q);
+            const uint64_t n = vt.mih_cand_total - before;
+            max_cand = n > max_cand ? n : max_cand;
+            skew_sum += i % 2 ? 0 : n;
+            assert_int_equal(vt.nmatch, 1);
+            got[v][i] = vt.match[0];
+        }
+        mean_skew[v] = (double)skew_sum / (NQ / 2);
+        cand_all[v] = vt.mih_cand_total;
+        print_message("bucket cap %u (%s): %.1f candidates a skewed query, %.1f a query, max %llu; "
+                      "%.2f probes a query met a larger bucket\n", caps[v],
+                      samp[v] ? "sampled" : "skipped", mean_skew[v],
+                      (double)vt.mih_cand_total / NQ, (unsigned long long)max_cand,
+                      (double)vt.mih_capped / NQ);
+        if (caps[v] == CAP) {
+            assert_true(max_cand <= bound);
+            assert_true(vt.mih_capped >= NQ / 4); /* most skewed queries met the big bucket */
+        } else {
+            assert_int_equal(vt.mih_capped, 0);
+        }
+        for (int i = 0; i < NQ; i++) /* exact nearest, with or without the cap */
+            assert_int_equal(got[v][i], want[i]);
+    }
+    assert_true(mean_skew[0] >= NSKEW / 2); /* uncapped: the whole skewed bucket (when the
+                                               query's key 0 is within a bit of 0x0000) */
+    assert_true(mean_skew[2] < mean_skew[0] / 5 && mean_skew[3] < mean_skew[0] / 5);
+    assert_int_equal(cand_all[1], cand_all[0]); /* an inert cap is the uncapped lookup */
+    assert_memory_equal(got[1], got[0], sizeof got[0]);
+    /* B = ceil(k t): k 0.5, t 13 -> 7; an explicit cap wins */
+    mmm_vpc_config_t ck = c0;
+    ck.index_bucket_cap_k = 0.5f;
+    mmm_arena_t a;
+    assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
+    static mmm_vpc_votes_t vk;
+    assert_int_equal(mmm_vpc_votes_init(&vk, &f.map, &ck, &a), MMM_OK);
+    assert_int_equal(vk.mih_cap, 7);
+    ck.index_bucket_cap = 30;
+    assert_int_equal(mmm_arena_init(&a, g_mem, sizeof g_mem), MMM_OK);
+    assert_int_equal(mmm_vpc_votes_init(&vk, &f.map, &ck, &a), MMM_OK);
+    assert_int_equal(vk.mih_cap, 30);
+    /* through the public API: the cap in force and the capped probes */
+    const mmm_vpc_ops_t *ops = mmm_vpc_find("mmm-bow");
+    size_t need = mmm_vpc_mem_size(ops, &f.map, &ck);
+    assert_true(need > 0 && need <= sizeof g_mem);
+    mmm_vpc_t b;
+    assert_int_equal(mmm_vpc_init(&b, ops, &f.map, &ck, g_mem, need), MMM_OK);
+    uint32_t bc = 0;
+    uint64_t capped = 1;
+    mmm_vpc_index_cap(&b, &bc, &capped);
+    assert_int_equal(bc, 30);
+    assert_int_equal(capped, 0);
+    mmm_vpc_fini(&b);
+    mmm_vpc_config_t bad = c0;
+    bad.index_bucket_sample = 2;
+    assert_int_equal(mmm_vpc_mem_size(ops, &f.map, &bad), 0);
+    bad = c0;
+    bad.index_bucket_cap_k = -1.0f;
+    assert_int_equal(mmm_vpc_mem_size(ops, &f.map, &bad), 0);
+    bad.index_bucket_cap_k = NAN;
+    assert_int_equal(mmm_vpc_mem_size(ops, &f.map, &bad), 0);
+}
+
 /* vote_margin 1: each accepted match weighs 1 - d1 / (ratio d2) in mmm-bow's scores instead of
  * 1, d1 / d2 measured here by brute force over the map's descriptors; the vote counts (what
  * index reads) do not change. Exact copies of class 0's descriptors keep nearly a whole vote
@@ -867,6 +994,7 @@ int main(void)
         cmocka_unit_test(test_vpc_index_crop_ranks_its_class_first),
         cmocka_unit_test(test_vpc_indexed_crops_rank_own_image_as_exact),
         cmocka_unit_test(test_vpc_indexed_finds_the_nearest_of_noisy_copies),
+        cmocka_unit_test(test_vpc_bucket_cap_bounds_the_candidates_of_a_skewed_bucket),
         cmocka_unit_test(test_vpc_background_descriptors_vote_for_no_class),
         cmocka_unit_test(test_vpc_vote_margin_weighs_distinctive_matches),
         cmocka_unit_test(test_vpc_match_index_invalid_rejected),
