@@ -10,7 +10,11 @@
 #   MMM-BOW / MMM-index: paper (defaults); bg (bg_frames 100, bg_k 0); geo (geo_box_scale 1.5);
 #     spread (mmm-segment --spread-frames = 10 m of map images); none (mmm-segment --bg-desc
 #     4096: background descriptors as a "none of the classes" outcome); nonek (the none map
-#     plus none_k 5: a frame's class evidence weighted by its votes V as V / (V + 5));
+#     plus none_k 5: a frame's class evidence weighted by its votes V as V / (V + 5)); star
+#     (bench_vpr.sh's MMM-BOW*: bg_frames 100, bg_k 0, vote_margin 1); box2 / box4 (session 14:
+#     mmm-segment orb_box_scale 2 / 4, the class ORB appearance from the box grown 2 / 4 times
+#     about its centre, the same classes; 2 and 4 fixed before any outcome was seen); box4s
+#     (box4 with star's settings: bench_vpr.sh's MMM-BOW*s);
 #   MMM-CNN (mmm-cnnproto): paper (protos=1,context=0,grid=2: the class mean); tagged
 #     (protos=0); context (context=1); ctxg1 (context=1,protos=0,grid=1, mmm-cnnproto's default
 #     since this ablation); multi (ctxg1 with mmm-cnn crops=5: the live image at three scales);
@@ -87,6 +91,13 @@ make_map() {
         -o "$d/map.mmmmap" --no-baselines -q "$@"
     want spread && step "segment spread $d" "$d/spread.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
         --camera "$log" -o "$d/spread.mmmmap" --no-baselines -q --spread-frames "$spread" "$@"
+    local b
+    for b in 2 4; do
+        { want "box$b" || { [ "$b" = 4 ] && want box4s; }; } || continue
+        printf 'orb_box_scale = %s\n' "$b" > "$d/box$b.conf"
+        step "segment box$b $d" "$d/box$b.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
+            --camera "$log" -o "$d/box$b.mmmmap" --no-baselines -q --config "$d/box$b.conf" "$@"
+    done
     { want none || want nonek; } && step "segment none $d" "$d/none.mmmmap" "$bin/mmm-segment" --edges "$d/edges.lcmlog" \
         --camera "$log" -o "$d/none.mmmmap" --no-baselines -q --bg-desc 4096 "$@"
     step "vocab $d" "$d/map.vocab" "$bin/mmm-vocab" --map "$d/map.mmmmap" --map-log "$log" \
@@ -121,13 +132,14 @@ pair() {
     printf 'hyp_spacing_m = 1\nbg_frames = 100\nbg_k = 0\n' > "$cfg/bg.conf"
     printf 'hyp_spacing_m = 1\ngeo_box_scale = 1.5\n' > "$cfg/geo.conf"
     printf 'hyp_spacing_m = 1\nnone_k = 5\n' > "$cfg/nonek.conf"
+    printf 'hyp_spacing_m = 1\nbg_frames = 100\nbg_k = 0\nvote_margin = 1\n' > "$cfg/star.conf"
     local rows=()
     want base && step "$name baselines" "$e/base/eval.json" "$bin/mmm-eval" --map "$d/cnn_paper.mmmmap" --map-log "$mlog" \
         --query-log "$qlog" --vocab "$d/map.vocab" --vpc bow,cnn --cnn "model=$models" \
         --config "$cfg/paper.conf" --report "$e/base" -q "$@"
     want base && rows+=("base:$e/base")
     local r
-    for r in paper bg geo; do
+    for r in paper bg geo star; do
         want "$r" || continue
         step "$name bow $r" "$e/bow_$r/eval.json" "$bin/mmm-eval" --map "$d/map.mmmmap" --query-log "$qlog" \
             --vpc mmm-bow,index --config "$cfg/$r.conf" --report "$e/bow_$r" -q "$@"
@@ -142,6 +154,14 @@ pair() {
     want nonek && step "$name bow nonek" "$e/bow_nonek/eval.json" "$bin/mmm-eval" --map "$d/none.mmmmap" \
         --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/nonek.conf" --report "$e/bow_nonek" -q "$@"
     want nonek && rows+=("nonek:$e/bow_nonek")
+    local bspec bm bc
+    for bspec in box2:box2:paper box4:box4:paper box4s:box4:star; do
+        IFS=: read -r r bm bc <<< "$bspec"
+        want "$r" || continue
+        step "$name bow $r" "$e/bow_$r/eval.json" "$bin/mmm-eval" --map "$d/$bm.mmmmap" \
+            --query-log "$qlog" --vpc mmm-bow,index --config "$cfg/$bc.conf" --report "$e/bow_$r" -q "$@"
+        rows+=("$r:$e/bow_$r")
+    done
     for r in paper tagged context ctxg1; do
         if [ "$r" = paper ]; then want cnnpaper || continue; else want "$r" || continue; fi
         step "$name cnn $r" "$e/cnn_$r/eval.json" "$bin/mmm-eval" --map "$d/cnn_$r.mmmmap" --map-log "$mlog" \

@@ -6,7 +6,8 @@
 # -> mmm-cnnproto (the paper's prototypes, and the issue-14 candidate) -> mmm-ocdtrain; per pair:
 # mmm-eval --vpc bow,mmm-bow,index,cnn,mmm-cnn,ocd, the candidates MMM-CNN*, MMM-CNN*c (centred),
 # MMM-CNN*g (grid 2, int8 prototypes), MMM-CNN*w (whole-image prototypes of the class images)
-# and MMM-BOW* / MMM-index* (class background + vote margins)
+# and MMM-BOW* / MMM-index* (class background + vote margins), MMM-BOW*s / MMM-index*s (the same
+# with the class ORB appearance drawn from the box grown 4x: the class with its surroundings)
 # on the same runs, and mmm-diag's oracle row (the true classes given: the ceiling of the map).
 # Prints one table per pair (its fixed flags on top), then the ratio summary and the goals;
 # writes OUT/summary.csv.
@@ -119,6 +120,16 @@ EVAL_CONF="$out/eval_paper.conf"
 # (rewritten only when it differs, so that --reuse does not take it for a newer input)
 if [ "$(cat "$EVAL_CONF" 2>/dev/null)" != "hyp_spacing_m = 1" ]; then
     printf 'hyp_spacing_m = 1\n' > "$EVAL_CONF"
+fi
+# its surroundings form (rows MMM-BOW*s and MMM-index*s, session 14): the same localizer
+# settings on a map whose class descriptors are drawn from each class box grown 4x about its
+# centre (mmm-segment orb_box_scale 4; the same classes). 2 and 4 were fixed before any outcome
+# was seen, 4 kept on the ablation pairs (Gardens and three 200 m worlds), then the 2 km routes
+# of worlds 1-3 run with it; world 4 was its first unseen check
+CANDS_SEG_CONF_TXT='orb_box_scale = 4'
+CANDS_SEG_CONF="$out/segment_cands.conf"
+if [ "$(cat "$CANDS_SEG_CONF" 2>/dev/null)" != "$CANDS_SEG_CONF_TXT" ]; then
+    printf '%s\n' "$CANDS_SEG_CONF_TXT" > "$CANDS_SEG_CONF"
 fi
 CAND_BOW_CONF="$out/eval_candbow.conf"
 if [ "$(cat "$CAND_BOW_CONF" 2>/dev/null)" != "$CAND_BOW_CONF_TXT" ]; then
@@ -270,6 +281,10 @@ map_chain() {
         rm -f "$dir/map.mmmmap.ok"
         die "step '$tag: mmm-segment' made no place class (C 0; $dir/segment.json, log: $dir/segment.log): nothing to evaluate"
     fi
+    run_step "$tag: mmm-segment (candidate MMM-BOW*s)" "$dir/map_cands.mmmmap" "$dir/segment_cands.log" \
+        "$dir/segment_cands.json" \
+        "$bin/mmm-segment" --edges "$dir/edges.lcmlog" --camera "$log" -o "$dir/map_cands.mmmmap" \
+        --no-baselines --config "$CANDS_SEG_CONF" "$@"
     run_step "$tag: mmm-vocab" "$dir/map.vocab" "$dir/vocab.log" "$dir/vocab.json" \
         "$bin/mmm-vocab" --map "$dir/map.mmmmap" --map-log "$log" -o "$dir/map.vocab"
     run_step "$tag: mmm-cnnproto" "$dir/map_cnn.mmmmap" "$dir/cnnproto.log" "$dir/cnnproto.json" \
@@ -333,6 +348,11 @@ eval_pair() {
         "$bin/mmm-eval" --map "$mdir/map.mmmmap" --query-log "$qlog" --vpc mmm-bow,index \
         --config "$CAND_BOW_CONF" --report "$edir/cand3" "$@"
     [ -f "$edir/cand3/eval.json" ] || die "step '$name: mmm-eval (candidate MMM-BOW*)' wrote no $edir/cand3/eval.json (log: $edir/cand3.log)"
+    run_step "$name: mmm-eval (candidate MMM-BOW*s, MMM-index*s)" "$edir/cands.txt" "$edir/cands.log" \
+        "$edir/cands.txt" \
+        "$bin/mmm-eval" --map "$mdir/map_cands.mmmmap" --query-log "$qlog" --vpc mmm-bow,index \
+        --config "$CAND_BOW_CONF" --report "$edir/cands" "$@"
+    [ -f "$edir/cands/eval.json" ] || die "step '$name: mmm-eval (candidate MMM-BOW*s)' wrote no $edir/cands/eval.json (log: $edir/cands.log)"
     # the ceiling the map's class layout allows: the MCL fed the true classes of every query
     # frame (mmm-diag's oracle row; it needs a classifier to run, mmm-bow, whose rows are unused)
     run_step "$name: mmm-diag (oracle)" "$edir/diag.txt" "$edir/diag.log" "$edir/diag.txt" \
@@ -359,12 +379,14 @@ eval_pair() {
         grep '^MMM-CNN ' "$edir/candw.txt" | sed 's/^MMM-CNN  /MMM-CNN*w/'
         echo "# candidates MMM-BOW* / MMM-index*: the same map as MMM-BOW, mmm-eval --vpc mmm-bow,index --config ($(tr '\n' ',' < "$CAND_BOW_CONF" | sed 's/,$//; s/,/, /g')), same runs:"
         grep -E '^MMM-(BOW|index) ' "$edir/cand3.txt" | sed -E 's/^MMM-BOW   /MMM-BOW*  /; s/^MMM-index /MMM-index*/'
+        echo "# candidates MMM-BOW*s / MMM-index*s: mmm-segment --config ($CANDS_SEG_CONF_TXT) (the same classes, their ORB appearance from the box grown 4x), the MMM-BOW* settings, same runs:"
+        grep -E '^MMM-(BOW|index) ' "$edir/cands.txt" | sed -E 's/^MMM-BOW   /MMM-BOW*s /; s/^MMM-index  /MMM-index*s/'
         echo "# oracle (mmm-diag): the MCL fed the true classes of every query frame, the most any classifier can reach on this map's classes (same runs; no interval):"
         grep '^oracle ' "$edir/diag.txt"
     }
     printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
         "$edir/diag.txt" "$edir/cand2/eval.json" "$edir/cand3/eval.json" "$edir/candg/eval.json" \
-        "$edir/candw/eval.json" \
+        "$edir/candw/eval.json" "$edir/cands/eval.json" \
         >> "$pairs_tsv"
 }
 
@@ -472,11 +494,12 @@ rows = []  # pair, x, quantity, value, goal, verdict
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
 fmt = ("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s"
-       " %9s %13s %9s %13s")
+       " %9s %13s %9s %13s %9s %13s %8s %11s")
 hdr = fmt % (
     "pair", "X", "BOW", "MMM-BOW", "index", "CNN", "MMM-CNN", "MMMBOW/BOW", "MMMindex/BOW", "MMMCNN/CNN",
     "MMM-OCD", "MMM-CNN*", "MMMCNN*/CNN", "MMM-CNN*c", "MMMCNN*c/CNN", "MMM-BOW*", "MMMBOW*/BOW",
-    "index*", "index*/BOW", "MMM-CNN*g", "MMMCNN*g/CNN", "MMM-CNN*w", "MMMCNN*w/CNN")
+    "index*", "index*/BOW", "MMM-CNN*g", "MMMCNN*g/CNN", "MMM-CNN*w", "MMMCNN*w/CNN",
+    "MMM-BOW*s", "MMMBOW*s/BOW", "index*s", "index*s/BOW")
 print(hdr)
 goals_txt = []
 for pr in pairs:
@@ -501,7 +524,8 @@ for pr in pairs:
     for col, meth, row in ((2, "MMM-CNN", "MMM-CNN*"), (4, "MMM-CNN", "MMM-CNN*c"),
                            (6, "MMM-CNN", "MMM-CNN*g"), (7, "MMM-CNN", "MMM-CNN*w"),
                            (5, "MMM-BOW", "MMM-BOW*"),
-                           (5, "MMM-index", "MMM-index*")):
+                           (5, "MMM-index", "MMM-index*"),
+                           (8, "MMM-BOW", "MMM-BOW*s"), (8, "MMM-index", "MMM-index*s")):
         c = methods_of(pr[col]) if len(pr) > col else {}
         if meth in c:
             m[row] = c[meth]
@@ -530,10 +554,16 @@ for pr in pairs:
         r8 = ratio(mg, c)
         mw = acc("MMM-CNN*w", i)
         r9 = ratio(mw, c)
+        mb3, mi3 = acc("MMM-BOW*s", i), acc("MMM-index*s", i)
+        r10, r11 = ratio(mb3, b), ratio(mi3, b)
         print(fmt % (
             name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo),
             pct(ms), rtxt(r4), pct(mz), rtxt(r5), pct(mb2), rtxt(r6), pct(mi2), rtxt(r7), pct(mg),
-            rtxt(r8), pct(mw), rtxt(r9)))
+            rtxt(r8), pct(mw), rtxt(r9), pct(mb3), rtxt(r10), pct(mi3), rtxt(r11)))
+        for q, v in (("MMM-BOW*s", mb3), ("MMM-index*s", mi3)):
+            rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
+        for q, v in (("MMM-BOW*s/BOW", r10), ("MMM-index*s/BOW", r11)):
+            rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
         rows.append([name, x, "MMM-CNN*w Top-X %", "" if mw is None else "%.1f" % (100 * mw), "", ""])
         rows.append([name, x, "MMM-CNN*w/CNN", "" if r9 is None else "%.4f" % r9, "", ""])
         rows.append([name, x, "MMM-CNN*g Top-X %", "" if mg is None else "%.1f" % (100 * mg), "", ""])
@@ -554,12 +584,13 @@ for pr in pairs:
     # goals (issue): at the two smallest X; point values (a >= k*b, so a 0 baseline still counts)
     g = ["%s  (runs used: %s)" % (name, ", ".join("%s %s" % (k, nruns(k)) for k in
          ("BOW", "MMM-BOW", "MMM-index", "CNN", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g",
-          "MMM-CNN*w", "MMM-BOW*", "MMM-index*") if k in m))]
+          "MMM-CNN*w", "MMM-BOW*", "MMM-index*", "MMM-BOW*s", "MMM-index*s") if k in m))]
     order = sorted(range(len(xs)), key=lambda i: xs[i])[:2]
     for num_m, den_m, k in (("MMM-BOW", "BOW", 0.8), ("MMM-CNN", "CNN", 0.8), ("MMM-index", "BOW", 0.6),
                             ("MMM-CNN*", "CNN", 0.8), ("MMM-CNN*c", "CNN", 0.8),
                             ("MMM-CNN*g", "CNN", 0.8), ("MMM-CNN*w", "CNN", 0.8),
-                            ("MMM-BOW*", "BOW", 0.8), ("MMM-index*", "BOW", 0.6)):
+                            ("MMM-BOW*", "BOW", 0.8), ("MMM-index*", "BOW", 0.6),
+                            ("MMM-BOW*s", "BOW", 0.8), ("MMM-index*s", "BOW", 0.6)):
         if num_m not in m and "*" in num_m:
             continue
         for i in order:
@@ -585,7 +616,8 @@ for pr in pairs:
              d.get("classes"), d.get("map_images")))
     rows.append([name, "", "R_i", "" if ri is None else "%.4f" % ri, "<= 0.30", ok])
     bb = num(m.get("BOW", {}).get("model_bytes"))
-    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g", "MMM-CNN*w"):
+    for meth in ("MMM-BOW", "MMM-index", "MMM-CNN", "MMM-CNN*", "MMM-CNN*c", "MMM-CNN*g", "MMM-CNN*w",
+                 "MMM-BOW*s", "MMM-index*s"):
         if meth not in m and "*" in meth:
             continue
         mbytes = num(m.get(meth, {}).get("model_bytes"))
