@@ -384,7 +384,7 @@ eval_pair() {
         echo "# oracle (mmm-diag): the MCL fed the true classes of every query frame, the most any classifier can reach on this map's classes (same runs; no interval):"
         grep '^oracle ' "$edir/diag.txt"
     }
-    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$edir/report/eval.json" "$edir/cand/eval.json" \
         "$edir/diag.txt" "$edir/cand2/eval.json" "$edir/cand3/eval.json" "$edir/candg/eval.json" \
         "$edir/candw/eval.json" "$edir/cands/eval.json" \
         >> "$pairs_tsv"
