@@ -491,6 +491,13 @@ def rtxt(r):
     return "n/a" if r is None else "%.2f" % r
 
 rows = []  # pair, x, quantity, value, goal, verdict
+
+def bow_rows(name, x, *cands):
+    """summary rows of MMM-BOW / MMM-index candidates: (row, Top-X, ratio to BOW) each"""
+    for q, v, _ in cands:
+        rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
+    for q, _, r in cands:
+        rows.append([name, x, q + "/BOW", "" if r is None else "%.4f" % r, "", ""])
 print("# summary: ratios of the minimal map rows to their full-map baselines (Top-X accuracy ratio; "
       "n/a: the denominator is 0 or missing)")
 fmt = ("%-32s %5s %7s %7s %7s %7s %7s %11s %13s %11s %7s %8s %12s %9s %13s %8s %12s %7s %10s"
@@ -560,18 +567,12 @@ for pr in pairs:
             name, x, pct(b), pct(mb), pct(mi), pct(c), pct(mc), rtxt(r1), rtxt(r2), rtxt(r3), pct(mo),
             pct(ms), rtxt(r4), pct(mz), rtxt(r5), pct(mb2), rtxt(r6), pct(mi2), rtxt(r7), pct(mg),
             rtxt(r8), pct(mw), rtxt(r9), pct(mb3), rtxt(r10), pct(mi3), rtxt(r11)))
-        for q, v in (("MMM-BOW*s", mb3), ("MMM-index*s", mi3)):
-            rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
-        for q, v in (("MMM-BOW*s/BOW", r10), ("MMM-index*s/BOW", r11)):
-            rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
+        bow_rows(name, x, ("MMM-BOW*s", mb3, r10), ("MMM-index*s", mi3, r11))
         rows.append([name, x, "MMM-CNN*w Top-X %", "" if mw is None else "%.1f" % (100 * mw), "", ""])
         rows.append([name, x, "MMM-CNN*w/CNN", "" if r9 is None else "%.4f" % r9, "", ""])
         rows.append([name, x, "MMM-CNN*g Top-X %", "" if mg is None else "%.1f" % (100 * mg), "", ""])
         rows.append([name, x, "MMM-CNN*g/CNN", "" if r8 is None else "%.4f" % r8, "", ""])
-        for q, v in (("MMM-BOW*", mb2), ("MMM-index*", mi2)):
-            rows.append([name, x, q + " Top-X %", "" if v is None else "%.1f" % (100 * v), "", ""])
-        for q, v in (("MMM-BOW*/BOW", r6), ("MMM-index*/BOW", r7)):
-            rows.append([name, x, q, "" if v is None else "%.4f" % v, "", ""])
+        bow_rows(name, x, ("MMM-BOW*", mb2, r6), ("MMM-index*", mi2, r7))
         rows.append([name, x, "MMM-CNN*c Top-X %", "" if mz is None else "%.1f" % (100 * mz), "", ""])
         rows.append([name, x, "MMM-CNN*c/CNN", "" if r5 is None else "%.4f" % r5, "", ""])
         rows.append([name, x, "MMM-OCD Top-X %", "" if mo is None else "%.1f" % (100 * mo), "", ""])
