@@ -686,24 +686,22 @@ int main(int argc, char **argv)
     }
     printf("\n");
     for (uint32_t k = 0; k < nrun; k++) { /* the class lookup's work (match_index 1) */
-        uint64_t iq = 0, ic = 0;
-        if (runs[k].ok)
-            mmm_vpc_index_counts(mmm_localizer_vpc(&runs[k].loc), &iq, &ic);
+        if (!runs[k].ok)
+            continue;
+        uint64_t iq = 0, ic = 0, capped = 0;
         uint32_t bcap = 0;
-        uint64_t capped = 0;
-        if (runs[k].ok)
-            mmm_vpc_index_cap(mmm_localizer_vpc(&runs[k].loc), &bcap, &capped);
-        if (iq && bcap)
-            printf("# %s class lookup (multi-index hash): %llu query descriptors, %.1f candidates "
-                   "each (%u class descriptors in the map); bucket cap %u (%s): %.2f probes a "
-                   "query descriptor met a larger bucket\n", row_name(runs[k].name),
-                   (unsigned long long)iq, (double)ic / (double)iq, (unsigned)map->m.ndesc, bcap,
+        mmm_vpc_index_counts(mmm_localizer_vpc(&runs[k].loc), &iq, &ic);
+        mmm_vpc_index_cap(mmm_localizer_vpc(&runs[k].loc), &bcap, &capped);
+        if (!iq)
+            continue;
+        printf("# %s class lookup (multi-index hash): %llu query descriptors, %.1f candidates "
+               "each (%u class descriptors in the map)", row_name(runs[k].name),
+               (unsigned long long)iq, (double)ic / (double)iq, (unsigned)map->m.ndesc);
+        if (bcap)
+            printf("; bucket cap %u (%s): %.2f probes a query descriptor met a larger bucket", bcap,
                    cfg.vpc_cfg.index_bucket_sample ? "sampled" : "skipped",
                    (double)capped / (double)iq);
-        else if (iq)
-            printf("# %s class lookup (multi-index hash): %llu query descriptors, %.1f candidates "
-                   "each (%u class descriptors in the map)\n", row_name(runs[k].name),
-                   (unsigned long long)iq, (double)ic / (double)iq, (unsigned)map->m.ndesc);
+        printf("\n");
     }
     static const uint32_t paper_x[5] = {10, 20, 50, 100, 200};
     static const double paper[5][5] = {{66.5, 74.2, 83.4, 89.8, 95.7}, {54.2, 64.6, 73.5, 80.6, 91.7},
